@@ -1,0 +1,23 @@
+# Warning and sanitizer flags, applied per target with semap_target_defaults() so that
+# third-party code (generated protobuf, system headers) is not held to -Werror.
+set(SEMAP_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+    -Wold-style-cast -Wcast-align -Woverloaded-virtual
+    # Vulkan's `VkFooCreateInfo info{VK_STRUCTURE_TYPE_FOO_CREATE_INFO};` value-initialises
+    # every other member by design; -Wextra would flag each such line.
+    -Wno-missing-field-initializers)
+if(SEMAP_WERROR)
+  list(APPEND SEMAP_WARNING_FLAGS -Werror)
+endif()
+
+set(SEMAP_SANITIZER_FLAGS "")
+if(SEMAP_SANITIZE)
+  set(SEMAP_SANITIZER_FLAGS -fsanitize=${SEMAP_SANITIZE} -fno-omit-frame-pointer
+      -fno-sanitize-recover=all)
+endif()
+
+function(semap_target_defaults target)
+  target_compile_options(${target} PRIVATE ${SEMAP_WARNING_FLAGS} ${SEMAP_SANITIZER_FLAGS})
+  if(SEMAP_SANITIZER_FLAGS)
+    target_link_options(${target} PUBLIC ${SEMAP_SANITIZER_FLAGS})
+  endif()
+endfunction()

@@ -1,0 +1,217 @@
+// `semap bench ...`: speed measured as the GPU path against its C++ reference in the same
+// process, printed as JSON. Every benchmark also checks the GPU's answer against the
+// reference, so a fast wrong kernel cannot report a good number.
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "app/command.h"
+#include "gpu/context.h"
+#include "gpu/ops/reduce.h"
+#include "gpu/ops/scan.h"
+#include "gpu/recorder.h"
+#include "gpu/reference.h"
+#include "gpu/split_array.h"
+
+namespace semap::app {
+namespace {
+
+struct KernelBenchOptions {
+  uint64_t n = 50'000'000;
+  std::string type = "u32";
+  std::string op = "sum";  // reduce only
+  int repeat = 5;
+  uint64_t seed = 1;
+  std::string device;
+};
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values.empty() ? 0 : values[values.size() / 2];
+}
+
+template <typename F>
+double wallMs(F&& f) {
+  const auto start = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// Inputs: uint32 in [0, 255] (sums stay meaningful), floats uniform in [0, 1).
+template <typename T>
+std::vector<T> randomInput(uint64_t n, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<T> values(n);
+  if constexpr (std::is_same_v<T, uint32_t>) {
+    std::uniform_int_distribution<uint32_t> dist(0, 255);
+    for (auto& v : values) v = dist(rng);
+  } else {
+    std::uniform_real_distribution<float> dist(0.f, 1.f);
+    for (auto& v : values) v = dist(rng);
+  }
+  return values;
+}
+
+nlohmann::json header(const char* name, const KernelBenchOptions& o, const gpu::Context& context,
+                      const gpu::SplitArray& array) {
+  return {{"benchmark", name},
+          {"n", o.n},
+          {"type", o.type},
+          {"repeat", o.repeat},
+          {"device", context.info().name},
+          {"chunks", array.chunks()},
+          {"timestamps", context.info().timestamp_valid_bits > 0}};
+}
+
+// Float results are compared with a double-precision reference: the GPU adds in tree order
+// in float, so allow a relative error of 1e-5 of the magnitude of the total.
+bool withinFloatTolerance(double error, double magnitude) {
+  return error <= 1e-5 * magnitude + 1e-6;
+}
+
+void addTimes(nlohmann::json& out, double gpu_ms, double cpu_ms, uint64_t bytes_moved) {
+  out["gpu_ms"] = gpu_ms;
+  out["cpu_reference_ms"] = cpu_ms;
+  out["ratio_cpu_over_gpu"] = gpu_ms > 0 ? cpu_ms / gpu_ms : 0.0;
+  out["gpu_gbytes_per_s"] = gpu_ms > 0 ? static_cast<double>(bytes_moved) / (gpu_ms * 1e6) : 0.0;
+}
+
+template <typename T>
+int benchScan(const KernelBenchOptions& o) {
+  gpu::Context context({.device = o.device});
+  const std::vector<T> input = randomInput<T>(o.n, o.seed);
+  gpu::SplitArray data(context, o.n, sizeof(T), "bench.scan");
+  gpu::Buffer total(context, 4, gpu::MemoryUsage::Staging, "bench.total");
+  gpu::ScanOp scan(context,
+                   std::is_same_v<T, uint32_t> ? gpu::ElementType::U32 : gpu::ElementType::F32);
+
+  std::vector<T> expected;
+  std::vector<double> cpu_ms, gpu_ms, wall;
+  for (int r = 0; r < o.repeat; ++r) {
+    expected = input;
+    cpu_ms.push_back(wallMs([&] { gpu::reference::exclusiveScan(std::span<T>(expected)); }));
+    data.uploadSpan(std::span<const T>(input));
+    gpu::Recorder recorder(context);
+    recorder.timestamp("start");
+    scan.record(recorder, data, &total);
+    recorder.timestamp("scan");
+    wall.push_back(wallMs([&] { recorder.submitAndWait(); }));
+    gpu_ms.push_back(recorder.totalMs());
+  }
+  std::vector<T> result(o.n);
+  data.downloadSpan(std::span<T>(result));
+  double max_error = 0;
+  for (uint64_t i = 0; i < o.n; ++i)
+    max_error = std::max(
+        max_error, std::abs(static_cast<double>(result[i]) - static_cast<double>(expected[i])));
+  const double magnitude = o.n > 0 ? std::abs(static_cast<double>(expected.back())) : 0;
+  const bool exact =
+      std::is_same_v<T, uint32_t> ? max_error == 0 : withinFloatTolerance(max_error, magnitude);
+
+  nlohmann::json out = header("scan", o, context, data);
+  const double g = context.info().timestamp_valid_bits > 0 ? median(gpu_ms) : median(wall);
+  addTimes(out, g, median(cpu_ms), 2 * 2 * o.n * sizeof(T));  // two passes, read + write each
+  out["gpu_wall_ms"] = median(wall);
+  out["tile"] = scan.shape().tile();
+  out["max_abs_error"] = max_error;
+  out["correct"] = exact;
+  std::cout << out.dump(2) << std::endl;
+  return exact ? kExitOk : kExitFailure;
+}
+
+template <typename T>
+int benchReduce(const KernelBenchOptions& o) {
+  using Kind = gpu::ReduceOp::Kind;
+  const Kind kind = o.op == "min" ? Kind::Min : o.op == "max" ? Kind::Max : Kind::Sum;
+  gpu::Context context({.device = o.device});
+  const std::vector<T> input = randomInput<T>(o.n, o.seed);
+  gpu::SplitArray data(context, o.n, sizeof(T), "bench.reduce");
+  data.uploadSpan(std::span<const T>(input));
+  gpu::Buffer result(context, 4, gpu::MemoryUsage::Staging, "bench.result");
+  gpu::ReduceOp reduce(
+      context, std::is_same_v<T, uint32_t> ? gpu::ElementType::U32 : gpu::ElementType::F32, kind);
+
+  double expected = 0;
+  std::vector<double> cpu_ms, gpu_ms, wall;
+  for (int r = 0; r < o.repeat; ++r) {
+    cpu_ms.push_back(wallMs([&] {
+      expected = static_cast<double>(gpu::reference::reduce(std::span<const T>(input), kind));
+    }));
+    gpu::Recorder recorder(context);
+    recorder.timestamp("start");
+    reduce.record(recorder, data, result);
+    recorder.timestamp("reduce");
+    wall.push_back(wallMs([&] { recorder.submitAndWait(); }));
+    gpu_ms.push_back(recorder.totalMs());
+  }
+  T value{};
+  result.downloadSpan(std::span<T>(&value, 1));
+  const double error = std::abs(static_cast<double>(value) - expected);
+  const bool correct = std::is_same_v<T, uint32_t> || kind != Kind::Sum
+                           ? error == 0
+                           : withinFloatTolerance(error, std::abs(expected));
+
+  nlohmann::json out = header("reduce", o, context, data);
+  out["op"] = o.op;
+  const double g = context.info().timestamp_valid_bits > 0 ? median(gpu_ms) : median(wall);
+  addTimes(out, g, median(cpu_ms), o.n * sizeof(T));
+  out["gpu_wall_ms"] = median(wall);
+  out["result"] = static_cast<double>(value);
+  out["expected"] = expected;
+  out["correct"] = correct;
+  std::cout << out.dump(2) << std::endl;
+  return correct ? kExitOk : kExitFailure;
+}
+
+void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
+  addVersionFlag(app);
+  app.add_option("--n", o.n, "Elements")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 32));
+  app.add_option("--type", o.type, "Element type")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"u32", "f32"}));
+  app.add_option("--repeat", o.repeat, "Runs; the median is reported")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--seed", o.seed, "Seed of the random input")->capture_default_str();
+  app.add_option("--device", o.device, "Vulkan device: an index or part of its name");
+}
+
+}  // namespace
+
+std::vector<Command> addBenchCommands(CLI::App& root) {
+  CLI::App* bench =
+      root.add_subcommand("bench", "Benchmarks: GPU against the C++ reference, as JSON");
+  addVersionFlag(*bench);
+  bench->require_subcommand(1);
+
+  auto scan = std::make_shared<KernelBenchOptions>();
+  CLI::App* scan_app = bench->add_subcommand("scan", "Exclusive prefix sum over N elements");
+  addKernelOptions(*scan_app, *scan);
+
+  auto reduce = std::make_shared<KernelBenchOptions>();
+  CLI::App* reduce_app = bench->add_subcommand("reduce", "Sum, min or max of N elements");
+  addKernelOptions(*reduce_app, *reduce);
+  reduce_app->add_option("--op", reduce->op, "Reduction")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sum", "min", "max"}));
+
+  return {
+      {"bench scan", scan_app,
+       [scan] {
+         return scan->type == "u32" ? benchScan<uint32_t>(*scan) : benchScan<float>(*scan);
+       }},
+      {"bench reduce", reduce_app,
+       [reduce] {
+         return reduce->type == "u32" ? benchReduce<uint32_t>(*reduce)
+                                      : benchReduce<float>(*reduce);
+       }},
+  };
+}
+
+}  // namespace semap::app

@@ -1,0 +1,34 @@
+// How the `semap` executable is put together: each subcommand registers its options on a
+// CLI11 sub-app and returns the function that runs it. main.cpp parses, then runs the one
+// chosen. A run function returns the process exit code; it may throw, and main turns the
+// exception into one error line and exit code 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace semap::app {
+
+struct Command {
+  std::string name;  // as typed, e.g. "bench scan"
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+// Exit codes of `semap`.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // the command ran and failed (bad file, no device, ...)
+inline constexpr int kExitUsage = 2;    // bad command line
+
+Command addServeCommand(CLI::App& root);
+Command addDevicesCommand(CLI::App& root);
+std::vector<Command> addBenchCommands(CLI::App& root);
+// Commands whose implementation lands with later work (see README, "Status").
+std::vector<Command> addPlannedCommands(CLI::App& root);
+
+// Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.
+void addVersionFlag(CLI::App& app);
+
+}  // namespace semap::app

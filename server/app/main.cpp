@@ -1,0 +1,61 @@
+// semap — semi-dense 3D semantic mapping from monocular SLAM. The command-line front door:
+// `semap serve | map | slam | synth | segment | crf | eval | bench | devices`.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "app/command.h"
+#include "core/version.h"
+
+namespace semap::app {
+
+void addVersionFlag(CLI::App& app) { app.set_version_flag("--version", std::string(kVersion)); }
+
+namespace {
+
+int runMain(int argc, char** argv) {
+  CLI::App root(
+      "semap " + std::string(kVersion) + " — semi-dense 3D semantic mapping from monocular SLAM",
+      "semap");
+  root.require_subcommand(1);
+  addVersionFlag(root);
+
+  std::vector<Command> commands;
+  commands.push_back(addServeCommand(root));
+  commands.push_back(addDevicesCommand(root));
+  for (Command& c : addBenchCommands(root)) commands.push_back(std::move(c));
+  for (Command& c : addPlannedCommands(root)) commands.push_back(std::move(c));
+
+  try {
+    root.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return root.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "semap: " << e.what() << "\n"
+              << "Run 'semap --help' or 'semap <command> --help' for usage.\n";
+    return kExitUsage;
+  }
+
+  for (const Command& c : commands) {
+    if (!c.app->parsed()) continue;
+    // A command group (bench) has its own subcommands: run the chosen leaf.
+    if (!c.run) continue;
+    try {
+      return c.run();
+    } catch (const std::exception& e) {
+      std::cerr << "semap " << c.name << ": error: " << e.what() << "\n";
+      return kExitFailure;
+    }
+  }
+  std::cerr << "semap: no command given; run 'semap --help'\n";
+  return kExitUsage;
+}
+
+}  // namespace
+}  // namespace semap::app
+
+int main(int argc, char** argv) { return semap::app::runMain(argc, argv); }

@@ -1,0 +1,9 @@
+# gpu: the Vulkan compute layer (DESIGN.md §8) and its kernels. Knows nothing of SLAM.
+add_library(semap_gpu
+  vk_check.cpp instance.cpp device_info.cpp context.cpp buffer.cpp split_array.cpp
+  pipeline.cpp recorder.cpp reference.cpp
+  ops/tiled.cpp ops/scan.cpp ops/reduce.cpp)
+target_link_libraries(semap_gpu
+  PUBLIC semap_core Vulkan::Vulkan nlohmann_json::nlohmann_json
+  PRIVATE semap_shaders)
+semap_target_defaults(semap_gpu)

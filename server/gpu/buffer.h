@@ -1,0 +1,69 @@
+// Move-only RAII Vulkan buffer with its own memory, plus host transfers.
+//
+// Device buffers live in device-local memory. Where that memory is also host-visible
+// (lavapipe, integrated GPUs, resizable BAR) upload/download map it directly; elsewhere they
+// go through a temporary staging buffer and a copy on the queue. Callers never need to know.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+
+namespace semap::gpu {
+
+class Context;
+
+enum class MemoryUsage {
+  Device,   // device-local; the home of kernel data
+  Staging,  // host-visible and coherent; CPU <-> GPU transfers, read-back of small results
+};
+
+class Buffer {
+ public:
+  Buffer() = default;
+  // `name` appears in errors ("buffer 'scan.sums': ..."). Throws on failure, including a
+  // size above the device's maxMemoryAllocationSize.
+  Buffer(Context& context, VkDeviceSize bytes, MemoryUsage usage, std::string name = "buffer");
+  ~Buffer();
+  Buffer(Buffer&& other) noexcept;
+  Buffer& operator=(Buffer&& other) noexcept;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+
+  VkBuffer handle() const { return buffer_; }
+  VkDeviceSize size() const { return size_; }
+  const std::string& name() const { return name_; }
+  bool hostVisible() const { return mapped_ != nullptr; }
+  explicit operator bool() const { return buffer_ != VK_NULL_HANDLE; }
+
+  // Copies host bytes into [offset, offset + bytes.size()). Blocks until done.
+  void upload(std::span<const std::byte> bytes, VkDeviceSize offset = 0);
+  // Copies [offset, offset + bytes.size()) to the host. Blocks until done; the caller must
+  // have waited for any kernel that writes the buffer (Recorder::submitAndWait does).
+  void download(std::span<std::byte> bytes, VkDeviceSize offset = 0) const;
+
+  template <typename T>
+  void uploadSpan(std::span<const T> values, VkDeviceSize offset = 0) {
+    upload(std::as_bytes(values), offset);
+  }
+  template <typename T>
+  void downloadSpan(std::span<T> values, VkDeviceSize offset = 0) const {
+    download(std::as_writable_bytes(values), offset);
+  }
+
+ private:
+  void checkRange(VkDeviceSize offset, VkDeviceSize bytes, const char* what) const;
+  void release();
+
+  Context* context_ = nullptr;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkDeviceSize size_ = 0;
+  void* mapped_ = nullptr;  // persistent mapping when the memory is host-visible
+  std::string name_;
+};
+
+}  // namespace semap::gpu

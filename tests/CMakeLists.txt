@@ -1,0 +1,41 @@
+# Tests: GoogleTest suites (unit/), tests that drive the real executable and a real server
+# (integration/), and the style check. Every test is registered with CTest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(semap_add_gtest name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  semap_target_defaults(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+endfunction()
+
+semap_add_gtest(gpu_tests
+  SOURCES unit/gpu/context_test.cpp unit/gpu/buffer_test.cpp unit/gpu/split_array_test.cpp
+          unit/gpu/scan_test.cpp unit/gpu/reduce_test.cpp unit/gpu/validation_test.cpp
+  LIBS semap_gpu semap_shaders)
+semap_add_gtest(net_tests
+  SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
+  LIBS semap_net Boost::headers)
+
+semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
+
+# The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
+add_test(NAME cli.semap
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh" "$<TARGET_FILE:semap>")
+add_test(NAME serve.healthz_and_static
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh" "$<TARGET_FILE:semap>"
+          "${PROJECT_SOURCE_DIR}/web/dist")
+set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300)
+
+# The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
+add_test(NAME web.unit COMMAND npm test --silent
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}/web")
+
+# House style: clang-format over every C++ file in the tree.
+add_test(NAME style.clang_format
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -P "${PROJECT_SOURCE_DIR}/cmake/check_format.cmake")
