@@ -13,6 +13,9 @@ set(SEMAP_SANITIZER_FLAGS "")
 if(SEMAP_SANITIZE)
   set(SEMAP_SANITIZER_FLAGS -fsanitize=${SEMAP_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)
+  # GCC's instrumentation makes -Wmaybe-uninitialized fire falsely inside Boost.Beast's
+  # parser (boost::optional); the normal build keeps the warning.
+  list(APPEND SEMAP_WARNING_FLAGS -Wno-maybe-uninitialized)
 endif()
 
 function(semap_target_defaults target)

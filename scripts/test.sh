@@ -1,18 +1,33 @@
 #!/usr/bin/env bash
-# Installs what semap needs, builds it, and runs every test (C++ unit and integration
-# tests, the viewer's unit tests, the real server on loopback, headless Chromium, the style
-# check) through CTest. Options: --sanitize address,undefined|thread runs the suite on a
-# sanitizer build instead; further arguments go to ctest (e.g. -R scan).
+# Installs what semap needs, builds it, and runs every test through CTest: C++ unit and
+# integration tests, the viewer's unit tests, the real server on loopback, headless
+# Chromium, the style check. The suite runs twice: on the release build, then on an
+# AddressSanitizer + UndefinedBehaviorSanitizer build.
+#
+# Usage: scripts/test.sh [--fast | --sanitize address,undefined|thread] [ctest arguments]
+#   --fast       only the release build
+#   --sanitize   only that sanitizer build
+# e.g. scripts/test.sh --fast -R scan
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-build_args=()
-if [ "${1:-}" = "--sanitize" ]; then build_args=(--sanitize "$2"); shift 2; fi
-"$here/scripts/install-deps.sh"
-"$here/scripts/build.sh" "${build_args[@]}"
-case "${build_args[1]:-}" in
-  "") build_dir="$here/build" ;;
-  thread) build_dir="$here/build-tsan" ;;
-  *) build_dir="$here/build-asan" ;;
+variants=("" "address,undefined")
+case "${1:-}" in
+  --fast) variants=(""); shift ;;
+  --sanitize) variants=("$2"); shift 2 ;;
 esac
-cd "$build_dir"
-ctest --output-on-failure --timeout 900 "$@"
+
+"$here/scripts/install-deps.sh"
+for sanitize in "${variants[@]}"; do
+  case "$sanitize" in
+    "") build_dir="$here/build" ;;
+    thread) build_dir="$here/build-tsan" ;;
+    *) build_dir="$here/build-asan" ;;
+  esac
+  echo "== tests on the ${sanitize:-release} build ($build_dir)"
+  if [ -n "$sanitize" ]; then
+    "$here/scripts/build.sh" --sanitize "$sanitize"
+  else
+    "$here/scripts/build.sh"
+  fi
+  (cd "$build_dir" && ctest --output-on-failure --timeout 900 "$@")
+done
