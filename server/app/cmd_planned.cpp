@@ -16,10 +16,8 @@ std::vector<Command> addPlannedCommands(CLI::App& root) {
   static const Planned planned[] = {
       {"map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports"},
       {"slam", "Run monocular semi-dense SLAM only: trajectory, keyframes, points"},
-      {"synth", "Render a synthetic sequence with ground truth (TUM RGB-D layout)"},
       {"segment", "Segment images with a CNN into a class set"},
       {"crf", "Run the 3D dense CRF on a labelled PLY point cloud"},
-      {"eval", "Evaluate trajectories (ATE/RPE) and labellings (accuracy, IoU)"},
   };
   std::vector<Command> commands;
   for (const Planned& p : planned) {

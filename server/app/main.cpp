@@ -23,7 +23,9 @@ int runMain(int argc, char** argv) {
   std::vector<Command> commands;
   commands.push_back(addServeCommand(root));
   commands.push_back(addDevicesCommand(root));
+  commands.push_back(addSynthCommand(root));
   for (Command& c : addBenchCommands(root)) commands.push_back(std::move(c));
+  for (Command& c : addEvalCommands(root)) commands.push_back(std::move(c));
   for (Command& c : addPlannedCommands(root)) commands.push_back(std::move(c));
 
   try {

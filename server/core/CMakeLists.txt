@@ -1,8 +1,8 @@
-# core: what every module may use — version, logging. (Sim3/SE3, cameras, pyramids and
-# queues join it with the SLAM work.)
+# core: what every module may use — version, logging, transforms (SE3/Sim3), the pinhole
+# camera, class sets. (Pyramids, distortion and queues join it with the SLAM work.)
 configure_file(version.h.in "${CMAKE_BINARY_DIR}/generated/core/version.h" @ONLY)
-add_library(semap_core log.cpp)
+add_library(semap_core log.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp)
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
                                              "${CMAKE_BINARY_DIR}/generated")
-target_link_libraries(semap_core PUBLIC Threads::Threads)
+target_link_libraries(semap_core PUBLIC Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
 semap_target_defaults(semap_core)

@@ -1,0 +1,163 @@
+// `semap eval traj | labels`: trajectory error against ground truth, and labelling metrics
+// of predicted label images against ground-truth ones. A readable table on stdout, JSON with
+// --json (and always on stdout with --json -).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "app/command.h"
+#include "core/class_set.h"
+#include "eval/label_metrics.h"
+#include "eval/trajectory_error.h"
+
+namespace semap::app {
+namespace fs = std::filesystem;
+namespace {
+
+struct TrajArgs {
+  std::string gt, est, align = "sim3", json;
+  double max_dt_s = 0.02;
+  int rpe_delta = 1;
+};
+
+struct LabelArgs {
+  std::string gt, pred, classes, json;
+};
+
+void emitJson(const nlohmann::json& value, const std::string& where) {
+  if (where.empty()) return;
+  if (where == "-") {
+    std::cout << value.dump(2) << std::endl;
+    return;
+  }
+  std::ofstream out(where);
+  out << value.dump(2) << "\n";
+  if (!out) throw std::runtime_error("cannot write " + where);
+}
+
+int runTraj(const TrajArgs& a) {
+  const auto gt = eval::readTumTrajectory(a.gt);
+  const auto est = eval::readTumTrajectory(a.est);
+  eval::TrajectoryErrorOptions options;
+  options.alignment = eval::alignmentFromName(a.align);
+  options.max_dt_s = a.max_dt_s;
+  options.rpe_delta = a.rpe_delta;
+  const eval::TrajectoryError error = eval::evaluateTrajectory(est, gt, options);
+  if (a.json != "-") {
+    std::printf("poses %zu of %zu estimated, %zu ground truth; alignment %s (scale %.6g)\n",
+                error.pairs, est.size(), gt.size(), a.align.c_str(),
+                error.gt_from_estimate.scale());
+    std::printf("ATE  rmse %.6f  mean %.6f  median %.6f  max %.6f  (%.3f %% of %.3f path)\n",
+                error.ate_rmse_m, error.ate_mean_m, error.ate_median_m, error.ate_max_m,
+                error.ground_truth_length_m > 0
+                    ? 100 * error.ate_rmse_m / error.ground_truth_length_m
+                    : 0.0,
+                error.ground_truth_length_m);
+    std::printf("RPE  translation rmse %.6f  rotation mean %.4f deg  (delta %d)\n",
+                error.rpe_translation_rmse_m, error.rpe_rotation_mean_deg, a.rpe_delta);
+  }
+  emitJson(error.toJson(), a.json);
+  return kExitOk;
+}
+
+cv::Mat readLabels(const fs::path& file) {
+  cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw std::runtime_error("cannot read label image " + file.string());
+  if (image.type() != CV_8U)
+    throw std::runtime_error(file.string() + ": expected an 8-bit single-channel label image");
+  return image;
+}
+
+int runLabels(const LabelArgs& a) {
+  const ClassSet classes = loadClassSet(a.classes);
+  if (!fs::is_directory(a.gt)) throw std::runtime_error("not a directory: " + a.gt);
+  if (!fs::is_directory(a.pred)) throw std::runtime_error("not a directory: " + a.pred);
+  std::map<std::string, fs::path> truth;
+  for (const auto& entry : fs::directory_iterator(a.gt))
+    if (entry.path().extension() == ".png") truth[entry.path().stem().string()] = entry.path();
+  eval::ConfusionMatrix confusion(classes.size());
+  size_t images = 0, unmatched = 0;
+  std::vector<fs::path> predictions;
+  for (const auto& entry : fs::directory_iterator(a.pred))
+    if (entry.path().extension() == ".png" && !entry.path().stem().string().ends_with("_overlay"))
+      predictions.push_back(entry.path());
+  std::sort(predictions.begin(), predictions.end());
+  for (const fs::path& p : predictions) {
+    const auto it = truth.find(p.stem().string());
+    if (it == truth.end()) {
+      ++unmatched;
+      continue;
+    }
+    try {
+      confusion.addImages(readLabels(it->second), readLabels(p));
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(p.string() + ": " + e.what());
+    }
+    ++images;
+  }
+  if (images == 0)
+    throw std::runtime_error("no predicted label image in " + a.pred +
+                             " has a ground-truth image of the same name in " + a.gt);
+  const eval::LabelMetrics metrics = eval::computeMetrics(confusion);
+  if (a.json != "-") {
+    std::cout << images << " images"
+              << (unmatched ? ", " + std::to_string(unmatched) + " without ground truth" : "")
+              << ", class set " << classes.name << "\n"
+              << eval::formatMetricsTable(metrics, classes);
+  }
+  nlohmann::json out = metrics.toJson(classes);
+  out["images"] = images;
+  out["class_set"] = classes.name;
+  emitJson(out, a.json);
+  return kExitOk;
+}
+
+}  // namespace
+
+std::vector<Command> addEvalCommands(CLI::App& root) {
+  CLI::App* group = root.add_subcommand("eval", "Evaluate trajectories (ATE/RPE) and labellings");
+  addVersionFlag(*group);
+  group->require_subcommand(1);
+
+  auto traj = std::make_shared<TrajArgs>();
+  CLI::App* t =
+      group->add_subcommand("traj", "Trajectory error of TUM files: ATE after alignment, RPE");
+  addVersionFlag(*t);
+  t->add_option("--gt", traj->gt, "Ground-truth trajectory (TUM format)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  t->add_option("--est", traj->est, "Estimated trajectory (TUM format)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  t->add_option("--align", traj->align, "Alignment before ATE")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sim3", "se3", "none"}));
+  t->add_option("--max-dt", traj->max_dt_s, "Timestamp association tolerance, seconds")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  t->add_option("--rpe-delta", traj->rpe_delta, "RPE between poses this many apart")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  t->add_option("--json", traj->json, "Also write JSON to this file ('-' = stdout only)");
+
+  auto labels = std::make_shared<LabelArgs>();
+  CLI::App* l =
+      group->add_subcommand("labels", "Labelling metrics of predicted vs true label images");
+  addVersionFlag(*l);
+  l->add_option("--gt", labels->gt, "Directory of ground-truth label PNGs")->required();
+  l->add_option("--pred", labels->pred, "Directory of predicted label PNGs (same names)")
+      ->required();
+  l->add_option("--classes", labels->classes,
+                "Class set: nyu13, camvid11, cityscapes19 or a JSON file")
+      ->required();
+  l->add_option("--json", labels->json, "Also write JSON to this file ('-' = stdout only)");
+
+  return {{"eval traj", t, [traj] { return runTraj(*traj); }},
+          {"eval labels", l, [labels] { return runLabels(*labels); }}};
+}
+
+}  // namespace semap::app

@@ -1,0 +1,56 @@
+#include "core/camera.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <stdexcept>
+
+namespace semap {
+
+PinholeCamera PinholeCamera::fromFieldOfView(int width, int height, double horizontal_fov_deg) {
+  PinholeCamera c;
+  c.width = width;
+  c.height = height;
+  c.fx = 0.5 * width / std::tan(0.5 * horizontal_fov_deg * std::numbers::pi / 180.0);
+  c.fy = c.fx;
+  c.cx = 0.5 * width - 0.5;
+  c.cy = 0.5 * height - 0.5;
+  return c;
+}
+
+void PinholeCamera::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("camera: " + what); };
+  if (width <= 0 || height <= 0) fail("width and height must be positive");
+  if (!(fx > 0) || !(fy > 0) || !std::isfinite(fx) || !std::isfinite(fy))
+    fail("focal lengths fx, fy must be positive");
+  if (!std::isfinite(cx) || !std::isfinite(cy)) fail("principal point cx, cy must be finite");
+}
+
+nlohmann::json PinholeCamera::toJson() const {
+  return {{"width", width},
+          {"height", height},
+          {"fx", fx},
+          {"fy", fy},
+          {"cx", cx},
+          {"cy", cy},
+          {"distortion", {0.0, 0.0, 0.0, 0.0, 0.0}}};
+}
+
+PinholeCamera PinholeCamera::fromJson(const nlohmann::json& json) {
+  if (!json.is_object()) throw std::invalid_argument("camera JSON: expected an object");
+  PinholeCamera c;
+  try {
+    c.width = json.at("width").get<int>();
+    c.height = json.at("height").get<int>();
+    c.fx = json.at("fx").get<double>();
+    c.fy = json.at("fy").get<double>();
+    c.cx = json.at("cx").get<double>();
+    c.cy = json.at("cy").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("camera JSON: ") + e.what());
+  }
+  c.validate();
+  return c;
+}
+
+}  // namespace semap

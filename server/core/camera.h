@@ -1,0 +1,35 @@
+// Pinhole camera intrinsics (pixel units, principal point in pixel coordinates where the
+// centre of the top-left pixel is (0, 0)). Lens distortion joins with the SLAM inputs.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+
+namespace semap {
+
+struct PinholeCamera {
+  int width = 640;
+  int height = 480;
+  double fx = 525.0;  // focal length, pixels
+  double fy = 525.0;
+  double cx = 319.5;  // principal point, pixels
+  double cy = 239.5;
+
+  // A camera of the given size with `horizontal_fov_deg` and the principal point centred.
+  static PinholeCamera fromFieldOfView(int width, int height, double horizontal_fov_deg);
+
+  Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const {
+    return {fx * p_camera.x() / p_camera.z() + cx, fy * p_camera.y() / p_camera.z() + cy};
+  }
+  // The camera-frame point at pixel (u, v) with depth z (along the optical axis).
+  Eigen::Vector3d unproject(double u, double v, double z) const {
+    return {(u - cx) / fx * z, (v - cy) / fy * z, z};
+  }
+
+  void validate() const;  // throws std::invalid_argument naming the bad field
+  // calib.json: {"width", "height", "fx", "fy", "cx", "cy", "distortion": [k1, k2, p1, p2, k3]}
+  nlohmann::json toJson() const;
+  static PinholeCamera fromJson(const nlohmann::json& json);
+};
+
+}  // namespace semap

@@ -1,0 +1,172 @@
+#include "synth/sequence_writer.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/log.h"
+#include "synth/trajectory.h"
+
+namespace semap::synth {
+namespace fs = std::filesystem;
+namespace {
+
+// TUM RGB-D depth images store depth * 5000 in 16 bits: 0.2 mm steps up to 13.1 m.
+constexpr double kDepthScale = 5000.0;
+
+std::string frameName(int i) {
+  char name[16];
+  std::snprintf(name, sizeof name, "%06d", i);
+  return name;
+}
+
+void writeText(const fs::path& file, const std::string& text) {
+  std::ofstream out(file);
+  out << text;
+  if (!out) throw std::runtime_error("cannot write " + file.string());
+}
+
+void writeImage(const fs::path& file, const cv::Mat& image) {
+  if (!cv::imwrite(file.string(), image)) throw std::runtime_error("cannot write " + file.string());
+}
+
+cv::Mat depthPng(const cv::Mat& depth_m) {
+  cv::Mat out(depth_m.size(), CV_16U);
+  for (int y = 0; y < depth_m.rows; ++y)
+    for (int x = 0; x < depth_m.cols; ++x) {
+      const double d = depth_m.at<float>(y, x) * kDepthScale;
+      out.at<uint16_t>(y, x) = d > 0 && d <= 65535.0 ? static_cast<uint16_t>(std::lround(d)) : 0;
+    }
+  return out;
+}
+
+// Opens the best video writer this OpenCV build offers.
+cv::VideoWriter openVideo(const fs::path& directory, cv::Size size, SequenceSummary& summary) {
+  struct Choice {
+    const char* file;
+    const char* fourcc;
+    const char* codec;
+  };
+  for (const Choice& c :
+       {Choice{"video.mp4", "avc1", "H.264"}, Choice{"video.avi", "MJPG", "MJPG"}}) {
+    cv::VideoWriter writer;
+    const std::string f = c.fourcc;
+    writer.open((directory / c.file).string(), cv::CAP_FFMPEG,
+                cv::VideoWriter::fourcc(f[0], f[1], f[2], f[3]), kFramesPerSecond, size);
+    if (writer.isOpened()) {
+      summary.video_file = c.file;
+      summary.video_codec = c.codec;
+      return writer;
+    }
+    fs::remove(directory / c.file);
+  }
+  throw std::runtime_error("OpenCV cannot encode a video here (neither H.264 nor MJPG)");
+}
+
+}  // namespace
+
+void SequenceOptions::validate() const {
+  if (frames < 1) throw std::invalid_argument("synth: frames must be at least 1");
+  if (frames > 1'000'000) throw std::invalid_argument("synth: frames must be at most 1000000");
+  if (scores_every < 0) throw std::invalid_argument("synth: scores_every must be >= 0");
+  camera.validate();
+  render.validate();
+  cnn.validate();
+}
+
+SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& directory,
+                              const std::function<void(int, int)>& progress) {
+  options.validate();
+  const auto start = std::chrono::steady_clock::now();
+  const Scene scene = sceneByName(options.scene, options.seed);
+  const std::vector<SE3> poses =
+      makeTrajectory(scene, options.trajectory, options.frames, options.seed);
+
+  std::error_code ec;
+  if (fs::exists(directory, ec) && !fs::is_empty(directory, ec))
+    throw std::invalid_argument("output directory " + directory.string() + " is not empty");
+  for (const char* sub : {"rgb", "depth", "labels"}) {
+    fs::create_directories(directory / sub, ec);
+    if (ec)
+      throw std::runtime_error("cannot create " + (directory / sub).string() + ": " + ec.message());
+  }
+  if (options.scores_every > 0) fs::create_directories(directory / "scores");
+
+  SequenceSummary summary;
+  cv::VideoWriter video;
+  if (options.write_video)
+    video = openVideo(directory, cv::Size(options.camera.width, options.camera.height), summary);
+
+  std::unique_ptr<SimulatedCnn> cnn;
+  std::ostringstream rgb_txt, depth_txt, groundtruth;
+  rgb_txt << "# color images\n# synthetic sequence by semap\n# timestamp filename\n";
+  depth_txt
+      << "# depth maps (5000 per metre)\n# synthetic sequence by semap\n# timestamp filename\n";
+  groundtruth << "# ground truth trajectory, world_from_camera\n# synthetic sequence by semap\n"
+              << "# timestamp tx ty tz qx qy qz qw\n";
+  groundtruth << std::fixed << std::setprecision(9);
+  for (int i = 0; i < options.frames; ++i) {
+    RenderOptions render_options = options.render;
+    if (options.exposure_change)
+      render_options.exposure_gain *=
+          static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
+    const RenderedFrame frame = render(scene, options.camera, poses[i], render_options);
+    const std::string name = frameName(i);
+    writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
+    writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
+    writeImage(directory / "labels" / (name + ".png"), frame.label);
+    if (video.isOpened()) video.write(frame.rgb);
+    if (options.scores_every > 0 && i % options.scores_every == 0) {
+      if (!cnn)
+        cnn = std::make_unique<SimulatedCnn>(scene.classes, options.cnn,
+                                             std::vector<cv::Mat>{frame.label});
+      saveNpy(cnn->predict(frame.label, i), directory / "scores" / (name + ".npy"));
+    }
+    const double t = i / kFramesPerSecond;
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "%.6f", t);
+    rgb_txt << stamp << " rgb/" << name << ".png\n";
+    depth_txt << stamp << " depth/" << name << ".png\n";
+    const Eigen::Vector3d& p = poses[i].translation();
+    const Eigen::Quaterniond& q = poses[i].rotation();
+    groundtruth << stamp << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+                << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+    if (i > 0) summary.trajectory_length_m += (p - poses[i - 1].translation()).norm();
+    if (progress) progress(i + 1, options.frames);
+  }
+  video.release();
+  writeText(directory / "rgb.txt", rgb_txt.str());
+  writeText(directory / "depth.txt", depth_txt.str());
+  writeText(directory / "groundtruth.txt", groundtruth.str());
+  writeText(directory / "calib.json", options.camera.toJson().dump(2) + "\n");
+  writeText(directory / "classes.json", scene.classes.toJson().dump(2) + "\n");
+  nlohmann::json meta = {{"generator", "semap synth"},
+                         {"scene", options.scene},
+                         {"trajectory", options.trajectory},
+                         {"frames", options.frames},
+                         {"fps", kFramesPerSecond},
+                         {"seed", options.seed},
+                         {"exposure_change", options.exposure_change},
+                         {"depth_scale", kDepthScale},
+                         {"video", summary.video_file},
+                         {"video_codec", summary.video_codec},
+                         {"trajectory_length_m", summary.trajectory_length_m}};
+  if (cnn)
+    meta["simulated_cnn"] = {
+        {"accuracy", options.cnn.accuracy},   {"blob_size_px", options.cnn.blob_size_px},
+        {"confusion", options.cnn.confusion}, {"seed", options.cnn.seed},
+        {"signal", cnn->signalStrength()},    {"scores_every", options.scores_every}};
+  writeText(directory / "sequence.json", meta.dump(2) + "\n");
+  summary.frames = options.frames;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace semap::synth

@@ -1,0 +1,120 @@
+#include "synth/trajectory.h"
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+
+namespace semap::synth {
+namespace {
+
+using Eigen::Vector3d;
+constexpr double kTwoPi = 2 * std::numbers::pi;
+
+// Where the camera wanders and what it looks at, per scene.
+struct Stage {
+  Vector3d centre;       // middle of the camera's path
+  Vector3d amplitude;    // half range of the path along x, y, z
+  double look_distance;  // how far ahead the camera looks
+  double look_height;    // height of the point it looks at
+  double heading;        // mean viewing direction (yaw, radians from +x)
+  double pan;            // half range of the panning, radians
+};
+
+Stage stageFor(const Scene& scene) {
+  if (scene.sky_label)  // outdoor: on the street, looking along it
+    return {{0.0, 6.0, 1.6}, {1.0, 2.0, 0.1}, 12.0, 1.8, std::numbers::pi / 2, 0.5};
+  return {{0.3, 0.2, 1.5}, {1.0, 0.7, 0.15}, 2.5, 1.1, 0.0, 1.2};
+}
+
+// Small smooth hand tremor: a few incommensurate sines per axis with seeded phases.
+class Tremor {
+ public:
+  explicit Tremor(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> phase(0, kTwoPi);
+    for (auto& p : phases_) p = phase(rng);
+  }
+  Vector3d at(double t_s, double amplitude) const {
+    Vector3d v;
+    for (int a = 0; a < 3; ++a)
+      v[a] = amplitude * (0.6 * std::sin(kTwoPi * 1.3 * t_s + phases_[3 * a]) +
+                          0.3 * std::sin(kTwoPi * 2.9 * t_s + phases_[3 * a + 1]) +
+                          0.1 * std::sin(kTwoPi * 6.1 * t_s + phases_[3 * a + 2]));
+    return v;
+  }
+
+ private:
+  double phases_[9];
+};
+
+SE3 handheldPose(const Stage& s, const Tremor& tremor, double t_position, double t_view) {
+  const Vector3d eye = s.centre +
+                       Vector3d(s.amplitude.x() * std::sin(kTwoPi * 0.05 * t_position),
+                                s.amplitude.y() * std::sin(kTwoPi * 0.075 * t_position + 1.0),
+                                s.amplitude.z() * std::sin(kTwoPi * 0.1 * t_position)) +
+                       tremor.at(t_position, 0.004);  // 4 mm of hand jitter
+  const double yaw = s.heading + s.pan * std::sin(kTwoPi * 0.04 * t_view);
+  const Vector3d target(eye.x() + s.look_distance * std::cos(yaw),
+                        eye.y() + s.look_distance * std::sin(yaw),
+                        s.look_height + 0.3 * std::sin(kTwoPi * 0.06 * t_view));
+  return lookAt(eye, target + tremor.at(t_view + 100.0, 0.01));
+}
+
+}  // namespace
+
+std::vector<std::string> trajectoryNames() {
+  return {"handheld", "loop", "rotation_start", "fast", "driving"};
+}
+
+SE3 lookAt(const Vector3d& eye, const Vector3d& target) {
+  const Vector3d forward = (target - eye).normalized();
+  Vector3d right = forward.cross(Vector3d::UnitZ());
+  if (right.norm() < 1e-9) right = Vector3d::UnitX();  // looking straight up or down
+  right.normalize();
+  const Vector3d down = forward.cross(right);
+  Eigen::Matrix3d world_from_camera;
+  world_from_camera << right, down, forward;
+  return SE3(Eigen::Quaterniond(world_from_camera), eye);
+}
+
+std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int frames,
+                                uint32_t seed) {
+  if (frames < 1) throw std::invalid_argument("trajectory: frames must be at least 1");
+  const Stage stage = stageFor(scene);
+  const Tremor tremor(seed);
+  std::vector<SE3> poses;
+  poses.reserve(frames);
+  for (int i = 0; i < frames; ++i) {
+    const double t = i / kFramesPerSecond;
+    if (name == "handheld") {
+      poses.push_back(handheldPose(stage, tremor, t, t));
+    } else if (name == "fast") {
+      poses.push_back(handheldPose(stage, tremor, 3 * t, 3 * t));
+    } else if (name == "rotation_start") {
+      const double still_s = 0.2 * frames / kFramesPerSecond;
+      poses.push_back(handheldPose(stage, tremor, std::max(0.0, t - still_s), t));
+    } else if (name == "loop") {
+      const double angle = kTwoPi * i / std::max(1, frames - 1);  // last frame = first frame
+      const double radius = std::min(stage.amplitude.x(), stage.amplitude.y()) * 1.2;
+      const Vector3d eye =
+          stage.centre + Vector3d(radius * std::cos(angle), radius * std::sin(angle), 0);
+      const Vector3d outward(std::cos(angle + 0.6), std::sin(angle + 0.6), 0);
+      poses.push_back(lookAt(
+          eye, eye + stage.look_distance * outward + Vector3d(0, 0, stage.look_height - eye.z())));
+    } else if (name == "driving") {
+      if (!scene.sky_label)
+        throw std::invalid_argument("trajectory 'driving' needs the outdoor scene");
+      // 3 m/s in the right-hand lane with a gentle sway; the camera 1.5 m above the road.
+      const Vector3d eye(-0.6 + 0.15 * std::sin(kTwoPi * 0.1 * t), -5.0 + 3.0 * t, 1.5);
+      const double yaw = std::numbers::pi / 2 + 0.05 * std::sin(kTwoPi * 0.07 * t);
+      poses.push_back(lookAt(eye, eye + Vector3d(10 * std::cos(yaw), 10 * std::sin(yaw), -0.3)));
+    } else {
+      throw std::invalid_argument("unknown trajectory '" + name +
+                                  "' (known: handheld, loop, rotation_start, fast, driving)");
+    }
+  }
+  return poses;
+}
+
+}  // namespace semap::synth
