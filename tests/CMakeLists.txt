@@ -21,6 +21,16 @@ semap_add_gtest(net_tests
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
   LIBS semap_net Boost::headers)
 
+semap_add_gtest(core_tests
+  SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
+  LIBS semap_core)
+semap_add_gtest(synth_tests
+  SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
+          unit/synth/simulated_cnn_test.cpp unit/synth/sequence_writer_test.cpp
+  LIBS semap_synth semap_eval)
+semap_add_gtest(eval_tests
+  SOURCES unit/eval/trajectory_error_test.cpp unit/eval/label_metrics_test.cpp
+  LIBS semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.

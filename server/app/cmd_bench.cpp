@@ -1,12 +1,16 @@
 // `semap bench ...`: speed measured as the GPU path against its C++ reference in the same
 // process, printed as JSON. Every benchmark also checks the GPU's answer against the
 // reference, so a fast wrong kernel cannot report a good number.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <thread>
 
 #include "app/command.h"
 #include "gpu/context.h"
@@ -15,6 +19,8 @@
 #include "gpu/recorder.h"
 #include "gpu/reference.h"
 #include "gpu/split_array.h"
+#include "synth/sequence_writer.h"
+#include "synth/trajectory.h"
 
 namespace semap::app {
 namespace {
@@ -167,6 +173,49 @@ int benchReduce(const KernelBenchOptions& o) {
   return correct ? kExitOk : kExitFailure;
 }
 
+struct SynthBenchOptions {
+  int frames = 300;
+  std::string scene = "indoor";
+  std::string trajectory = "handheld";
+};
+
+// The time `semap synth` takes for a sequence at 640 x 480 (the budget: 300 frames in 60 s
+// on two cores), written to a temporary directory that is removed afterwards.
+int benchSynth(const SynthBenchOptions& o) {
+  synth::SequenceOptions sequence;
+  sequence.frames = o.frames;
+  sequence.scene = o.scene;
+  sequence.trajectory = o.trajectory;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("semap-bench-synth-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  synth::SequenceSummary summary;
+  try {
+    summary = synth::writeSequence(sequence, dir);
+  } catch (...) {
+    std::filesystem::remove_all(dir);
+    throw;
+  }
+  uint64_t bytes = 0;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir))
+    if (entry.is_regular_file()) bytes += entry.file_size();
+  std::filesystem::remove_all(dir);
+  std::cout << nlohmann::json{{"benchmark", "synth"},
+                              {"scene", o.scene},
+                              {"trajectory", o.trajectory},
+                              {"frames", o.frames},
+                              {"width", sequence.camera.width},
+                              {"height", sequence.camera.height},
+                              {"threads", std::thread::hardware_concurrency()},
+                              {"seconds", summary.seconds},
+                              {"frames_per_s", summary.frames / summary.seconds},
+                              {"video_codec", summary.video_codec},
+                              {"bytes_written", bytes}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
 void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
   addVersionFlag(app);
   app.add_option("--n", o.n, "Elements")
@@ -201,7 +250,21 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::IsMember({"sum", "min", "max"}));
 
+  auto synth_options = std::make_shared<SynthBenchOptions>();
+  CLI::App* synth_app = bench->add_subcommand("synth", "Render and write a synthetic sequence");
+  addVersionFlag(*synth_app);
+  synth_app->add_option("--frames", synth_options->frames, "Frames")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  synth_app->add_option("--scene", synth_options->scene, "Scene")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"indoor", "outdoor"}));
+  synth_app->add_option("--trajectory", synth_options->trajectory, "Trajectory")
+      ->capture_default_str()
+      ->check(CLI::IsMember(synth::trajectoryNames()));
+
   return {
+      {"bench synth", synth_app, [synth_options] { return benchSynth(*synth_options); }},
       {"bench scan", scan_app,
        [scan] {
          return scan->type == "u32" ? benchScan<uint32_t>(*scan) : benchScan<float>(*scan);

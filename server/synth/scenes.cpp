@@ -102,7 +102,9 @@ Scene indoorRoom(uint32_t seed) {
   b.box(V(-2.2f, -2.8f, 0.9f), V(0.6f, 0.17f, 0.9f), furniture);
   for (int shelf = 0; shelf < 3; ++shelf)
     b.box(V(-2.2f, -2.72f, 0.35f + 0.55f * shelf), V(0.52f, 0.1f, 0.15f), books);
-  b.box(V(2.8f, 2.5f, 0.3f), V(0.25f, 0.25f, 0.3f), objects, 0.4f);
+  b.box(V(2.8f, 2.4f, 0.35f), V(0.3f, 0.3f, 0.35f), objects, 0.4f);  // a crate
+  b.box(V(-0.1f, -2.75f, 0.84f), V(0.15f, 0.1f, 0.14f), objects);    // a vase on the cabinet
+  b.box(V(-1.4f, 1.9f, 0.2f), V(0.25f, 0.2f, 0.2f), objects, 0.3f);  // a box by the sofa
   return scene;
 }
 
@@ -168,7 +170,7 @@ Scene outdoorStreet(uint32_t seed) {
     b.box(V(side * (4.6f + b.jitter(0.6f)), 5.f + 11.f * i + b.jitter(3.f), 0.95f),
           V(0.22f, 0.18f, 0.85f), person, b.jitter(1.5f));
   }
-  b.box(V(2.9f, 25.f, 0.9f), V(0.25f, 0.85f, 0.8f), cyclist);
+  b.box(V(2.9f, 12.f, 0.9f), V(0.3f, 0.9f, 0.85f), cyclist);
   b.box(V(-2.9f, 60.f, 0.9f), V(0.25f, 0.85f, 0.8f), cyclist);
   return scene;
 }

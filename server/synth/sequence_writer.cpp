@@ -104,7 +104,21 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
   if (options.write_video)
     video = openVideo(directory, cv::Size(options.camera.width, options.camera.height), summary);
 
+  // The simulated CNN is calibrated on up to five frames spread over the sequence.
   std::unique_ptr<SimulatedCnn> cnn;
+  if (options.scores_every > 0) {
+    std::vector<cv::Mat> calibration;
+    const int samples = std::min(options.frames, 5);
+    for (int k = 0; k < samples; ++k) {
+      RenderOptions labels_only = options.render;
+      labels_only.supersampling = 1;
+      calibration.push_back(render(scene, options.camera,
+                                   poses[k * (options.frames - 1) / std::max(1, samples - 1)],
+                                   labels_only)
+                                .label);
+    }
+    cnn = std::make_unique<SimulatedCnn>(scene.classes, options.cnn, calibration);
+  }
   std::ostringstream rgb_txt, depth_txt, groundtruth;
   rgb_txt << "# color images\n# synthetic sequence by semap\n# timestamp filename\n";
   depth_txt

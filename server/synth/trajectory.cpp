@@ -17,14 +17,17 @@ struct Stage {
   Vector3d amplitude;    // half range of the path along x, y, z
   double look_distance;  // how far ahead the camera looks
   double look_height;    // height of the point it looks at
-  double heading;        // mean viewing direction (yaw, radians from +x)
+  double heading;        // initial viewing direction (yaw, radians from +x)
   double pan;            // half range of the panning, radians
+  double turn_rate;      // steady turn on top of the panning, radians per second
 };
 
 Stage stageFor(const Scene& scene) {
   if (scene.sky_label)  // outdoor: on the street, looking along it
-    return {{0.0, 6.0, 1.6}, {1.0, 2.0, 0.1}, 12.0, 1.8, std::numbers::pi / 2, 0.5};
-  return {{0.3, 0.2, 1.5}, {1.0, 0.7, 0.15}, 2.5, 1.1, 0.0, 1.2};
+    return {{0.0, 6.0, 1.6}, {1.0, 2.0, 0.1}, 12.0, 1.8, std::numbers::pi / 2, 0.5, 0.0};
+  // Indoors the camera sweeps the room: 0.45 rad/s (under a degree per frame) shows most of
+  // it in 10 s, as a person scanning a room would.
+  return {{0.3, 0.2, 1.5}, {1.0, 0.7, 0.15}, 2.5, 1.3, -1.0, 0.3, 0.45};
 }
 
 // Small smooth hand tremor: a few incommensurate sines per axis with seeded phases.
@@ -54,10 +57,10 @@ SE3 handheldPose(const Stage& s, const Tremor& tremor, double t_position, double
                                 s.amplitude.y() * std::sin(kTwoPi * 0.075 * t_position + 1.0),
                                 s.amplitude.z() * std::sin(kTwoPi * 0.1 * t_position)) +
                        tremor.at(t_position, 0.004);  // 4 mm of hand jitter
-  const double yaw = s.heading + s.pan * std::sin(kTwoPi * 0.04 * t_view);
+  const double yaw = s.heading + s.turn_rate * t_view + s.pan * std::sin(kTwoPi * 0.04 * t_view);
   const Vector3d target(eye.x() + s.look_distance * std::cos(yaw),
                         eye.y() + s.look_distance * std::sin(yaw),
-                        s.look_height + 0.3 * std::sin(kTwoPi * 0.06 * t_view));
+                        s.look_height + 0.6 * std::sin(kTwoPi * 0.06 * t_view));
   return lookAt(eye, target + tremor.at(t_view + 100.0, 0.01));
 }
 

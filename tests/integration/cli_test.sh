@@ -8,9 +8,9 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval bench devices; do
-  expect_exit 0 "$cmd --help" -- "$semap" "$cmd" --help
-  expect_exit 0 "$cmd --version" -- "$semap" "$cmd" --version
+for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" bench devices; do
+  expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
+  expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
 done
 expect_exit 0 "bench scan --help" -- "$semap" bench scan --help
@@ -49,5 +49,37 @@ for type in u32 f32; do
 done
 expect_exit 0 "bench reduce max" -- "$semap" bench reduce --n 1000000 --op max --repeat 1
 expect_contains "$out" '"correct": true' "bench reduce is correct"
+
+# synth: a small sequence in the TUM layout, then its own ground truth through eval.
+seq="$tmp/seq"
+expect_exit 0 "synth" -- "$semap" synth --frames 8 --width 160 --height 120 -q -o "$seq"
+expect_contains "$out" '"frames": 8' "synth reports the frames"
+for f in rgb.txt depth.txt groundtruth.txt calib.json classes.json sequence.json rgb/000007.png \
+         depth/000007.png labels/000007.png; do
+  [ -f "$seq/$f" ] && pass || fail "synth wrote $f"
+done
+[ -f "$seq/video.mp4" ] || [ -f "$seq/video.avi" ] && pass || fail "synth wrote a video"
+expect_exit 2 "synth unknown scene" -- "$semap" synth --scene moon -o "$tmp/x"
+expect_exit 2 "synth unknown trajectory" -- "$semap" synth --trajectory teleport -o "$tmp/x"
+expect_exit 2 "synth zero frames" -- "$semap" synth --frames 0 -o "$tmp/x"
+expect_exit 2 "synth without output" -- "$semap" synth --frames 3
+expect_exit 1 "synth into a non-empty directory" -- "$semap" synth --frames 2 -q -o "$seq"
+expect_contains "$err" "not empty" "synth names the problem"
+expect_exit 1 "synth into an unwritable place" -- "$semap" synth --frames 2 -q -o /proc/semap-no
+expect_exit 1 "synth driving indoors" -- "$semap" synth --trajectory driving --frames 2 -q -o "$tmp/y"
+expect_contains "$err" "outdoor" "driving indoors is explained"
+
+# eval: a trajectory against itself is exact; labels against themselves are perfect.
+expect_exit 0 "eval traj" -- "$semap" eval traj --gt "$seq/groundtruth.txt" --est "$seq/groundtruth.txt" --json "$tmp/ate.json"
+expect_contains "$out" "ATE  rmse 0.000000" "eval traj of the ground truth itself"
+expect_contains "$(cat "$tmp/ate.json")" '"ate_rmse_m"' "eval traj writes JSON"
+expect_exit 0 "eval labels" -- "$semap" eval labels --gt "$seq/labels" --pred "$seq/labels" --classes nyu13
+expect_contains "$out" "pixel average  100.0%" "eval labels of the ground truth itself"
+expect_exit 1 "eval labels without matches" -- "$semap" eval labels --gt "$seq/labels" --pred "$seq/rgb" --classes nyu13
+expect_exit 1 "eval labels unknown class set" -- "$semap" eval labels --gt "$seq/labels" --pred "$seq/labels" --classes coco
+printf '1 2 3\n' > "$tmp/broken.txt"
+expect_exit 1 "eval traj of a broken file" -- "$semap" eval traj --gt "$tmp/broken.txt" --est "$seq/groundtruth.txt"
+expect_contains "$err" "broken.txt:1:" "eval traj names the file and line"
+expect_exit 2 "eval traj missing file" -- "$semap" eval traj --gt /no/such --est "$seq/groundtruth.txt"
 
 finish
