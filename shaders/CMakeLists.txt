@@ -5,6 +5,8 @@ foreach(type U32 F32)
   semap_add_shader(scan_tiles_${suffix} scan_tiles.comp DEFINES SEMAP_TYPE_${type})
   semap_add_shader(scan_add_${suffix} scan_add.comp DEFINES SEMAP_TYPE_${type})
   semap_add_shader(reduce_tiles_${suffix} reduce_tiles.comp DEFINES SEMAP_TYPE_${type})
+  semap_add_shader(scan_tiles_subgroup_${suffix} scan_tiles_subgroup.comp DEFINES SEMAP_TYPE_${type})
+  semap_add_shader(reduce_subgroup_${suffix} reduce_subgroup.comp DEFINES SEMAP_TYPE_${type})
 endforeach()
 
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)

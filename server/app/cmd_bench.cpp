@@ -123,6 +123,7 @@ int benchScan(const KernelBenchOptions& o) {
   addTimes(out, g, median(cpu_ms), 2 * 2 * o.n * sizeof(T));  // two passes, read + write each
   out["gpu_wall_ms"] = median(wall);
   out["tile"] = scan.shape().tile();
+  out["variant"] = scan.variant() == gpu::KernelVariant::Subgroup ? "subgroup" : "shared_memory";
   out["max_abs_error"] = max_error;
   out["correct"] = exact;
   std::cout << out.dump(2) << std::endl;
@@ -163,6 +164,8 @@ int benchReduce(const KernelBenchOptions& o) {
 
   nlohmann::json out = header("reduce", o, context, data);
   out["op"] = o.op;
+  out["tile"] = reduce.shape().tile();
+  out["variant"] = reduce.variant() == gpu::KernelVariant::Subgroup ? "subgroup" : "shared_memory";
   const double g = context.info().timestamp_valid_bits > 0 ? median(gpu_ms) : median(wall);
   addTimes(out, g, median(cpu_ms), o.n * sizeof(T));
   out["gpu_wall_ms"] = median(wall);

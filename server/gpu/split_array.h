@@ -21,8 +21,9 @@ namespace semap::gpu {
 class Context;
 struct DeviceInfo;
 
-// Largest tile (in elements) a kernel on a SplitArray may use.
-inline constexpr uint64_t kSplitGranularity = 4096;
+// Largest tile (in elements) a kernel on a SplitArray may use. 16384 divides every chunk of
+// a power-of-two binding limit (128 MiB of 4-byte elements is 2048 of them).
+inline constexpr uint64_t kSplitGranularity = 16384;
 
 struct SplitLayout {
   uint64_t count = 0;  // elements in all

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "gpu/context.h"
+#include "gpu/ops/tiled.h"
 
 namespace semap::test {
 
@@ -30,5 +31,12 @@ class GpuTest : public ::testing::Test {
     context().clearValidationMessages();
   }
 };
+
+// For tests parameterised over the two implementations of the tile kernels.
+inline const gpu::KernelVariant kAllVariants[] = {gpu::KernelVariant::Subgroup,
+                                                  gpu::KernelVariant::SharedMemory};
+inline std::string variantName(const ::testing::TestParamInfo<gpu::KernelVariant>& param) {
+  return param.param == gpu::KernelVariant::Subgroup ? "Subgroup" : "SharedMemory";
+}
 
 }  // namespace semap::test

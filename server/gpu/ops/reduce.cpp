@@ -7,15 +7,30 @@
 #include "gpu/context.h"
 #include "gpu/recorder.h"
 #include "gpu/split_array.h"
+#include "shaders/reduce_subgroup_f32.h"
+#include "shaders/reduce_subgroup_u32.h"
 #include "shaders/reduce_tiles_f32.h"
 #include "shaders/reduce_tiles_u32.h"
 
 namespace semap::gpu {
 namespace {
 
-// reduce_tiles.comp keeps one value per thread in shared memory, nothing per element.
-constexpr double kSharedWordsPerItem = 0;
-constexpr uint32_t kSharedWordsPerThread = 1;
+// reduce_tiles.comp keeps one value per thread in shared memory (8 items per thread);
+// reduce_subgroup.comp one per subgroup of at least 4 lanes (32 items per thread: 1.3x
+// faster than 8 on lavapipe).
+TileShape shapeFor(KernelVariant variant, const DeviceInfo& device) {
+  return variant == KernelVariant::Subgroup ? chooseTileShape(device, 32, 0.0, 0.25)
+                                            : chooseTileShape(device, 8, 0.0, 1.0);
+}
+
+std::span<const uint32_t> tileShader(ElementType type, KernelVariant variant) {
+  const bool u32 = type == ElementType::U32;
+  if (variant == KernelVariant::Subgroup)
+    return u32 ? std::span<const uint32_t>(reduce_subgroup_u32)
+               : std::span<const uint32_t>(reduce_subgroup_f32);
+  return u32 ? std::span<const uint32_t>(reduce_tiles_u32)
+             : std::span<const uint32_t>(reduce_tiles_f32);
+}
 
 }  // namespace
 
@@ -26,17 +41,19 @@ uint32_t reduceIdentityBits(ElementType type, ReduceOp::Kind kind) {
   return std::bit_cast<uint32_t>(kind == ReduceOp::Kind::Min ? inf : -inf);
 }
 
-ReduceOp::ReduceOp(Context& context, ElementType type, Kind kind)
+ReduceOp::ReduceOp(Context& context, ElementType type, Kind kind, KernelVariant variant)
     : type_(type),
       kind_(kind),
-      shape_(chooseTileShape(context.info(), kSharedWordsPerItem, kSharedWordsPerThread)),
+      variant_(resolveVariant(variant, context.info())),
+      shape_(shapeFor(variant_, context.info())),
       workspace_(context, std::string("reduce_") + shaderSuffix(type)) {
-  const std::string suffix = shaderSuffix(type);
+  const std::string name =
+      (variant_ == KernelVariant::Subgroup ? "reduce_subgroup_" : "reduce_tiles_") +
+      std::string(shaderSuffix(type));
   tiles_ = std::make_unique<Pipeline>(
       context,
-      PipelineDesc{"reduce_tiles_" + suffix,
-                   type == ElementType::U32 ? std::span<const uint32_t>(reduce_tiles_u32)
-                                            : std::span<const uint32_t>(reduce_tiles_f32),
+      PipelineDesc{name,
+                   tileShader(type, variant_),
                    2,
                    sizeof(TilePush),
                    {shape_.workgroup_size, shape_.items_per_thread, static_cast<uint32_t>(kind)}});

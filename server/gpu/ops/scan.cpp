@@ -8,29 +8,47 @@
 #include "shaders/scan_add_f32.h"
 #include "shaders/scan_add_u32.h"
 #include "shaders/scan_tiles_f32.h"
+#include "shaders/scan_tiles_subgroup_f32.h"
+#include "shaders/scan_tiles_subgroup_u32.h"
 #include "shaders/scan_tiles_u32.h"
 
 namespace semap::gpu {
 namespace {
 
 // scan_tiles.comp keeps the tile plus one padding word per 32 elements, and one total per
-// thread, in shared memory.
-constexpr double kSharedWordsPerItem = 1.0 + 1.0 / 32.0;
-constexpr uint32_t kSharedWordsPerThread = 1;
+// thread, in shared memory; 8 items per thread.
+TileShape sharedMemoryShape(const DeviceInfo& device) {
+  return chooseTileShape(device, 8, 1.0 + 1.0 / 32.0, 1.0);
+}
+// scan_tiles_subgroup.comp keeps one total per (row, subgroup) and one per subgroup, with
+// subgroups of at least 4 lanes; 32 items per thread (on lavapipe 8 take 1.2x as long).
+TileShape subgroupShape(const DeviceInfo& device) {
+  return chooseTileShape(device, 32, 0.25, 0.25);
+}
+
+std::span<const uint32_t> tileShader(ElementType type, KernelVariant variant) {
+  const bool u32 = type == ElementType::U32;
+  if (variant == KernelVariant::Subgroup)
+    return u32 ? std::span<const uint32_t>(scan_tiles_subgroup_u32)
+               : std::span<const uint32_t>(scan_tiles_subgroup_f32);
+  return u32 ? std::span<const uint32_t>(scan_tiles_u32)
+             : std::span<const uint32_t>(scan_tiles_f32);
+}
 
 }  // namespace
 
-ScanOp::ScanOp(Context& context, ElementType type)
-    : shape_(chooseTileShape(context.info(), kSharedWordsPerItem, kSharedWordsPerThread)),
+ScanOp::ScanOp(Context& context, ElementType type, KernelVariant variant)
+    : variant_(resolveVariant(variant, context.info())),
+      shape_(variant_ == KernelVariant::Subgroup ? subgroupShape(context.info())
+                                                 : sharedMemoryShape(context.info())),
       workspace_(context, std::string("scan_") + shaderSuffix(type)) {
   const bool u32 = type == ElementType::U32;
   const std::vector<uint32_t> constants{shape_.workgroup_size, shape_.items_per_thread};
   const std::string suffix = shaderSuffix(type);
-  tiles_ = std::make_unique<Pipeline>(context,
-                                      PipelineDesc{"scan_tiles_" + suffix,
-                                                   u32 ? std::span<const uint32_t>(scan_tiles_u32)
-                                                       : std::span<const uint32_t>(scan_tiles_f32),
-                                                   2, sizeof(TilePush), constants});
+  const std::string tiles_name =
+      (variant_ == KernelVariant::Subgroup ? "scan_tiles_subgroup_" : "scan_tiles_") + suffix;
+  tiles_ = std::make_unique<Pipeline>(context, PipelineDesc{tiles_name, tileShader(type, variant_),
+                                                            2, sizeof(TilePush), constants});
   add_ = std::make_unique<Pipeline>(context,
                                     PipelineDesc{"scan_add_" + suffix,
                                                  u32 ? std::span<const uint32_t>(scan_add_u32)

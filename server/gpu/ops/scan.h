@@ -3,9 +3,10 @@
 //
 // Three kernels, as in the classic reduce-then-scan: scan_tiles scans each tile and writes its
 // total; the totals are scanned the same way, recursively, until one is left (the grand
-// total); scan_add adds each tile's scanned offset back. Every chunk of the array shares one
-// tile-sum array, so the chunks scan as one sequence. The CSR neighbour graph of the CRF is
-// built with it (count, scan, fill).
+// total); scan_add adds each tile's scanned offset back. The tile pass has a subgroup
+// variant (scan_tiles_subgroup.comp) and a shared-memory one (scan_tiles.comp). Every chunk of the
+// array shares one tile-sum array, so the chunks scan as one sequence. The CSR neighbour graph of
+// the CRF is built with it (count, scan, fill).
 #pragma once
 
 #include <memory>
@@ -21,7 +22,7 @@ class SplitArray;
 
 class ScanOp {
  public:
-  ScanOp(Context& context, ElementType type);
+  ScanOp(Context& context, ElementType type, KernelVariant variant = KernelVariant::Auto);
 
   // Records the scan of all of `data`. If `total` is given, the sum of all elements is
   // written to its 4 bytes at `total_offset`. Workspace is kept inside the op; it may be
@@ -30,8 +31,10 @@ class ScanOp {
               VkDeviceSize total_offset = 0);
 
   const TileShape& shape() const { return shape_; }
+  KernelVariant variant() const { return variant_; }
 
  private:
+  KernelVariant variant_;
   TileShape shape_;
   std::unique_ptr<Pipeline> tiles_;
   std::unique_ptr<Pipeline> add_;

@@ -11,9 +11,19 @@ namespace semap::gpu {
 
 const char* shaderSuffix(ElementType type) { return type == ElementType::U32 ? "u32" : "f32"; }
 
-TileShape chooseTileShape(const DeviceInfo& device, double shared_words_per_item,
-                          uint32_t shared_words_per_thread) {
+KernelVariant resolveVariant(KernelVariant requested, const DeviceInfo& device) {
+  if (requested == KernelVariant::Auto)
+    return device.subgroup_arithmetic ? KernelVariant::Subgroup : KernelVariant::SharedMemory;
+  if (requested == KernelVariant::Subgroup && !device.subgroup_arithmetic)
+    throw std::invalid_argument("device '" + device.name +
+                                "' has no subgroup arithmetic in compute shaders");
+  return requested;
+}
+
+TileShape chooseTileShape(const DeviceInfo& device, uint32_t items_per_thread,
+                          double shared_words_per_item, double shared_words_per_thread) {
   TileShape shape;
+  shape.items_per_thread = items_per_thread;
   const uint32_t max_threads =
       std::min(device.max_workgroup_invocations, device.max_workgroup_size[0]);
   shape.workgroup_size = std::bit_floor(std::min<uint32_t>(shape.workgroup_size, max_threads));

@@ -29,11 +29,21 @@ struct TileShape {
   uint32_t tile() const { return workgroup_size * items_per_thread; }
 };
 
-// The largest shape up to 256 x 8 that the device allows, given the shared memory a kernel
-// needs per tile element and per thread (in 32-bit words). 256 threads keep every GPU we know
-// busy per workgroup; 8 items per thread amortise the workgroup-level pass.
-TileShape chooseTileShape(const DeviceInfo& device, double shared_words_per_item,
-                          uint32_t shared_words_per_thread);
+// Which implementation a tile kernel uses. Subgroup kernels need subgroup arithmetic in
+// compute shaders (DeviceInfo::subgroup_arithmetic) and need far fewer barriers; the shared
+// memory kernels run anywhere. Both give identical integer results.
+enum class KernelVariant { Auto, Subgroup, SharedMemory };
+
+// Resolves Auto from the device; throws std::invalid_argument if Subgroup is asked of a
+// device without subgroup arithmetic.
+KernelVariant resolveVariant(KernelVariant requested, const DeviceInfo& device);
+
+// The largest shape up to 256 x `items_per_thread` that the device allows, given the shared
+// memory a kernel needs per tile element and per thread (in 32-bit words). 256 threads keep
+// every GPU we know busy per workgroup; several items per thread amortise the
+// workgroup-level pass.
+TileShape chooseTileShape(const DeviceInfo& device, uint32_t items_per_thread,
+                          double shared_words_per_item, double shared_words_per_thread);
 
 // The push constants of every tile kernel; matches `Push` in shaders/scan_tiles.comp,
 // scan_add.comp and reduce_tiles.comp.

@@ -15,7 +15,8 @@
 namespace semap::gpu {
 namespace {
 
-class ScanTest : public test::GpuTest {
+// Every test runs with both kernel variants (subgroup and shared memory).
+class ScanTest : public test::GpuTest, public ::testing::WithParamInterface<KernelVariant> {
  protected:
   // Runs the GPU scan of `input` (in a SplitArray with the given chunk limit) and checks it
   // and its total against the reference, exactly.
@@ -25,7 +26,7 @@ class ScanTest : public test::GpuTest {
     Buffer total(context(), 8, MemoryUsage::Device, "scan.total");
     Recorder recorder(context());
     recorder.fill(total, 0xffffffffu);
-    scan_u32_.record(recorder, data, &total, 4);
+    scan_u32_->record(recorder, data, &total, 4);
     recorder.submitAndWait();
 
     std::vector<uint32_t> expected = input;
@@ -44,7 +45,20 @@ class ScanTest : public test::GpuTest {
     EXPECT_EQ(mismatches, 0u);
   }
 
-  ScanOp scan_u32_{context(), ElementType::U32};
+  void SetUp() override {
+    GpuTest::SetUp();
+    if (GetParam() == KernelVariant::Subgroup && !context().info().subgroup_arithmetic) {
+      // Such a device must refuse the variant; the shared-memory run covers it.
+      EXPECT_THROW(ScanOp(context(), ElementType::U32, GetParam()), std::invalid_argument);
+      unsupported_ = true;
+      return;
+    }
+    scan_u32_ = std::make_unique<ScanOp>(context(), ElementType::U32, GetParam());
+    ASSERT_EQ(scan_u32_->variant(), GetParam());
+  }
+
+  std::unique_ptr<ScanOp> scan_u32_;
+  bool unsupported_ = false;
 };
 
 std::vector<uint32_t> randomValues(size_t n, uint32_t max_value, uint64_t seed) {
@@ -55,8 +69,9 @@ std::vector<uint32_t> randomValues(size_t n, uint32_t max_value, uint64_t seed) 
   return v;
 }
 
-TEST_F(ScanTest, LengthsAroundTileBoundaries) {
-  const uint64_t tile = scan_u32_.shape().tile();
+TEST_P(ScanTest, LengthsAroundTileBoundaries) {
+  if (unsupported_) return;
+  const uint64_t tile = scan_u32_->shape().tile();
   const std::vector<uint64_t> lengths = {1,
                                          2,
                                          3,
@@ -75,17 +90,20 @@ TEST_F(ScanTest, LengthsAroundTileBoundaries) {
   for (uint64_t n : lengths) expectExactScan(randomValues(n, 1000, seed++));
 }
 
-TEST_F(ScanTest, WrapsModulo2To32LikeTheReference) {
+TEST_P(ScanTest, WrapsModulo2To32LikeTheReference) {
+  if (unsupported_) return;
   expectExactScan(randomValues(300'000, 0xffffffffu, 42));
 }
 
-TEST_F(ScanTest, ManyForcedChunksScanAsOneSequence) {
-  // 16 KiB chunks: 4096 elements each, so 123 chunks and three levels of tile sums.
-  expectExactScan(randomValues(500'000, 255, 7), 16 * 1024);
-  expectExactScan(randomValues(4096 * 5, 255, 8), 16 * 1024);  // chunks exactly full
+TEST_P(ScanTest, ManyForcedChunksScanAsOneSequence) {
+  if (unsupported_) return;
+  // 64 KiB chunks: 16384 elements each, so 62 chunks and several levels of tile sums.
+  expectExactScan(randomValues(1'000'000, 255, 7), 64 * 1024);
+  expectExactScan(randomValues(16384 * 5, 255, 8), 64 * 1024);  // chunks exactly full
 }
 
-TEST_F(ScanTest, ArrayLargerThanOneBindingOnTheRealLimit) {
+TEST_P(ScanTest, ArrayLargerThanOneBindingOnTheRealLimit) {
+  if (unsupported_) return;
   // More elements than one storage-buffer binding may hold on this device (128 MiB on
   // lavapipe), capped at 40 M elements so the test stays quick where the limit is higher.
   const uint64_t per_binding = context().info().max_storage_buffer_range / 4;
@@ -97,26 +115,28 @@ TEST_F(ScanTest, ArrayLargerThanOneBindingOnTheRealLimit) {
   expectExactScan(input);
 }
 
-TEST_F(ScanTest, EmptyArrayGivesZeroTotal) {
+TEST_P(ScanTest, EmptyArrayGivesZeroTotal) {
+  if (unsupported_) return;
   SplitArray data(context(), 0, 4, "empty");
   Buffer total(context(), 4, MemoryUsage::Device, "total");
   Recorder recorder(context());
   recorder.fill(total, 123u);
-  scan_u32_.record(recorder, data, &total);
+  scan_u32_->record(recorder, data, &total);
   recorder.submitAndWait();
   uint32_t value = 1;
   total.downloadSpan(std::span<uint32_t>(&value, 1));
   EXPECT_EQ(value, 0u);
 }
 
-TEST_F(ScanTest, RepeatedInOneRecordingReusesWorkspace) {
+TEST_P(ScanTest, RepeatedInOneRecordingReusesWorkspace) {
+  if (unsupported_) return;
   // Two scans in one recording: the second sees the first's output (barriers between them).
   std::vector<uint32_t> input = randomValues(70'000, 3, 11);
   SplitArray data(context(), input.size(), 4, "twice");
   data.uploadSpan(std::span<const uint32_t>(input));
   Recorder recorder(context());
-  scan_u32_.record(recorder, data);
-  scan_u32_.record(recorder, data);
+  scan_u32_->record(recorder, data);
+  scan_u32_->record(recorder, data);
   recorder.submitAndWait();
   std::vector<uint32_t> expected = input;
   reference::exclusiveScan(std::span<uint32_t>(expected));
@@ -126,14 +146,15 @@ TEST_F(ScanTest, RepeatedInOneRecordingReusesWorkspace) {
   EXPECT_EQ(result, expected);
 }
 
-TEST_F(ScanTest, FloatWithinToleranceOfDoubleReference) {
-  ScanOp scan_f32(context(), ElementType::F32);
+TEST_P(ScanTest, FloatWithinToleranceOfDoubleReference) {
+  if (unsupported_) return;
+  ScanOp scan_f32(context(), ElementType::F32, GetParam());
   const size_t n = 1'234'567;
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<float> dist(0.f, 1.f);
   std::vector<float> input(n);
   for (auto& x : input) x = dist(rng);
-  SplitArray data(context(), n, 4, "float", 1 << 20);
+  SplitArray data(context(), n, 4, "float", 1 << 20);  // 4 chunks
   data.uploadSpan(std::span<const float>(input));
   Buffer total(context(), 4, MemoryUsage::Device, "total");
   Recorder recorder(context());
@@ -155,5 +176,12 @@ TEST_F(ScanTest, FloatWithinToleranceOfDoubleReference) {
   EXPECT_NEAR(gpu_total, expected_total, tolerance);
 }
 
+}  // namespace
+}  // namespace semap::gpu
+
+namespace semap::gpu {
+namespace {
+INSTANTIATE_TEST_SUITE_P(Variants, ScanTest, ::testing::ValuesIn(test::kAllVariants),
+                         test::variantName);
 }  // namespace
 }  // namespace semap::gpu

@@ -29,12 +29,13 @@ TEST(PlanSplit, ChunksFitTheSmallestLimitInWholeGranules) {
 
   const SplitLayout small_alloc = planSplit(1000, 4, limits(128ull << 20, 100'000));
   EXPECT_LE(small_alloc.chunk_elements * 4, 100'000u);
+  EXPECT_GT(small_alloc.chunk_elements, 0u);
   EXPECT_EQ(small_alloc.chunk_elements % kSplitGranularity, 0u);
 
-  const SplitLayout forced = planSplit(10'000, 4, lavapipe, 16 * 1024);
-  EXPECT_EQ(forced.chunk_elements, 4096u);
+  const SplitLayout forced = planSplit(40'000, 4, lavapipe, 64 * 1024);
+  EXPECT_EQ(forced.chunk_elements, 16384u);
   EXPECT_EQ(forced.chunks(), 3u);
-  EXPECT_EQ(forced.chunkCount(2), 10'000u - 8192u);
+  EXPECT_EQ(forced.chunkCount(2), 40'000u - 32768u);
 }
 
 TEST(PlanSplit, NeverMoreThan32BitIndicesPerChunk) {
@@ -46,15 +47,15 @@ TEST(PlanSplit, NeverMoreThan32BitIndicesPerChunk) {
 
 TEST(PlanSplit, RejectsImpossibleLayouts) {
   EXPECT_THROW(planSplit(10, 0, limits(1 << 20, 1 << 20)), std::invalid_argument);
-  EXPECT_THROW(planSplit(10, 4, limits(1 << 20, 1 << 20), 1024), std::invalid_argument);
+  EXPECT_THROW(planSplit(10, 4, limits(1 << 20, 1 << 20), 32 * 1024), std::invalid_argument);
   EXPECT_EQ(planSplit(0, 4, limits(1 << 20, 1 << 20)).chunks(), 0u);
 }
 
 class SplitArrayTest : public test::GpuTest {};
 
 TEST_F(SplitArrayTest, RoundTripsAcrossChunks) {
-  const uint64_t n = 3 * 4096 + 17;
-  SplitArray array(context(), n, 4, "split", 16 * 1024);
+  const uint64_t n = 3 * 16384 + 17;
+  SplitArray array(context(), n, 4, "split", 64 * 1024);
   ASSERT_EQ(array.chunks(), 4u);
   std::vector<uint32_t> in(n);
   std::iota(in.begin(), in.end(), 1u);

@@ -63,8 +63,8 @@ TEST_F(ValidationTest, RecorderRefusesBadDispatchesItself) {
 
 TEST_F(ValidationTest, CleanWorkProducesNoMessages) {
   ScanOp scan(context(), ElementType::U32);
-  SplitArray data(context(), 10'000, 4, "data", 16 * 1024);
-  std::vector<uint32_t> ones(10'000, 1);
+  SplitArray data(context(), 100'000, 4, "data", 64 * 1024);
+  std::vector<uint32_t> ones(100'000, 1);
   data.uploadSpan(std::span<const uint32_t>(ones));
   Recorder recorder(context());
   scan.record(recorder, data);
