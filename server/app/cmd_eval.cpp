@@ -112,6 +112,7 @@ int runLabels(const LabelArgs& a) {
   nlohmann::json out = metrics.toJson(classes);
   out["images"] = images;
   out["class_set"] = classes.name;
+  out["confusion"] = confusion.toJson(classes);
   emitJson(out, a.json);
   return kExitOk;
 }

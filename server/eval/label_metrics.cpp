@@ -51,6 +51,19 @@ uint64_t ConfusionMatrix::predictedCount(size_t c) const {
   return sum;
 }
 
+nlohmann::json ConfusionMatrix::toJson(const ClassSet& classes) const {
+  nlohmann::json names = nlohmann::json::array(), rows = nlohmann::json::array();
+  for (size_t c = 0; c < classes_; ++c)
+    names.push_back(c < classes.size() ? classes.classes[c].name : std::to_string(c));
+  names.push_back("outside");
+  for (size_t t = 0; t < classes_; ++t) {
+    nlohmann::json row = nlohmann::json::array();
+    for (size_t p = 0; p <= classes_; ++p) row.push_back(count(t, p));
+    rows.push_back(row);
+  }
+  return {{"rows", "truth"}, {"columns", "predicted"}, {"classes", names}, {"counts", rows}};
+}
+
 LabelMetrics computeMetrics(const ConfusionMatrix& confusion) {
   const size_t m = confusion.classes();
   const double nan = std::numeric_limits<double>::quiet_NaN();

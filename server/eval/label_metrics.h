@@ -35,6 +35,11 @@ class ConfusionMatrix {
   uint64_t truthCount(size_t c) const;      // row sum
   uint64_t predictedCount(size_t c) const;  // column sum
 
+  // {"rows": "truth", "columns": "predicted", "classes": [names..., "outside"],
+  //  "counts": [[...], ...]}: one row per true class, the last column counts predictions
+  // outside the class set.
+  nlohmann::json toJson(const ClassSet& classes) const;
+
  private:
   size_t classes_;
   std::vector<uint64_t> counts_;  // classes x (classes + 1)

@@ -37,6 +37,9 @@ TEST(LabelMetrics, MatchHandComputedValues) {
   const nlohmann::json j = r.toJson(set);
   EXPECT_TRUE(j["per_class"]["c"].is_null());
   EXPECT_DOUBLE_EQ(j["per_class"]["a"].get<double>(), 0.8);
+  const nlohmann::json c = m.toJson(set);
+  EXPECT_EQ(c["counts"][1], (nlohmann::json{1, 3, 1, 1}));  // truth 1: as 0, 1, 2, outside
+  EXPECT_EQ(c["classes"].back(), "outside");
   const std::string table = formatMetricsTable(r, set);
   EXPECT_NE(table.find("class average   65.0%"), std::string::npos) << table;
 }
