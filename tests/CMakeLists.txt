@@ -31,6 +31,9 @@ semap_add_gtest(synth_tests
 semap_add_gtest(eval_tests
   SOURCES unit/eval/trajectory_error_test.cpp unit/eval/label_metrics_test.cpp
   LIBS semap_eval)
+semap_add_gtest(semantics_tests
+  SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp
+  LIBS semap_semantics semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
@@ -39,7 +42,8 @@ add_test(NAME cli.semap
 add_test(NAME serve.healthz_and_static
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist")
-set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300)
+set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
 add_test(NAME web.unit COMMAND npm test --silent

@@ -19,6 +19,8 @@
 #include "gpu/recorder.h"
 #include "gpu/reference.h"
 #include "gpu/split_array.h"
+#include "semantics/dnn_segmenter.h"
+#include "synth/renderer.h"
 #include "synth/sequence_writer.h"
 #include "synth/trajectory.h"
 
@@ -219,6 +221,45 @@ int benchSynth(const SynthBenchOptions& o) {
   return kExitOk;
 }
 
+struct SegmentBenchOptions {
+  std::string model = "enet-cityscapes";
+  std::string classes;
+  int frames = 20;
+  int width = 480;  // CamVid's frame size
+  int height = 360;
+  std::string backend = "cpu";
+};
+
+// Milliseconds per frame of a segmentation model on frames of the given size (a rendered
+// street: the content does not change the cost of a CNN). The first frame is a warm-up.
+int benchSegment(const SegmentBenchOptions& o) {
+  const semantics::ModelManifest manifest = semantics::findModel(o.model);
+  const ClassSet target = o.classes.empty() ? manifest.class_set : loadClassSet(o.classes);
+  auto segmenter = semantics::makeDnnSegmenter(manifest, target, {.backend = o.backend});
+  const synth::Scene street = synth::outdoorStreet(1);
+  const cv::Mat image =
+      synth::render(street, PinholeCamera::fromFieldOfView(o.width, o.height, 62.7),
+                    synth::makeTrajectory(street, "driving", 1, 1)[0])
+          .rgb;
+  segmenter->segment({image, 0, "warmup"});
+  std::vector<double> ms;
+  for (int i = 0; i < o.frames; ++i)
+    ms.push_back(segmenter->segment({image, i, "bench"}).milliseconds);
+  double sum = 0;
+  for (double m : ms) sum += m;
+  std::cout << nlohmann::json{{"benchmark", "segment"},
+                              {"model", segmenter->describe()},
+                              {"class_set", target.name},
+                              {"frame_size", {o.width, o.height}},
+                              {"frames", o.frames},
+                              {"ms_per_frame_mean", sum / ms.size()},
+                              {"ms_per_frame_median", median(ms)},
+                              {"threads", std::thread::hardware_concurrency()}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
 void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
   addVersionFlag(app);
   app.add_option("--n", o.n, "Elements")
@@ -266,7 +307,29 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::IsMember(synth::trajectoryNames()));
 
+  auto segment_options = std::make_shared<SegmentBenchOptions>();
+  CLI::App* segment_app =
+      bench->add_subcommand("segment", "Milliseconds per frame of a segmentation model");
+  addVersionFlag(*segment_app);
+  segment_app->add_option("--model", segment_options->model, "Model name or manifest")
+      ->capture_default_str();
+  segment_app->add_option("--classes", segment_options->classes,
+                          "Target class set (default: the model's)");
+  segment_app->add_option("--frames", segment_options->frames, "Frames timed")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  segment_app->add_option("--width", segment_options->width, "Frame width")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 8192));
+  segment_app->add_option("--height", segment_options->height, "Frame height")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 8192));
+  segment_app->add_option("--backend", segment_options->backend, "OpenCV DNN backend")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cpu", "vulkan"}));
+
   return {
+      {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},
       {"bench synth", synth_app, [synth_options] { return benchSynth(*synth_options); }},
       {"bench scan", scan_app,
        [scan] {

@@ -25,6 +25,7 @@ inline constexpr int kExitUsage = 2;    // bad command line
 Command addServeCommand(CLI::App& root);
 Command addDevicesCommand(CLI::App& root);
 Command addSynthCommand(CLI::App& root);
+Command addSegmentCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
 std::vector<Command> addEvalCommands(CLI::App& root);
 // Commands whose implementation lands with later work (see README, "Status").

@@ -8,7 +8,7 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" bench devices; do
+for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" bench "bench segment" devices; do
   expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
   expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
@@ -81,5 +81,26 @@ printf '1 2 3\n' > "$tmp/broken.txt"
 expect_exit 1 "eval traj of a broken file" -- "$semap" eval traj --gt "$tmp/broken.txt" --est "$seq/groundtruth.txt"
 expect_contains "$err" "broken.txt:1:" "eval traj names the file and line"
 expect_exit 2 "eval traj missing file" -- "$semap" eval traj --gt /no/such --est "$seq/groundtruth.txt"
+
+# segment: ENet (weights from the shared folder) on three CamVid frames, then eval.
+camvid="${SEMAP_SHARED_DIR:-$(dirname "$0")/../../../shared}/data/camvid"
+if [ -d "$camvid/test" ]; then
+  mkdir -p "$tmp/frames"
+  for f in $(ls "$camvid/test" | head -3); do cp "$camvid/test/$f" "$tmp/frames/"; done
+  expect_exit 0 "segment" -- "$semap" segment --model enet-cityscapes --classes camvid11 -q --scores "$tmp/frames" -o "$tmp/seg"
+  first=$(ls "$tmp/frames" | head -1); stem=${first%.*}
+  for f in "$stem.png" "${stem}_overlay.jpg" "$stem.npy"; do
+    [ -f "$tmp/seg/$f" ] && pass || fail "segment wrote $f"
+  done
+  expect_exit 0 "eval labels of segment output" -- "$semap" eval labels --gt "$camvid/testannot" --pred "$tmp/seg" --classes camvid11
+  expect_contains "$out" "3 images" "eval found the three predictions"
+else
+  fail "CamVid not found at $camvid (set SEMAP_SHARED_DIR)"
+fi
+expect_exit 1 "segment with an unknown model" -- "$semap" segment --model no-such-model "$seq/rgb" -o "$tmp/s2"
+expect_contains "$err" "no model 'no-such-model'" "unknown model is named"
+expect_exit 1 "segment into an unknown class set" -- "$semap" segment --classes nyu13 "$seq/rgb" -o "$tmp/s3"
+expect_contains "$err" "cannot produce class set 'nyu13'" "impossible class set is explained"
+expect_exit 1 "segment a missing image" -- "$semap" segment /no/such.png -o "$tmp/s4"
 
 finish

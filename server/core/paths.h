@@ -1,0 +1,18 @@
+// Where semap finds what it does not ship: third-party data and models in ../shared
+// (SEMAP_SHARED_DIR overrides), and models on a search path.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+namespace semap {
+
+// $SEMAP_SHARED_DIR if set, else ../shared relative to the source tree this binary was built
+// from. Not checked for existence.
+std::filesystem::path sharedDataDir();
+
+// Directories searched for a model by name, in order: each entry of $SEMAP_MODEL_PATH
+// (colon-separated), the project's models/, and <shared>/models.
+std::vector<std::filesystem::path> modelSearchPath();
+
+}  // namespace semap

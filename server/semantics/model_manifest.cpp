@@ -1,0 +1,162 @@
+#include "semantics/model_manifest.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+
+#include "core/paths.h"
+
+namespace semap::semantics {
+namespace fs = std::filesystem;
+namespace {
+
+const std::set<std::string> kFormats = {"onnx", "torch", "caffe", "tensorflow"};
+
+[[noreturn]] void fail(const fs::path& file, const std::string& what) {
+  throw std::runtime_error("model manifest " + file.string() + ": " + what);
+}
+
+fs::path resolveFile(const fs::path& manifest, const std::string& model_name,
+                     const std::string& name) {
+  const fs::path relative(name);
+  std::vector<fs::path> candidates;
+  if (relative.is_absolute()) {
+    candidates.push_back(relative);
+  } else {
+    candidates.push_back(manifest.parent_path() / relative);
+    for (const fs::path& dir : modelSearchPath()) candidates.push_back(dir / model_name / relative);
+  }
+  for (const fs::path& c : candidates)
+    if (fs::is_regular_file(c)) return c;
+  std::string looked;
+  for (const fs::path& c : candidates) looked += "\n  " + c.string();
+  fail(manifest, "file '" + name + "' not found; looked in:" + looked);
+}
+
+std::array<double, 3> triple(const nlohmann::json& input, const char* key, double fallback,
+                             const fs::path& file) {
+  std::array<double, 3> out{fallback, fallback, fallback};
+  if (!input.contains(key)) return out;
+  const auto& v = input[key];
+  if (v.is_number()) return {v.get<double>(), v.get<double>(), v.get<double>()};
+  if (!v.is_array() || v.size() != 3)
+    fail(file, std::string("input.") + key + " must be a number or [a, b, c]");
+  for (int i = 0; i < 3; ++i) {
+    if (!v[i].is_number()) fail(file, std::string("input.") + key + " must hold numbers");
+    out[i] = v[i].get<double>();
+  }
+  return out;
+}
+
+}  // namespace
+
+ClassSet ModelManifest::channelSet() const {
+  ClassSet set{name + " channels", {}};
+  for (const std::string& c : output_channels) {
+    const auto i = class_set.find(c);
+    set.classes.push_back({c, i ? class_set.classes[*i].rgb : std::array<uint8_t, 3>{0, 0, 0}});
+  }
+  return set;
+}
+
+ClassRemap ModelManifest::remapTo(const ClassSet& target) const {
+  const ClassSet channels = channelSet();
+  if (const auto it = remaps.find(target.name); it != remaps.end())
+    return ClassRemap(channels, target, it->second);
+  if (const auto table = builtinRemapTable(class_set.name, target.name)) {
+    std::map<std::string, std::string> usable;
+    for (const auto& [from, to] : *table)
+      if (channels.find(from)) usable[from] = to;
+    return ClassRemap(channels, target, usable);
+  }
+  if (target.name == class_set.name) return ClassRemap::byName(channels, target);
+  std::string known = class_set.name;
+  for (const auto& [set_name, table] : remaps) known += ", " + set_name;
+  throw std::runtime_error("model '" + name + "' cannot produce class set '" + target.name +
+                           "' (it produces: " + known + ")");
+}
+
+ModelManifest loadManifest(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot read model manifest " + file.string());
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) fail(file, "expected a JSON object");
+  ModelManifest m;
+  m.manifest_file = file;
+  try {
+    m.name = j.value("name", file.parent_path().filename().string());
+    m.format = j.at("format").get<std::string>();
+    if (!kFormats.contains(m.format))
+      fail(file, "unknown format '" + m.format + "' (known: onnx, torch, caffe, tensorflow)");
+    const auto& files = j.at("files");
+    m.model_file = resolveFile(file, m.name, files.at("model").get<std::string>());
+    if (m.format == "caffe" || m.format == "tensorflow") {
+      if (!files.contains("config")) fail(file, m.format + " models need files.config");
+    }
+    if (files.contains("config"))
+      m.config_file = resolveFile(file, m.name, files["config"].get<std::string>());
+
+    const auto& input = j.at("input");
+    m.input_width = input.at("width").get<int>();
+    m.input_height = input.value("height", 0);
+    m.keep_aspect = input.value("keep_aspect", false);
+    m.size_multiple = input.value("size_multiple", 8);
+    if (m.input_width < 8 || m.input_width > 8192) fail(file, "input.width must be in [8, 8192]");
+    if (!m.keep_aspect && (m.input_height < 8 || m.input_height > 8192))
+      fail(file, "input.height must be in [8, 8192] (or set keep_aspect)");
+    if (m.size_multiple < 1 || m.size_multiple > 256)
+      fail(file, "input.size_multiple must be in [1, 256]");
+    m.scale = input.value("scale", 1.0);
+    m.mean = triple(input, "mean", 0.0, file);
+    m.stddev = triple(input, "std", 1.0, file);
+    for (double s : m.stddev)
+      if (!(s > 0)) fail(file, "input.std must be positive");
+    const std::string order = input.value("channel_order", "RGB");
+    if (order != "RGB" && order != "BGR") fail(file, "input.channel_order must be RGB or BGR");
+    m.rgb = order == "RGB";
+
+    const std::string set_name = j.at("class_set").get<std::string>();
+    const auto set = builtinClassSet(set_name);
+    if (!set) fail(file, "unknown class set '" + set_name + "'");
+    m.class_set = *set;
+    m.output_channels = j.at("output_channels").get<std::vector<std::string>>();
+    if (m.output_channels.empty()) fail(file, "output_channels is empty");
+    size_t known = 0;
+    for (const std::string& c : m.output_channels) known += m.class_set.find(c).has_value();
+    if (known == 0) fail(file, "no output channel is a class of " + set_name);
+    if (j.contains("remap")) {
+      for (const auto& [target, table] : j["remap"].items()) {
+        if (!builtinClassSet(target)) fail(file, "remap to unknown class set '" + target + "'");
+        m.remaps[target] = table.get<std::map<std::string, std::string>>();
+        ClassRemap(m.channelSet(), *builtinClassSet(target), m.remaps[target]);  // validates names
+      }
+    }
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, e.what());
+  } catch (const std::invalid_argument& e) {
+    fail(file, e.what());
+  }
+  return m;
+}
+
+ModelManifest findModel(const std::string& name_or_path) {
+  const fs::path direct(name_or_path);
+  if (fs::is_regular_file(direct)) return loadManifest(direct);
+  if (fs::is_directory(direct) && fs::is_regular_file(direct / "manifest.json"))
+    return loadManifest(direct / "manifest.json");
+  std::string looked;
+  for (const fs::path& dir : modelSearchPath()) {
+    const fs::path candidate = dir / name_or_path / "manifest.json";
+    if (fs::is_regular_file(candidate)) return loadManifest(candidate);
+    looked += "\n  " + candidate.string();
+  }
+  throw std::runtime_error("no model '" + name_or_path + "'; looked for:" + looked);
+}
+
+}  // namespace semap::semantics
