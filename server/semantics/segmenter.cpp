@@ -1,5 +1,6 @@
 #include "semantics/segmenter.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <stdexcept>

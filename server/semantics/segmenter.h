@@ -36,7 +36,9 @@ class Segmenter {
   virtual std::string describe() const = 0;
 };
 
-// The class index image of `scores` (argmax), CV_8U.
+// The class index image of `scores` (argmax), CV_8U. A pixel whose scores are flat (within
+// one quantisation step: the segmenter had no opinion, e.g. all of ENet's mass on
+// "unlabeled") is void (ClassSet::kVoid).
 cv::Mat argmaxLabels(const ScoreMap& scores);
 // `image` (BGR) blended half and half with the colours of `labels`; void stays as is.
 cv::Mat overlay(const cv::Mat& image, const cv::Mat& labels, const ClassSet& classes);

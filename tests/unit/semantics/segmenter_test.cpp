@@ -45,6 +45,9 @@ TEST(ScoresFromLogits, SoftmaxRemapAndRenormalise) {
   // All mass on the dropped channel (exp(-90) underflows): no opinion, uniform.
   EXPECT_EQ(s.pixel(1, 0)[0], 128);
   EXPECT_EQ(s.pixel(1, 0)[1], 128);
+  const cv::Mat labels = argmaxLabels(s);
+  EXPECT_EQ(labels.at<uint8_t>(0, 0), 0);
+  EXPECT_EQ(labels.at<uint8_t>(0, 1), ClassSet::kVoid);  // no opinion: void
 }
 
 TEST(EnetOnCamvid, MeetsTheAccuracyOfThePlainOpenCvPipeline) {
