@@ -50,8 +50,13 @@ class PrecomputedSegmenter final : public Segmenter {
 cv::Mat argmaxLabels(const ScoreMap& scores) {
   cv::Mat labels(scores.height, scores.width, CV_8U);
   for (int y = 0; y < scores.height; ++y)
-    for (int x = 0; x < scores.width; ++x)
-      labels.at<uint8_t>(y, x) = static_cast<uint8_t>(scores.argmax(x, y));
+    for (int x = 0; x < scores.width; ++x) {
+      const uint8_t* p = scores.pixel(x, y);
+      const uint8_t* high = std::max_element(p, p + scores.classes);  // first maximum
+      const uint8_t low = *std::min_element(p, p + scores.classes);
+      labels.at<uint8_t>(y, x) =
+          *high - low <= 1 ? ClassSet::kVoid : static_cast<uint8_t>(high - p);
+    }
   return labels;
 }
 
