@@ -9,6 +9,8 @@ foreach(type U32 F32)
   semap_add_shader(reduce_subgroup_${suffix} reduce_subgroup.comp DEFINES SEMAP_TYPE_${type})
 endforeach()
 
+semap_add_shader(fuse_labels fuse_labels.comp)
+
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)
 add_custom_target(semap_shader_headers DEPENDS ${headers})
 add_library(semap_shaders INTERFACE)

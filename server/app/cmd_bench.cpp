@@ -14,6 +14,7 @@
 
 #include "app/command.h"
 #include "gpu/context.h"
+#include "gpu/ops/fusion.h"
 #include "gpu/ops/reduce.h"
 #include "gpu/ops/scan.h"
 #include "gpu/recorder.h"
@@ -22,6 +23,7 @@
 #include "semantics/dnn_segmenter.h"
 #include "synth/renderer.h"
 #include "synth/sequence_writer.h"
+#include "synth/simulated_cnn.h"
 #include "synth/trajectory.h"
 
 namespace semap::app {
@@ -260,6 +262,133 @@ int benchSegment(const SegmentBenchOptions& o) {
   return kExitOk;
 }
 
+struct FusionBenchOptions {
+  uint64_t points = 1'600'000;
+  int classes = 14;
+  int repeat = 5;
+  std::string device;
+};
+
+// Fusing one 640 x 480 keyframe into a map of `points` points (budget: 1.6 M points in
+// 50 ms). The map is the synthetic room seen from the handheld trajectory (every pixel of
+// as many frames as needed, each point anchored to its own keyframe), the scores those of
+// the simulated CNN on the observing frame, so projections, occlusion tests and updates are
+// as in a real session.
+int benchFusion(const FusionBenchOptions& o) {
+  gpu::Context context({.device = o.device});
+  const synth::Scene scene = synth::indoorRoom(1);
+  const PinholeCamera camera;  // 640 x 480
+  const int frames_needed = static_cast<int>((o.points + 307'199) / 307'200);
+  const auto poses = synth::makeTrajectory(scene, "handheld", 10 * frames_needed + 1, 1);
+  const uint32_t m = static_cast<uint32_t>(o.classes);
+
+  gpu::reference::FusionState state;
+  std::vector<float> transforms;
+  const synth::RenderedFrame observer =
+      synth::render(scene, camera, poses.back(), {.supersampling = 1});
+  for (int f = 0; f < frames_needed; ++f) {
+    const synth::RenderedFrame frame =
+        synth::render(scene, camera, poses[10 * f], {.supersampling = 1});
+    for (int y = 0; y < camera.height && state.keyframe.size() < o.points; ++y)
+      for (int x = 0; x < camera.width && state.keyframe.size() < o.points; ++x) {
+        const Eigen::Vector3d p = camera.unproject(x, y, frame.depth.at<float>(y, x));
+        state.keyframe.push_back(static_cast<uint32_t>(f));
+        state.position.insert(state.position.end(),
+                              {float(p.x()), float(p.y()), float(p.z()), 1.f});
+      }
+    const Eigen::Matrix4d t = (poses.back().inverse() * poses[10 * f]).matrix();
+    for (int row = 0; row < 3; ++row)
+      for (int col = 0; col < 4; ++col) transforms.push_back(static_cast<float>(t(row, col)));
+  }
+  const size_t n = state.keyframe.size();
+  state.log_probability.assign(n * m, 0.f);
+  state.label.assign(n, 0);
+  state.confidence.assign(n, 1.f / m);
+
+  gpu::reference::FusionView view;
+  view.width = camera.width, view.height = camera.height, view.classes = m;
+  view.fx = float(camera.fx), view.fy = float(camera.fy), view.cx = float(camera.cx),
+  view.cy = float(camera.cy);
+  view.transforms = transforms;
+  for (int y = 0; y < camera.height; ++y)
+    for (int x = 0; x < camera.width; ++x) {
+      const float z = observer.depth.at<float>(y, x);
+      view.inverse_depth.push_back(z > 0 ? 1.f / z : 0.f);
+      view.inverse_depth_sigma.push_back(z > 0 ? 0.02f / z : 0.f);
+    }
+  ClassSet classes = scene.classes;
+  while (classes.size() < m)
+    classes.classes.push_back({"extra" + std::to_string(classes.size()), {}});
+  classes.classes.resize(m);
+  view.scores = synth::SimulatedCnn(classes, {}, {observer.label}).predict(observer.label, 0).data;
+  view.log_table = gpu::logScoreTable(1e-3f);
+
+  auto upload = [&](const auto& values, const char* name) {
+    using T = typename std::decay_t<decltype(values)>::value_type;
+    gpu::Buffer b(context, std::max<size_t>(16, (values.size() * sizeof(T) + 3) / 4 * 4),
+                  gpu::MemoryUsage::Device, name);
+    b.uploadSpan(std::span<const T>(values));
+    return b;
+  };
+  gpu::Buffer keyframe = upload(state.keyframe, "kf"),
+              position = upload(state.position, "position");
+  gpu::Buffer label = upload(state.label, "label"),
+              confidence = upload(state.confidence, "confidence");
+  gpu::Buffer t_buffer = upload(view.transforms, "transforms"),
+              depth = upload(view.inverse_depth, "depth");
+  gpu::Buffer sigma = upload(view.inverse_depth_sigma, "sigma"),
+              scores = upload(view.scores, "scores");
+  gpu::Buffer table = upload(view.log_table, "table");
+  if (n * m * 4 > context.info().max_storage_buffer_range)
+    throw std::invalid_argument("bench fusion: " + std::to_string(n) + " points x " +
+                                std::to_string(m) +
+                                " classes exceed one binding; use fewer points");
+  gpu::FuseLabelsOp op(context);
+  std::vector<double> gpu_ms, cpu_ms;
+  size_t observed = 0;
+  for (int r = 0; r < o.repeat; ++r) {
+    gpu::Buffer logp = upload(state.log_probability, "logp");
+    const gpu::FusionPoints points{&keyframe, &position,   &logp,
+                                   &label,    &confidence, static_cast<uint32_t>(n)};
+    const gpu::FusionObservation obs{&t_buffer,
+                                     static_cast<uint32_t>(frames_needed),
+                                     &depth,
+                                     &sigma,
+                                     &scores,
+                                     &table,
+                                     view.width,
+                                     view.height,
+                                     m,
+                                     view.fx,
+                                     view.fy,
+                                     view.cx,
+                                     view.cy,
+                                     view.near,
+                                     view.occlusion_sigmas};
+    gpu::Recorder recorder(context);
+    recorder.timestamp("start");
+    op.record(recorder, points, obs);
+    recorder.timestamp("fuse");
+    recorder.submitAndWait();
+    gpu_ms.push_back(recorder.totalMs());
+    gpu::reference::FusionState copy = state;
+    cpu_ms.push_back(wallMs([&] { observed = gpu::reference::fuseLabels(copy, view); }));
+  }
+  const double g = median(gpu_ms), c = median(cpu_ms);
+  std::cout << nlohmann::json{{"benchmark", "fusion"},
+                              {"points", n},
+                              {"classes", m},
+                              {"observed_points", observed},
+                              {"keyframe_size", {camera.width, camera.height}},
+                              {"device", context.info().name},
+                              {"gpu_ms", g},
+                              {"cpu_reference_ms", c},
+                              {"ratio_cpu_over_gpu", g > 0 ? c / g : 0.0}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
 void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
   addVersionFlag(app);
   app.add_option("--n", o.n, "Elements")
@@ -328,7 +457,24 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::IsMember({"cpu", "vulkan"}));
 
+  auto fusion_options = std::make_shared<FusionBenchOptions>();
+  CLI::App* fusion_app =
+      bench->add_subcommand("fusion", "Fuse one 640x480 keyframe into a map of N points");
+  addVersionFlag(*fusion_app);
+  fusion_app->add_option("--points", fusion_options->points, "Map points")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{1}, uint64_t{20'000'000}));
+  fusion_app->add_option("--classes", fusion_options->classes, "Classes")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  fusion_app->add_option("--repeat", fusion_options->repeat, "Runs; the median is reported")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  fusion_app->add_option("--device", fusion_options->device,
+                         "Vulkan device: an index or part of its name");
+
   return {
+      {"bench fusion", fusion_app, [fusion_options] { return benchFusion(*fusion_options); }},
       {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},
       {"bench synth", synth_app, [synth_options] { return benchSynth(*synth_options); }},
       {"bench scan", scan_app,

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "gpu/ops/reduce.h"
 
@@ -18,5 +19,27 @@ double exclusiveScan(std::span<float> values);
 uint32_t reduce(std::span<const uint32_t> values, ReduceOp::Kind kind);
 // Sums accumulate in double; min/max are exact.
 double reduce(std::span<const float> values, ReduceOp::Kind kind);
+
+// Label fusion exactly as shaders/fuse_labels.comp computes it (see there): the same
+// operations in the same order, so log-probabilities and labels are bit-identical;
+// confidences agree to float rounding of exp. Vectors are the host copies of the buffers in
+// FusionPoints / FusionObservation; `scores` is unpadded (H x W x M bytes).
+struct FusionView {
+  std::vector<float> transforms;  // 12 per keyframe
+  std::vector<float> inverse_depth, inverse_depth_sigma;
+  std::vector<uint8_t> scores;
+  std::vector<float> log_table;
+  uint32_t width = 0, height = 0, classes = 0;
+  float fx = 0, fy = 0, cx = 0, cy = 0, near = 1e-3f, occlusion_sigmas = 3.0f;
+};
+struct FusionState {
+  std::vector<uint32_t> keyframe;
+  std::vector<float> position;         // 4 per point
+  std::vector<float> log_probability;  // classes per point
+  std::vector<uint32_t> label;
+  std::vector<float> confidence;
+};
+// Returns how many points the view observed (and so updated).
+size_t fuseLabels(FusionState& state, const FusionView& view);
 
 }  // namespace semap::gpu::reference
