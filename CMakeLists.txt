@@ -42,6 +42,7 @@ add_subdirectory(server/gpu)
 add_subdirectory(server/synth)
 add_subdirectory(server/eval)
 add_subdirectory(server/semantics)
+add_subdirectory(server/map)
 add_subdirectory(server/net)
 add_subdirectory(server/app)
 

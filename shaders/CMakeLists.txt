@@ -10,6 +10,7 @@ foreach(type U32 F32)
 endforeach()
 
 semap_add_shader(fuse_labels fuse_labels.comp)
+semap_add_shader(world_points world_points.comp)
 
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)
 add_custom_target(semap_shader_headers DEPENDS ${headers})

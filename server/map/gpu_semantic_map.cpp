@@ -1,0 +1,222 @@
+#include "map/gpu_semantic_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "gpu/recorder.h"
+
+namespace semap::map {
+namespace {
+
+// Points per block are a multiple of this, so a block's dispatch has no partial workgroups
+// but the last block's.
+constexpr uint32_t kBlockGranularity = 1024;
+
+template <typename T>
+gpu::Buffer uploadBuffer(gpu::Context& context, const std::vector<T>& values, const char* name) {
+  gpu::Buffer b(context, std::max<size_t>(16, (values.size() * sizeof(T) + 3) / 4 * 4),
+                gpu::MemoryUsage::Device, name);
+  if (!values.empty()) b.upload(std::as_bytes(std::span<const T>(values)));
+  return b;
+}
+
+void appendMatrix(std::vector<float>& table, const Sim3& pose) {
+  const Eigen::Matrix4d m = pose.matrix();
+  for (int row = 0; row < 3; ++row)
+    for (int col = 0; col < 4; ++col) table.push_back(static_cast<float>(m(row, col)));
+}
+
+}  // namespace
+
+void SemanticMapOptions::validate() const {
+  if (classes < 2 || classes > 64)
+    throw std::invalid_argument("semantic map: classes must be in [2, 64]");
+  if (!(score_eps > 0 && score_eps < 1))
+    throw std::invalid_argument("semantic map: score_eps must be in (0, 1)");
+  if (!(occlusion_sigmas > 0))
+    throw std::invalid_argument("semantic map: occlusion_sigmas must be positive");
+}
+
+GpuSemanticMap::GpuSemanticMap(gpu::Context& context, SemanticMapOptions options)
+    : context_(context), options_(options), fuse_(context), world_points_(context) {
+  options_.validate();
+  // The widest per-point array decides: M log-probabilities, or a vec4.
+  const uint64_t widest = std::max<uint64_t>(16, uint64_t{options_.classes} * 4);
+  uint64_t limit = context.info().max_storage_buffer_range;
+  if (context.info().max_memory_allocation_size != 0)
+    limit = std::min(limit, context.info().max_memory_allocation_size);
+  uint64_t points = limit / widest;
+  if (options_.block_points != 0) points = std::min<uint64_t>(points, options_.block_points);
+  points = std::max<uint64_t>(kBlockGranularity, points - points % kBlockGranularity);
+  block_points_ = static_cast<uint32_t>(std::min<uint64_t>(points, 1u << 30));
+  log_table_ = uploadBuffer(context, gpu::logScoreTable(options_.score_eps), "map.log_table");
+}
+
+GpuSemanticMap::Block GpuSemanticMap::makeBlock() {
+  const uint64_t n = block_points_;
+  const std::string name = "map.block" + std::to_string(blocks_.size());
+  auto buffer = [&](uint64_t bytes, const char* what) {
+    return gpu::Buffer(context_, bytes, gpu::MemoryUsage::Device, name + "." + what);
+  };
+  return Block{buffer(n * 4, "keyframe"),
+               buffer(n * 16, "position"),
+               buffer(n * 16, "normal"),
+               buffer(n * 4, "colour"),
+               buffer(n * 4 * options_.classes, "log_probability"),
+               buffer(n * 4, "label"),
+               buffer(n * 4, "confidence"),
+               buffer(n * 16, "world_position"),
+               buffer(n * 16, "world_normal"),
+               0};
+}
+
+uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
+  const uint64_t first = size_;
+  size_t done = 0;
+  while (done < points.size()) {
+    if (blocks_.empty() || blocks_.back().count == block_points_) blocks_.push_back(makeBlock());
+    Block& b = blocks_.back();
+    const size_t take = std::min<size_t>(points.size() - done, block_points_ - b.count);
+    std::vector<uint32_t> keyframe(take), colour(take), label(take, 0);
+    std::vector<float> position(4 * take), normal(4 * take),
+        confidence(take, 1.0f / options_.classes);
+    // Uniform probabilities: every log-probability equal, normalised to the largest = 0.
+    const std::vector<float> logp(take * options_.classes, 0.0f);
+    for (size_t i = 0; i < take; ++i) {
+      const MapPoint& p = points[done + i];
+      keyframe[i] = p.keyframe;
+      colour[i] = p.rgb[0] | (p.rgb[1] << 8) | (p.rgb[2] << 16) | 0xff000000u;
+      for (int k = 0; k < 3; ++k) {
+        position[4 * i + k] = p.position[k];
+        normal[4 * i + k] = p.normal[k];
+      }
+      position[4 * i + 3] = 1.0f;
+    }
+    const uint64_t at = b.count;
+    b.keyframe.uploadSpan(std::span<const uint32_t>(keyframe), at * 4);
+    b.colour.uploadSpan(std::span<const uint32_t>(colour), at * 4);
+    b.label.uploadSpan(std::span<const uint32_t>(label), at * 4);
+    b.position.uploadSpan(std::span<const float>(position), at * 16);
+    b.normal.uploadSpan(std::span<const float>(normal), at * 16);
+    b.confidence.uploadSpan(std::span<const float>(confidence), at * 4);
+    b.log_probability.uploadSpan(std::span<const float>(logp), at * 4 * options_.classes);
+    b.count += static_cast<uint32_t>(take);
+    size_ += take;
+    done += take;
+  }
+  return first;
+}
+
+void GpuSemanticMap::setKeyframePose(uint32_t keyframe, const Sim3& world_from_keyframe) {
+  if (keyframe >= world_from_keyframe_.size()) {
+    world_from_keyframe_.resize(keyframe + 1);
+    has_pose_.resize(keyframe + 1, false);
+  }
+  world_from_keyframe_[keyframe] = world_from_keyframe;
+  has_pose_[keyframe] = true;
+}
+
+std::vector<float> GpuSemanticMap::transformTable(const Sim3* observer_from_world) const {
+  std::vector<float> table;
+  table.reserve(12 * world_from_keyframe_.size());
+  for (size_t k = 0; k < world_from_keyframe_.size(); ++k) {
+    // A keyframe without a pose gets a transform that puts its points behind any camera.
+    const Sim3 pose = has_pose_[k]
+                          ? world_from_keyframe_[k]
+                          : Sim3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -1e9), 1.0);
+    // Composed in double on the host: the GPU gets one matrix per keyframe.
+    appendMatrix(table, observer_from_world != nullptr ? *observer_from_world * pose : pose);
+  }
+  return table;
+}
+
+void GpuSemanticMap::fuse(const KeyframeObservation& o) {
+  const PinholeCamera& c = o.camera;
+  c.validate();
+  if (o.keyframe >= has_pose_.size() || !has_pose_[o.keyframe])
+    throw std::invalid_argument("fuse: keyframe " + std::to_string(o.keyframe) + " has no pose");
+  if (o.scores.width != c.width || o.scores.height != c.height ||
+      o.scores.classes != static_cast<int>(options_.classes))
+    throw std::invalid_argument("fuse: scores do not match the camera size or the map's classes");
+  const cv::Size size(c.width, c.height);
+  if (o.inverse_depth.size() != size || o.inverse_depth.type() != CV_32F ||
+      o.inverse_depth_sigma.size() != size || o.inverse_depth_sigma.type() != CV_32F)
+    throw std::invalid_argument("fuse: inverse depth maps must be CV_32F of the camera size");
+  if (size_ == 0) return;
+
+  const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
+  const std::vector<float> transforms = transformTable(&observer_from_world);
+  const cv::Mat depth = o.inverse_depth.isContinuous() ? o.inverse_depth : o.inverse_depth.clone();
+  const cv::Mat sigma =
+      o.inverse_depth_sigma.isContinuous() ? o.inverse_depth_sigma : o.inverse_depth_sigma.clone();
+  const gpu::Buffer transform_buffer = uploadBuffer(context_, transforms, "fuse.transforms");
+  const gpu::Buffer depth_buffer = uploadBuffer(
+      context_, std::vector<float>(depth.ptr<float>(), depth.ptr<float>() + depth.total()),
+      "fuse.idepth");
+  const gpu::Buffer sigma_buffer = uploadBuffer(
+      context_, std::vector<float>(sigma.ptr<float>(), sigma.ptr<float>() + sigma.total()),
+      "fuse.sigma");
+  const gpu::Buffer score_buffer = uploadBuffer(context_, o.scores.data, "fuse.scores");
+  const gpu::FusionObservation view{&transform_buffer,
+                                    static_cast<uint32_t>(world_from_keyframe_.size()),
+                                    &depth_buffer,
+                                    &sigma_buffer,
+                                    &score_buffer,
+                                    &log_table_,
+                                    static_cast<uint32_t>(c.width),
+                                    static_cast<uint32_t>(c.height),
+                                    options_.classes,
+                                    static_cast<float>(c.fx),
+                                    static_cast<float>(c.fy),
+                                    static_cast<float>(c.cx),
+                                    static_cast<float>(c.cy),
+                                    1e-3f,
+                                    options_.occlusion_sigmas};
+  gpu::Recorder recorder(context_);
+  for (const Block& b : blocks_)
+    fuse_.record(recorder,
+                 {&b.keyframe, &b.position, &b.log_probability, &b.label, &b.confidence, b.count},
+                 view);
+  recorder.submitAndWait();
+}
+
+void GpuSemanticMap::updateWorldPoints() {
+  if (size_ == 0 || world_from_keyframe_.empty()) return;
+  const gpu::Buffer transforms =
+      uploadBuffer(context_, transformTable(nullptr), "world.transforms");
+  gpu::Recorder recorder(context_);
+  for (const Block& b : blocks_)
+    world_points_.record(recorder, {&b.keyframe, &b.position, &b.normal, &transforms,
+                                    static_cast<uint32_t>(world_from_keyframe_.size()),
+                                    &b.world_position, &b.world_normal, b.count});
+  recorder.submitAndWait();
+}
+
+template <typename T>
+std::vector<T> GpuSemanticMap::gather(gpu::Buffer Block::*member, size_t per_point) const {
+  std::vector<T> out(size_ * per_point);
+  size_t at = 0;
+  for (const Block& b : blocks_) {
+    const size_t n = size_t{b.count} * per_point;
+    (b.*member).download(std::as_writable_bytes(std::span<T>(out.data() + at, n)));
+    at += n;
+  }
+  return out;
+}
+
+std::vector<float> GpuSemanticMap::logProbabilities() const {
+  return gather<float>(&Block::log_probability, options_.classes);
+}
+std::vector<uint32_t> GpuSemanticMap::labels() const { return gather<uint32_t>(&Block::label, 1); }
+std::vector<float> GpuSemanticMap::confidences() const {
+  return gather<float>(&Block::confidence, 1);
+}
+std::vector<Eigen::Vector4f> GpuSemanticMap::worldPositions() const {
+  return gather<Eigen::Vector4f>(&Block::world_position, 1);
+}
+std::vector<Eigen::Vector4f> GpuSemanticMap::worldNormals() const {
+  return gather<Eigen::Vector4f>(&Block::world_normal, 1);
+}
+
+}  // namespace semap::map

@@ -1,0 +1,107 @@
+// The semantic map's GPU-resident state (DESIGN.md §6, §8): points anchored to keyframes,
+// in blocks of structure-of-arrays buffers, and a keyframe pose table.
+//
+// Each point stores its keyframe, its position and normal in that keyframe's frame, a colour,
+// and M log-probabilities (normalised so the largest is 0) with the fused label and
+// confidence. Blocks hold at most blockPoints() points, chosen so that no buffer of a block
+// exceeds one storage binding (128 MiB on lavapipe): kernels run once per block, and the map
+// grows block by block without moving what is there. A pose-graph update rewrites only the
+// pose table; updateWorldPoints() then recomputes world positions and normals on the GPU.
+//
+// Not thread-safe: owned by the semantic thread, which owns the GPU queue.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <span>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/score_map.h"
+#include "core/transform.h"
+#include "gpu/buffer.h"
+#include "gpu/context.h"
+#include "gpu/ops/fusion.h"
+#include "gpu/ops/world_points.h"
+
+namespace semap::map {
+
+struct MapPoint {
+  uint32_t keyframe = 0;
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();  // in the keyframe's frame
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();    // unit, keyframe frame; 0 = unknown
+  std::array<uint8_t, 3> rgb{};
+};
+
+// What fusing one keyframe's segmentation needs (DESIGN.md §6).
+struct KeyframeObservation {
+  uint32_t keyframe = 0;  // its entry in the pose table
+  PinholeCamera camera;
+  cv::Mat inverse_depth;        // CV_32F, camera size; <= 0 where unknown
+  cv::Mat inverse_depth_sigma;  // CV_32F, std. dev. of the inverse depth
+  ScoreMap scores;              // camera size, the map's class count
+};
+
+struct SemanticMapOptions {
+  uint32_t classes = 13;
+  float score_eps = 1e-3f;        // floor of a class probability: one confident wrong CNN
+                                  // output must not veto a class forever (log(0))
+  float occlusion_sigmas = 3.0f;  // occlusion test tolerance, sigmas of inverse depth
+  uint32_t block_points = 0;      // points per block; 0 = the largest the device allows
+
+  void validate() const;
+};
+
+class GpuSemanticMap {
+ public:
+  GpuSemanticMap(gpu::Context& context, SemanticMapOptions options);
+
+  uint64_t size() const { return size_; }
+  uint32_t classes() const { return options_.classes; }
+  uint32_t blockPoints() const { return block_points_; }
+  size_t blocks() const { return blocks_.size(); }
+
+  // Appends points with uniform class probabilities; returns the index of the first.
+  uint64_t addPoints(std::span<const MapPoint> points);
+  // Sets (or moves) a keyframe's pose; the table grows to hold `keyframe`.
+  void setKeyframePose(uint32_t keyframe, const Sim3& world_from_keyframe);
+  // Fuses one keyframe's scores into every point it sees (one GPU submission). The observing
+  // keyframe and every point's keyframe must have poses.
+  void fuse(const KeyframeObservation& observation);
+  // Recomputes world positions and normals of all points from the pose table.
+  void updateWorldPoints();
+
+  // Host copies, in point order (for exports, tests and the CRF's reference).
+  std::vector<float> logProbabilities() const;  // classes per point
+  std::vector<uint32_t> labels() const;
+  std::vector<float> confidences() const;
+  std::vector<Eigen::Vector4f> worldPositions() const;  // after updateWorldPoints(); w = 0: no pose
+  std::vector<Eigen::Vector4f> worldNormals() const;
+
+ private:
+  struct Block {
+    gpu::Buffer keyframe, position, normal, colour, log_probability, label, confidence,
+        world_position, world_normal;
+    uint32_t count = 0;
+  };
+  Block makeBlock();
+  std::vector<float> transformTable(const Sim3* observer_from_world) const;
+  template <typename T>
+  std::vector<T> gather(gpu::Buffer Block::*member, size_t per_point) const;
+
+  gpu::Context& context_;
+  SemanticMapOptions options_;
+  uint32_t block_points_ = 0;
+  std::vector<Block> blocks_;
+  uint64_t size_ = 0;
+  std::vector<Sim3> world_from_keyframe_;
+  std::vector<bool> has_pose_;
+  gpu::Buffer log_table_;
+  gpu::FuseLabelsOp fuse_;
+  gpu::WorldPointsOp world_points_;
+};
+
+}  // namespace semap::map

@@ -1,0 +1,179 @@
+// The GPU semantic map: points in several blocks fuse exactly as the reference does, world
+// positions follow the pose table, and normals fitted to depth match the rendered ones.
+#include "map/gpu_semantic_map.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+
+#include "gpu/reference.h"
+#include "map/normals.h"
+#include "support/gpu_fixture.h"
+#include "synth/renderer.h"
+#include "synth/simulated_cnn.h"
+#include "synth/trajectory.h"
+
+namespace semap::map {
+namespace {
+
+class SemanticMapTest : public test::GpuTest {};
+
+Sim3 randomPose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  return Sim3(Eigen::Quaterniond(
+                  Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d(u(rng), u(rng), 1).normalized())),
+              Eigen::Vector3d(0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)), 1.0 + 0.2 * u(rng));
+}
+
+TEST_F(SemanticMapTest, BlocksFuseLikeTheReference) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  const uint32_t m = 13, keyframes = 4;
+  GpuSemanticMap map(context(), {.classes = m, .block_points = 1024});
+  EXPECT_EQ(map.blockPoints(), 1024u);
+  std::vector<Sim3> poses;
+  for (uint32_t k = 0; k < keyframes; ++k) {
+    poses.push_back(randomPose(rng));
+    map.setKeyframePose(k, poses.back());
+  }
+  std::vector<MapPoint> points;
+  for (int i = 0; i < 5000; ++i)
+    points.push_back({static_cast<uint32_t>(i % keyframes),
+                      {u(rng), u(rng), 2.5f + u(rng)},
+                      {0, 0, -1},
+                      {1, 2, 3}});
+  EXPECT_EQ(map.addPoints(std::span<const MapPoint>(points).first(1500)), 0u);
+  EXPECT_EQ(map.addPoints(std::span<const MapPoint>(points).subspan(1500)), 1500u);
+  EXPECT_EQ(map.size(), 5000u);
+  EXPECT_EQ(map.blocks(), 5u);
+
+  // The reference sees the same transform table the map builds: observer_from_keyframe.
+  gpu::reference::FusionState state;
+  for (const MapPoint& p : points) {
+    state.keyframe.push_back(p.keyframe);
+    state.position.insert(state.position.end(),
+                          {p.position.x(), p.position.y(), p.position.z(), 1.f});
+  }
+  state.log_probability.assign(points.size() * m, 0.f);
+  state.label.assign(points.size(), 0);
+  state.confidence.assign(points.size(), 1.f / m);
+
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(80, 60, 70.0);
+  for (uint32_t observer = 0; observer < keyframes; ++observer) {
+    KeyframeObservation o;
+    o.keyframe = observer;
+    o.camera = camera;
+    o.inverse_depth = cv::Mat(60, 80, CV_32F, cv::Scalar(0));
+    o.inverse_depth(cv::Rect(0, 0, 40, 60)).setTo(0.4f);  // half the image has depth
+    o.inverse_depth_sigma = cv::Mat(60, 80, CV_32F, cv::Scalar(0.1f));
+    o.scores = ScoreMap(80, 60, static_cast<int>(m));
+    for (auto& s : o.scores.data) s = static_cast<uint8_t>(rng() % 256);
+    map.fuse(o);
+
+    gpu::reference::FusionView v;
+    const Sim3 observer_from_world = poses[observer].inverse();
+    for (uint32_t k = 0; k < keyframes; ++k) {
+      const Eigen::Matrix4d t = (observer_from_world * poses[k]).matrix();
+      for (int row = 0; row < 3; ++row)
+        for (int col = 0; col < 4; ++col) v.transforms.push_back(static_cast<float>(t(row, col)));
+    }
+    v.inverse_depth.assign(o.inverse_depth.begin<float>(), o.inverse_depth.end<float>());
+    v.inverse_depth_sigma.assign(o.inverse_depth_sigma.begin<float>(),
+                                 o.inverse_depth_sigma.end<float>());
+    v.scores = o.scores.data;
+    v.log_table = gpu::logScoreTable(1e-3f);
+    v.width = 80, v.height = 60, v.classes = m;
+    v.fx = float(camera.fx), v.fy = float(camera.fy), v.cx = float(camera.cx),
+    v.cy = float(camera.cy);
+    gpu::reference::fuseLabels(state, v);
+  }
+  const std::vector<float> logp = map.logProbabilities();
+  ASSERT_EQ(logp.size(), state.log_probability.size());
+  EXPECT_EQ(std::memcmp(logp.data(), state.log_probability.data(), logp.size() * 4), 0);
+  EXPECT_EQ(map.labels(), state.label);
+}
+
+TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
+  std::mt19937 rng(6);
+  GpuSemanticMap map(context(), {.classes = 4, .block_points = 1024});
+  std::vector<MapPoint> points;
+  for (int i = 0; i < 3000; ++i)
+    points.push_back({static_cast<uint32_t>(i % 3), {0.1f * i, 1.f, 2.f}, {0, 0, -1}, {}});
+  map.addPoints(points);
+  const Sim3 a = randomPose(rng), b = randomPose(rng);
+  map.setKeyframePose(0, a);
+  map.setKeyframePose(1, b);  // keyframe 2 has no pose
+  map.updateWorldPoints();
+  auto check = [&](const Sim3& pose0) {
+    const auto world = map.worldPositions();
+    const auto normals = map.worldNormals();
+    for (size_t i = 0; i < points.size(); ++i) {
+      const uint32_t k = points[i].keyframe;
+      if (k == 2) {
+        EXPECT_EQ(world[i].w(), 0.f);
+        continue;
+      }
+      const Sim3& pose = k == 0 ? pose0 : b;
+      const Eigen::Vector3d expected = pose * points[i].position.cast<double>();
+      EXPECT_LT((world[i].head<3>().cast<double>() - expected).norm(), 1e-4 * (1 + expected.norm()))
+          << i;
+      const Eigen::Vector3d n = pose.rotation() * Eigen::Vector3d(0, 0, -1);
+      EXPECT_LT((normals[i].head<3>().cast<double>() - n).norm(), 1e-5);
+    }
+  };
+  check(a);
+  // A pose-graph correction: only the table changes.
+  const Sim3 moved = randomPose(rng);
+  map.setKeyframePose(0, moved);
+  map.updateWorldPoints();
+  check(moved);
+}
+
+TEST_F(SemanticMapTest, RefusesMismatchedObservations) {
+  GpuSemanticMap map(context(), {.classes = 4});
+  map.addPoints(std::vector<MapPoint>(10));
+  KeyframeObservation o;
+  o.camera = PinholeCamera::fromFieldOfView(8, 6, 60);
+  o.inverse_depth = cv::Mat(6, 8, CV_32F, cv::Scalar(0));
+  o.inverse_depth_sigma = o.inverse_depth.clone();
+  o.scores = ScoreMap(8, 6, 4);
+  EXPECT_THROW(map.fuse(o), std::invalid_argument);  // keyframe 0 has no pose
+  map.setKeyframePose(0, Sim3());
+  o.scores = ScoreMap(8, 6, 5);
+  EXPECT_THROW(map.fuse(o), std::invalid_argument);  // wrong class count
+  o.scores = ScoreMap(8, 6, 4);
+  EXPECT_NO_THROW(map.fuse(o));
+  EXPECT_THROW(GpuSemanticMap(context(), {.classes = 1}), std::invalid_argument);
+}
+
+TEST(Normals, MatchTheRenderedSurfaces) {
+  const synth::Scene scene = synth::indoorRoom(2);
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+  const SE3 pose = synth::makeTrajectory(scene, "handheld", 1, 2)[0];
+  const synth::RenderedFrame f = synth::render(scene, camera, pose, {.supersampling = 1});
+  cv::Mat inverse_depth(f.depth.size(), CV_32F);
+  for (int y = 0; y < f.depth.rows; ++y)
+    for (int x = 0; x < f.depth.cols; ++x) {
+      const float z = f.depth.at<float>(y, x);
+      inverse_depth.at<float>(y, x) = z > 0 ? 1.f / z : 0.f;
+    }
+  const cv::Mat normals = normalsFromInverseDepth(inverse_depth, camera);
+  const Eigen::Matrix3d camera_from_world = pose.rotationMatrix().transpose();
+  size_t compared = 0, close = 0;
+  for (int y = 2; y < camera.height - 2; ++y)
+    for (int x = 2; x < camera.width - 2; ++x) {
+      const cv::Vec3f n = normals.at<cv::Vec3f>(y, x);
+      if (cv::norm(n) == 0) continue;
+      const cv::Vec3f t = f.normal.at<cv::Vec3f>(y, x);
+      const Eigen::Vector3d truth = camera_from_world * Eigen::Vector3d(t[0], t[1], t[2]);
+      const double cosine = truth.dot(Eigen::Vector3d(n[0], n[1], n[2]));
+      ++compared;
+      close += cosine > std::cos(10.0 * M_PI / 180.0);
+    }
+  EXPECT_GT(compared, static_cast<size_t>(camera.width * camera.height * 0.8));
+  EXPECT_GT(double(close) / compared, 0.95);  // within 10 degrees, depth edges included
+}
+
+}  // namespace
+}  // namespace semap::map
