@@ -1,0 +1,52 @@
+// The 3-D dense CRF on the CPU: the reference the GPU path is tested against, and the exact
+// O(N^2) mean-field used to judge the truncation on small inputs.
+//
+// Mean-field (Krähenbühl & Koltun 2011), all points updated in parallel from the previous Q,
+// starting from Q = P (the fused probabilities):
+//   Q_i(l) ∝ P_i(l) exp(-w1 sum_j k1(i,j) [1 - Q_j(l)] - w2 sum_j k2(i,j) sum_l' mu(l,l') Q_j(l'))
+//   k_m(i,j) = exp(-|p_i - p_j|^2 / 2 theta_p,m^2 - |g_i - g_j|^2 / 2 theta_g,m^2),
+// g = the normal (kernel 1) or the probability vector P (kernel 2), j != i. Kernel 1's term
+// is its Potts compatibility written out (Q_j sums to 1).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "gpu/crf/crf_options.h"
+
+namespace semap::gpu::crf {
+
+struct CrfInput {
+  int classes = 0;
+  std::vector<Eigen::Vector3f> position;
+  std::vector<Eigen::Vector3f> normal;  // unit, or zero where unknown
+  std::vector<float> probability;       // classes per point, rows sum to 1
+  size_t size() const { return position.size(); }
+};
+
+// A kernel's neighbour graph in CSR form: point i's neighbours are index[offset[i] ..
+// offset[i+1]) with their kernel values (normalisation applied where it is per edge), in
+// ascending index order.
+struct NeighborGraph {
+  std::vector<uint32_t> offset;  // size N + 1
+  std::vector<uint32_t> index;
+  std::vector<float> weight;
+  std::vector<float> row_scale;  // per point: 1 / sum_j k(i, j) for "after", else 1
+};
+
+// Kernel `kernel` (1 or 2) of `options` (bandwidths resolved) over `input`: neighbours within
+// radius_sigmas * theta_p found through a hash grid of that cell size (every other point when
+// radius_sigmas is 0), the max_neighbors strongest kept (ties to the lower index).
+NeighborGraph buildNeighborGraph(const CrfInput& input, const CrfOptions& options, int kernel);
+
+// Q after options.iterations updates over the two graphs; N x classes, rows sum to 1.
+std::vector<float> meanField(const CrfInput& input, const CrfOptions& options,
+                             const NeighborGraph& smoothness, const NeighborGraph& semantic);
+std::vector<float> meanField(const CrfInput& input, const CrfOptions& options);
+
+// The exact update with every j != i in double precision, O(N^2) per iteration: for small N.
+// Honours options.normalization; ignores radius_sigmas and max_neighbors.
+std::vector<double> meanFieldBruteForce(const CrfInput& input, const CrfOptions& options);
+
+}  // namespace semap::gpu::crf

@@ -1,0 +1,123 @@
+// The CRF's C++ reference: without truncation it is the exact mean-field (brute force, in
+// double) for every normalisation; truncation and the neighbour cap behave as documented;
+// the options' JSON is strict.
+#include "gpu/crf/crf_reference.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <random>
+
+namespace semap::gpu::crf {
+namespace {
+
+// Two noisy planes with two classes each mostly right, normals per plane.
+CrfInput twoPlanes(size_t n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  CrfInput in;
+  in.classes = 3;
+  for (size_t i = 0; i < n; ++i) {
+    const bool floor = i % 2 == 0;
+    in.position.push_back(floor ? Eigen::Vector3f(u(rng), u(rng), 0)
+                                : Eigen::Vector3f(u(rng), 0, u(rng)));
+    in.normal.push_back(floor ? Eigen::Vector3f(0, 0, 1) : Eigen::Vector3f(0, 1, 0));
+    float p[3] = {0.2f * u(rng), 0.2f * u(rng), 0.2f * u(rng)};
+    p[floor ? 0 : 1] += u(rng) < 0.7f ? 0.8f : 0.0f;
+    const float sum = p[0] + p[1] + p[2] + 1e-3f;
+    for (float v : p) in.probability.push_back((v + 1e-3f / 3) / sum);
+  }
+  return in;
+}
+
+class ExactWithoutTruncation : public ::testing::TestWithParam<Normalization> {};
+
+TEST_P(ExactWithoutTruncation, MatchesBruteForce) {
+  const CrfInput in = twoPlanes(400, 3);
+  CrfOptions o;
+  o.theta_pn = 0.1, o.theta_ps = 0.3, o.radius_sigmas = 0, o.max_neighbors = 0;
+  o.normalization = GetParam();
+  if (GetParam() == Normalization::None) o.w1 = 0.05, o.w2 = 0.05;  // sums over 400 points
+  o.compat = {{0, 1, 2}, {1, 0, 1}, {2, 1, 0}};
+  const std::vector<float> q = meanField(in, o);
+  const std::vector<double> exact = meanFieldBruteForce(in, o);
+  double worst = 0;
+  for (size_t i = 0; i < q.size(); ++i) worst = std::max(worst, std::abs(q[i] - exact[i]));
+  EXPECT_LT(worst, 1e-4);
+  for (size_t i = 0; i < in.size(); ++i)
+    EXPECT_NEAR(q[3 * i] + q[3 * i + 1] + q[3 * i + 2], 1.f, 1e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Normalizations, ExactWithoutTruncation,
+                         ::testing::Values(Normalization::None, Normalization::Symmetric,
+                                           Normalization::After));
+
+TEST(CrfReference, TruncatedKernelStaysCloseAndSmooths) {
+  const CrfInput in = twoPlanes(1500, 4);
+  CrfOptions o;
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbors = 0;
+  o.normalization = Normalization::After;
+  const std::vector<float> truncated = meanField(in, o);
+  CrfOptions full = o;
+  full.radius_sigmas = 0;
+  const std::vector<double> exact = meanFieldBruteForce(in, full);
+  double l1 = 0;
+  for (size_t i = 0; i < truncated.size(); ++i) l1 += std::abs(truncated[i] - exact[i]);
+  EXPECT_LT(l1 / in.size(), 1e-2);  // mean L1 per point, 3 sigmas keep 98.9 % of the mass
+  // Smoothing: the share of points labelled as their plane grows.
+  auto right = [&](const std::vector<float>& q) {
+    size_t ok = 0;
+    for (size_t i = 0; i < in.size(); ++i) {
+      const size_t want = i % 2 == 0 ? 0 : 1;
+      ok += q[3 * i + want] >= q[3 * i + (want ^ 1)] && q[3 * i + want] >= q[3 * i + 2];
+    }
+    return double(ok) / in.size();
+  };
+  EXPECT_GT(right(truncated), right(in.probability) + 0.1);
+}
+
+TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
+  const CrfInput in = twoPlanes(300, 5);
+  CrfOptions o;
+  o.theta_pn = 0.2, o.theta_ps = 0.2, o.radius_sigmas = 0, o.max_neighbors = 8;
+  const NeighborGraph capped = buildNeighborGraph(in, o, 1);
+  o.max_neighbors = 0;
+  const NeighborGraph all = buildNeighborGraph(in, o, 1);
+  ASSERT_EQ(capped.offset.back(), 300u * 8);
+  ASSERT_EQ(all.offset.back(), 300u * 299);
+  for (size_t i = 0; i < 300; i += 37) {
+    std::vector<float> weights(all.weight.begin() + all.offset[i],
+                               all.weight.begin() + all.offset[i + 1]);
+    std::sort(weights.rbegin(), weights.rend());
+    float weakest_kept = 1e30f;
+    for (uint32_t e = capped.offset[i]; e < capped.offset[i + 1]; ++e) {
+      weakest_kept = std::min(weakest_kept, capped.weight[e]);
+      EXPECT_NE(capped.index[e], i);  // j != i
+      if (e > capped.offset[i]) {
+        EXPECT_LT(capped.index[e - 1], capped.index[e]);  // ascending
+      }
+    }
+    EXPECT_EQ(weakest_kept, weights[7]);
+  }
+}
+
+TEST(CrfOptions, JsonIsStrict) {
+  CrfOptions o = CrfOptions::fromJson(
+      {{"iterations", 3}, {"normalization", "symmetric"}, {"compat", {{0, 1}, {1, 0}}}});
+  EXPECT_EQ(o.iterations, 3);
+  EXPECT_EQ(o.normalization, Normalization::Symmetric);
+  EXPECT_NO_THROW(o.validate(2));
+  EXPECT_THROW(o.validate(3), std::invalid_argument);  // compat is 2 x 2
+  EXPECT_THROW(CrfOptions::fromJson({{"iteratons", 3}}), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"normalization", "sideways"}}), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"w1", "heavy"}}), std::invalid_argument);
+  CrfOptions asym;
+  asym.compat = {{0, 1}, {2, 0}};
+  EXPECT_THROW(asym.validate(2), std::invalid_argument);
+  const CrfOptions resolved = CrfOptions{}.resolved(3.0);
+  EXPECT_NEAR(resolved.theta_pn, 0.06, 1e-12);
+  EXPECT_EQ(CrfOptions::fromJson(resolved.toJson()).theta_ps, resolved.theta_ps);
+}
+
+}  // namespace
+}  // namespace semap::gpu::crf
