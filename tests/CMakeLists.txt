@@ -35,7 +35,8 @@ semap_add_gtest(eval_tests
 semap_add_gtest(semantics_tests
   SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp
   LIBS semap_semantics semap_eval)
-semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp LIBS semap_map semap_synth)
+semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
+  LIBS semap_map semap_synth)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.

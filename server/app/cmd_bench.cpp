@@ -14,6 +14,7 @@
 
 #include "app/command.h"
 #include "gpu/context.h"
+#include "gpu/crf/crf_gpu.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/reduce.h"
 #include "gpu/ops/scan.h"
@@ -21,6 +22,7 @@
 #include "gpu/reference.h"
 #include "gpu/split_array.h"
 #include "semantics/dnn_segmenter.h"
+#include "synth/noisy_cloud.h"
 #include "synth/renderer.h"
 #include "synth/sequence_writer.h"
 #include "synth/simulated_cnn.h"
@@ -389,6 +391,71 @@ int benchFusion(const FusionBenchOptions& o) {
   return kExitOk;
 }
 
+struct CrfBenchOptions {
+  uint64_t points = 400'000;
+  int classes = 13;  // the room's nyu13
+  int iterations = 5;
+  int k = 32;  // max_neighbors
+  std::string device;
+};
+
+// The CRF on the noisy room cloud (35 % of the points wrong): graph build, GPU iterations and
+// the C++ reference's, and the labelling accuracy before and after.
+int benchCrf(const CrfBenchOptions& o) {
+  const synth::NoisyCloud cloud = synth::noisyRoomCloud(o.points, 0.65, 1);
+  if (o.classes != static_cast<int>(cloud.classes.size()))
+    throw std::invalid_argument("bench crf: the room cloud has " +
+                                std::to_string(cloud.classes.size()) + " classes");
+  gpu::crf::CrfInput in{o.classes, cloud.position, cloud.normal, cloud.probability};
+  gpu::crf::CrfOptions options;
+  options.iterations = o.iterations;
+  options.max_neighbors = o.k;
+  options = options.resolved(cloud.median_depth);
+  gpu::Context context({.device = o.device});
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto g1 = gpu::crf::buildNeighborGraph(in, options, 1);
+  const auto g2 = gpu::crf::buildNeighborGraph(in, options, 2);
+  const double graph_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  gpu::crf::CrfTimings timings;
+  const std::vector<float> q =
+      gpu::crf::CrfGpu(context, o.classes, options).run(in, g1, g2, &timings);
+  std::vector<float> q_ref;
+  const double ref_ms = wallMs([&] { q_ref = gpu::crf::meanField(in, options, g1, g2); });
+  auto accuracy = [&](const std::vector<float>& probabilities) {
+    size_t right = 0;
+    for (size_t i = 0; i < cloud.truth.size(); ++i) {
+      const float* row = &probabilities[i * o.classes];
+      right += std::max_element(row, row + o.classes) - row == cloud.truth[i];
+    }
+    return static_cast<double>(right) / cloud.truth.size();
+  };
+  double max_diff = 0;
+  for (size_t i = 0; i < q.size(); ++i)
+    max_diff = std::max(max_diff, double(std::abs(q[i] - q_ref[i])));
+  std::cout << nlohmann::json{{"benchmark", "crf"},
+                              {"points", cloud.truth.size()},
+                              {"classes", o.classes},
+                              {"iterations", o.iterations},
+                              {"max_neighbors", o.k},
+                              {"device", context.info().name},
+                              {"graph_build_cpu_ms", graph_ms},
+                              {"edges", {g1.index.size(), g2.index.size()}},
+                              {"gpu_iterations_ms", timings.iterations_ms},
+                              {"gpu_ms_per_iteration",
+                               o.iterations ? timings.iterations_ms / o.iterations : 0.0},
+                              {"cpu_reference_iterations_ms", ref_ms},
+                              {"ratio_cpu_over_gpu",
+                               timings.iterations_ms > 0 ? ref_ms / timings.iterations_ms : 0.0},
+                              {"total_ms", graph_ms + timings.upload_ms + timings.iterations_ms},
+                              {"accuracy_before", accuracy(cloud.probability)},
+                              {"accuracy_after", accuracy(q)},
+                              {"max_abs_difference_to_reference", max_diff}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
 void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
   addVersionFlag(app);
   app.add_option("--n", o.n, "Elements")
@@ -473,7 +540,28 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   fusion_app->add_option("--device", fusion_options->device,
                          "Vulkan device: an index or part of its name");
 
+  auto crf_options = std::make_shared<CrfBenchOptions>();
+  CLI::App* crf_app =
+      bench->add_subcommand("crf", "The CRF on a noisy room cloud: graph, iterations, accuracy");
+  addVersionFlag(*crf_app);
+  crf_app->add_option("--points", crf_options->points, "Points")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{100}, uint64_t{5'000'000}));
+  crf_app->add_option("--classes", crf_options->classes, "Classes (the room has 13)")
+      ->capture_default_str();
+  crf_app->add_option("--iterations", crf_options->iterations, "Mean-field iterations")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
+  crf_app
+      ->add_option("--k", crf_options->k,
+                   "Strongest neighbours kept per point and kernel (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
+  crf_app->add_option("--device", crf_options->device,
+                      "Vulkan device: an index or part of its name");
+
   return {
+      {"bench crf", crf_app, [crf_options] { return benchCrf(*crf_options); }},
       {"bench fusion", fusion_app, [fusion_options] { return benchFusion(*fusion_options); }},
       {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},
       {"bench synth", synth_app, [synth_options] { return benchSynth(*synth_options); }},

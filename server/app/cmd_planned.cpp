@@ -16,7 +16,6 @@ std::vector<Command> addPlannedCommands(CLI::App& root) {
   static const Planned planned[] = {
       {"map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports"},
       {"slam", "Run monocular semi-dense SLAM only: trajectory, keyframes, points"},
-      {"crf", "Run the 3D dense CRF on a labelled PLY point cloud"},
   };
   std::vector<Command> commands;
   for (const Planned& p : planned) {

@@ -103,4 +103,38 @@ expect_exit 1 "segment into an unknown class set" -- "$semap" segment --classes 
 expect_contains "$err" "cannot produce class set 'nyu13'" "impossible class set is explained"
 expect_exit 1 "segment a missing image" -- "$semap" segment /no/such.png -o "$tmp/s4"
 
+# crf: an ASCII PLY of two noisy planes through the CRF; the output keeps the points and order.
+awk 'BEGIN { srand(3); n = 2000;
+  print "ply"; print "format ascii 1.0"; print "comment two planes"; print "element vertex " n;
+  print "property float x"; print "property float y"; print "property float z";
+  print "property float nx"; print "property float ny"; print "property float nz";
+  print "property float prob_0"; print "property float prob_1"; print "end_header";
+  for (i = 0; i < n; i++) { f = i % 2; a = rand(); p = (rand() < 0.7) ? 0.8 : 0.3; if (!f) p = 1 - p;
+    if (f) print a, rand(), 0, 0, 0, 1, p, 1 - p; else print a, 0, rand(), 0, 1, 0, p, 1 - p } }' > "$tmp/planes.ply"
+expect_exit 0 "crf" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_crf.ply"
+expect_contains "$out" '"points": 2000' "crf reports the points"
+header=$(head -c 600 "$tmp/planes_crf.ply")
+for p in "element vertex 2000" "property uchar label" "property float confidence" "property float q_1" \
+         "property float prob_0" "format binary_little_endian"; do
+  expect_contains "$header" "$p" "crf output header has '$p'"
+done
+expect_exit 0 "crf --reference" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_ref.ply" --reference
+printf '{"iterations": 2, "normalization": "after", "max_neighbors": 0}' > "$tmp/crf.json"
+expect_exit 0 "crf --options" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes2.ply" --options "$tmp/crf.json"
+expect_contains "$out" '"iterations": 2' "crf uses the options file"
+printf '{"iteratons": 2}' > "$tmp/bad.json"
+expect_exit 1 "crf unknown option key" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply" --options "$tmp/bad.json"
+expect_contains "$err" "unknown key 'iteratons'" "crf names the unknown key"
+sed 's/property float prob_1/property float other/' "$tmp/planes.ply" > "$tmp/noprob.ply"
+expect_exit 1 "crf with one probability column" -- "$semap" crf "$tmp/noprob.ply" -o "$tmp/x.ply"
+expect_contains "$err" "prob_0 .. prob_{M-1}" "crf explains the missing columns"
+awk 'NR == 14 { $7 = 0.9; $8 = 0.9 } { print }' "$tmp/planes.ply" > "$tmp/badsum.ply"
+expect_exit 1 "crf rows not summing to 1" -- "$semap" crf "$tmp/badsum.ply" -o "$tmp/x.ply"
+expect_contains "$err" "sum to" "crf names the bad row"
+awk 'NR == 14 { $1 = "nan" } { print }' "$tmp/planes.ply" > "$tmp/nan.ply"
+expect_exit 1 "crf with a NaN" -- "$semap" crf "$tmp/nan.ply" -o "$tmp/x.ply"
+printf 'not a ply\n' > "$tmp/garbage.ply"
+expect_exit 1 "crf on garbage" -- "$semap" crf "$tmp/garbage.ply" -o "$tmp/x.ply"
+expect_contains "$err" "not a PLY file" "crf names the garbage"
+
 finish

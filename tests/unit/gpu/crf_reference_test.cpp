@@ -8,6 +8,9 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "gpu/crf/crf_gpu.h"
+#include "support/gpu_fixture.h"
+
 namespace semap::gpu::crf {
 namespace {
 
@@ -100,6 +103,46 @@ TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
     EXPECT_EQ(weakest_kept, weights[7]);
   }
 }
+
+class CrfGpuTest : public test::GpuTest, public ::testing::WithParamInterface<Normalization> {};
+
+TEST_P(CrfGpuTest, IterationsMatchTheReference) {
+  const CrfInput in = twoPlanes(3000, 6);
+  CrfOptions o;
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbors = 32;
+  o.normalization = GetParam();
+  if (GetParam() == Normalization::Symmetric) o.compat = {{0, 1, 2}, {1, 0, 1}, {2, 1, 0}};
+  const NeighborGraph g1 = buildNeighborGraph(in, o, 1), g2 = buildNeighborGraph(in, o, 2);
+  const std::vector<float> reference = meanField(in, o, g1, g2);
+  CrfTimings timings;
+  const std::vector<float> gpu = CrfGpu(context(), in.classes, o).run(in, g1, g2, &timings);
+  ASSERT_EQ(gpu.size(), reference.size());
+  double worst = 0;
+  for (size_t i = 0; i < gpu.size(); ++i)
+    worst = std::max(worst, double(std::abs(gpu[i] - reference[i])));
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(timings.iterations_ms, 0.0);
+}
+
+class CrfGpuExactTest : public test::GpuTest {};
+
+TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
+  const CrfInput in = twoPlanes(3000, 7);
+  CrfOptions o;
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 0, o.max_neighbors = 0;
+  o.w1 = 0.01, o.w2 = 0.01;  // each point sums over 2999 others
+  const std::vector<float> gpu =
+      CrfGpu(context(), in.classes, o)
+          .run(in, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+  const std::vector<double> exact = meanFieldBruteForce(in, o);
+  double worst = 0;
+  for (size_t i = 0; i < gpu.size(); ++i) worst = std::max(worst, std::abs(gpu[i] - exact[i]));
+  EXPECT_LT(worst, 1e-4);
+}
+
+INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,
+                         ::testing::Values(Normalization::None, Normalization::Symmetric,
+                                           Normalization::After));
 
 TEST(CrfOptions, JsonIsStrict) {
   CrfOptions o = CrfOptions::fromJson(

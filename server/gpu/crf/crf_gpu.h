@@ -1,0 +1,42 @@
+// The 3-D dense CRF's mean-field iterations on the GPU (shaders/crf_iterate.comp): the two
+// kernels' neighbour graphs are uploaded once, then every iteration is one gather-only
+// dispatch reading Q and writing the next Q (ping-pong buffers, no atomics). The graphs are
+// built by buildNeighborGraph (crf_reference.h) for now; building them on the GPU (hash
+// grid, count, scan, fill) is the next step.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "gpu/buffer.h"
+#include "gpu/crf/crf_options.h"
+#include "gpu/crf/crf_reference.h"
+#include "gpu/pipeline.h"
+
+namespace semap::gpu {
+class Context;
+}
+
+namespace semap::gpu::crf {
+
+struct CrfTimings {
+  double upload_ms = 0;      // host to device (wall)
+  double iterations_ms = 0;  // device time of all iterations (timestamps)
+};
+
+class CrfGpu {
+ public:
+  CrfGpu(Context& context, int classes, const CrfOptions& options);
+  // Q after options.iterations updates; N x classes. Graphs as from buildNeighborGraph.
+  std::vector<float> run(const CrfInput& input, const NeighborGraph& smoothness,
+                         const NeighborGraph& semantic, CrfTimings* timings = nullptr);
+
+ private:
+  Context& context_;
+  int classes_;
+  CrfOptions options_;
+  uint32_t workgroup_size_;
+  std::unique_ptr<Pipeline> pipeline_;
+};
+
+}  // namespace semap::gpu::crf

@@ -1,0 +1,37 @@
+// PLY point tables: read ASCII or binary little-endian PLY with one `vertex` element and
+// any scalar properties; write binary little-endian PLY that CloudCompare, MeshLab, Open3D
+// and plyfile read. Values are held as doubles with their declared types, so what is read
+// is written back unchanged.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace semap::map {
+
+struct PlyProperty {
+  std::string name;
+  std::string type;  // char uchar short ushort int uint float double (int8 ... float64 accepted)
+};
+
+struct PlyTable {
+  std::vector<PlyProperty> properties;
+  std::vector<double> values;  // row-major, properties.size() per vertex
+  std::vector<std::string> comments;
+
+  size_t rows() const { return properties.empty() ? 0 : values.size() / properties.size(); }
+  std::optional<size_t> column(const std::string& name) const;
+  double at(size_t row, size_t column) const { return values[row * properties.size() + column]; }
+  // Appends a column (filled with `values`, one per row).
+  void addColumn(PlyProperty property, const std::vector<double>& column_values);
+};
+
+// Throws std::runtime_error naming the file and what is wrong (not PLY, unsupported format
+// or type, list properties, a second element with rows, truncated data).
+PlyTable readPly(const std::filesystem::path& file);
+// Binary little endian, written to a temporary name and renamed.
+void writePly(const std::filesystem::path& file, const PlyTable& table);
+
+}  // namespace semap::map
