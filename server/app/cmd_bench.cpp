@@ -395,7 +395,7 @@ struct CrfBenchOptions {
   uint64_t points = 400'000;
   int classes = 13;  // the room's nyu13
   int iterations = 5;
-  int k = 32;  // max_neighbors
+  int k = 64;  // max_neighbors
   std::string device;
 };
 

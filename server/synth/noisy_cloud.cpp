@@ -1,6 +1,7 @@
 #include "synth/noisy_cloud.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "synth/renderer.h"
 #include "synth/simulated_cnn.h"
@@ -12,7 +13,11 @@ NoisyCloud noisyRoomCloud(size_t points, double accuracy, uint32_t seed) {
   const Scene scene = indoorRoom(seed);
   const PinholeCamera camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
   const size_t per_view = static_cast<size_t>(camera.width) * camera.height;
-  const int views = static_cast<int>(std::max<size_t>(1, (points + per_view - 1) / per_view));
+  // Five views at least, sampled with a pixel stride so that the points spread over all of
+  // them, as a map's keyframes do; more views for more points than five full frames.
+  const int views = static_cast<int>(std::max<size_t>(5, (points + per_view - 1) / per_view));
+  const int stride = std::max(
+      1, static_cast<int>(std::sqrt(double(views) * per_view / std::max<size_t>(points, 1))));
   // Views 2 s apart: they overlap, as keyframes of a sweep do.
   const auto poses = makeTrajectory(scene, "handheld", 60 * views, seed);
   std::vector<RenderedFrame> frames;
@@ -30,8 +35,8 @@ NoisyCloud noisyRoomCloud(size_t points, double accuracy, uint32_t seed) {
   std::vector<float> depths;
   for (int v = 0; v < views; ++v) {
     const ScoreMap scores = cnn.predict(frames[v].label, v);
-    for (int y = 0; y < camera.height; ++y)
-      for (int x = 0; x < camera.width; ++x) {
+    for (int y = 0; y < camera.height; y += stride)
+      for (int x = 0; x < camera.width; x += stride) {
         if (cloud.truth.size() >= points) break;
         const float z = frames[v].depth.at<float>(y, x);
         cloud.position.push_back((poses[60 * v] * camera.unproject(x, y, z)).cast<float>());

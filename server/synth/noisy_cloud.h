@@ -21,7 +21,7 @@ struct NoisyCloud {
   double median_depth = 0;  // of the views, the map's reference scale
 };
 
-// About `points` points (rendered at 320 x 240, every pixel of as many views as needed).
+// At most `points` points: five or more views rendered at 320 x 240, every stride-th pixel.
 NoisyCloud noisyRoomCloud(size_t points, double accuracy, uint32_t seed);
 
 }  // namespace semap::synth

@@ -8,10 +8,11 @@
 namespace semap::gpu::crf {
 namespace {
 
-// Default bandwidths as fractions of the reference scale (median depth): the smoothness
-// kernel reaches a few centimetres in a 3 m room, the semantic kernel a few decimetres.
-constexpr double kThetaPnRelative = 0.02;
-constexpr double kThetaPsRelative = 0.08;
+// Default bandwidths as fractions of the reference scale (median depth): in a room seen from
+// 3 m, 0.2 m for the smoothness kernel and 0.3 m for the semantic one, wider than the blobs a
+// CNN gets wrong together.
+constexpr double kThetaPnRelative = 0.07;
+constexpr double kThetaPsRelative = 0.10;
 
 const char* normalizationName(Normalization n) {
   switch (n) {
@@ -68,25 +69,37 @@ CrfOptions CrfOptions::resolved(double scale) const {
 }
 
 nlohmann::json CrfOptions::toJson() const {
-  nlohmann::json j = {{"iterations", iterations},
-                      {"w1", w1},
-                      {"theta_pn", theta_pn},
-                      {"theta_n", theta_n},
-                      {"w2", w2},
-                      {"theta_ps", theta_ps},
-                      {"theta_s", theta_s},
-                      {"radius_sigmas", radius_sigmas},
-                      {"max_neighbors", max_neighbors},
-                      {"normalization", normalizationName(normalization)}};
+  nlohmann::json j = {
+      {"iterations", iterations},
+      {"w1", w1},
+      {"theta_pn", theta_pn},
+      {"theta_n", theta_n},
+      {"w2", w2},
+      {"theta_ps", theta_ps},
+      {"theta_s", theta_s},
+      {"radius_sigmas", radius_sigmas},
+      {"max_neighbors", max_neighbors},
+      {"normalization", normalizationName(normalization)},
+      {"neighbor_sampling",
+       neighbor_sampling == NeighborSampling::Stratified ? "stratified" : "strongest"}};
   if (!compat.empty()) j["compat"] = compat;
   return j;
 }
 
 CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("crf options: expected a JSON object");
-  static const std::set<std::string> known = {
-      "iterations", "w1",     "theta_pn",      "theta_n",       "w2",           "theta_ps",
-      "theta_s",    "compat", "radius_sigmas", "max_neighbors", "normalization"};
+  static const std::set<std::string> known = {"iterations",
+                                              "w1",
+                                              "theta_pn",
+                                              "theta_n",
+                                              "w2",
+                                              "theta_ps",
+                                              "theta_s",
+                                              "compat",
+                                              "radius_sigmas",
+                                              "max_neighbors",
+                                              "normalization",
+                                              "neighbor_sampling"};
   for (const auto& [key, value] : j.items())
     if (!known.contains(key)) throw std::invalid_argument("crf options: unknown key '" + key + "'");
   CrfOptions o;
@@ -102,7 +115,14 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
     o.max_neighbors = j.value("max_neighbors", o.max_neighbors);
     if (j.contains("compat") && !j["compat"].is_null())
       o.compat = j["compat"].get<std::vector<std::vector<double>>>();
-    const std::string n = j.value("normalization", std::string("none"));
+    const std::string sampling = j.value("neighbor_sampling", std::string("stratified"));
+    if (sampling == "strongest")
+      o.neighbor_sampling = NeighborSampling::Strongest;
+    else if (sampling == "stratified")
+      o.neighbor_sampling = NeighborSampling::Stratified;
+    else
+      throw std::invalid_argument("crf options: neighbor_sampling must be strongest or stratified");
+    const std::string n = j.value("normalization", std::string("after"));
     if (n == "none")
       o.normalization = Normalization::None;
     else if (n == "symmetric")

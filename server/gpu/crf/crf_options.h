@@ -3,6 +3,10 @@
 // probabilities with a symmetric M x M compatibility. Spatial bandwidths are in map units;
 // left at 0 they default to a fraction of the map's reference scale (its median scene
 // depth: a monocular map has no metric scale). JSON keys are the field names.
+//
+// The defaults were chosen on the noisy room cloud (synth/noisy_cloud.h, 35 % of the points
+// wrong in spatially correlated blobs): there they give 96.8 % right from 66.8 %, where the
+// paper-style setting (strongest neighbours, no normalisation, w = 1) reaches 80-91 %.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
@@ -10,6 +14,14 @@
 #include <vector>
 
 namespace semap::gpu::crf {
+
+// How max_neighbors picks the neighbours it keeps.
+enum class NeighborSampling {
+  Strongest,   // the K largest kernel values (densecrf-style truncation); on a dense cloud
+               // these are the nearest few centimetres, so large kernels lose their reach
+  Stratified,  // K spread evenly over the candidates in index order, weights scaled by
+               // candidates / K: an unbiased estimate of the full sum over the radius
+};
 
 enum class Normalization {
   None,       // exactly the paper's sum over j != i
@@ -19,16 +31,17 @@ enum class Normalization {
 
 struct CrfOptions {
   int iterations = 5;    // mean-field updates (densecrf's default)
-  double w1 = 1.0;       // weight of the smoothness kernel
-  double theta_pn = 0;   // its spatial bandwidth, map units (0: 0.02 x reference scale)
+  double w1 = 5.0;       // weight of the smoothness kernel
+  double theta_pn = 0;   // its spatial bandwidth, map units (0: 0.07 x reference scale)
   double theta_n = 0.3;  // its normal bandwidth (difference of unit normals)
-  double w2 = 1.0;       // weight of the semantic kernel
-  double theta_ps = 0;   // its spatial bandwidth, map units (0: 0.08 x reference scale)
+  double w2 = 5.0;       // weight of the semantic kernel
+  double theta_ps = 0;   // its spatial bandwidth, map units (0: 0.10 x reference scale)
   double theta_s = 0.3;  // its bandwidth on class-probability vectors
   std::vector<std::vector<double>> compat;  // M x M for kernel 2; empty = Potts
   double radius_sigmas = 3;                 // neighbours within this many theta_p; 0 = every point
-  int max_neighbors = 32;                   // keep the strongest K per point and kernel; 0 = all
-  Normalization normalization = Normalization::None;
+  int max_neighbors = 64;  // keep K per point and kernel (see neighbor_sampling); 0 = all
+  NeighborSampling neighbor_sampling = NeighborSampling::Stratified;
+  Normalization normalization = Normalization::After;
 
   // Throws std::invalid_argument naming the field; `classes` checks compat's size.
   void validate(int classes) const;

@@ -89,14 +89,25 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
   g.offset.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) {
     auto& l = lists[i];
-    if (o.max_neighbors > 0 && l.size() > static_cast<size_t>(o.max_neighbors)) {
-      std::partial_sort(l.begin(), l.begin() + o.max_neighbors, l.end(),
-                        [](const auto& a, const auto& b) {
-                          return a.first != b.first ? a.first > b.first : a.second < b.second;
-                        });
-      l.resize(o.max_neighbors);
+    const size_t keep = static_cast<size_t>(o.max_neighbors);
+    const bool cap = keep > 0 && l.size() > keep;
+    if (cap && o.neighbor_sampling == NeighborSampling::Strongest) {
+      std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
+        return a.first != b.first ? a.first > b.first : a.second < b.second;
+      });
+      l.resize(keep);
     }
     std::sort(l.begin(), l.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    if (cap && o.neighbor_sampling == NeighborSampling::Stratified) {
+      const double stride = static_cast<double>(l.size()) / keep;
+      std::vector<std::pair<float, uint32_t>> kept;
+      for (size_t t = 0; t < keep; ++t) {
+        auto e = l[static_cast<size_t>((t + 0.5) * stride)];
+        e.first = static_cast<float>(e.first * stride);  // each stands for `stride` candidates
+        kept.push_back(e);
+      }
+      l.swap(kept);
+    }
     g.offset[i + 1] = g.offset[i] + static_cast<uint32_t>(l.size());
   }
   g.index.resize(g.offset[n]);

@@ -5,11 +5,13 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <random>
 
 #include "gpu/crf/crf_gpu.h"
 #include "support/gpu_fixture.h"
+#include "synth/noisy_cloud.h"
 
 namespace semap::gpu::crf {
 namespace {
@@ -83,6 +85,7 @@ TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
   const CrfInput in = twoPlanes(300, 5);
   CrfOptions o;
   o.theta_pn = 0.2, o.theta_ps = 0.2, o.radius_sigmas = 0, o.max_neighbors = 8;
+  o.neighbor_sampling = NeighborSampling::Strongest;
   const NeighborGraph capped = buildNeighborGraph(in, o, 1);
   o.max_neighbors = 0;
   const NeighborGraph all = buildNeighborGraph(in, o, 1);
@@ -126,6 +129,29 @@ TEST_P(CrfGpuTest, IterationsMatchTheReference) {
 
 class CrfGpuExactTest : public test::GpuTest {};
 
+TEST_F(CrfGpuExactTest, DefaultsCleanANoisyRoomCloud) {
+  // 35 % of the points wrong in spatially correlated blobs; the defaults must fix most.
+  const synth::NoisyCloud cloud = synth::noisyRoomCloud(40'000, 0.65, 2);
+  const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
+                    cloud.probability};
+  const CrfOptions o = CrfOptions{}.resolved(cloud.median_depth);
+  const std::vector<float> q =
+      CrfGpu(context(), in.classes, o)
+          .run(in, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+  auto accuracy = [&](const std::vector<float>& p) {
+    size_t right = 0;
+    for (size_t i = 0; i < cloud.truth.size(); ++i) {
+      const float* row = &p[i * in.classes];
+      right += std::max_element(row, row + in.classes) - row == cloud.truth[i];
+    }
+    return double(right) / cloud.truth.size();
+  };
+  const double before = accuracy(cloud.probability), after = accuracy(q);
+  std::cout << "noisy room cloud: " << before << " -> " << after << "\n";
+  EXPECT_LT(before, 0.70);
+  EXPECT_GE(after, 0.95);
+}
+
 TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
   const CrfInput in = twoPlanes(3000, 7);
   CrfOptions o;
@@ -145,8 +171,12 @@ INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,
                                            Normalization::After));
 
 TEST(CrfOptions, JsonIsStrict) {
-  CrfOptions o = CrfOptions::fromJson(
-      {{"iterations", 3}, {"normalization", "symmetric"}, {"compat", {{0, 1}, {1, 0}}}});
+  CrfOptions o = CrfOptions::fromJson({{"iterations", 3},
+                                       {"normalization", "symmetric"},
+                                       {"compat", {{0, 1}, {1, 0}}},
+                                       {"neighbor_sampling", "strongest"}});
+  EXPECT_EQ(o.neighbor_sampling, NeighborSampling::Strongest);
+  EXPECT_THROW(CrfOptions::fromJson({{"neighbor_sampling", "random"}}), std::invalid_argument);
   EXPECT_EQ(o.iterations, 3);
   EXPECT_EQ(o.normalization, Normalization::Symmetric);
   EXPECT_NO_THROW(o.validate(2));
@@ -158,7 +188,7 @@ TEST(CrfOptions, JsonIsStrict) {
   asym.compat = {{0, 1}, {2, 0}};
   EXPECT_THROW(asym.validate(2), std::invalid_argument);
   const CrfOptions resolved = CrfOptions{}.resolved(3.0);
-  EXPECT_NEAR(resolved.theta_pn, 0.06, 1e-12);
+  EXPECT_NEAR(resolved.theta_pn, 0.21, 1e-12);
   EXPECT_EQ(CrfOptions::fromJson(resolved.toJson()).theta_ps, resolved.theta_ps);
 }
 
