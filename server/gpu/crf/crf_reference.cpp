@@ -35,12 +35,6 @@ double kernelValue(const CrfInput& in, const KernelParams& k, size_t i, size_t j
                   featureDistance2(in, k, i, j) / (2 * k.theta_g * k.theta_g));
 }
 
-// Cell coordinates packed into one 64-bit key (21 bits per axis, offset to be positive).
-int64_t cellKey(const Eigen::Vector3f& p, double cell) {
-  auto c = [&](float v) { return static_cast<int64_t>(std::floor(v / cell)) + (1 << 20); };
-  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
-}
-
 void check(const CrfInput& in) {
   const size_t n = in.size();
   if (in.classes < 1 || in.normal.size() != n || in.probability.size() != n * in.classes)
@@ -54,26 +48,69 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
   const KernelParams k = paramsOf(o, kernel);
   const size_t n = in.size();
   std::vector<std::vector<std::pair<float, uint32_t>>> lists(n);
+  const size_t keep = static_cast<size_t>(o.max_neighbors);
+  const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
   if (k.radius > 0) {
-    std::unordered_map<int64_t, std::vector<uint32_t>> grid;
+    // Points sorted by cell (then index); a cell's points are one run of `order`.
+    auto cellOf = [&](const Eigen::Vector3f& p) {
+      return Eigen::Array3i(static_cast<int>(std::floor(p.x() / k.radius)),
+                            static_cast<int>(std::floor(p.y() / k.radius)),
+                            static_cast<int>(std::floor(p.z() / k.radius)));
+    };
+    auto keyOf = [](const Eigen::Array3i& c) {
+      return (int64_t{c.x() + (1 << 20)} << 42) | (int64_t{c.y() + (1 << 20)} << 21) |
+             int64_t{c.z() + (1 << 20)};
+    };
+    std::vector<std::pair<int64_t, uint32_t>> keyed(n);
     for (size_t i = 0; i < n; ++i)
-      grid[cellKey(in.position[i], k.radius)].push_back(static_cast<uint32_t>(i));
+      keyed[i] = {keyOf(cellOf(in.position[i])), static_cast<uint32_t>(i)};
+    std::sort(keyed.begin(), keyed.end());
+    std::unordered_map<int64_t, std::pair<uint32_t, uint32_t>>
+        cells;  // key -> [begin, end) of keyed
+    for (size_t a = 0; a < n;) {
+      size_t b = a;
+      while (b < n && keyed[b].first == keyed[a].first) ++b;
+      cells[keyed[a].first] = {static_cast<uint32_t>(a), static_cast<uint32_t>(b)};
+      a = b;
+    }
     const double r2 = k.radius * k.radius;
+    // Candidates of i in a fixed order: the 27 cells around its own, x outermost, each
+    // cell's points by index. `visit(j)` sees each once.
+    auto forEachCandidate = [&](size_t i, auto&& visit) {
+      const Eigen::Vector3f& p = in.position[i];
+      const Eigen::Array3i c = cellOf(p);
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = cells.find(keyOf(c + Eigen::Array3i(dx, dy, dz)));
+            if (it == cells.end()) continue;
+            for (uint32_t e = it->second.first; e < it->second.second; ++e) {
+              const uint32_t j = keyed[e].second;
+              if (j != i && (in.position[j] - p).cast<double>().squaredNorm() <= r2) visit(j);
+            }
+          }
+    };
     parallelFor(n, [&](size_t begin, size_t end) {
       for (size_t i = begin; i < end; ++i) {
-        const Eigen::Vector3f& p = in.position[i];
-        for (int dx = -1; dx <= 1; ++dx)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dz = -1; dz <= 1; ++dz) {
-              const Eigen::Vector3f q =
-                  p + Eigen::Vector3f(dx, dy, dz) * static_cast<float>(k.radius);
-              const auto it = grid.find(cellKey(q, k.radius));
-              if (it == grid.end()) continue;
-              for (uint32_t j : it->second) {
-                if (j == i || (in.position[j] - p).cast<double>().squaredNorm() > r2) continue;
-                lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j)), j);
-              }
+        size_t count = 0;
+        if (stratified) forEachCandidate(i, [&](uint32_t) { ++count; });
+        if (stratified && count > keep) {
+          // Every stride-th candidate, each standing for `stride` of them: only the kept
+          // ones pay for a kernel value.
+          const double stride = static_cast<double>(count) / keep;
+          size_t seen = 0, picked = 0;
+          forEachCandidate(i, [&](uint32_t j) {
+            if (picked < keep && seen == static_cast<size_t>((picked + 0.5) * stride)) {
+              lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j) * stride), j);
+              ++picked;
             }
+            ++seen;
+          });
+        } else {
+          forEachCandidate(i, [&](uint32_t j) {
+            lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j)), j);
+          });
+        }
       }
     });
   } else {
@@ -89,7 +126,6 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
   g.offset.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) {
     auto& l = lists[i];
-    const size_t keep = static_cast<size_t>(o.max_neighbors);
     const bool cap = keep > 0 && l.size() > keep;
     if (cap && o.neighbor_sampling == NeighborSampling::Strongest) {
       std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
@@ -98,7 +134,7 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
       l.resize(keep);
     }
     std::sort(l.begin(), l.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-    if (cap && o.neighbor_sampling == NeighborSampling::Stratified) {
+    if (cap && stratified) {  // radius 0: every point is a candidate
       const double stride = static_cast<double>(l.size()) / keep;
       std::vector<std::pair<float, uint32_t>> kept;
       for (size_t t = 0; t < keep; ++t) {
