@@ -326,11 +326,7 @@ int benchFusion(const FusionBenchOptions& o) {
   view.log_table = gpu::logScoreTable(1e-3f);
 
   auto upload = [&](const auto& values, const char* name) {
-    using T = typename std::decay_t<decltype(values)>::value_type;
-    gpu::Buffer b(context, std::max<size_t>(16, (values.size() * sizeof(T) + 3) / 4 * 4),
-                  gpu::MemoryUsage::Device, name);
-    b.uploadSpan(std::span<const T>(values));
-    return b;
+    return gpu::uploadBuffer(context, values, name);
   };
   gpu::Buffer keyframe = upload(state.keyframe, "kf"),
               position = upload(state.position, "position");

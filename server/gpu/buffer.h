@@ -7,10 +7,12 @@
 
 #include <vulkan/vulkan.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace semap::gpu {
 
@@ -65,5 +67,19 @@ class Buffer {
   void* mapped_ = nullptr;  // persistent mapping when the memory is host-visible
   std::string name_;
 };
+
+// A device buffer holding `values`, rounded up to whole 32-bit words (shaders read bytes as
+// words) and at least 16 bytes, so an empty vector still gives a bindable buffer.
+template <typename T>
+Buffer uploadBuffer(Context& context, std::span<const T> values, std::string name) {
+  Buffer b(context, std::max<VkDeviceSize>(16, (values.size_bytes() + 3) / 4 * 4),
+           MemoryUsage::Device, std::move(name));
+  if (!values.empty()) b.upload(std::as_bytes(values));
+  return b;
+}
+template <typename T>
+Buffer uploadBuffer(Context& context, const std::vector<T>& values, std::string name) {
+  return uploadBuffer(context, std::span<const T>(values), std::move(name));
+}
 
 }  // namespace semap::gpu

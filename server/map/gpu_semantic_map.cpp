@@ -13,14 +13,6 @@ namespace {
 // but the last block's.
 constexpr uint32_t kBlockGranularity = 1024;
 
-template <typename T>
-gpu::Buffer uploadBuffer(gpu::Context& context, const std::vector<T>& values, const char* name) {
-  gpu::Buffer b(context, std::max<size_t>(16, (values.size() * sizeof(T) + 3) / 4 * 4),
-                gpu::MemoryUsage::Device, name);
-  if (!values.empty()) b.upload(std::as_bytes(std::span<const T>(values)));
-  return b;
-}
-
 void appendMatrix(std::vector<float>& table, const Sim3& pose) {
   const Eigen::Matrix4d m = pose.matrix();
   for (int row = 0; row < 3; ++row)
@@ -50,7 +42,7 @@ GpuSemanticMap::GpuSemanticMap(gpu::Context& context, SemanticMapOptions options
   if (options_.block_points != 0) points = std::min<uint64_t>(points, options_.block_points);
   points = std::max<uint64_t>(kBlockGranularity, points - points % kBlockGranularity);
   block_points_ = static_cast<uint32_t>(std::min<uint64_t>(points, 1u << 30));
-  log_table_ = uploadBuffer(context, gpu::logScoreTable(options_.score_eps), "map.log_table");
+  log_table_ = gpu::uploadBuffer(context, gpu::logScoreTable(options_.score_eps), "map.log_table");
 }
 
 GpuSemanticMap::Block GpuSemanticMap::makeBlock() {
@@ -150,14 +142,12 @@ void GpuSemanticMap::fuse(const KeyframeObservation& o) {
   const cv::Mat depth = o.inverse_depth.isContinuous() ? o.inverse_depth : o.inverse_depth.clone();
   const cv::Mat sigma =
       o.inverse_depth_sigma.isContinuous() ? o.inverse_depth_sigma : o.inverse_depth_sigma.clone();
-  const gpu::Buffer transform_buffer = uploadBuffer(context_, transforms, "fuse.transforms");
-  const gpu::Buffer depth_buffer = uploadBuffer(
-      context_, std::vector<float>(depth.ptr<float>(), depth.ptr<float>() + depth.total()),
-      "fuse.idepth");
-  const gpu::Buffer sigma_buffer = uploadBuffer(
-      context_, std::vector<float>(sigma.ptr<float>(), sigma.ptr<float>() + sigma.total()),
-      "fuse.sigma");
-  const gpu::Buffer score_buffer = uploadBuffer(context_, o.scores.data, "fuse.scores");
+  const gpu::Buffer transform_buffer = gpu::uploadBuffer(context_, transforms, "fuse.transforms");
+  const gpu::Buffer depth_buffer = gpu::uploadBuffer(
+      context_, std::span<const float>(depth.ptr<float>(), depth.total()), "fuse.idepth");
+  const gpu::Buffer sigma_buffer = gpu::uploadBuffer(
+      context_, std::span<const float>(sigma.ptr<float>(), sigma.total()), "fuse.sigma");
+  const gpu::Buffer score_buffer = gpu::uploadBuffer(context_, o.scores.data, "fuse.scores");
   const gpu::FusionObservation view{&transform_buffer,
                                     static_cast<uint32_t>(world_from_keyframe_.size()),
                                     &depth_buffer,
@@ -184,7 +174,7 @@ void GpuSemanticMap::fuse(const KeyframeObservation& o) {
 void GpuSemanticMap::updateWorldPoints() {
   if (size_ == 0 || world_from_keyframe_.empty()) return;
   const gpu::Buffer transforms =
-      uploadBuffer(context_, transformTable(nullptr), "world.transforms");
+      gpu::uploadBuffer(context_, transformTable(nullptr), "world.transforms");
   gpu::Recorder recorder(context_);
   for (const Block& b : blocks_)
     world_points_.record(recorder, {&b.keyframe, &b.position, &b.normal, &transforms,

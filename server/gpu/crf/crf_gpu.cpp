@@ -20,13 +20,6 @@ struct IteratePush {
 // One point per thread; each thread holds 3 x M floats, so workgroups stay small.
 constexpr uint32_t kWorkgroupSize = 64;
 
-template <typename T>
-Buffer upload(Context& context, const std::vector<T>& values, const char* name) {
-  Buffer b(context, std::max<size_t>(16, values.size() * sizeof(T)), MemoryUsage::Device, name);
-  if (!values.empty()) b.uploadSpan(std::span<const T>(values));
-  return b;
-}
-
 }  // namespace
 
 CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options)
@@ -72,17 +65,17 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const NeighborGraph& smoothne
   std::vector<float> compat;
   for (const auto& row : options_.compat)
     for (double v : row) compat.push_back(static_cast<float>(v));
-  const Buffer log_p_buffer = upload(context_, log_p, "crf.log_p");
-  Buffer q[2] = {upload(context_, in.probability, "crf.q0"),
+  const Buffer log_p_buffer = uploadBuffer(context_, log_p, "crf.log_p");
+  Buffer q[2] = {uploadBuffer(context_, in.probability, "crf.q0"),
                  Buffer(context_, n * m * 4, MemoryUsage::Device, "crf.q1")};
-  const Buffer offset1 = upload(context_, smoothness.offset, "crf.offset1");
-  const Buffer index1 = upload(context_, smoothness.index, "crf.index1");
-  const Buffer weight1 = upload(context_, smoothness.weight, "crf.weight1");
-  const Buffer offset2 = upload(context_, semantic.offset, "crf.offset2");
-  const Buffer index2 = upload(context_, semantic.index, "crf.index2");
-  const Buffer weight2 = upload(context_, semantic.weight, "crf.weight2");
-  const Buffer scale_buffer = upload(context_, scale, "crf.row_scale");
-  const Buffer compat_buffer = upload(context_, compat, "crf.compat");
+  const Buffer offset1 = uploadBuffer(context_, smoothness.offset, "crf.offset1");
+  const Buffer index1 = uploadBuffer(context_, smoothness.index, "crf.index1");
+  const Buffer weight1 = uploadBuffer(context_, smoothness.weight, "crf.weight1");
+  const Buffer offset2 = uploadBuffer(context_, semantic.offset, "crf.offset2");
+  const Buffer index2 = uploadBuffer(context_, semantic.index, "crf.index2");
+  const Buffer weight2 = uploadBuffer(context_, semantic.weight, "crf.weight2");
+  const Buffer scale_buffer = uploadBuffer(context_, scale, "crf.row_scale");
+  const Buffer compat_buffer = uploadBuffer(context_, compat, "crf.compat");
   const auto uploaded = std::chrono::steady_clock::now();
 
   Recorder recorder(context_);

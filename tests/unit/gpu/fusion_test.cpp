@@ -19,15 +19,6 @@ namespace semap::gpu {
 namespace {
 
 template <typename T>
-Buffer bufferOf(Context& context, const std::vector<T>& values, const char* name) {
-  // Scores are bytes: round the buffer up to whole 32-bit words, as the shader reads words.
-  const size_t bytes = std::max<size_t>(16, (values.size() * sizeof(T) + 3) / 4 * 4);
-  Buffer b(context, bytes, MemoryUsage::Device, name);
-  if (!values.empty()) b.uploadSpan(std::span<const T>(values));
-  return b;
-}
-
-template <typename T>
 std::vector<T> contents(const Buffer& b, size_t count) {
   std::vector<T> out(count);
   b.downloadSpan(std::span<T>(out));
@@ -40,20 +31,20 @@ class FusionTest : public test::GpuTest {
   void fuseBoth(reference::FusionState& state, const std::vector<reference::FusionView>& views) {
     const size_t n = state.keyframe.size();
     const uint32_t m = views.front().classes;
-    Buffer keyframe = bufferOf(context(), state.keyframe, "kf");
-    Buffer position = bufferOf(context(), state.position, "pos");
-    Buffer logp = bufferOf(context(), state.log_probability, "logp");
-    Buffer label = bufferOf(context(), state.label, "label");
-    Buffer confidence = bufferOf(context(), state.confidence, "conf");
+    Buffer keyframe = uploadBuffer(context(), state.keyframe, "kf");
+    Buffer position = uploadBuffer(context(), state.position, "pos");
+    Buffer logp = uploadBuffer(context(), state.log_probability, "logp");
+    Buffer label = uploadBuffer(context(), state.label, "label");
+    Buffer confidence = uploadBuffer(context(), state.confidence, "conf");
     const FusionPoints points{&keyframe, &position,   &logp,
                               &label,    &confidence, static_cast<uint32_t>(n)};
     FuseLabelsOp op(context());
     for (const reference::FusionView& v : views) {
-      Buffer transforms = bufferOf(context(), v.transforms, "transforms");
-      Buffer depth = bufferOf(context(), v.inverse_depth, "depth");
-      Buffer sigma = bufferOf(context(), v.inverse_depth_sigma, "sigma");
-      Buffer scores = bufferOf(context(), v.scores, "scores");
-      Buffer table = bufferOf(context(), v.log_table, "table");
+      Buffer transforms = uploadBuffer(context(), v.transforms, "transforms");
+      Buffer depth = uploadBuffer(context(), v.inverse_depth, "depth");
+      Buffer sigma = uploadBuffer(context(), v.inverse_depth_sigma, "sigma");
+      Buffer scores = uploadBuffer(context(), v.scores, "scores");
+      Buffer table = uploadBuffer(context(), v.log_table, "table");
       FusionObservation o{&transforms,
                           static_cast<uint32_t>(v.transforms.size() / 12),
                           &depth,
