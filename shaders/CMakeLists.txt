@@ -12,6 +12,7 @@ endforeach()
 semap_add_shader(fuse_labels fuse_labels.comp)
 semap_add_shader(world_points world_points.comp)
 semap_add_shader(crf_iterate crf_iterate.comp)
+semap_add_shader(crf_graph crf_graph.comp)
 
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)
 add_custom_target(semap_shader_headers DEPENDS ${headers})

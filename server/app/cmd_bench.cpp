@@ -15,6 +15,7 @@
 #include "app/command.h"
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
+#include "gpu/crf/crf_graph_gpu.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/reduce.h"
 #include "gpu/ops/scan.h"
@@ -393,6 +394,7 @@ struct CrfBenchOptions {
   int iterations = 5;
   int k = 64;  // max_neighbors
   std::string device;
+  std::string graph = "auto";  // where the neighbour graph is built: auto | gpu | cpu
 };
 
 // The CRF on the noisy room cloud (35 % of the points wrong): graph build, GPU iterations and
@@ -408,11 +410,23 @@ int benchCrf(const CrfBenchOptions& o) {
   options.max_neighbors = o.k;
   options = options.resolved(cloud.median_depth);
   gpu::Context context({.device = o.device});
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto g1 = gpu::crf::buildNeighborGraph(in, options, 1);
-  const auto g2 = gpu::crf::buildNeighborGraph(in, options, 2);
-  const double graph_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // The graph on the GPU, or in C++ (`--graph cpu`, and `auto` on a CPU device: lavapipe
+  // runs the GPU path on the same two cores, about 5x slower than the C++ loop).
+  const bool on_gpu = o.graph == "gpu" || (o.graph == "auto" && context.info().type != "cpu");
+  double graph_gpu_ms = 0, kernel_ms = 0;
+  gpu::crf::CrfGraphBuilderGpu builder(context);
+  gpu::crf::NeighborGraph g1, g2;
+  const double graph_ms = wallMs([&] {
+    if (on_gpu) {
+      g1 = builder.build(in, options, 1, &kernel_ms);
+      graph_gpu_ms += kernel_ms;
+      g2 = builder.build(in, options, 2, &kernel_ms);
+      graph_gpu_ms += kernel_ms;
+    } else {
+      g1 = gpu::crf::buildNeighborGraph(in, options, 1);
+      g2 = gpu::crf::buildNeighborGraph(in, options, 2);
+    }
+  });
   gpu::crf::CrfTimings timings;
   const std::vector<float> q =
       gpu::crf::CrfGpu(context, o.classes, options).run(in, g1, g2, &timings);
@@ -435,7 +449,9 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"iterations", o.iterations},
                               {"max_neighbors", o.k},
                               {"device", context.info().name},
-                              {"graph_build_cpu_ms", graph_ms},
+                              {"graph_build_ms", graph_ms},
+                              {"graph_built_on", on_gpu ? "gpu" : "cpu"},
+                              {"graph_build_gpu_device_ms", graph_gpu_ms},
                               {"edges", {g1.index.size(), g2.index.size()}},
                               {"gpu_iterations_ms", timings.iterations_ms},
                               {"gpu_ms_per_iteration",
@@ -555,6 +571,11 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       ->check(CLI::Range(0, 1024));
   crf_app->add_option("--device", crf_options->device,
                       "Vulkan device: an index or part of its name");
+  crf_app
+      ->add_option("--graph", crf_options->graph,
+                   "Where to build the neighbour graph: auto (the CPU on lavapipe), gpu, cpu")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "gpu", "cpu"}));
 
   return {
       {"bench crf", crf_app, [crf_options] { return benchCrf(*crf_options); }},

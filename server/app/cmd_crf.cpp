@@ -12,6 +12,7 @@
 #include "app/command.h"
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
+#include "gpu/crf/crf_graph_gpu.h"
 #include "gpu/crf/crf_reference.h"
 #include "map/ply.h"
 
@@ -106,17 +107,28 @@ int runCrf(const CrfArgs& a) {
   options = options.resolved(scale);
 
   const auto t0 = std::chrono::steady_clock::now();
-  const gpu::crf::NeighborGraph g1 = gpu::crf::buildNeighborGraph(in, options, 1);
-  const gpu::crf::NeighborGraph g2 = gpu::crf::buildNeighborGraph(in, options, 2);
-  const auto t1 = std::chrono::steady_clock::now();
   std::vector<float> q;
   gpu::crf::CrfTimings timings;
   std::string device = "C++ reference";
+  gpu::crf::NeighborGraph g1, g2;
+  auto t1 = t0;
   if (a.reference) {
+    g1 = gpu::crf::buildNeighborGraph(in, options, 1);
+    g2 = gpu::crf::buildNeighborGraph(in, options, 2);
+    t1 = std::chrono::steady_clock::now();
     q = gpu::crf::meanField(in, options, g1, g2);
   } else {
     gpu::Context context({.device = a.device});
     device = context.info().name;
+    // The GPU builds stratified (or complete) graphs; the K strongest are chosen on the CPU,
+    // and so is every graph when the "GPU" is lavapipe on the same cores (measured: 145 s on
+    // the GPU path against 30 s in C++ for 200 k points on two cores).
+    const bool on_gpu = options.neighbor_sampling == gpu::crf::NeighborSampling::Stratified &&
+                        options.radius_sigmas > 0 && context.info().type != "cpu";
+    gpu::crf::CrfGraphBuilderGpu builder(context);
+    g1 = on_gpu ? builder.build(in, options, 1) : gpu::crf::buildNeighborGraph(in, options, 1);
+    g2 = on_gpu ? builder.build(in, options, 2) : gpu::crf::buildNeighborGraph(in, options, 2);
+    t1 = std::chrono::steady_clock::now();
     q = gpu::crf::CrfGpu(context, in.classes, options).run(in, g1, g2, &timings);
   }
   const auto t2 = std::chrono::steady_clock::now();

@@ -43,6 +43,36 @@ void check(const CrfInput& in) {
 
 }  // namespace
 
+int64_t CellGrid::key(const Eigen::Array3i& c) {
+  return (int64_t{c.x() + (1 << 20)} << 42) | (int64_t{c.y() + (1 << 20)} << 21) |
+         int64_t{c.z() + (1 << 20)};
+}
+
+CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double cell) {
+  CellGrid g;
+  g.cell = cell;
+  const size_t n = position.size();
+  g.cell_of.resize(n);
+  std::vector<std::pair<int64_t, uint32_t>> keyed(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = position[i];
+    g.cell_of[i] = Eigen::Array3i(static_cast<int>(std::floor(p.x() / cell)),
+                                  static_cast<int>(std::floor(p.y() / cell)),
+                                  static_cast<int>(std::floor(p.z() / cell)));
+    keyed[i] = {CellGrid::key(g.cell_of[i]), static_cast<uint32_t>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  g.order.resize(n);
+  for (size_t a = 0; a < n;) {
+    size_t b = a;
+    while (b < n && keyed[b].first == keyed[a].first) ++b;
+    g.cells[keyed[a].first] = {static_cast<uint32_t>(a), static_cast<uint32_t>(b)};
+    a = b;
+  }
+  for (size_t i = 0; i < n; ++i) g.order[i] = keyed[i].second;
+  return g;
+}
+
 NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int kernel) {
   check(in);
   const KernelParams k = paramsOf(o, kernel);
@@ -51,42 +81,26 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
   const size_t keep = static_cast<size_t>(o.max_neighbors);
   const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
   if (k.radius > 0) {
-    // Points sorted by cell (then index); a cell's points are one run of `order`.
-    auto cellOf = [&](const Eigen::Vector3f& p) {
-      return Eigen::Array3i(static_cast<int>(std::floor(p.x() / k.radius)),
-                            static_cast<int>(std::floor(p.y() / k.radius)),
-                            static_cast<int>(std::floor(p.z() / k.radius)));
-    };
-    auto keyOf = [](const Eigen::Array3i& c) {
-      return (int64_t{c.x() + (1 << 20)} << 42) | (int64_t{c.y() + (1 << 20)} << 21) |
-             int64_t{c.z() + (1 << 20)};
-    };
-    std::vector<std::pair<int64_t, uint32_t>> keyed(n);
-    for (size_t i = 0; i < n; ++i)
-      keyed[i] = {keyOf(cellOf(in.position[i])), static_cast<uint32_t>(i)};
-    std::sort(keyed.begin(), keyed.end());
-    std::unordered_map<int64_t, std::pair<uint32_t, uint32_t>>
-        cells;  // key -> [begin, end) of keyed
-    for (size_t a = 0; a < n;) {
-      size_t b = a;
-      while (b < n && keyed[b].first == keyed[a].first) ++b;
-      cells[keyed[a].first] = {static_cast<uint32_t>(a), static_cast<uint32_t>(b)};
-      a = b;
-    }
-    const double r2 = k.radius * k.radius;
+    const CellGrid grid = buildCellGrid(in.position, k.radius);
+    // Distances in float, written out, so the GPU graph (shaders/crf_graph.comp) finds
+    // exactly the same candidates.
+    const float r2 = static_cast<float>(k.radius * k.radius);
     // Candidates of i in a fixed order: the 27 cells around its own, x outermost, each
     // cell's points by index. `visit(j)` sees each once.
     auto forEachCandidate = [&](size_t i, auto&& visit) {
       const Eigen::Vector3f& p = in.position[i];
-      const Eigen::Array3i c = cellOf(p);
+      const Eigen::Array3i c = grid.cell_of[i];
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy)
           for (int dz = -1; dz <= 1; ++dz) {
-            const auto it = cells.find(keyOf(c + Eigen::Array3i(dx, dy, dz)));
-            if (it == cells.end()) continue;
+            const auto it = grid.cells.find(CellGrid::key(c + Eigen::Array3i(dx, dy, dz)));
+            if (it == grid.cells.end()) continue;
             for (uint32_t e = it->second.first; e < it->second.second; ++e) {
-              const uint32_t j = keyed[e].second;
-              if (j != i && (in.position[j] - p).cast<double>().squaredNorm() <= r2) visit(j);
+              const uint32_t j = grid.order[e];
+              if (j == i) continue;
+              const float ex = in.position[j].x() - p.x(), ey = in.position[j].y() - p.y(),
+                          ez = in.position[j].z() - p.z();
+              if (ex * ex + ey * ey + ez * ez <= r2) visit(j);
             }
           }
     };
@@ -100,7 +114,8 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
           const double stride = static_cast<double>(count) / keep;
           size_t seen = 0, picked = 0;
           forEachCandidate(i, [&](uint32_t j) {
-            if (picked < keep && seen == static_cast<size_t>((picked + 0.5) * stride)) {
+            // Candidate floor((picked + 1/2) * count / keep), in integers as on the GPU.
+            if (picked < keep && seen == (2 * picked + 1) * count / (2 * keep)) {
               lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j) * stride), j);
               ++picked;
             }
@@ -122,6 +137,14 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
                                   static_cast<uint32_t>(j));
     });
   }
+  return finalizeGraph(lists, o);
+}
+
+NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
+                            const CrfOptions& o) {
+  const size_t n = lists.size();
+  const size_t keep = static_cast<size_t>(o.max_neighbors);
+  const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
   NeighborGraph g;
   g.offset.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) {

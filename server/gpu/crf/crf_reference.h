@@ -11,6 +11,8 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "gpu/crf/crf_options.h"
@@ -35,10 +37,32 @@ struct NeighborGraph {
   std::vector<float> row_scale;  // per point: 1 / sum_j k(i, j) for "after", else 1
 };
 
+// Points binned into cubic cells: a cell's points are one run of `order` (by index).
+struct CellGrid {
+  double cell = 0;                      // edge length, map units
+  std::vector<Eigen::Array3i> cell_of;  // per point
+  std::vector<uint32_t> order;          // points sorted by cell key, then index
+  std::unordered_map<int64_t, std::pair<uint32_t, uint32_t>> cells;  // key -> [begin, end)
+  // 21 bits per axis (offset by 2^20), so cell coordinates within +-10^6 cells.
+  static int64_t key(const Eigen::Array3i& cell);
+};
+CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double cell);
+
 // Kernel `kernel` (1 or 2) of `options` (bandwidths resolved) over `input`: neighbours within
 // radius_sigmas * theta_p found through a hash grid of that cell size (every other point when
 // radius_sigmas is 0), the max_neighbors strongest kept (ties to the lower index).
 NeighborGraph buildNeighborGraph(const CrfInput& input, const CrfOptions& options, int kernel);
+
+// Both kernels' graphs.
+struct CrfGraph {
+  NeighborGraph smoothness, semantic;
+};
+
+// Turns per-point candidate lists (kernel value, neighbour) into the graph: caps lists
+// longer than max_neighbors (strongest or stratified), orders rows by neighbour index,
+// applies the normalisation. Shared by the CPU and the GPU graph builders.
+NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
+                            const CrfOptions& options);
 
 // Q after options.iterations updates over the two graphs; N x classes, rows sum to 1.
 std::vector<float> meanField(const CrfInput& input, const CrfOptions& options,

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "gpu/crf/crf_gpu.h"
+#include "gpu/crf/crf_graph_gpu.h"
 #include "support/gpu_fixture.h"
 #include "synth/noisy_cloud.h"
 
@@ -128,6 +129,40 @@ TEST_P(CrfGpuTest, IterationsMatchTheReference) {
 }
 
 class CrfGpuExactTest : public test::GpuTest {};
+
+TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
+  const synth::NoisyCloud cloud = synth::noisyRoomCloud(20'000, 0.65, 3);
+  const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
+                    cloud.probability};
+  CrfGraphBuilderGpu builder(context());
+  for (int keep : {16, 0})
+    for (Normalization normalization : {Normalization::After, Normalization::Symmetric}) {
+      CrfOptions o;
+      o.max_neighbors = keep;
+      o.normalization = normalization;
+      o = o.resolved(cloud.median_depth *
+                     (keep == 0 ? 0.3 : 1.0));  // all neighbours: a smaller radius
+      for (int kernel : {1, 2}) {
+        SCOPED_TRACE("keep " + std::to_string(keep) + " kernel " + std::to_string(kernel));
+        const NeighborGraph cpu = buildNeighborGraph(in, o, kernel);
+        double gpu_ms = 0;
+        const NeighborGraph gpu = builder.build(in, o, kernel, &gpu_ms);
+        ASSERT_EQ(gpu.offset, cpu.offset);
+        ASSERT_EQ(gpu.index, cpu.index);
+        double worst = 0;
+        for (size_t e = 0; e < cpu.weight.size(); ++e)
+          worst = std::max(worst, std::abs(double(gpu.weight[e]) - cpu.weight[e]) /
+                                      std::max(1e-30, double(cpu.weight[e])));
+        EXPECT_LT(worst, 1e-5);
+        for (size_t i = 0; i < cpu.row_scale.size(); ++i)
+          ASSERT_NEAR(gpu.row_scale[i], cpu.row_scale[i], 1e-5 * cpu.row_scale[i]);
+        EXPECT_GT(gpu_ms, 0.0);
+      }
+    }
+  CrfOptions strongest;
+  strongest.neighbor_sampling = NeighborSampling::Strongest;
+  EXPECT_THROW(builder.build(in, strongest.resolved(1.0), 1), std::invalid_argument);
+}
 
 TEST_F(CrfGpuExactTest, DefaultsCleanANoisyRoomCloud) {
   // 35 % of the points wrong in spatially correlated blobs; the defaults must fix most.
