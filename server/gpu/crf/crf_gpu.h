@@ -1,8 +1,7 @@
 // The 3-D dense CRF's mean-field iterations on the GPU (shaders/crf_iterate.comp): the two
 // kernels' neighbour graphs are uploaded once, then every iteration is one gather-only
-// dispatch reading Q and writing the next Q (ping-pong buffers, no atomics). The graphs are
-// built by buildNeighborGraph (crf_reference.h) for now; building them on the GPU (hash
-// grid, count, scan, fill) is the next step.
+// dispatch reading Q and writing the next Q (ping-pong buffers, no atomics). The graphs come
+// from CrfGraphBuilderGpu (crf_graph_gpu.h) or buildNeighborGraph (crf_reference.h).
 #pragma once
 
 #include <memory>
