@@ -1,5 +1,6 @@
 #include "net/http_server.h"
 
+#include <array>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/strand.hpp>
@@ -141,13 +142,34 @@ class Connection : public std::enable_shared_from_this<Connection> {
         });
   }
 
+  // Ends the connection: no more sending, then the client's unread bytes are read and
+  // dropped for a moment (a "lingering close", as nginx does). Closing with unread input makes
+  // the kernel answer with a reset, which can destroy the error reply still in flight to a
+  // client that is sending a too-large request.
   void close() {
     beast::error_code ec;
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return;
+    stream_.expires_after(kLingerTime);
+    drain();
   }
+
+  void drain() {
+    stream_.async_read_some(asio::buffer(discard_),
+                            [self = shared_from_this()](beast::error_code ec, size_t bytes) {
+                              self->drained_ += bytes;
+                              if (!ec && self->drained_ < kLingerBytes) self->drain();
+                            });
+  }
+
+  // A lingering close reads at most this much, for at most this long.
+  static constexpr size_t kLingerBytes = 1 << 20;
+  static constexpr std::chrono::seconds kLingerTime{2};
 
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
+  std::array<char, 4096> discard_{};
+  size_t drained_ = 0;
   std::optional<http::request_parser<http::string_body>> parser_;
   const Router& router_;
   const ServerOptions& options_;

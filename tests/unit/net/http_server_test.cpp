@@ -46,9 +46,11 @@ class HttpServerTest : public ::testing::Test {
   // Sends raw bytes and returns whatever the server answers before closing.
   std::string raw(const std::string& bytes) {
     tcp::socket socket = connect();
-    asio::write(socket, asio::buffer(bytes));
-    std::string out;
     beast::error_code ec;
+    // The server may answer and close before all of a bad request is sent: a failed write is
+    // expected then, and the answer is still read below.
+    asio::write(socket, asio::buffer(bytes), ec);
+    std::string out;
     char chunk[4096];
     while (true) {
       const size_t n = socket.read_some(asio::buffer(chunk), ec);
