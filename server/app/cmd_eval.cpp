@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "app/command.h"
+#include "core/atomic_file.h"
 #include "core/class_set.h"
 #include "eval/label_metrics.h"
 #include "eval/trajectory_error.h"
@@ -34,9 +35,7 @@ void emitJson(const nlohmann::json& value, const std::string& where) {
     std::cout << value.dump(2) << std::endl;
     return;
   }
-  std::ofstream out(where);
-  out << value.dump(2) << "\n";
-  if (!out) throw std::runtime_error("cannot write " + where);
+  writeFileAtomically(where, value.dump(2) + "\n");
 }
 
 int runTraj(const TrajArgs& a) {

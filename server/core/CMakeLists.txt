@@ -2,7 +2,7 @@
 # camera, class sets. (Pyramids, distortion and queues join it with the SLAM work.)
 configure_file(version.h.in "${CMAKE_BINARY_DIR}/generated/core/version.h" @ONLY)
 add_library(semap_core log.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp
-  paths.cpp)
+  paths.cpp atomic_file.cpp)
 target_compile_definitions(semap_core PRIVATE SEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
                                              "${CMAKE_BINARY_DIR}/generated")

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/atomic_file.h"
+
 namespace semap {
 namespace {
 
@@ -31,21 +33,12 @@ void saveNpy(const ScoreMap& scores, const std::filesystem::path& file) {
   header.push_back('\n');
   const auto header_length = static_cast<uint16_t>(header.size());
 
-  const std::filesystem::path partial = file.string() + ".partial";
-  {
-    std::ofstream out(partial, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write " + partial.string());
-    out.write(kMagic, 6);
-    out.put(1);
-    out.put(0);
-    out.put(static_cast<char>(header_length & 0xff));
-    out.put(static_cast<char>(header_length >> 8));
-    out.write(header.data(), static_cast<std::streamsize>(header.size()));
-    out.write(reinterpret_cast<const char*>(scores.data.data()),
-              static_cast<std::streamsize>(scores.data.size()));
-    if (!out) throw std::runtime_error("writing " + partial.string() + " failed");
-  }
-  std::filesystem::rename(partial, file);
+  std::string bytes(kMagic, 6);
+  bytes += {'\x01', '\x00', static_cast<char>(header_length & 0xff),
+            static_cast<char>(header_length >> 8)};
+  bytes += header;
+  bytes.append(reinterpret_cast<const char*>(scores.data.data()), scores.data.size());
+  writeFileAtomically(file, bytes);
 }
 
 ScoreMap loadNpy(const std::filesystem::path& file) {

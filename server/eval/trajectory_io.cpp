@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
+
 namespace semap::eval {
 
 std::vector<TimedPose> parseTumTrajectory(const std::string& text, const std::string& source) {
@@ -43,22 +45,18 @@ std::vector<TimedPose> readTumTrajectory(const std::filesystem::path& file) {
 }
 
 void writeTumTrajectory(const std::filesystem::path& file, const std::vector<TimedPose>& poses) {
-  const std::filesystem::path partial = file.string() + ".partial";
+  std::string out = "# timestamp tx ty tz qx qy qz qw (world_from_camera)\n";
   {
-    std::ofstream out(partial);
-    if (!out) throw std::runtime_error("cannot write " + partial.string());
-    out << "# timestamp tx ty tz qx qy qz qw (world_from_camera)\n";
     char line[256];
     for (const TimedPose& p : poses) {
       const Eigen::Vector3d& t = p.world_from_camera.translation();
       const Eigen::Quaterniond& q = p.world_from_camera.rotation();
       std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", p.t_s, t.x(),
                     t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
-      out << line;
+      out += line;
     }
-    if (!out) throw std::runtime_error("writing " + partial.string() + " failed");
   }
-  std::filesystem::rename(partial, file);
+  writeFileAtomically(file, out);
 }
 
 }  // namespace semap::eval

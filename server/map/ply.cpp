@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
+
 namespace semap::map {
 namespace {
 
@@ -177,13 +179,7 @@ void writePly(const std::filesystem::path& file, const PlyTable& table) {
   out += "end_header\n";
   for (size_t i = 0; i < table.values.size(); ++i)
     encode(out, table.properties[i % table.properties.size()].type, table.values[i]);
-  const std::filesystem::path partial = file.string() + ".partial";
-  {
-    std::ofstream f(partial, std::ios::binary);
-    f.write(out.data(), static_cast<std::streamsize>(out.size()));
-    if (!f) throw std::runtime_error("cannot write " + partial.string());
-  }
-  std::filesystem::rename(partial, file);
+  writeFileAtomically(file, out);
 }
 
 }  // namespace semap::map

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
 #include "core/log.h"
 #include "synth/trajectory.h"
 
@@ -27,11 +27,7 @@ std::string frameName(int i) {
   return name;
 }
 
-void writeText(const fs::path& file, const std::string& text) {
-  std::ofstream out(file);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + file.string());
-}
+void writeText(const fs::path& file, const std::string& text) { writeFileAtomically(file, text); }
 
 void writeImage(const fs::path& file, const cv::Mat& image) {
   if (!cv::imwrite(file.string(), image)) throw std::runtime_error("cannot write " + file.string());
