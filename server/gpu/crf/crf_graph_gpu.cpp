@@ -31,6 +31,16 @@ uint32_t tableSlot(uint32_t high, uint32_t low, uint32_t mask) {
 CrfGraphBuilderGpu::CrfGraphBuilderGpu(Context& context)
     : context_(context), scan_(context, ElementType::U32) {}
 
+const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features) {
+  std::unique_ptr<Pipeline>& slot = pipelines_[{mode, features}];
+  if (!slot) {
+    const uint32_t wg = std::min(kWorkgroupSize, context_.info().max_workgroup_invocations);
+    slot = std::make_unique<Pipeline>(
+        context_, PipelineDesc{"crf_graph", crf_graph, 9, sizeof(GraphPush), {wg, mode, features}});
+  }
+  return *slot;
+}
+
 NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
                                         double* gpu_ms) {
   if (o.neighbor_sampling != NeighborSampling::Stratified && o.max_neighbors > 0)
@@ -85,12 +95,9 @@ NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o,
     throw std::invalid_argument("crf graph on the GPU: too many points for one binding");
   const Buffer total(context_, 4, MemoryUsage::Staging, "crf_graph.total");
 
-  const uint32_t wg = std::min(kWorkgroupSize, context_.info().max_workgroup_invocations);
-  auto pipeline = [&](uint32_t mode) {
-    return std::make_unique<Pipeline>(
-        context_, PipelineDesc{"crf_graph", crf_graph, 9, sizeof(GraphPush), {wg, mode, features}});
-  };
-  const auto count_pass = pipeline(0), fill_pass = pipeline(1);
+  const Pipeline& count_pass = pipeline(0, features);
+  const Pipeline& fill_pass = pipeline(1, features);
+  const uint32_t wg = count_pass.specialization(0);  // its workgroup size
   const GraphPush push{static_cast<uint32_t>(n),
                        slots - 1,
                        static_cast<uint32_t>(o.max_neighbors),
@@ -103,7 +110,7 @@ NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o,
 
   Recorder first(context_);
   first.timestamp("start");
-  first.dispatch(*count_pass,
+  first.dispatch(count_pass,
                  {read(position_buffer), read(cell_buffer), read(order_buffer), read(table_buffer),
                   read(feature_buffer), write(candidates), read(dummy), write(dummy), write(dummy)},
                  push, groups);
@@ -131,7 +138,7 @@ NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o,
                              "crf_graph.weight");
   Recorder third(context_);
   third.timestamp("start");
-  third.dispatch(*fill_pass,
+  third.dispatch(fill_pass,
                  {read(position_buffer), read(cell_buffer), read(order_buffer), read(table_buffer),
                   read(feature_buffer), readWrite(candidates), read(row_length.chunk(0)),
                   write(index_buffer), write(weight_buffer)},

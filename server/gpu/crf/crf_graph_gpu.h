@@ -6,7 +6,9 @@
 // stays on the CPU.
 #pragma once
 
+#include <map>
 #include <memory>
+#include <utility>
 
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
@@ -28,8 +30,13 @@ class CrfGraphBuilderGpu {
                       double* gpu_ms = nullptr);
 
  private:
+  // The count (mode 0) and fill (mode 1) pipelines for a feature length, built on first use:
+  // pipeline creation is a shader compile (tenths of a second on lavapipe).
+  const Pipeline& pipeline(uint32_t mode, uint32_t features);
+
   Context& context_;
   ScanOp scan_;
+  std::map<std::pair<uint32_t, uint32_t>, std::unique_ptr<Pipeline>> pipelines_;
 };
 
 }  // namespace semap::gpu::crf
