@@ -5,17 +5,14 @@
 
 #include <fstream>
 
+#include "support/temp_dir.h"
+
 namespace semap::map {
 namespace {
 namespace fs = std::filesystem;
 
 class PlyTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("semap-ply-" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   fs::path write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name, std::ios::binary) << text;
     return dir_ / name;
@@ -28,7 +25,7 @@ class PlyTest : public ::testing::Test {
     }
     return "no error";
   }
-  fs::path dir_;
+  test::TempDir dir_{"ply"};
 };
 
 TEST_F(PlyTest, AsciiInBinaryOutRoundTrip) {

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "support/temp_dir.h"
+
 namespace semap::net {
 namespace {
 namespace fs = std::filesystem;
@@ -13,15 +15,12 @@ namespace fs = std::filesystem;
 class RouterTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("semap-router-" + std::to_string(::getpid()));
-    fs::remove_all(root_);
     fs::create_directories(root_ / "web" / "assets");
     write(root_ / "web" / "index.html", "<html>viewer</html>");
     write(root_ / "web" / "assets" / "app.js", "console.log(1)");
     write(root_ / "secret.txt", "top secret");
     fs::create_symlink(root_ / "secret.txt", root_ / "web" / "leak.txt");
   }
-  void TearDown() override { fs::remove_all(root_); }
 
   static void write(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
@@ -42,7 +41,7 @@ class RouterTest : public ::testing::Test {
     return nlohmann::json::parse(reply.body)["error"]["code"];
   }
 
-  fs::path root_;
+  test::TempDir root_{"router"};
 };
 
 TEST_F(RouterTest, HealthzReportsStatus) {

@@ -8,6 +8,7 @@
 #include "core/paths.h"
 #include "semantics/class_remap.h"
 #include "semantics/model_manifest.h"
+#include "support/temp_dir.h"
 
 namespace semap::semantics {
 namespace {
@@ -38,12 +39,7 @@ TEST(ClassRemap, RejectsUnknownNamesAndMapsByName) {
 
 class ManifestTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("semap-manifest-" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-    std::ofstream(dir_ / "weights.onnx") << "not really a network";
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  void SetUp() override { std::ofstream(dir_ / "weights.onnx") << "not really a network"; }
 
   static nlohmann::json valid() {
     return {
@@ -66,7 +62,7 @@ class ManifestTest : public ::testing::Test {
     return "no error";
   }
 
-  fs::path dir_;
+  test::TempDir dir_{"manifest"};
 };
 
 TEST_F(ManifestTest, ValidManifestLoads) {

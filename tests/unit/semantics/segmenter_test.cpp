@@ -13,6 +13,7 @@
 #include "semantics/dnn_segmenter.h"
 #include "semantics/segmentation_worker.h"
 #include "semantics/simulated_segmenter.h"
+#include "support/temp_dir.h"
 
 namespace semap::semantics {
 namespace {
@@ -83,12 +84,6 @@ TEST(EnetOnCamvid, MeetsTheAccuracyOfThePlainOpenCvPipeline) {
 
 class BrokenModels : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("semap-broken-" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // The shipped ENet manifest, changed by `edit`, written into dir_.
   fs::path manifestWith(const std::function<void(nlohmann::json&)>& edit) {
     const ModelManifest enet = findModel("enet-cityscapes");
@@ -109,7 +104,7 @@ class BrokenModels : public ::testing::Test {
     return "no error";
   }
 
-  fs::path dir_;
+  test::TempDir dir_{"broken"};
 };
 
 TEST_F(BrokenModels, WrongChannelCountIsNamed) {
@@ -129,8 +124,7 @@ TEST_F(BrokenModels, CorruptWeightsAreNamed) {
 }
 
 TEST(SegmentationWorker, SkipsAndCountsFramesThatFail) {
-  const fs::path dir = fs::temp_directory_path() / ("semap-worker-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test::TempDir dir("worker");
   const ClassSet set{"two", {{"a", {}}, {"b", {}}}};
   for (int i : {0, 1, 3}) {
     ScoreMap s(4, 3, 2);
@@ -141,7 +135,7 @@ TEST(SegmentationWorker, SkipsAndCountsFramesThatFail) {
   std::vector<SegmentationWorker::Result> results;
   {
     SegmentationWorker worker(
-        makePrecomputedSegmenter(dir.string(), set),
+        makePrecomputedSegmenter(dir.path().string(), set),
         [&](SegmentationWorker::Result r) {
           std::lock_guard lock(mutex);
           results.push_back(std::move(r));
@@ -159,25 +153,22 @@ TEST(SegmentationWorker, SkipsAndCountsFramesThatFail) {
   EXPECT_NE(results[2].error.find("f2.npy"), std::string::npos) << results[2].error;
   EXPECT_EQ(results[3].segmentation->scores.pixel(0, 0)[1], 3);
   // Scores of the wrong size for the image are refused too.
-  auto precomputed = makePrecomputedSegmenter(dir.string(), set);
+  auto precomputed = makePrecomputedSegmenter(dir.path().string(), set);
   EXPECT_THROW(precomputed->segment({cv::Mat(5, 5, CV_8UC3), 0, "f0"}), std::runtime_error);
-  fs::remove_all(dir);
 }
 
 TEST(SimulatedSegmenter, ReadsTheFramesLabels) {
-  const fs::path dir = fs::temp_directory_path() / ("semap-simseg-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test::TempDir dir("simseg");
   cv::Mat labels(60, 80, CV_8U, cv::Scalar(2));
   labels(cv::Rect(0, 0, 40, 60)).setTo(5);
   cv::imwrite((dir / "000000.png").string(), labels);
-  auto segmenter = makeSimulatedSegmenter(dir.string(), *builtinClassSet("nyu13"));
+  auto segmenter = makeSimulatedSegmenter(dir.path().string(), *builtinClassSet("nyu13"));
   const Segmentation s = segmenter->segment({cv::Mat(60, 80, CV_8UC3), 0, "000000"});
   EXPECT_EQ(s.scores.width, 80);
   EXPECT_EQ(s.scores.classes, 13);
   EXPECT_THROW(segmenter->segment({cv::Mat(), 1, "000001"}), std::runtime_error);
   EXPECT_THROW(makeSimulatedSegmenter((dir / "nothing").string(), *builtinClassSet("nyu13")),
                std::runtime_error);
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "eval/trajectory_io.h"
+#include "support/temp_dir.h"
 
 namespace semap::synth {
 namespace {
@@ -17,12 +18,6 @@ namespace fs = std::filesystem;
 
 class SequenceWriterTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("semap-seq-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   static SequenceOptions small() {
     SequenceOptions o;
     o.frames = 6;
@@ -31,7 +26,7 @@ class SequenceWriterTest : public ::testing::Test {
     return o;
   }
 
-  fs::path dir_;
+  test::TempDir dir_{"seq"};
 };
 
 TEST_F(SequenceWriterTest, WritesTheTumLayout) {
