@@ -23,6 +23,8 @@ packages=(
   ffmpeg
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev curl
+  # real test sequences for SLAM (ViSP's cube and Castle-simu, ../shared/data/README.md)
+  visp-images-data
   # web viewer build and browser tests
   chromium
 )

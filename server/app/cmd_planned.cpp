@@ -15,7 +15,6 @@ std::vector<Command> addPlannedCommands(CLI::App& root) {
   };
   static const Planned planned[] = {
       {"map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports"},
-      {"slam", "Run monocular semi-dense SLAM only: trajectory, keyframes, points"},
   };
   std::vector<Command> commands;
   for (const Planned& p : planned) {

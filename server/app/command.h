@@ -27,6 +27,7 @@ Command addDevicesCommand(CLI::App& root);
 Command addSynthCommand(CLI::App& root);
 Command addSegmentCommand(CLI::App& root);
 Command addCrfCommand(CLI::App& root);
+Command addSlamCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
 std::vector<Command> addEvalCommands(CLI::App& root);
 // Commands whose implementation lands with later work (see README, "Status").

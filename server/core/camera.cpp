@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
+#include <string>
 
 namespace semap {
 
@@ -18,22 +19,37 @@ PinholeCamera PinholeCamera::fromFieldOfView(int width, int height, double horiz
   return c;
 }
 
+PinholeCamera PinholeCamera::scaled(double factor) const {
+  PinholeCamera c = *this;
+  c.width = static_cast<int>(std::lround(width * factor));
+  c.height = static_cast<int>(std::lround(height * factor));
+  c.fx = fx * factor;
+  c.fy = fy * factor;
+  c.cx = (cx + 0.5) * factor - 0.5;
+  c.cy = (cy + 0.5) * factor - 0.5;
+  return c;
+}
+
+void PinholeCamera::checkImageSize(int image_width, int image_height) const {
+  if (image_width != width || image_height != height)
+    throw std::invalid_argument("camera: calibration is for " + std::to_string(width) + "x" +
+                                std::to_string(height) + " images, the input is " +
+                                std::to_string(image_width) + "x" + std::to_string(image_height));
+}
+
 void PinholeCamera::validate() const {
   auto fail = [](const std::string& what) { throw std::invalid_argument("camera: " + what); };
   if (width <= 0 || height <= 0) fail("width and height must be positive");
   if (!(fx > 0) || !(fy > 0) || !std::isfinite(fx) || !std::isfinite(fy))
     fail("focal lengths fx, fy must be positive");
   if (!std::isfinite(cx) || !std::isfinite(cy)) fail("principal point cx, cy must be finite");
+  for (double d : distortion)
+    if (!std::isfinite(d)) fail("distortion coefficients must be finite");
 }
 
 nlohmann::json PinholeCamera::toJson() const {
-  return {{"width", width},
-          {"height", height},
-          {"fx", fx},
-          {"fy", fy},
-          {"cx", cx},
-          {"cy", cy},
-          {"distortion", {0.0, 0.0, 0.0, 0.0, 0.0}}};
+  return {{"width", width}, {"height", height},        {"fx", fx}, {"fy", fy}, {"cx", cx},
+          {"cy", cy},       {"distortion", distortion}};
 }
 
 PinholeCamera PinholeCamera::fromJson(const nlohmann::json& json) {
@@ -46,6 +62,14 @@ PinholeCamera PinholeCamera::fromJson(const nlohmann::json& json) {
     c.fy = json.at("fy").get<double>();
     c.cx = json.at("cx").get<double>();
     c.cy = json.at("cy").get<double>();
+    if (json.contains("distortion")) {
+      const auto& d = json.at("distortion");
+      if (!d.is_array() || d.size() > 5)
+        throw std::invalid_argument(
+            "camera JSON: distortion must be up to 5 numbers "
+            "(k1, k2, p1, p2, k3)");
+      for (size_t k = 0; k < d.size(); ++k) c.distortion[k] = d[k].get<double>();
+    }
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("camera JSON: ") + e.what());
   }

@@ -1,8 +1,11 @@
 // Pinhole camera intrinsics (pixel units, principal point in pixel coordinates where the
-// centre of the top-left pixel is (0, 0)). Lens distortion joins with the SLAM inputs.
+// centre of the top-left pixel is (0, 0)) and OpenCV's radial-tangential lens distortion.
+// project/unproject ignore the distortion: they describe the rectified image
+// (core/rectifier.h turns a distorted image into one).
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <nlohmann/json_fwd.hpp>
 
 namespace semap {
@@ -14,6 +17,16 @@ struct PinholeCamera {
   double fy = 525.0;
   double cx = 319.5;  // principal point, pixels
   double cy = 239.5;
+  // OpenCV's (k1, k2, p1, p2, k3); all zero for a rectified or synthetic camera.
+  std::array<double, 5> distortion{};
+
+  bool hasDistortion() const {
+    for (double d : distortion)
+      if (d != 0) return true;
+    return false;
+  }
+  // The same camera for an image scaled by `factor` (0.5 = half size), pixel centres kept.
+  PinholeCamera scaled(double factor) const;
 
   // A camera of the given size with `horizontal_fov_deg` and the principal point centred.
   static PinholeCamera fromFieldOfView(int width, int height, double horizontal_fov_deg);
@@ -27,6 +40,8 @@ struct PinholeCamera {
   }
 
   void validate() const;  // throws std::invalid_argument naming the bad field
+  // Throws std::invalid_argument unless the camera describes `width` x `height` images.
+  void checkImageSize(int image_width, int image_height) const;
   // calib.json: {"width", "height", "fx", "fy", "cx", "cy", "distortion": [k1, k2, p1, p2, k3]}
   nlohmann::json toJson() const;
   static PinholeCamera fromJson(const nlohmann::json& json);

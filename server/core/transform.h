@@ -8,6 +8,20 @@
 
 namespace semap {
 
+// Tangent vectors, translation part first (as Sophus): SE3 (rho, omega), Sim3 (rho, omega,
+// sigma) with sigma = log(scale). exp maps them to transforms; T * exp(x) * T^-1 =
+// exp(T.adjoint() * x).
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Vector7d = Eigen::Matrix<double, 7, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Matrix7d = Eigen::Matrix<double, 7, 7>;
+
+// The skew-symmetric matrix of `v`: hat(v) * w = v.cross(w).
+Eigen::Matrix3d hat(const Eigen::Vector3d& v);
+// Rotation group exp/log (axis-angle vectors), stable near zero angle.
+Eigen::Quaterniond expRotation(const Eigen::Vector3d& omega);
+Eigen::Vector3d logRotation(const Eigen::Quaterniond& rotation);
+
 class SE3 {
  public:
   SE3() = default;
@@ -20,6 +34,10 @@ class SE3 {
   const Eigen::Vector3d& translation() const { return translation_; }
   Eigen::Matrix3d rotationMatrix() const { return rotation_.toRotationMatrix(); }
   Eigen::Matrix4d matrix() const;
+
+  static SE3 exp(const Vector6d& tangent);
+  Vector6d log() const;
+  Matrix6d adjoint() const;
 
   SE3 inverse() const;
   SE3 operator*(const SE3& other) const;
@@ -43,6 +61,13 @@ class Sim3 {
   const Eigen::Vector3d& translation() const { return translation_; }
   double scale() const { return scale_; }
   Eigen::Matrix4d matrix() const;
+
+  // The rigid part, dropping the scale.
+  SE3 rigid() const { return SE3(rotation_, translation_); }
+
+  static Sim3 exp(const Vector7d& tangent);
+  Vector7d log() const;
+  Matrix7d adjoint() const;
 
   Sim3 inverse() const;
   Sim3 operator*(const Sim3& other) const;

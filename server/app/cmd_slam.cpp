@@ -1,0 +1,77 @@
+// `semap slam`: monocular semi-dense SLAM alone, writing what evaluation tools read:
+// trajectory.txt and keyframes.txt (TUM, world_from_camera), points.ply (keyframe points in
+// the world frame with colour) and report.json (options, per-frame states, timings).
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "app/command.h"
+#include "app/slam_outputs.h"
+#include "slam/slam_runner.h"
+
+namespace semap::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SlamArgs {
+  slam::SlamRunOptions run;
+  std::string output;
+  bool no_loop_closure = false;
+  bool quiet = false;
+};
+
+int runSlamCommand(SlamArgs args) {
+  args.run.slam.optimiser.loop_closure = !args.no_loop_closure;
+  args.run.slam.validate();
+  fs::create_directories(args.output);
+  bool warned = false;
+  const slam::SlamRun run = slam::runSlam(args.run, [&](int done, int total) {
+    if (args.quiet || (done % 50 != 0 && done != total)) return;
+    std::cerr << "\rsemap slam: " << done;
+    if (total > 0) std::cerr << "/" << total;
+    std::cerr << " frames" << std::flush;
+  });
+  if (!args.quiet) std::cerr << "\n";
+  if (run.calibration.assumed && !warned) {
+    std::cerr << "semap slam: WARNING: no calibration given or found; " << run.calibration.source
+              << ". Give --calib for a metric-consistent map.\n";
+    warned = true;
+  }
+  const nlohmann::json report = writeSlamOutputs(run, args.run.slam, args.output);
+  std::cout << nlohmann::json{{"output", args.output},         {"frames", report["frames"]},
+                              {"tracked", report["tracked"]},  {"keyframes", report["keyframes"]},
+                              {"points", report["points"]},    {"states", report["state_counts"]},
+                              {"warnings", report["warnings"]}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
+}  // namespace
+
+Command addSlamCommand(CLI::App& root) {
+  auto args = std::make_shared<SlamArgs>();
+  CLI::App* app = root.add_subcommand(
+      "slam", "Run monocular semi-dense SLAM only: trajectory, keyframes, points");
+  addVersionFlag(*app);
+  app->add_option("input", args->run.input, "Video file, image folder or TUM RGB-D folder")
+      ->required();
+  app->add_option("--calib", args->run.calibration,
+                  "Calibration: a calib.json file or a preset (tum-fr1, tum-fr2, tum-fr3); "
+                  "default: calib.json beside the input, else a 60-degree field of view");
+  app->add_option("-o,--output", args->output, "Output directory (created)")->required();
+  app->add_option("--initialisation", args->run.slam.initialisation,
+                  "First keyframe's depth: two-view features, or LSD-SLAM's random depth")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"features", "random"}));
+  app->add_flag("--no-loop-closure", args->no_loop_closure, "Keep only the odometry edges");
+  app->add_option("--max-frames", args->run.max_frames, "Stop after this many frames (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  return {"slam", app, [args] { return runSlamCommand(*args); }};
+}
+
+}  // namespace semap::app

@@ -1,0 +1,99 @@
+#include "app/slam_outputs.h"
+
+#include <map>
+
+#include "core/atomic_file.h"
+#include "eval/trajectory_io.h"
+#include "map/ply.h"
+
+namespace semap::app {
+namespace {
+
+eval::TimedPose timed(double t, const Sim3& world_from_camera) {
+  // A TUM pose is the camera's position and orientation; the Sim3 scale only sizes the
+  // camera frame's units, which a trajectory does not show.
+  return {t, world_from_camera.rigid()};
+}
+
+}  // namespace
+
+nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
+                                const std::filesystem::path& directory) {
+  const slam::SlamSystem& system = *run.system;
+  std::vector<eval::TimedPose> trajectory;
+  for (const auto& [t, pose] : system.trajectory()) trajectory.push_back(timed(t, pose));
+  eval::writeTumTrajectory(directory / "trajectory.txt", trajectory);
+
+  std::vector<eval::TimedPose> keyframe_poses;
+  map::PlyTable ply;
+  ply.properties = {{"x", "float"},     {"y", "float"},    {"z", "float"},     {"red", "uchar"},
+                    {"green", "uchar"}, {"blue", "uchar"}, {"keyframe", "int"}};
+  ply.comments.push_back("semap slam: semi-dense keyframe points, world frame");
+  for (const auto& [keyframe, pose] : system.keyframes()) {
+    keyframe_poses.push_back(timed(keyframe->frame->timestamp, pose.world_from_keyframe));
+    for (const slam::KeyframePoint& p : slam::keyframePoints(*keyframe)) {
+      const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
+      ply.values.insert(ply.values.end(),
+                        {w.x(), w.y(), w.z(), static_cast<double>(p.r), static_cast<double>(p.g),
+                         static_cast<double>(p.b), static_cast<double>(keyframe->id)});
+    }
+  }
+  eval::writeTumTrajectory(directory / "keyframes.txt", keyframe_poses);
+  map::writePly(directory / "points.ply", ply);
+
+  const slam::SlamStats stats = system.stats();
+  nlohmann::json states = nlohmann::json::array();
+  std::map<std::string, int> counts;
+  for (const slam::FrameRecord& r : system.frames()) {
+    if (r.index < 0) continue;
+    states.push_back(slam::stateName(r.state));
+    ++counts[slam::stateName(r.state)];
+  }
+  nlohmann::json warnings = nlohmann::json::array();
+  if (run.calibration.assumed)
+    warnings.push_back("no calibration given or found: " + run.calibration.source);
+  if (stats.frames_lost > 0)
+    warnings.push_back(std::to_string(stats.frames_lost) + " frames lost (no pose written)");
+  if (stats.resets > 0)
+    warnings.push_back("the map collapsed after initialisation and was restarted " +
+                       std::to_string(stats.resets) + " time(s)");
+  if (trajectory.empty()) warnings.push_back("no frame was tracked");
+  auto stage = [](const slam::StageTiming& t) {
+    return nlohmann::json{{"count", t.count},
+                          {"mean_ms", t.meanMs()},
+                          {"fps", t.meanMs() > 0 ? 1000.0 / t.meanMs() : 0.0}};
+  };
+  const nlohmann::json report = {
+      {"input", run.source},
+      {"calibration",
+       {{"source", run.calibration.source},
+        {"assumed", run.calibration.assumed},
+        {"input_camera", run.calibration.camera.toJson()},
+        {"rectified_camera", run.camera.toJson()}}},
+      {"options", options.toJson()},
+      {"frames", run.frames_read},
+      {"tracked", static_cast<int>(trajectory.size())},
+      {"keyframes", static_cast<int>(keyframe_poses.size())},
+      {"points", ply.rows()},
+      {"state_counts", counts},
+      {"states", states},
+      {"relocalisations", stats.relocalisations},
+      {"resets", stats.resets},
+      {"loop_closures", stats.optimiser.loop_closures},
+      {"loop_attempts", stats.optimiser.loop_attempts},
+      {"graph_edges", stats.optimiser.edges},
+      {"timings",
+       {{"wall_s", run.seconds},
+        {"read_s", run.read_seconds},
+        {"frames_per_second", run.seconds > 0 ? run.frames_read / run.seconds : 0.0},
+        {"tracking", stage(stats.tracking)},
+        {"initialisation", stage(stats.initialisation)},
+        {"mapping", stage(stats.mapping)},
+        {"graph", stage(stats.graph)}}},
+      {"warnings", warnings},
+  };
+  writeFileAtomically(directory / "report.json", report.dump(2) + "\n");
+  return report;
+}
+
+}  // namespace semap::app

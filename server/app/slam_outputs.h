@@ -1,0 +1,16 @@
+// The files a SLAM run leaves behind (shared by `semap slam` and `semap map`):
+// trajectory.txt, keyframes.txt (TUM format, world_from_camera), points.ply (binary, x y z
+// red green blue keyframe), report.json. All written atomically. Returns the report.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "slam/slam_runner.h"
+
+namespace semap::app {
+
+nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
+                                const std::filesystem::path& directory);
+
+}  // namespace semap::app

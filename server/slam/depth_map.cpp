@@ -1,0 +1,262 @@
+#include "slam/depth_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <random>
+#include <stdexcept>
+
+#include "core/parallel.h"
+
+namespace semap::slam {
+namespace {
+
+// Regularisation looks at a 5x5 window (LSD-SLAM's): wide enough to bridge the one-pixel
+// gaps of an edge, small enough to stay on one surface.
+constexpr int kWindowRadius = 2;
+// Stereo samples reach 2 pixels along the line and bilinear reads one more.
+constexpr int kBorder = 3;
+
+bool consistent(float d1, float var1, float d2, float var2, float factor) {
+  const float diff = d1 - d2;
+  return diff * diff <= factor * (var1 + var2);
+}
+
+}  // namespace
+
+DepthMap::DepthMap(FramePtr keyframe, const DepthFilterOptions& options)
+    : keyframe_(std::move(keyframe)), options_(options) {
+  if (!keyframe_) throw std::invalid_argument("DepthMap: no keyframe");
+  width_ = keyframe_->grey().cols;
+  height_ = keyframe_->grey().rows;
+  cells_.assign(static_cast<size_t>(width_) * height_, DepthHypothesis{});
+}
+
+bool DepthMap::hasGradient(int x, int y) const {
+  const cv::Vec3f g = keyframe_->pyramid.level(0).intensity_gradient.at<cv::Vec3f>(y, x);
+  return g[1] * g[1] + g[2] * g[2] >= options_.min_gradient * options_.min_gradient;
+}
+
+void DepthMap::initialiseRandom(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> idepth(0.5f, 1.5f);
+  const float variance = 0.5f * options_.max_variance;
+  for (int y = kBorder; y < height_ - kBorder; ++y)
+    for (int x = kBorder; x < width_ - kBorder; ++x) {
+      if (!hasGradient(x, y)) continue;
+      const float d = idepth(rng);
+      cells_[index(x, y)] = {d, variance, d, variance, options_.validity_initial, 0, true};
+    }
+}
+
+void DepthMap::initialiseFromIdepth(const cv::Mat& idepth, float variance) {
+  if (idepth.type() != CV_32F || idepth.cols != width_ || idepth.rows != height_)
+    throw std::invalid_argument("DepthMap: inverse depth image of the wrong size or type");
+  for (int y = kBorder; y < height_ - kBorder; ++y)
+    for (int x = kBorder; x < width_ - kBorder; ++x) {
+      const float d = idepth.at<float>(y, x);
+      if (!(d > 0) || !hasGradient(x, y)) continue;
+      cells_[index(x, y)] = {d, variance, d, variance, options_.validity_max, 0, true};
+    }
+}
+
+void DepthMap::seed(int x, int y, float idepth, float variance) {
+  if (x < kBorder || y < kBorder || x >= width_ - kBorder || y >= height_ - kBorder) return;
+  cells_[index(x, y)] = {idepth, variance, idepth, variance, options_.validity_initial, 0, true};
+}
+
+void DepthMap::observePixel(const StereoPair& pair, int x, int y, float mean_idepth,
+                            ObserveStats& stats) {
+  DepthHypothesis& h = cells_[index(x, y)];
+  const DepthFilterOptions& o = options_;
+  StereoMatch match;
+  if (!h.valid) {
+    if (h.failures >= o.blacklist_after || !hasGradient(x, y)) return;
+    const StereoResult result = searchEpipolar(
+        pair, x, y, 0.0f, mean_idepth, o.max_idepth_relative * mean_idepth, o.stereo, &match);
+    if (result == StereoResult::kNoMatch) ++h.failures;
+    if (result != StereoResult::kMatched || match.variance > o.max_variance) return;
+    h = {match.idepth,       match.variance, match.idepth, match.variance,
+         o.validity_initial, h.failures,     true};
+    ++stats.created;
+    return;
+  }
+
+  h.variance *= o.success_variance_growth;  // prediction: the world may have moved a little
+  const float sd = std::sqrt(h.variance_smoothed);
+  const float low = std::max(0.0f, h.idepth_smoothed - 2 * sd);
+  const float high = h.idepth_smoothed + 2 * sd;
+  const StereoResult result =
+      searchEpipolar(pair, x, y, low, h.idepth_smoothed, high, o.stereo, &match);
+  if (result == StereoResult::kBadGeometry || result == StereoResult::kOutOfImage) return;
+  const bool matched = result == StereoResult::kMatched;
+  if (!matched ||
+      !consistent(match.idepth, match.variance, h.idepth, h.variance, o.consistency_factor)) {
+    // No match, or one that contradicts the hypothesis: lose confidence; a hypothesis that
+    // fails with no confidence left (new, hole-filled, or failed before) is dropped.
+    ++(matched ? stats.inconsistent : stats.failed);
+    h.variance *= o.failure_variance_growth;
+    if (h.validity == 0 || h.variance > o.max_variance) h.valid = false;
+    h.validity = static_cast<int16_t>(std::max(0, h.validity - o.validity_step_down));
+    return;
+  }
+  // Kalman update of two Gaussians.
+  const float total = h.variance + match.variance;
+  h.idepth = (match.variance * h.idepth + h.variance * match.idepth) / total;
+  h.variance = h.variance * match.variance / total;
+  h.validity = static_cast<int16_t>(std::min<int>(o.validity_max, h.validity + o.validity_step_up));
+  ++stats.updated;
+}
+
+ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyframe, float gain,
+                               float offset) {
+  const StereoPair pair(keyframe_->grey(), keyframe_->pyramid.level(0).intensity_gradient,
+                        frame.grey(), keyframe_->camera(), frame_from_keyframe, gain, offset);
+  const float mean_idepth = meanIdepth();
+  ObserveStats total;
+  std::mutex total_mutex;
+  const auto rows = static_cast<size_t>(height_ - 2 * kBorder);
+  parallelFor(
+      rows,
+      [&](size_t begin, size_t end) {
+        ObserveStats stats;
+        for (size_t r = begin; r < end; ++r) {
+          const int y = static_cast<int>(r) + kBorder;
+          for (int x = kBorder; x < width_ - kBorder; ++x)
+            observePixel(pair, x, y, mean_idepth, stats);
+        }
+        std::lock_guard lock(total_mutex);
+        total.created += stats.created;
+        total.updated += stats.updated;
+        total.inconsistent += stats.inconsistent;
+        total.failed += stats.failed;
+      },
+      options_.threads);
+  return total;
+}
+
+void DepthMap::regularise() {
+  const DepthFilterOptions& o = options_;
+  const std::vector<DepthHypothesis> before = cells_;
+  const auto rows = static_cast<size_t>(height_ - 2 * kBorder);
+  parallelFor(
+      rows,
+      [&](size_t begin, size_t end) {
+        for (size_t r = begin; r < end; ++r) {
+          const int y = static_cast<int>(r) + kBorder;
+          for (int x = kBorder; x < width_ - kBorder; ++x) {
+            const DepthHypothesis& centre = before[index(x, y)];
+            DepthHypothesis& out = cells_[index(x, y)];
+            int validity_sum = 0;
+            float weight_sum = 0, weighted_idepth = 0;
+            for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
+              for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
+                const DepthHypothesis& n = before[index(x + dx, y + dy)];
+                if (!n.valid) continue;
+                validity_sum += n.validity;
+                // Smooth only across neighbours on the same surface.
+                if (centre.valid && !consistent(n.idepth, n.variance, centre.idepth,
+                                                centre.variance, o.consistency_factor))
+                  continue;
+                const float w = 1.0f / (n.variance + o.smoothing_distance_variance *
+                                                         static_cast<float>(dx * dx + dy * dy));
+                weight_sum += w;
+                weighted_idepth += w * n.idepth;
+              }
+            if (centre.valid) {
+              if (validity_sum < o.validity_sum_keep) {
+                out.valid = false;  // an isolated outlier
+                continue;
+              }
+              out.idepth_smoothed = weighted_idepth / weight_sum;
+              out.variance_smoothed = centre.variance;
+            } else if (validity_sum >= o.validity_sum_fill && hasGradient(x, y) &&
+                       centre.failures < o.blacklist_after) {
+              const float d = weighted_idepth / weight_sum;
+              const float variance = 0.5f * o.max_variance;
+              out = {d, variance, d, variance, 0, centre.failures, true};
+            }
+          }
+        }
+      },
+      o.threads);
+}
+
+DepthMap DepthMap::propagate(FramePtr new_keyframe, const SE3& new_from_this) const {
+  DepthMap next(std::move(new_keyframe), options_);
+  const PinholeCamera& camera = keyframe_->camera();
+  const Eigen::Matrix3d rotation = new_from_this.rotationMatrix();
+  const Eigen::Vector3d& translation = new_from_this.translation();
+  const cv::Mat& old_grey = keyframe_->grey();
+  const cv::Mat& new_gradient = next.keyframe()->pyramid.level(0).intensity_gradient;
+  // Sequential: the target pixel of one hypothesis depends on all others (occlusion).
+  for (int y = kBorder; y < height_ - kBorder; ++y)
+    for (int x = kBorder; x < width_ - kBorder; ++x) {
+      const DepthHypothesis& h = cells_[index(x, y)];
+      if (!h.valid) continue;
+      const Eigen::Vector3d p =
+          rotation * camera.unproject(x, y, 1.0 / h.idepth_smoothed) + translation;
+      if (p.z() <= 0) continue;
+      const Eigen::Vector2d uv = camera.project(p);
+      const int u = static_cast<int>(std::lround(uv.x())),
+                v = static_cast<int>(std::lround(uv.y()));
+      if (u < kBorder || v < kBorder || u >= width_ - kBorder || v >= height_ - kBorder) continue;
+      const cv::Vec3f g = new_gradient.at<cv::Vec3f>(v, u);
+      const float gradient2 = g[1] * g[1] + g[2] * g[2];
+      const float difference = g[0] - old_grey.at<float>(y, x);
+      if (difference * difference > options_.propagation_max_difference2 +
+                                        options_.propagation_gradient_factor * gradient2 ||
+          gradient2 < options_.min_gradient * options_.min_gradient)
+        continue;
+      const auto new_idepth = static_cast<float>(1.0 / p.z());
+      const float ratio = new_idepth / h.idepth_smoothed;
+      const float new_variance =
+          h.variance * ratio * ratio * ratio * ratio * options_.propagation_variance_growth;
+      DepthHypothesis& target = next.cells_[next.index(u, v)];
+      if (target.valid) {
+        if (!consistent(new_idepth, new_variance, target.idepth, target.variance,
+                        options_.consistency_factor)) {
+          if (new_idepth < target.idepth) continue;  // this one is occluded by the target
+        } else {
+          const float total = new_variance + target.variance;
+          target.idepth = (target.variance * new_idepth + new_variance * target.idepth) / total;
+          target.variance = target.variance * new_variance / total;
+          target.validity = static_cast<int16_t>(
+              std::min<int>(options_.validity_max, target.validity + h.validity));
+          target.idepth_smoothed = target.idepth;
+          target.variance_smoothed = target.variance;
+          continue;
+        }
+      }
+      target = {new_idepth, new_variance, new_idepth, new_variance, h.validity, 0, true};
+    }
+  next.regularise();
+  return next;
+}
+
+void DepthMap::scale(float factor) {
+  for (DepthHypothesis& h : cells_) {
+    h.idepth *= factor;
+    h.idepth_smoothed *= factor;
+    h.variance *= factor * factor;
+    h.variance_smoothed *= factor * factor;
+  }
+}
+
+int DepthMap::validCount() const {
+  return static_cast<int>(std::count_if(cells_.begin(), cells_.end(),
+                                        [](const DepthHypothesis& h) { return h.valid; }));
+}
+
+float DepthMap::meanIdepth() const {
+  double sum = 0;
+  int count = 0;
+  for (const DepthHypothesis& h : cells_)
+    if (h.valid) {
+      sum += h.idepth_smoothed;
+      ++count;
+    }
+  return count > 0 ? static_cast<float>(sum / count) : 1.0f;
+}
+
+}  // namespace semap::slam

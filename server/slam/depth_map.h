@@ -1,0 +1,116 @@
+// The semi-dense inverse-depth map of one keyframe (LSD-SLAM, Engel et al. ICCV 2013 and
+// ECCV 2014): at every pixel with enough gradient a Gaussian hypothesis (inverse depth and
+// its variance) refined by epipolar stereo against every tracked frame with a Kalman update;
+// validity counts, outlier removal, hole filling and smoothing between updates; propagation
+// into the next keyframe. Inverse depths are in map units (the first keyframe's mean is 1).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/transform.h"
+#include "slam/epipolar_search.h"
+#include "slam/frame.h"
+
+namespace semap::slam {
+
+struct DepthFilterOptions {
+  StereoOptions stereo;
+  // Pixels with a gradient magnitude below this (grey levels per pixel) get no hypothesis.
+  float min_gradient = 5.0f;
+  // Inverse depth search range for new hypotheses, relative to the keyframe's mean inverse
+  // depth: from infinity to 1 / (0.05 x mean depth).
+  float max_idepth_relative = 20.0f;
+  // Variance (inverse depth^2, mean inverse depth 1) above which a hypothesis is dropped;
+  // new random or hole-filled ones start at half of it.
+  float max_variance = 0.25f;
+  // Per observation the prior variance grows by this factor (the scene may have moved a
+  // little); a failed or inconsistent observation grows it by the second.
+  float success_variance_growth = 1.01f;
+  float failure_variance_growth = 1.1f;
+  // Validity counter: start, step up on agreement, step down on failure, cap.
+  int16_t validity_initial = 5;
+  int16_t validity_step_up = 5;
+  int16_t validity_step_down = 5;
+  int16_t validity_max = 30;
+  // Neighbourhood (5x5) validity sums: below `keep` a hypothesis is an outlier; at least
+  // `fill` makes an empty pixel a hole to fill.
+  int validity_sum_keep = 24;
+  int validity_sum_fill = 30;
+  // Smoothing weight of a neighbour at distance r (pixels): 1 / (variance + this * r^2).
+  float smoothing_distance_variance = 0.075f * 0.075f;
+  // Agreement test: |d1 - d2|^2 <= factor * (var1 + var2), for observation and merging.
+  float consistency_factor = 1.0f;
+  // Propagation: the intensity change between keyframes must stay within
+  // sqrt(constant + grad_factor * gradient^2) grey levels (LSD-SLAM's 40^2 and 0.5^2).
+  float propagation_max_difference2 = 40.0f * 40.0f;
+  float propagation_gradient_factor = 0.25f;
+  // Propagated hypotheses enter the next keyframe with their variance times this, so that
+  // its own observations can correct what the previous keyframe got wrong.
+  float propagation_variance_growth = 1.0f;
+  // Failed creations before a pixel is no longer tried.
+  int8_t blacklist_after = 5;
+  unsigned threads = 0;  // for observe and regularise; 0 = one per hardware thread
+};
+
+struct DepthHypothesis {
+  float idepth = 0;  // filter state
+  float variance = 0;
+  float idepth_smoothed = 0;  // after regularisation: what tracking and output read
+  float variance_smoothed = 0;
+  int16_t validity = 0;
+  int8_t failures = 0;  // failed creations (blacklisting)
+  bool valid = false;
+};
+
+struct ObserveStats {
+  int created = 0, updated = 0, inconsistent = 0, failed = 0;
+};
+
+class DepthMap {
+ public:
+  DepthMap(FramePtr keyframe, const DepthFilterOptions& options);
+
+  const FramePtr& keyframe() const { return keyframe_; }
+  const DepthFilterOptions& options() const { return options_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  const DepthHypothesis& at(int x, int y) const { return cells_[index(x, y)]; }
+  const std::vector<DepthHypothesis>& cells() const { return cells_; }
+
+  // LSD-SLAM's bootstrap: a random inverse depth in [0.5, 1.5] with a large variance at
+  // every pixel with gradient.
+  void initialiseRandom(uint32_t seed);
+  // From a known inverse depth image (CV_32F, 0 = unknown), e.g. ground truth in tests.
+  void initialiseFromIdepth(const cv::Mat& idepth, float variance);
+  // Sets one hypothesis (sparse seeds from the two-view initialiser).
+  void seed(int x, int y, float idepth, float variance);
+
+  // Refines the map with `frame` (pose frame_from_keyframe, depth units of this map,
+  // brightness frame = gain * keyframe + offset).
+  ObserveStats observe(const Frame& frame, const SE3& frame_from_keyframe, float gain = 1.0f,
+                       float offset = 0.0f);
+  // Fills holes, removes outliers, and computes the smoothed layer.
+  void regularise();
+  // The next keyframe's map: every valid hypothesis moved into `new_keyframe`
+  // (pose new_from_this), occlusions resolved, then regularised.
+  DepthMap propagate(FramePtr new_keyframe, const SE3& new_from_this) const;
+  // Multiplies every inverse depth by `factor` (variances by its square).
+  void scale(float factor);
+
+  int validCount() const;
+  // Mean smoothed inverse depth over valid hypotheses; 1 if there are none.
+  float meanIdepth() const;
+
+ private:
+  size_t index(int x, int y) const { return static_cast<size_t>(y) * width_ + x; }
+  bool hasGradient(int x, int y) const;
+  void observePixel(const StereoPair& pair, int x, int y, float mean_idepth, ObserveStats& stats);
+
+  FramePtr keyframe_;
+  DepthFilterOptions options_;
+  int width_, height_;
+  std::vector<DepthHypothesis> cells_;
+};
+
+}  // namespace semap::slam

@@ -1,0 +1,175 @@
+#include "slam/map_optimiser.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "core/log.h"
+
+namespace semap::slam {
+namespace {
+
+double degrees(double radians) { return radians * 180.0 / std::numbers::pi; }
+
+Eigen::Vector3d opticalAxis(const Sim3& world_from_keyframe) {
+  return world_from_keyframe.rotation() * Eigen::Vector3d::UnitZ();
+}
+
+}  // namespace
+
+void MapOptimiser::reset() {
+  std::lock_guard lock(mutex_);
+  keyframes_.clear();
+  poses_.clear();
+  edges_.clear();
+  stats_ = {};
+  first_ = -1;
+}
+
+bool MapOptimiser::accept(const Sim3Result& r, const Sim3& guess, double depth) const {
+  if (!r.valid || r.photometric_quality < options_.min_photometric_quality ||
+      r.depth_quality < options_.min_depth_quality)
+    return false;
+  // Tracking chained frame to frame is already good locally: an alignment that disagrees
+  // with it by more than a small correction converged to a wrong minimum.
+  const Sim3 change = guess.inverse() * r.b_from_a;
+  return degrees(rotationAngle(change.rotation())) <= options_.max_correction_deg &&
+         change.translation().norm() <= options_.max_correction_translation * depth &&
+         std::abs(std::log(change.scale())) <= options_.max_correction_log_scale;
+}
+
+bool MapOptimiser::alignReciprocal(const Keyframe& a, const Keyframe& b, const Sim3& guess_a_from_b,
+                                   Sim3* a_from_b) const {
+  const Sim3Result forward = trackSim3(*b.reference, *a.reference, guess_a_from_b, options_.sim3);
+  const Sim3Result backward =
+      trackSim3(*a.reference, *b.reference, guess_a_from_b.inverse(), options_.sim3);
+  auto good = [&](const Sim3Result& r) {
+    return r.valid && r.photometric_quality >= options_.min_photometric_quality &&
+           r.depth_quality >= options_.min_depth_quality;
+  };
+  if (!good(forward) || !good(backward)) return false;
+  const Sim3 loop = forward.b_from_a * backward.b_from_a;  // a_from_b * b_from_a
+  const double depth = 1.0 / a.reference->mean_idepth;
+  if (degrees(rotationAngle(loop.rotation())) > options_.reciprocal_rotation_deg ||
+      loop.translation().norm() > options_.reciprocal_translation * depth ||
+      std::abs(std::log(loop.scale())) > options_.reciprocal_log_scale)
+    return false;
+  *a_from_b = forward.b_from_a;
+  return true;
+}
+
+std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe) {
+  // Alignment is slow and reads only immutable keyframes: do it without the lock.
+  std::map<int, KeyframePose> poses;
+  std::map<int, KeyframePtr> keyframes;
+  {
+    std::lock_guard lock(mutex_);
+    poses = poses_;
+    keyframes = keyframes_;
+  }
+  std::vector<PoseGraphEdge> new_edges;
+  Sim3 world_from_new(keyframe->raw_world_from_keyframe);
+  const auto parent = keyframes.find(keyframe->parent);
+  if (parent != keyframes.end()) {
+    // Odometry edge: Sim3 alignment to the parent from the tracker's relative pose.
+    const Sim3 guess(keyframe->parent_from_keyframe);
+    Sim3 parent_from_new = guess;
+    const Sim3Result r =
+        trackSim3(*keyframe->reference, *parent->second->reference, guess, options_.sim3);
+    const double depth = 1.0 / parent->second->reference->mean_idepth;
+    if (accept(r, guess, depth)) parent_from_new = r.b_from_a;
+    if (log::enabled(log::Level::Debug)) {
+      const Sim3 change = guess.inverse() * r.b_from_a;
+      log::debug("graph", "keyframe " + std::to_string(keyframe->id) + " to parent: quality " +
+                              std::to_string(r.photometric_quality) + "/" +
+                              std::to_string(r.depth_quality) + ", change from tracking " +
+                              std::to_string(degrees(rotationAngle(change.rotation()))) + " deg, " +
+                              std::to_string(change.translation().norm()) + ", scale " +
+                              std::to_string(change.scale()));
+    }
+    PoseGraphEdge edge{keyframe->parent, keyframe->id, parent_from_new};
+    edge.sigma_translation *= depth;
+    new_edges.push_back(edge);
+    world_from_new = poses.at(keyframe->parent).world_from_keyframe * parent_from_new;
+  }
+
+  // Loop closure: earlier keyframes near the new one, nearest first.
+  int closures = 0, attempts = 0;
+  if (options_.loop_closure && parent != keyframes.end()) {
+    const double depth = 1.0 / keyframe->reference->mean_idepth;
+    std::vector<std::pair<double, int>> candidates;
+    for (const auto& [id, pose] : poses) {
+      if (id > keyframe->id - options_.loop_min_separation) continue;
+      const Sim3& w = pose.world_from_keyframe;
+      // Distances in the new keyframe's units: the world may have drifted in scale.
+      const double distance =
+          (w.translation() - world_from_new.translation()).norm() / world_from_new.scale();
+      const double angle = degrees(
+          std::acos(std::clamp(opticalAxis(w).dot(opticalAxis(world_from_new)), -1.0, 1.0)));
+      if (distance < options_.loop_distance * depth && angle < options_.loop_angle_deg)
+        candidates.emplace_back(distance, id);
+    }
+    std::sort(candidates.begin(), candidates.end());
+    for (size_t c = 0; c < candidates.size() && static_cast<int>(c) < options_.loop_candidates;
+         ++c) {
+      const int id = candidates[c].second;
+      ++attempts;
+      const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+      Sim3 old_from_new;
+      if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) continue;
+      PoseGraphEdge edge{id, keyframe->id, old_from_new};
+      edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
+      new_edges.push_back(edge);
+      ++closures;
+    }
+  }
+
+  std::lock_guard lock(mutex_);
+  keyframes_[keyframe->id] = keyframe;
+  poses_[keyframe->id] = {keyframe->id, world_from_new, 0};
+  if (first_ < 0) first_ = keyframe->id;
+  edges_.insert(edges_.end(), new_edges.begin(), new_edges.end());
+  ++stats_.keyframes;
+  stats_.edges = static_cast<int>(edges_.size());
+  stats_.loop_attempts += attempts;
+  stats_.loop_closures += closures;
+  std::vector<KeyframePose> changed = {poses_[keyframe->id]};
+  if (closures == 0) return changed;
+
+  std::map<int, Sim3> values;
+  for (const auto& [id, pose] : poses_) values[id] = pose.world_from_keyframe;
+  optimisePoseGraph(values, edges_, first_, options_.max_iterations);
+  ++stats_.optimisations;
+  changed.clear();
+  for (auto& [id, pose] : poses_) {
+    pose.world_from_keyframe = values[id];
+    ++pose.revision;
+    changed.push_back(pose);
+  }
+  return changed;
+}
+
+std::vector<KeyframePose> MapOptimiser::poses() const {
+  std::lock_guard lock(mutex_);
+  std::vector<KeyframePose> out;
+  for (const auto& [id, pose] : poses_) out.push_back(pose);
+  return out;
+}
+
+bool MapOptimiser::hasKeyframe(int id) const {
+  std::lock_guard lock(mutex_);
+  return poses_.count(id) > 0;
+}
+
+Sim3 MapOptimiser::worldFromKeyframe(int id) const {
+  std::lock_guard lock(mutex_);
+  return poses_.at(id).world_from_keyframe;
+}
+
+OptimiserStats MapOptimiser::stats() const {
+  std::lock_guard lock(mutex_);
+  return stats_;
+}
+
+}  // namespace semap::slam

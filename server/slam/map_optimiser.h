@@ -1,0 +1,80 @@
+// The keyframe graph (the paper's map optimisation process): each finalised keyframe gets a
+// Sim3 edge to its parent from direct Sim3 alignment (which measures the scale drift), loop
+// closure edges to earlier keyframes nearby (aligned both ways and kept only if the two
+// agree), and a Sim3 pose-graph optimisation whenever a loop closes. Poses carry revisions.
+#pragma once
+
+#include <map>
+#include <mutex>
+#include <vector>
+
+#include "slam/keyframe.h"
+#include "slam/pose_graph.h"
+#include "slam/sim3_tracker.h"
+
+namespace semap::slam {
+
+struct MapOptimiserOptions {
+  bool loop_closure = true;
+  Sim3TrackerOptions sim3;
+  // Loop candidates: centres closer than this many mean scene depths of the new keyframe,
+  // optical axes within loop_angle_deg, at least loop_min_separation keyframes apart.
+  double loop_distance = 0.6;
+  double loop_angle_deg = 40;
+  int loop_min_separation = 8;
+  int loop_candidates = 3;  // tried per keyframe, nearest first
+  // An alignment is accepted with these shares of good residuals.
+  float min_photometric_quality = 0.6f;
+  float min_depth_quality = 0.5f;
+  // Reciprocal check: a_from_b * b_from_a must be within these of the identity.
+  double reciprocal_rotation_deg = 1.5;
+  double reciprocal_translation = 0.03;  // in mean scene depths
+  double reciprocal_log_scale = 0.03;
+  // An odometry alignment may correct the tracker's relative pose by at most this much
+  // (rotation, translation in the parent's mean scene depths, log scale); beyond, the
+  // tracker's pose with scale 1 is the edge.
+  double max_correction_deg = 1.0;
+  double max_correction_translation = 0.03;
+  double max_correction_log_scale = 0.05;
+  int max_iterations = 50;  // Ceres, per optimisation
+};
+
+struct OptimiserStats {
+  int keyframes = 0;
+  int edges = 0;
+  int loop_closures = 0;
+  int loop_attempts = 0;
+  int optimisations = 0;
+};
+
+class MapOptimiser {
+ public:
+  explicit MapOptimiser(const MapOptimiserOptions& options) : options_(options) {}
+
+  // Adds a finalised keyframe (its parent must have been added before, unless it is the
+  // first) with its constraints; optimises when a loop closed. Returns the keyframes whose
+  // poses changed (their new revision).
+  std::vector<KeyframePose> addKeyframe(const KeyframePtr& keyframe);
+  void reset();
+
+  // Thread-safe readers.
+  std::vector<KeyframePose> poses() const;
+  bool hasKeyframe(int id) const;
+  Sim3 worldFromKeyframe(int id) const;
+  OptimiserStats stats() const;
+
+ private:
+  bool accept(const Sim3Result& result, const Sim3& guess, double depth) const;
+  bool alignReciprocal(const Keyframe& a, const Keyframe& b, const Sim3& guess_a_from_b,
+                       Sim3* a_from_b) const;
+
+  MapOptimiserOptions options_;
+  mutable std::mutex mutex_;  // guards everything below
+  std::map<int, KeyframePtr> keyframes_;
+  std::map<int, KeyframePose> poses_;
+  std::vector<PoseGraphEdge> edges_;
+  OptimiserStats stats_;
+  int first_ = -1;
+};
+
+}  // namespace semap::slam

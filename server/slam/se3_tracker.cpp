@@ -1,0 +1,159 @@
+#include "slam/se3_tracker.h"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "core/image_pyramid.h"
+
+namespace semap::slam {
+namespace {
+
+// Pose (6) and brightness gain and offset (2).
+constexpr int kParameters = 8;
+using Vector8d = Eigen::Matrix<double, kParameters, 1>;
+using Matrix8d = Eigen::Matrix<double, kParameters, kParameters>;
+
+struct Linearisation {
+  Matrix8d hessian = Matrix8d::Zero();
+  Vector8d gradient = Vector8d::Zero();
+  double cost = 0;  // Huber cost, summed
+  int inside = 0;   // points that landed in the frame
+  int good = 0;     // of those, within the Huber threshold
+  double meanCost() const { return inside > 0 ? cost / inside : INFINITY; }
+};
+
+Linearisation linearise(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
+                        const PyramidLevel& target, const SE3& frame_from_keyframe, float gain,
+                        float offset, const TrackerOptions& options) {
+  Linearisation out;
+  const PinholeCamera& kc = reference.camera;
+  const PinholeCamera& fc = target.camera;
+  const Eigen::Matrix3f rotation = frame_from_keyframe.rotationMatrix().cast<float>();
+  const Eigen::Vector3f translation = frame_from_keyframe.translation().cast<float>();
+  const float fx = static_cast<float>(fc.fx), fy = static_cast<float>(fc.fy);
+  const float cx = static_cast<float>(fc.cx), cy = static_cast<float>(fc.cy);
+  const float max_x = static_cast<float>(target.image.cols) - 2.001f;
+  const float max_y = static_cast<float>(target.image.rows) - 2.001f;
+  const float image_variance = 2.0f * options.pixel_noise * options.pixel_noise;
+  const float huber = options.huber;
+
+  for (const ReferencePoint& point : points) {
+    const Eigen::Vector3f ray((point.x - static_cast<float>(kc.cx)) / static_cast<float>(kc.fx),
+                              (point.y - static_cast<float>(kc.cy)) / static_cast<float>(kc.fy),
+                              1.0f);
+    const Eigen::Vector3f p = rotation * (ray / point.idepth) + translation;
+    if (p.z() <= 0) continue;
+    const float inverse_z = 1.0f / p.z();
+    const float u = fx * p.x() * inverse_z + cx, v = fy * p.y() * inverse_z + cy;
+    if (!(u >= 1 && v >= 1 && u <= max_x && v <= max_y)) continue;
+    const cv::Vec3f sample = sampleBilinear3(target.intensity_gradient, u, v);
+    const float residual = sample[0] - (gain * point.intensity + offset);
+    const float gx = sample[1] * fx, gy = sample[2] * fy;
+
+    // d residual / d inverse depth, through the translation: pi(R r + t d) moves along t.
+    const float du_dd = (translation.x() - p.x() * inverse_z * translation.z()) * inverse_z;
+    const float dv_dd = (translation.y() - p.y() * inverse_z * translation.z()) * inverse_z;
+    const float dr_dd = (gx * du_dd + gy * dv_dd) / point.idepth;
+    const float variance = image_variance + dr_dd * dr_dd * point.variance;
+    const float normalised = residual / std::sqrt(variance);
+    const float magnitude = std::abs(normalised);
+    float weight;
+    if (magnitude <= huber) {
+      out.cost += normalised * normalised;
+      weight = 1.0f / variance;
+      ++out.good;
+    } else {
+      out.cost += 2 * huber * magnitude - huber * huber;
+      weight = huber / magnitude / variance;
+    }
+    ++out.inside;
+
+    Vector8d j;
+    j.head<6>() = photometricJacobian(p.cast<double>(), sample[1], sample[2], fx, fy);
+    j[6] = -point.intensity;
+    j[7] = -1.0;
+    out.hessian.selfadjointView<Eigen::Upper>().rankUpdate(j, weight);
+    out.gradient += static_cast<double>(weight * residual) * j;
+  }
+  out.hessian = out.hessian.selfadjointView<Eigen::Upper>();
+  return out;
+}
+
+}  // namespace
+
+Vector6d photometricJacobian(const Eigen::Vector3d& p, double gx, double gy, double fx, double fy) {
+  const double inverse_z = 1.0 / p.z();
+  // d residual / d p for the frame point p (gradient times the projection's Jacobian).
+  const Eigen::Vector3d j_point(gx * fx * inverse_z, gy * fy * inverse_z,
+                                -(gx * fx * p.x() + gy * fy * p.y()) * inverse_z * inverse_z);
+  // exp(x) p ~ p + rho + omega x p: d/d rho = I, d/d omega = -hat(p).
+  Vector6d j;
+  j.head<3>() = j_point;
+  j.tail<3>() = p.cross(j_point);
+  return j;
+}
+
+TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
+                        const SE3& initial_frame_from_keyframe, float initial_gain,
+                        float initial_offset, const TrackerOptions& options) {
+  TrackingResult result;
+  SE3 pose = initial_frame_from_keyframe;
+  float gain = options.affine_brightness ? initial_gain : 1.0f;
+  float offset = options.affine_brightness ? initial_offset : 0.0f;
+  const int parameters = options.affine_brightness ? kParameters : 6;
+  result.valid = true;
+
+  for (int level = options.coarsest_level; level >= options.finest_level; --level) {
+    const auto& points = reference.levels[static_cast<size_t>(level)];
+    const PyramidLevel& reference_level = reference.keyframe->pyramid.level(level);
+    const PyramidLevel& frame_level = frame.pyramid.level(level);
+    Linearisation current =
+        linearise(points, reference_level, frame_level, pose, gain, offset, options);
+    if (current.inside < options.min_points) {
+      result.valid = false;
+      break;
+    }
+    double lambda = options.lambda_initial;
+    for (int iteration = 0; iteration < options.max_iterations[static_cast<size_t>(level)];
+         ++iteration) {
+      ++result.iterations;
+      Matrix8d a = current.hessian.topLeftCorner(parameters, parameters);
+      for (int k = 0; k < parameters; ++k) a(k, k) *= 1.0 + lambda;
+      const Eigen::VectorXd step =
+          a.topLeftCorner(parameters, parameters).ldlt().solve(-current.gradient.head(parameters));
+      if (!step.allFinite()) break;
+      Vector6d twist = step.head<6>();
+      const SE3 trial_pose = SE3::exp(twist) * pose;
+      const float trial_gain =
+          parameters == kParameters ? gain + static_cast<float>(step[6]) : gain;
+      const float trial_offset =
+          parameters == kParameters ? offset + static_cast<float>(step[7]) : offset;
+      Linearisation trial = linearise(points, reference_level, frame_level, trial_pose, trial_gain,
+                                      trial_offset, options);
+      if (trial.inside >= options.min_points && trial.meanCost() < current.meanCost()) {
+        const bool converged = trial.meanCost() / current.meanCost() > options.converged_ratio;
+        pose = trial_pose;
+        gain = trial_gain;
+        offset = trial_offset;
+        current = std::move(trial);
+        lambda = lambda <= 0.2 ? 0.0 : lambda * options.lambda_down;
+        if (converged) break;
+      } else {
+        if (step.norm() < options.min_step) break;
+        lambda = lambda == 0 ? 1e-3 : lambda * options.lambda_up;
+      }
+    }
+    if (level == options.finest_level) {
+      result.quality = static_cast<float>(current.good) / static_cast<float>(current.inside);
+      result.usage = static_cast<float>(current.inside) / static_cast<float>(points.size());
+      result.mean_residual = static_cast<float>(current.meanCost());
+      result.points = current.inside;
+    }
+  }
+  result.frame_from_keyframe = pose;
+  result.gain = gain;
+  result.offset = offset;
+  return result;
+}
+
+}  // namespace semap::slam

@@ -1,0 +1,56 @@
+// Direct SE3 image alignment (LSD-SLAM's tracker): the pose of a new frame relative to the
+// keyframe that minimises the photometric error of the keyframe's semi-dense points,
+// Levenberg-Marquardt coarse to fine over the pyramid, residuals normalised by their variance
+// (image noise plus the point's inverse-depth variance seen through the warp), Huber weights,
+// and optionally an affine brightness change (frame = gain * keyframe + offset).
+#pragma once
+
+#include <array>
+
+#include "core/transform.h"
+#include "slam/frame.h"
+#include "slam/tracking_reference.h"
+
+namespace semap::slam {
+
+struct TrackerOptions {
+  int coarsest_level = 4;  // 1/16 resolution
+  int finest_level = 1;    // 1/2 resolution; level 0 adds cost for little accuracy
+  // LM iterations allowed per level, finest first (LSD-SLAM's budget).
+  std::array<int, kPyramidLevels> max_iterations = {5, 20, 50, 100, 100};
+  float pixel_noise = 4.0f;  // grey levels, per image
+  float huber = 3.0f;        // on the variance-normalised residual
+  bool affine_brightness = true;
+  float lambda_initial = 0.0f;     // LM damping (relative to the diagonal) at the start
+  float lambda_up = 5.0f;          // after a rejected step (from 1e-3 when zero)
+  float lambda_down = 0.5f;        // after an accepted one
+  float converged_ratio = 0.999f;  // an accepted step that lowers the error less: converged
+  float min_step = 1e-7f;          // a rejected step smaller than this ends the level
+  // Points needed at a level for a meaningful alignment.
+  int min_points = 50;
+};
+
+struct TrackingResult {
+  SE3 frame_from_keyframe;
+  float gain = 1, offset = 0;
+  // Share of the points inside the frame whose normalised residual is within the Huber
+  // threshold: LSD-SLAM's "good residuals", the quality used for ok / weak / lost.
+  float quality = 0;
+  // Share of the keyframe's points that land inside the frame (keyframe decision).
+  float usage = 0;
+  float mean_residual = 0;  // Huber cost per point at the finest level
+  int iterations = 0;
+  int points = 0;      // inside the frame at the finest level
+  bool valid = false;  // enough points at every level
+};
+
+TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
+                        const SE3& initial_frame_from_keyframe, float initial_gain,
+                        float initial_offset, const TrackerOptions& options);
+
+// The 1 x 6 Jacobian of a pixel coordinate-weighted residual g . pi(exp(x) * p) at x = 0:
+// for a frame point p (frame coordinates), image gradient (gx, gy) and focal lengths.
+// Exposed for the numerical check in the tests.
+Vector6d photometricJacobian(const Eigen::Vector3d& p, double gx, double gy, double fx, double fy);
+
+}  // namespace semap::slam

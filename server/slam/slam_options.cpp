@@ -1,0 +1,62 @@
+#include "slam/slam_options.h"
+
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+namespace semap::slam {
+
+void SlamOptions::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("slam options: " + what); };
+  if (initialisation != "features" && initialisation != "random")
+    fail("initialisation must be 'features' or 'random'");
+  if (tracker.finest_level < 0 || tracker.coarsest_level >= kPyramidLevels ||
+      tracker.finest_level > tracker.coarsest_level)
+    fail("tracker levels must satisfy 0 <= finest <= coarsest < " + std::to_string(kPyramidLevels));
+  if (!(weak_quality > 0) || !(ok_quality >= weak_quality) || ok_quality > 1)
+    fail("qualities must satisfy 0 < weak_quality <= ok_quality <= 1");
+  if (!(keyframe_distance > 0) || !(keyframe_usage > 0))
+    fail("keyframe_distance and keyframe_usage must be positive");
+  if (queue_capacity < 1) fail("queue_capacity must be at least 1");
+  if (max_initialisation_frames < 2) fail("max_initialisation_frames must be at least 2");
+  if (depth.stereo.max_search_length_px < 1 || depth.stereo.max_search_length_px > 250)
+    fail("depth.stereo.max_search_length_px must be in [1, 250]");
+}
+
+nlohmann::json SlamOptions::toJson() const {
+  return {
+      {"initialisation", initialisation},
+      {"max_initialisation_frames", max_initialisation_frames},
+      {"ok_quality", ok_quality},
+      {"weak_quality", weak_quality},
+      {"keyframe_distance", keyframe_distance},
+      {"keyframe_usage", keyframe_usage},
+      {"collapse_frames", collapse_frames},
+      {"collapse_keyframes", collapse_keyframes},
+      {"relocalisation_candidates", relocalisation_candidates},
+      {"queue_capacity", queue_capacity},
+      {"live", live},
+      {"seed", seed},
+      {"tracker",
+       {{"coarsest_level", tracker.coarsest_level},
+        {"finest_level", tracker.finest_level},
+        {"pixel_noise", tracker.pixel_noise},
+        {"huber", tracker.huber},
+        {"affine_brightness", tracker.affine_brightness}}},
+      {"depth",
+       {{"min_gradient", depth.min_gradient},
+        {"max_variance", depth.max_variance},
+        {"max_search_length_px", depth.stereo.max_search_length_px},
+        {"max_match_error", depth.stereo.max_match_error}}},
+      {"initialiser",
+       {{"features", initialiser.features},
+        {"min_parallax", initialiser.min_parallax},
+        {"min_points", initialiser.min_points}}},
+      {"optimiser",
+       {{"loop_closure", optimiser.loop_closure},
+        {"loop_distance", optimiser.loop_distance},
+        {"loop_angle_deg", optimiser.loop_angle_deg},
+        {"loop_min_separation", optimiser.loop_min_separation}}},
+  };
+}
+
+}  // namespace semap::slam

@@ -1,0 +1,50 @@
+// Every knob of the SLAM system in one place, with the units and the reason for each default.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+
+#include "slam/depth_map.h"
+#include "slam/map_optimiser.h"
+#include "slam/se3_tracker.h"
+#include "slam/two_view_initialiser.h"
+
+namespace semap::slam {
+
+struct SlamOptions {
+  TrackerOptions tracker;
+  DepthFilterOptions depth;
+  InitialiserOptions initialiser;
+  MapOptimiserOptions optimiser;
+
+  // "features" (two-view ORB seed, semap's default) or "random" (LSD-SLAM's bootstrap).
+  std::string initialisation = "features";
+  // Frames the two-view initialiser may hold before it gives up on its reference.
+  int max_initialisation_frames = 150;
+  // Tracking quality (share of good residuals): at least `ok_quality` is ok (and refines
+  // depth), at least `weak_quality` is weak (pose kept, no depth update), below is lost.
+  float ok_quality = 0.6f;
+  float weak_quality = 0.35f;
+  // New keyframe when (distance / keyframe_distance)^2 + ((1 - usage) / keyframe_usage)^2
+  // exceeds 1; distance = translation from the keyframe x its mean inverse depth (a share of
+  // the scene depth), usage = share of its points still in view.
+  float keyframe_distance = 0.15f;
+  float keyframe_usage = 0.5f;
+  // A map lost again within this many frames of initialisation, with at most
+  // `collapse_keyframes` keyframes, has collapsed: start again from scratch.
+  int collapse_frames = 60;
+  int collapse_keyframes = 2;
+  // Keyframes tried when relocalising after loss, most recent first.
+  int relocalisation_candidates = 8;
+  // Bounded queues between the threads (frames). For file sources they block (nothing is
+  // dropped); a live source drops frames when the tracker's queue is full.
+  int queue_capacity = 8;
+  bool live = false;
+  uint32_t seed = 1;  // random initialisation
+
+  void validate() const;  // throws std::invalid_argument naming the field
+  nlohmann::json toJson() const;
+};
+
+}  // namespace semap::slam

@@ -1,0 +1,64 @@
+#include "slam/slam_runner.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/rectifier.h"
+#include "slam/frame_source.h"
+
+namespace semap::slam {
+
+SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress,
+                SlamListener* listener) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  SlamRun run;
+  std::unique_ptr<FrameSource> source = openFrameSource(options.input);
+  run.source = source->description();
+  const cv::Size size = source->frameSize();
+  run.calibration = resolveCalibration(options.calibration, options.input, size.width, size.height);
+  const Rectifier rectifier(run.calibration.camera);
+  run.camera = rectifier.outputCamera();
+  run.system = std::make_unique<SlamSystem>(run.camera, options.slam, listener);
+  const int total = options.max_frames > 0 && source->frameCount() > 0
+                        ? std::min(options.max_frames, source->frameCount())
+                        : (options.max_frames > 0 ? options.max_frames : source->frameCount());
+  double read_seconds = 0;
+  while (options.max_frames <= 0 || run.frames_read < options.max_frames) {
+    const Clock::time_point read_start = Clock::now();
+    std::optional<InputFrame> input = source->next();
+    if (!input) break;
+    cv::Mat colour, grey;
+    rectifier.rectify(input->image, colour, grey);
+    auto frame = std::make_shared<const Frame>(input->index, input->timestamp, std::move(colour),
+                                               grey, run.camera);
+    read_seconds += std::chrono::duration<double>(Clock::now() - read_start).count();
+    run.system->addFrame(std::move(frame));
+    ++run.frames_read;
+    if (progress) progress(run.frames_read, total);
+  }
+  run.system->finish();
+  run.read_seconds = read_seconds;
+  run.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return run;
+}
+
+std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointFilter& filter) {
+  std::vector<KeyframePoint> points;
+  const DepthMap& depth = *keyframe.depth;
+  const PinholeCamera& camera = keyframe.frame->camera();
+  const cv::Mat& colour = keyframe.frame->colour;
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      const DepthHypothesis& h = depth.at(x, y);
+      if (!h.valid || h.validity < filter.min_validity || !(h.idepth_smoothed > 0)) continue;
+      const float relative_std = std::sqrt(h.variance_smoothed) / h.idepth_smoothed;
+      if (relative_std > filter.max_relative_std) continue;
+      const cv::Vec3b bgr = colour.at<cv::Vec3b>(y, x);
+      points.push_back({camera.unproject(x, y, 1.0 / h.idepth_smoothed).cast<float>(), bgr[2],
+                        bgr[1], bgr[0], relative_std});
+    }
+  return points;
+}
+
+}  // namespace semap::slam

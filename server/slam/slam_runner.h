@@ -1,0 +1,54 @@
+// Runs the SLAM system over an input from start to end: opens the source, resolves the
+// calibration, rectifies each frame and feeds the system. Shared by `semap slam`,
+// `semap bench slam` and the mapping pipeline.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "slam/calibration.h"
+#include "slam/slam_system.h"
+
+namespace semap::slam {
+
+struct SlamRunOptions {
+  std::filesystem::path input;
+  std::string calibration;  // preset, file, or empty (see resolveCalibration)
+  SlamOptions slam;
+  int max_frames = 0;  // 0 = all
+};
+
+struct SlamRun {
+  Calibration calibration;  // as given or assumed (input camera)
+  PinholeCamera camera;     // rectified camera SLAM ran with
+  std::string source;       // description of the input
+  int frames_read = 0;
+  double seconds = 0;                  // wall time, reading included
+  double read_seconds = 0;             // decoding and rectification alone
+  std::unique_ptr<SlamSystem> system;  // finished
+};
+
+// `progress(frames_read, frames_total or -1)` after each frame. Throws std::runtime_error or
+// std::invalid_argument with the reason for bad inputs.
+SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress = {},
+                SlamListener* listener = nullptr);
+
+// A keyframe's semi-dense points that passed the filter, in its own frame.
+struct KeyframePoint {
+  Eigen::Vector3f position;  // keyframe frame, map units
+  uint8_t r, g, b;
+  float idepth_std;  // standard deviation of the inverse depth, relative to it
+};
+
+struct PointFilter {
+  // Keep hypotheses whose inverse-depth standard deviation is below this share of it.
+  float max_relative_std = 0.1f;
+  int min_validity = 5;
+};
+
+std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointFilter& filter = {});
+
+}  // namespace semap::slam

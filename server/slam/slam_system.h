@@ -1,0 +1,100 @@
+// The SLAM system of DESIGN.md §3 and §4: a tracking thread (initialisation, SE3 tracking,
+// keyframe decisions, relocalisation), a mapping thread (depth filter, keyframe creation and
+// finalisation) and a graph thread (Sim3 constraints, loop closure, pose graph), joined by
+// bounded queues.
+//
+// Determinism: the tracker tracks the frame it sends as mapping step s against the depth map
+// as it was after step s - 2 (a fixed lag of one frame), so tracking and mapping overlap, yet
+// a file source gives the same result on every run and every machine load. The graph thread
+// consumes keyframes in order and never feeds back into tracking.
+//
+//   SlamSystem slam(camera, options);
+//   for (each frame) slam.addFrame(frame);   // blocks when the tracker is behind
+//   slam.finish();                           // drains every stage; rethrows a stage's error
+//   slam.trajectory(); slam.keyframes(); ...
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "slam/keyframe.h"
+#include "slam/slam_options.h"
+
+namespace semap::slam {
+
+enum class TrackingState {
+  kInitialising,           // no map yet
+  kWaitingForTranslation,  // the camera only rotates: no depth can be measured yet
+  kOk,
+  kWeak,  // pose kept, not used to refine depth
+  kLost,  // no pose
+  kRelocalised,
+};
+
+const char* stateName(TrackingState state);
+
+struct FrameRecord {
+  int index = -1;
+  double timestamp = 0;
+  TrackingState state = TrackingState::kInitialising;
+  int keyframe = -1;  // the keyframe the pose is relative to; -1 without pose
+  SE3 keyframe_from_frame;
+  float quality = 0, usage = 0;
+  bool hasPose() const { return keyframe >= 0; }
+};
+
+struct StageTiming {
+  double total_ms = 0;
+  int count = 0;
+  double meanMs() const { return count > 0 ? total_ms / count : 0; }
+};
+
+struct SlamStats {
+  int frames_in = 0, frames_dropped = 0, frames_tracked = 0, frames_lost = 0;
+  int keyframes = 0, relocalisations = 0, resets = 0, initialisation_attempts = 0;
+  StageTiming tracking, mapping, graph, initialisation;
+  OptimiserStats optimiser;
+};
+
+// What the pipeline hears while the system runs (called from the SLAM threads).
+class SlamListener {
+ public:
+  virtual ~SlamListener() = default;
+  virtual void frameTracked(const FrameRecord& /*record*/) {}
+  virtual void keyframeFinalised(const KeyframePtr& /*keyframe*/, const KeyframePose& /*pose*/) {}
+  virtual void posesUpdated(const std::vector<KeyframePose>& /*poses*/) {}
+  virtual void mapReset() {}
+};
+
+class SlamSystem {
+ public:
+  SlamSystem(const PinholeCamera& camera, const SlamOptions& options,
+             SlamListener* listener = nullptr);
+  ~SlamSystem();
+  SlamSystem(const SlamSystem&) = delete;
+  SlamSystem& operator=(const SlamSystem&) = delete;
+
+  // Frames must come in order with the camera's size (rectified). A file source blocks
+  // here when the tracker is behind; a live one (options.live) drops the frame instead.
+  void addFrame(FramePtr frame);
+  // Ends the input, drains every stage, finalises the last keyframe, joins the threads.
+  // Rethrows the first error a stage hit.
+  void finish();
+
+  // After finish():
+  const std::vector<FrameRecord>& frames() const;
+  // world_from_camera per frame that has a pose, from the optimised keyframe poses.
+  std::vector<std::pair<double, Sim3>> trajectory() const;
+  std::vector<std::pair<KeyframePtr, KeyframePose>> keyframes() const;
+  SlamStats stats() const;
+  const PinholeCamera& camera() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace semap::slam

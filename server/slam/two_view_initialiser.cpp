@@ -1,0 +1,221 @@
+#include "slam/two_view_initialiser.h"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "slam/track_bundle_adjustment.h"
+
+namespace semap::slam {
+namespace {
+
+cv::Mat greyBytes(const Frame& frame) {
+  cv::Mat grey;
+  frame.grey().convertTo(grey, CV_8U);
+  return grey;
+}
+
+Eigen::Vector3d bearing(const PinholeCamera& c, const cv::Point2f& p) {
+  return Eigen::Vector3d((p.x - c.cx) / c.fx, (p.y - c.cy) / c.fy, 1.0).normalized();
+}
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+}  // namespace
+
+const char* statusName(InitialiserStatus status) {
+  switch (status) {
+    case InitialiserStatus::kNeedMore:
+      return "need_more";
+    case InitialiserStatus::kWaitingForTranslation:
+      return "waiting_for_translation";
+    case InitialiserStatus::kReferenceReset:
+      return "reference_reset";
+    case InitialiserStatus::kFailed:
+      return "failed";
+    case InitialiserStatus::kSucceeded:
+      return "succeeded";
+  }
+  return "unknown";
+}
+
+double rotationCompensatedParallax(const std::vector<Eigen::Vector3d>& from,
+                                   const std::vector<Eigen::Vector3d>& to) {
+  if (from.size() < 3 || from.size() != to.size()) return 0;
+  auto fit = [&](const std::vector<size_t>& use) {
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (size_t i : use) covariance += to[i] * from[i].transpose();
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+    return Eigen::Matrix3d(svd.matrixU() * d * svd.matrixV().transpose());
+  };
+  std::vector<size_t> all(from.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  auto angles = [&](const Eigen::Matrix3d& r) {
+    std::vector<double> a(from.size());
+    for (size_t i = 0; i < from.size(); ++i)
+      a[i] = std::acos(std::clamp((r * from[i]).dot(to[i]), -1.0, 1.0));
+    return a;
+  };
+  // Refit on the better half so that mismatches do not bend the rotation.
+  Eigen::Matrix3d rotation = fit(all);
+  std::vector<double> a = angles(rotation);
+  const double threshold = 3.0 * median(a);
+  std::vector<size_t> inliers;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i] <= threshold) inliers.push_back(i);
+  if (inliers.size() >= 3) rotation = fit(inliers);
+  return median(angles(rotation));
+}
+
+TwoViewInitialiser::TwoViewInitialiser(const InitialiserOptions& options) : options_(options) {}
+
+void TwoViewInitialiser::setReference(const FramePtr& frame, const cv::Mat& grey) {
+  reference_ = frame;
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(grey, corners, options_.features, options_.corner_quality,
+                          options_.min_corner_distance);
+  frames_ = {frame};
+  positions_ = {corners};
+  previous_grey_ = grey;
+}
+
+InitialiserStatus TwoViewInitialiser::addFrame(const FramePtr& frame, TwoViewResult* result) {
+  const cv::Mat grey = greyBytes(*frame);
+  if (!reference_ || static_cast<int>(positions_.front().size()) < options_.min_matches) {
+    setReference(frame, grey);
+    return InitialiserStatus::kNeedMore;
+  }
+  // Follow every track into this frame, and back again to check it.
+  const std::vector<cv::Point2f>& previous = positions_.back();
+  std::vector<cv::Point2f> next, back;
+  std::vector<uchar> status, back_status;
+  std::vector<float> error;
+  const cv::Size window(21, 21);  // 21 px: OpenCV's default, robust at 640x480
+  constexpr int kLevels = 3;
+  cv::calcOpticalFlowPyrLK(previous_grey_, grey, previous, next, status, error, window, kLevels);
+  cv::calcOpticalFlowPyrLK(grey, previous_grey_, next, back, back_status, error, window, kLevels);
+  std::vector<size_t> alive;
+  const float max_fb2 = options_.max_forward_backward_px * options_.max_forward_backward_px;
+  for (size_t i = 0; i < next.size(); ++i) {
+    const cv::Point2f d = back[i] - previous[i];
+    if (!status[i] || !back_status[i] || d.dot(d) > max_fb2) continue;
+    if (next[i].x < 0 || next[i].y < 0 || next[i].x > grey.cols - 1 || next[i].y > grey.rows - 1)
+      continue;
+    alive.push_back(i);
+  }
+  frames_.push_back(frame);
+  positions_.push_back(next);
+  for (auto& row : positions_) {
+    std::vector<cv::Point2f> kept;
+    kept.reserve(alive.size());
+    for (size_t i : alive) kept.push_back(row[i]);
+    row.swap(kept);
+  }
+  previous_grey_ = grey;
+  if (static_cast<int>(alive.size()) < options_.min_matches) {
+    setReference(frame, grey);
+    return InitialiserStatus::kReferenceReset;
+  }
+  const std::vector<cv::Point2f>& from_px = positions_.front();
+  const std::vector<cv::Point2f>& to_px = positions_.back();
+
+  const PinholeCamera& camera = frame->camera();
+  std::vector<Eigen::Vector3d> from, to;
+  for (size_t i = 0; i < from_px.size(); ++i) {
+    from.push_back(bearing(camera, from_px[i]));
+    to.push_back(bearing(camera, to_px[i]));
+  }
+  last_parallax_px_ = static_cast<float>(rotationCompensatedParallax(from, to) * camera.fx);
+  if (last_parallax_px_ < options_.min_parallax * static_cast<float>(camera.width))
+    return InitialiserStatus::kWaitingForTranslation;
+
+  const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  cv::Mat inlier_mask;
+  const cv::Mat essential = cv::findEssentialMat(from_px, to_px, k, cv::RANSAC, 0.999,
+                                                 options_.ransac_threshold_px, inlier_mask);
+  if (essential.rows != 3 || essential.cols != 3) return InitialiserStatus::kFailed;
+  cv::Mat r, t;
+  const int inliers = cv::recoverPose(essential, from_px, to_px, k, r, t, inlier_mask);
+  if (inliers < options_.min_points) return InitialiserStatus::kFailed;
+
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation;
+  for (int i = 0; i < 3; ++i) {
+    translation[i] = t.at<double>(i);
+    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
+  }
+  translation.normalize();
+  const SE3 current_from_reference(Eigen::Quaterniond(rotation), translation);
+
+  // Linear triangulation per inlier (midpoint-free DLT on normalised coordinates).
+  const double min_cos_angle = std::cos(options_.min_angle_deg * std::numbers::pi / 180.0);
+  TwoViewResult out;
+  std::vector<size_t> used;     // tracks triangulated
+  std::vector<double> idepths;  // their inverse depths in the reference
+  for (size_t i = 0; i < from_px.size(); ++i) {
+    if (!inlier_mask.at<uchar>(static_cast<int>(i))) continue;
+    const Eigen::Vector3d a = from[i] / from[i].z(), b = to[i] / to[i].z();
+    Eigen::Matrix4d m;
+    const Eigen::Matrix<double, 3, 4> p2 = current_from_reference.matrix().topRows<3>();
+    m.row(0) << -1, 0, a.x(), 0;
+    m.row(1) << 0, -1, a.y(), 0;
+    m.row(2) = b.x() * p2.row(2) - p2.row(0);
+    m.row(3) = b.y() * p2.row(2) - p2.row(1);
+    Eigen::JacobiSVD<Eigen::Matrix4d> svd(m, Eigen::ComputeFullV);
+    const Eigen::Vector4d h = svd.matrixV().col(3);
+    if (std::abs(h.w()) < 1e-12) continue;
+    const Eigen::Vector3d point = h.head<3>() / h.w();
+    const Eigen::Vector3d in_current = current_from_reference * point;
+    if (point.z() <= 0 || in_current.z() <= 0) continue;
+    const Eigen::Vector2d reprojected = camera.project(in_current);
+    const Eigen::Vector2d seen(to_px[i].x, to_px[i].y);
+    if ((reprojected - seen).norm() > options_.max_reprojection_px) continue;
+    const Eigen::Vector3d centre_ray = point - current_from_reference.inverse().translation();
+    if (point.normalized().dot(centre_ray.normalized()) > min_cos_angle) continue;
+    used.push_back(i);
+    idepths.push_back(1.0 / point.z());
+  }
+  if (static_cast<int>(used.size()) < options_.min_points) return InitialiserStatus::kFailed;
+
+  // Refine every frame's pose and the depths over all tracks seen since the reference.
+  std::vector<std::vector<Eigen::Vector2d>> observations(positions_.size());
+  for (size_t f = 0; f < positions_.size(); ++f)
+    for (size_t i : used) observations[f].emplace_back(positions_[f][i].x, positions_[f][i].y);
+  std::vector<SE3> poses;
+  const TrackBundleResult bundle =
+      adjustTrackBundle(camera, observations, current_from_reference, idepths,
+                        options_.max_reprojection_px, options_.bundle_iterations, &poses);
+  if (bundle.inliers < options_.min_points) return InitialiserStatus::kFailed;
+  // Scale: the current frame one unit from the reference.
+  const double unit = poses.back().translation().norm();
+  if (!(unit > 0)) return InitialiserStatus::kFailed;
+  for (size_t j = 0; j < used.size(); ++j) {
+    if (!bundle.inlier[j]) continue;
+    out.pixels.emplace_back(from_px[used[j]].x, from_px[used[j]].y);
+    out.idepths.push_back(static_cast<float>(idepths[j] * unit));
+  }
+  for (size_t f = 0; f < frames_.size(); ++f)
+    out.frames_from_reference.emplace_back(frames_[f],
+                                           SE3(poses[f].rotation(), poses[f].translation() / unit));
+  out.reference = reference_;
+  out.current = frame;
+  out.current_from_reference = out.frames_from_reference.back().second;
+  out.parallax_px = last_parallax_px_;
+  out.inliers = inliers;
+  out.reprojection_rms_px = bundle.rms_px;
+  *result = std::move(out);
+  return InitialiserStatus::kSucceeded;
+}
+
+}  // namespace semap::slam

@@ -1,0 +1,91 @@
+// The first keyframe's depth from two views, where LSD-SLAM's random-depth bootstrap fails
+// its users most: corners (FAST-style, Shi-Tomasi scored) in a reference frame, followed
+// frame to frame with pyramidal Lucas-Kanade (sub-pixel, checked forward and backward); while
+// the rotation-compensated parallax is small (the camera only turned) it waits and says so;
+// once there is enough translation, an essential matrix (RANSAC) gives the relative pose and
+// triangulation the sparse depths. A reference that loses its overlap is replaced.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "core/transform.h"
+#include "slam/frame.h"
+
+namespace semap::slam {
+
+struct InitialiserOptions {
+  int features = 1000;  // corners in the reference frame
+  // Corners weaker than this share of the strongest are not kept (low: synthetic and
+  // indoor textures have few strong corners, and tracking checks the weak ones anyway).
+  double corner_quality = 0.001;
+  // Corners closer than this (pixels) are not both kept: spread them over the image.
+  double min_corner_distance = 8.0;
+  // A track is kept when following it back lands within this of where it came from (px).
+  float max_forward_backward_px = 0.5f;
+  // Fewer tracks than this with the reference: it has lost the overlap; start again.
+  int min_matches = 80;
+  // Median rotation-compensated parallax needed, as a share of the image width
+  // (2 % = 13 px at 640: enough for stereo, still close to the first frame).
+  float min_parallax = 0.003f;
+  float ransac_threshold_px = 0.75f;  // sub-pixel tracks allow a tight threshold
+  // Triangulated points that pass (positive depth in both views, reprojection < 2 px,
+  // triangulation angle above min_angle_deg) needed for success.
+  int min_points = 50;
+  float max_reprojection_px = 2.0f;
+  float min_angle_deg = 0.1f;
+  int bundle_iterations = 30;  // Ceres, over all frames since the reference
+};
+
+enum class InitialiserStatus {
+  kNeedMore,               // reference just set, or too few features
+  kWaitingForTranslation,  // matches fine, parallax too small (rotation only)
+  kReferenceReset,         // the overlap was lost; this frame is the new reference
+  kFailed,                 // enough parallax but the geometry did not verify; keeps trying
+  kSucceeded,
+};
+
+const char* statusName(InitialiserStatus status);
+
+struct TwoViewResult {
+  FramePtr reference, current;
+  SE3 current_from_reference;  // |translation| = 1 (monocular: scale is free)
+  // Every frame from the reference to the current one with its pose (same scale), refined
+  // with the depths by bundle adjustment over all their tracks.
+  std::vector<std::pair<FramePtr, SE3>> frames_from_reference;
+  double reprojection_rms_px = 0;
+  std::vector<Eigen::Vector2f> pixels;  // in the reference frame
+  std::vector<float> idepths;           // of those pixels, same scale as the translation
+  float parallax_px = 0;                // median rotation-compensated parallax
+  int inliers = 0;
+};
+
+class TwoViewInitialiser {
+ public:
+  explicit TwoViewInitialiser(const InitialiserOptions& options);
+
+  InitialiserStatus addFrame(const FramePtr& frame, TwoViewResult* result);
+  const FramePtr& reference() const { return reference_; }
+  float lastParallaxPx() const { return last_parallax_px_; }
+  void reset() { reference_.reset(); }
+
+ private:
+  void setReference(const FramePtr& frame, const cv::Mat& grey);
+
+  InitialiserOptions options_;
+  FramePtr reference_;
+  // The live tracks: positions_[f][i] is track i in frames_[f] (f = 0 is the reference).
+  std::vector<FramePtr> frames_;
+  std::vector<std::vector<cv::Point2f>> positions_;
+  cv::Mat previous_grey_;  // CV_8U, the last frame the tracks were followed into
+  float last_parallax_px_ = 0;
+};
+
+// Rotation-only fit between matched bearing vectors (orthogonal Procrustes) and the median
+// angle that rotation leaves unexplained, in radians. Pure rotation gives ~0 whatever the
+// scene; translation gives parallax (a plane included). Exposed for tests.
+double rotationCompensatedParallax(const std::vector<Eigen::Vector3d>& from,
+                                   const std::vector<Eigen::Vector3d>& to);
+
+}  // namespace semap::slam

@@ -1,0 +1,59 @@
+// Rendered frames with exact depth and poses for the SLAM unit tests: the synthetic indoor
+// room seen along a handheld trajectory, at 640x480.
+#pragma once
+
+#include <memory>
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+#include "slam/frame.h"
+#include "synth/renderer.h"
+#include "synth/scene.h"
+#include "synth/trajectory.h"
+
+namespace semap::slam::testing {
+
+struct RenderedView {
+  FramePtr frame;
+  SE3 world_from_camera;
+  cv::Mat depth;  // CV_32F metres
+};
+
+class SyntheticViews {
+ public:
+  explicit SyntheticViews(int frames, const std::string& trajectory = "handheld",
+                          const std::string& scene = "indoor")
+      : scene_(synth::sceneByName(scene, 1)),
+        poses_(synth::makeTrajectory(scene_, trajectory, frames, 1)) {
+    camera_ = PinholeCamera::fromFieldOfView(640, 480, 62.7);
+  }
+
+  const PinholeCamera& camera() const { return camera_; }
+  const std::vector<SE3>& poses() const { return poses_; }
+
+  RenderedView view(int i) const {
+    const synth::RenderedFrame r = synth::render(scene_, camera_, poses_[static_cast<size_t>(i)]);
+    cv::Mat grey8, grey;
+    cv::cvtColor(r.rgb, grey8, cv::COLOR_BGR2GRAY);
+    grey8.convertTo(grey, CV_32F);
+    return {std::make_shared<const Frame>(i, i / 30.0, r.rgb, grey, camera_),
+            poses_[static_cast<size_t>(i)], r.depth};
+  }
+
+  static cv::Mat inverseDepth(const cv::Mat& depth) {
+    cv::Mat idepth(depth.size(), CV_32F, cv::Scalar(0));
+    for (int y = 0; y < depth.rows; ++y)
+      for (int x = 0; x < depth.cols; ++x) {
+        const float z = depth.at<float>(y, x);
+        if (z > 0) idepth.at<float>(y, x) = 1.0f / z;
+      }
+    return idepth;
+  }
+
+ private:
+  synth::Scene scene_;
+  std::vector<SE3> poses_;
+  PinholeCamera camera_;
+};
+
+}  // namespace semap::slam::testing

@@ -1,0 +1,57 @@
+// SE3 tracking on rendered frames with true depth: the known motion is recovered; the
+// analytic photometric Jacobian matches finite differences.
+#include <gtest/gtest.h>
+
+#include "slam/se3_tracker.h"
+#include "slam_fixture.h"
+
+namespace semap::slam {
+namespace {
+
+TEST(Se3Tracker, JacobianMatchesFiniteDifferences) {
+  const Eigen::Vector3d p(0.3, -0.2, 2.5);
+  const double gx = 7.0, gy = -3.0, fx = 500, fy = 480;
+  auto residual = [&](const Vector6d& x) {
+    const Eigen::Vector3d q = SE3::exp(x) * p;
+    return gx * fx * q.x() / q.z() + gy * fy * q.y() / q.z();
+  };
+  const Vector6d analytic = photometricJacobian(p, gx, gy, fx, fy);
+  for (int k = 0; k < 6; ++k) {
+    Vector6d h = Vector6d::Zero();
+    h[k] = 1e-6;
+    const double numeric = (residual(h) - residual(-h)) / 2e-6;
+    EXPECT_NEAR(analytic[k], numeric, 1e-4 * std::max(1.0, std::abs(numeric))) << "component " << k;
+  }
+}
+
+TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
+  const testing::SyntheticViews views(60);
+  const testing::RenderedView key = views.view(0);
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  depth.initialiseFromIdepth(testing::SyntheticViews::inverseDepth(key.depth), 1e-6f);
+  depth.regularise();
+  const ReferencePtr reference = TrackingReference::fromDepthMap(depth, 0, SE3());
+  double mean_depth = 0;
+  int n = 0;
+  for (int y = 0; y < key.depth.rows; ++y)
+    for (int x = 0; x < key.depth.cols; ++x)
+      if (key.depth.at<float>(y, x) > 0) {
+        mean_depth += key.depth.at<float>(y, x);
+        ++n;
+      }
+  mean_depth /= n;
+
+  for (int target : {2, 5, 8}) {
+    const testing::RenderedView other = views.view(target);
+    const SE3 truth = other.world_from_camera.inverse() * key.world_from_camera;
+    const TrackingResult r = trackSE3(*reference, *other.frame, SE3(), 1, 0, TrackerOptions{});
+    const SE3 error = r.frame_from_keyframe * truth.inverse();
+    EXPECT_TRUE(r.valid);
+    EXPECT_LT(rotationAngle(error.rotation()), 1e-3) << "frame " << target;
+    EXPECT_LT(error.translation().norm(), 0.01 * mean_depth) << "frame " << target;
+    EXPECT_GT(r.quality, 0.8) << "frame " << target;
+  }
+}
+
+}  // namespace
+}  // namespace semap::slam
