@@ -578,6 +578,7 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       ->check(CLI::IsMember({"auto", "gpu", "cpu"}));
 
   return {
+      addSlamBench(*bench),
       {"bench crf", crf_app, [crf_options] { return benchCrf(*crf_options); }},
       {"bench fusion", fusion_app, [fusion_options] { return benchFusion(*fusion_options); }},
       {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},

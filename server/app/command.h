@@ -29,6 +29,7 @@ Command addSegmentCommand(CLI::App& root);
 Command addCrfCommand(CLI::App& root);
 Command addSlamCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
+Command addSlamBench(CLI::App& bench);  // `bench slam`, registered by addBenchCommands
 std::vector<Command> addEvalCommands(CLI::App& root);
 // Commands whose implementation lands with later work (see README, "Status").
 std::vector<Command> addPlannedCommands(CLI::App& root);

@@ -295,6 +295,12 @@ struct SlamSystem::Impl {
                    gain, offset, options.tracker);
       state = classify(result);
     }
+    if (log::enabled(log::Level::Debug))
+      log::debug("track", "frame " + std::to_string(frame->index) + " keyframe " +
+                              std::to_string(reference->keyframe_id) + " quality " +
+                              std::to_string(result.quality) + " usage " +
+                              std::to_string(result.usage) + " points " +
+                              std::to_string(result.points));
     if (state == TrackingState::kLost) {
       lose(frame);
       return;

@@ -113,7 +113,7 @@ awk 'BEGIN { srand(3); n = 2000;
     if (f) print a, rand(), 0, 0, 0, 1, p, 1 - p; else print a, 0, rand(), 0, 1, 0, p, 1 - p } }' > "$tmp/planes.ply"
 expect_exit 0 "crf" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_crf.ply"
 expect_contains "$out" '"points": 2000' "crf reports the points"
-header=$(head -c 600 "$tmp/planes_crf.ply")
+header=$(head -c 600 "$tmp/planes_crf.ply" | tr -d "\\000")
 for p in "element vertex 2000" "property uchar label" "property float confidence" "property float q_1" \
          "property float prob_0" "format binary_little_endian"; do
   expect_contains "$header" "$p" "crf output header has '$p'"
@@ -136,5 +136,38 @@ expect_exit 1 "crf with a NaN" -- "$semap" crf "$tmp/nan.ply" -o "$tmp/x.ply"
 printf 'not a ply\n' > "$tmp/garbage.ply"
 expect_exit 1 "crf on garbage" -- "$semap" crf "$tmp/garbage.ply" -o "$tmp/x.ply"
 expect_contains "$err" "not a PLY file" "crf names the garbage"
+
+# slam: a small synthetic sequence end to end, then inputs that must fail in one clear line.
+sseq="$tmp/slam-seq"
+expect_exit 0 "synth for slam" -- "$semap" synth --frames 60 --width 320 --height 240 --fov 62.7 -q -o "$sseq"
+expect_exit 0 "slam on a synthetic folder" -- "$semap" slam "$sseq" -q -o "$tmp/slam"
+for f in trajectory.txt keyframes.txt points.ply report.json; do
+  [ -s "$tmp/slam/$f" ] && pass || fail "slam wrote $f"
+done
+expect_contains "$(cat "$tmp/slam/report.json")" '"states"' "slam report has per-frame states"
+expect_contains "$(head -c 300 "$tmp/slam/points.ply" | tr -d "\\000")" "property uchar red" "slam points are coloured PLY"
+expect_exit 0 "eval traj of the slam output" -- "$semap" eval traj --gt "$sseq/groundtruth.txt" --est "$tmp/slam/trajectory.txt"
+video=$(ls "$sseq"/video.* | head -1)
+expect_exit 0 "slam on the synthetic video" -- "$semap" slam "$video" -q --max-frames 30 -o "$tmp/slam-video"
+expect_contains "$out" '"frames": 30' "slam reads the video's frames"
+mkdir -p "$tmp/empty"
+printf 'not a video\n' > "$tmp/fake.mp4"
+printf '{"width": 320, "height": 240, "fx": -100, "fy": 100, "cx": 160, "cy": 120}' > "$tmp/negative.json"
+printf '{"width": 640, "height": 480, "fx": 500, "fy": 500, "cx": 320, "cy": 240}' > "$tmp/wrongsize.json"
+expect_exit 1 "slam on a non-video file" -- "$semap" slam "$tmp/fake.mp4" -q -o "$tmp/x"
+expect_contains "$err" "not a video" "slam names a non-video file"
+expect_exit 1 "slam on a folder without images" -- "$semap" slam "$tmp/empty" -q -o "$tmp/x"
+expect_contains "$err" "without images" "slam names an empty folder"
+expect_exit 1 "slam with a negative focal length" -- "$semap" slam "$sseq" --calib "$tmp/negative.json" -q -o "$tmp/x"
+expect_contains "$err" "focal" "slam names the bad focal length"
+expect_exit 1 "slam with the wrong image size" -- "$semap" slam "$sseq" --calib "$tmp/wrongsize.json" -q -o "$tmp/x"
+expect_contains "$err" "640x480" "slam names the size mismatch"
+expect_exit 1 "slam with an unknown preset" -- "$semap" slam "$sseq" --calib tum-fr9 -q -o "$tmp/x"
+expect_exit 1 "slam on a missing input" -- "$semap" slam "$tmp/no-such-file.mp4" -q -o "$tmp/x"
+[ "$(printf '%s' "$err" | grep -c .)" -eq 1 ] && pass || fail "slam reports a bad input in one line: $err"
+expect_exit 0 "bench slam" -- "$semap" bench slam "$sseq" --max-frames 40
+for key in '"tracking_only_fps"' '"whole_slam_fps"' '"frames": 40'; do
+  expect_contains "$out" "$key" "bench slam prints $key"
+done
 
 finish

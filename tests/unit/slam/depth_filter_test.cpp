@@ -29,11 +29,11 @@ DepthAccuracy accuracy(const DepthMap& depth, const cv::Mat& true_depth, double 
 }
 
 TEST(DepthFilter, ConvergesWithTruePosesWithinTenFrames) {
-  const testing::SyntheticViews views(60);
-  const testing::RenderedView key = views.view(0);
+  const synthetic::SyntheticViews views(60);
+  const synthetic::RenderedView key = views.view(0);
   DepthMap depth(key.frame, DepthFilterOptions{});
   for (int i = 1; i <= 10; ++i) {
-    const testing::RenderedView v = views.view(i);
+    const synthetic::RenderedView v = views.view(i);
     depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
     depth.regularise();
   }

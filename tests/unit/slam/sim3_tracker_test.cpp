@@ -9,17 +9,17 @@
 namespace semap::slam {
 namespace {
 
-ReferencePtr keyframeFromTruth(const testing::RenderedView& view, float scale) {
+ReferencePtr keyframeFromTruth(const synthetic::RenderedView& view, float scale) {
   DepthMap depth(view.frame, DepthFilterOptions{});
-  depth.initialiseFromIdepth(testing::SyntheticViews::inverseDepth(view.depth), 1e-4f);
+  depth.initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(view.depth), 1e-4f);
   depth.regularise();
   depth.scale(scale);
   return TrackingReference::fromDepthMap(depth, view.frame->index, SE3());
 }
 
 TEST(Sim3Tracker, RecoversRelativePoseAndScale) {
-  const testing::SyntheticViews views(60);
-  const testing::RenderedView a = views.view(0), b = views.view(6);
+  const synthetic::SyntheticViews views(60);
+  const synthetic::RenderedView a = views.view(0), b = views.view(6);
   const float scale_a = 1.0f, scale_b = 1.5f;  // b's map has 1.5x the inverse depth
   const ReferencePtr ra = keyframeFromTruth(a, scale_a), rb = keyframeFromTruth(b, scale_b);
   // b_from_a in b's units: metric b_from_a, then metric -> b units (divide lengths by 1.5).

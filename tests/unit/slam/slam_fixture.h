@@ -11,7 +11,7 @@
 #include "synth/scene.h"
 #include "synth/trajectory.h"
 
-namespace semap::slam::testing {
+namespace semap::slam::synthetic {
 
 struct RenderedView {
   FramePtr frame;
@@ -56,4 +56,4 @@ class SyntheticViews {
   PinholeCamera camera_;
 };
 
-}  // namespace semap::slam::testing
+}  // namespace semap::slam::synthetic

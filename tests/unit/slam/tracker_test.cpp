@@ -25,10 +25,10 @@ TEST(Se3Tracker, JacobianMatchesFiniteDifferences) {
 }
 
 TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
-  const testing::SyntheticViews views(60);
-  const testing::RenderedView key = views.view(0);
+  const synthetic::SyntheticViews views(60);
+  const synthetic::RenderedView key = views.view(0);
   DepthMap depth(key.frame, DepthFilterOptions{});
-  depth.initialiseFromIdepth(testing::SyntheticViews::inverseDepth(key.depth), 1e-6f);
+  depth.initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(key.depth), 1e-6f);
   depth.regularise();
   const ReferencePtr reference = TrackingReference::fromDepthMap(depth, 0, SE3());
   double mean_depth = 0;
@@ -42,7 +42,7 @@ TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
   mean_depth /= n;
 
   for (int target : {2, 5, 8}) {
-    const testing::RenderedView other = views.view(target);
+    const synthetic::RenderedView other = views.view(target);
     const SE3 truth = other.world_from_camera.inverse() * key.world_from_camera;
     const TrackingResult r = trackSE3(*reference, *other.frame, SE3(), 1, 0, TrackerOptions{});
     const SE3 error = r.frame_from_keyframe * truth.inverse();

@@ -1,0 +1,115 @@
+// The whole SLAM system on rendered sequences with ground truth: every frame tracked, the
+// trajectory error after Sim3 alignment, determinism, waiting through pure rotation, loop
+// the outdoor driving scene. (The synthetic loop sequence is still lost two thirds round:
+// see the README's SLAM status.)
+#include "slam/slam_system.h"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <optional>
+
+#include "eval/trajectory_error.h"
+#include "slam_fixture.h"
+
+namespace semap::slam {
+namespace {
+
+struct RunResult {
+  std::vector<FrameRecord> frames;
+  std::vector<std::pair<double, Sim3>> trajectory;
+  SlamStats stats;
+  eval::TrajectoryError error;
+  std::vector<std::optional<TrackingState>> live_states;  // as first reported while running
+};
+
+class StateRecorder : public SlamListener {
+ public:
+  // The first report of each frame: frames held by the initialiser are reported again
+  // once they are tracked.
+  void frameTracked(const FrameRecord& r) override {
+    const auto i = static_cast<size_t>(r.index);
+    if (states.size() <= i) states.resize(i + 1);
+    if (!states[i]) states[i] = r.state;
+  }
+  std::vector<std::optional<TrackingState>> states;
+};
+
+RunResult run(const synthetic::SyntheticViews& views, int frames, const SlamOptions& options = {}) {
+  StateRecorder recorder;
+  SlamSystem slam(views.camera(), options, &recorder);
+  for (int i = 0; i < frames; ++i) slam.addFrame(views.view(i).frame);
+  slam.finish();
+  RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, recorder.states};
+  std::vector<eval::TimedPose> estimate, truth;
+  for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
+  for (int i = 0; i < frames; ++i)
+    truth.push_back({i / 30.0, views.poses()[static_cast<size_t>(i)]});
+  if (estimate.size() >= 3) r.error = eval::evaluateTrajectory(estimate, truth);
+  return r;
+}
+
+double atePercent(const RunResult& r) {
+  return 100.0 * r.error.ate_rmse_m / r.error.ground_truth_length_m;
+}
+
+int framesWithPose(const RunResult& r) {
+  int n = 0;
+  for (const FrameRecord& f : r.frames) n += f.hasPose() ? 1 : 0;
+  return n;
+}
+
+TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
+  const int frames = 300;
+  const synthetic::SyntheticViews views(frames);
+  const RunResult r = run(views, frames);
+  std::cout << "handheld indoor: " << framesWithPose(r) << "/" << frames << " frames, "
+            << r.stats.keyframes << " keyframes, ATE " << r.error.ate_rmse_m
+            << " m = " << atePercent(r) << " % of " << r.error.ground_truth_length_m << " m\n";
+  EXPECT_EQ(framesWithPose(r), frames);
+  EXPECT_EQ(r.stats.frames_lost, 0);
+  // DESIGN's target is 1 %; this bound catches regressions from what is reached today.
+  EXPECT_LT(atePercent(r), 2.0);
+}
+
+TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
+  const int frames = 60;
+  const synthetic::SyntheticViews views(frames);
+  const RunResult a = run(views, frames), b = run(views, frames);
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  ASSERT_GT(a.trajectory.size(), 40u);
+  for (size_t i = 0; i < a.trajectory.size(); ++i) {
+    EXPECT_EQ(a.trajectory[i].first, b.trajectory[i].first);
+    EXPECT_EQ(a.trajectory[i].second.matrix(), b.trajectory[i].second.matrix()) << "pose " << i;
+  }
+}
+
+TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
+  const int frames = 150;  // the first 20 % (30 frames) only rotate
+  const synthetic::SyntheticViews views(frames, "rotation_start");
+  const RunResult r = run(views, frames);
+  // While only rotating, the live status says so instead of guessing depth.
+  int waiting = 0;
+  for (int i = 1; i < 30; ++i)
+    waiting += r.live_states[static_cast<size_t>(i)] == TrackingState::kWaitingForTranslation;
+  EXPECT_GE(waiting, 25);
+  // Then it tracks, and no pose it writes is garbage: each is close to the truth.
+  EXPECT_GE(framesWithPose(r), frames - 40);
+  EXPECT_EQ(r.stats.frames_lost, 0);
+  std::cout << "rotation start: " << framesWithPose(r) << "/" << frames << " frames, ATE "
+            << atePercent(r) << " %\n";
+  EXPECT_LT(atePercent(r), 5.0);
+}
+
+TEST(SlamSystem, OutdoorDrivingTracks) {
+  const int frames = 200;
+  const synthetic::SyntheticViews views(frames, "driving", "outdoor");
+  const RunResult r = run(views, frames);
+  std::cout << "driving: " << framesWithPose(r) << "/" << frames << " frames, ATE " << atePercent(r)
+            << " % of " << r.error.ground_truth_length_m << " m\n";
+  EXPECT_GE(framesWithPose(r), frames * 9 / 10);
+  EXPECT_LT(atePercent(r), 2.0);
+}
+
+}  // namespace
+}  // namespace semap::slam
