@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
 
@@ -30,11 +31,26 @@ DepthMap::DepthMap(FramePtr keyframe, const DepthFilterOptions& options)
   width_ = keyframe_->grey().cols;
   height_ = keyframe_->grey().rows;
   cells_.assign(static_cast<size_t>(width_) * height_, DepthHypothesis{});
+  max_gradient_ =
+      maxGradient(keyframe_->pyramid.level(0).intensity_gradient, options_.gradient_neighbourhood);
+}
+
+cv::Mat DepthMap::maxGradient(const cv::Mat& intensity_gradient, bool neighbourhood) {
+  cv::Mat magnitude(intensity_gradient.size(), CV_32F);
+  for (int y = 0; y < magnitude.rows; ++y) {
+    const cv::Vec3f* g = intensity_gradient.ptr<cv::Vec3f>(y);
+    float* m = magnitude.ptr<float>(y);
+    for (int x = 0; x < magnitude.cols; ++x)
+      m[x] = std::sqrt(g[x][1] * g[x][1] + g[x][2] * g[x][2]);
+  }
+  if (!neighbourhood) return magnitude;
+  cv::Mat dilated;
+  cv::dilate(magnitude, dilated, cv::Mat::ones(3, 3, CV_8U));
+  return dilated;
 }
 
 bool DepthMap::hasGradient(int x, int y) const {
-  const cv::Vec3f g = keyframe_->pyramid.level(0).intensity_gradient.at<cv::Vec3f>(y, x);
-  return g[1] * g[1] + g[2] * g[2] >= options_.min_gradient * options_.min_gradient;
+  return max_gradient_.at<float>(y, x) >= options_.min_gradient;
 }
 
 void DepthMap::initialiseRandom(uint32_t seed) {
@@ -201,12 +217,12 @@ DepthMap DepthMap::propagate(FramePtr new_keyframe, const SE3& new_from_this) co
       const int u = static_cast<int>(std::lround(uv.x())),
                 v = static_cast<int>(std::lround(uv.y()));
       if (u < kBorder || v < kBorder || u >= width_ - kBorder || v >= height_ - kBorder) continue;
-      const cv::Vec3f g = new_gradient.at<cv::Vec3f>(v, u);
-      const float gradient2 = g[1] * g[1] + g[2] * g[2];
-      const float difference = g[0] - old_grey.at<float>(y, x);
-      if (difference * difference > options_.propagation_max_difference2 +
-                                        options_.propagation_gradient_factor * gradient2 ||
-          gradient2 < options_.min_gradient * options_.min_gradient)
+      const float gradient = next.max_gradient_.at<float>(v, u);
+      const float difference = new_gradient.at<cv::Vec3f>(v, u)[0] - old_grey.at<float>(y, x);
+      if (difference * difference >
+              options_.propagation_max_difference2 +
+                  options_.propagation_gradient_factor * gradient * gradient ||
+          gradient < options_.min_gradient)
         continue;
       const auto new_idepth = static_cast<float>(1.0 / p.z());
       const float ratio = new_idepth / h.idepth_smoothed;

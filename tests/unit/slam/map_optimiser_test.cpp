@@ -1,0 +1,89 @@
+// Loop closure in the keyframe graph on rendered keyframes with true depth: a path out and
+// back whose odometry carries a systematic error; returning to the start, the optimiser
+// finds the earlier keyframes, verifies the alignment both ways, adds loop edges, and the
+// optimised keyframe trajectory is closer to the truth than the open chain.
+#include "slam/map_optimiser.h"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "eval/trajectory_error.h"
+#include "slam_fixture.h"
+
+namespace semap::slam {
+namespace {
+
+struct GraphRun {
+  OptimiserStats stats;
+  double ate_m = 0;
+};
+
+GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<SE3>& truth,
+                  bool loop_closure) {
+  MapOptimiserOptions options;
+  options.loop_closure = loop_closure;
+  // Keep the injected odometry error: the edges are the tracker's poses as given.
+  options.max_correction_deg = 0;
+  MapOptimiser optimiser(options);
+  for (const KeyframePtr& k : keyframes) optimiser.addKeyframe(k);
+  std::vector<eval::TimedPose> estimate, ground_truth;
+  for (const KeyframePose& p : optimiser.poses()) {
+    estimate.push_back({static_cast<double>(p.id), p.world_from_keyframe.rigid()});
+    ground_truth.push_back({static_cast<double>(p.id), truth[static_cast<size_t>(p.id)]});
+  }
+  eval::TrajectoryErrorOptions eval_options;
+  eval_options.max_dt_s = 0.1;
+  return {optimiser.stats(),
+          eval::evaluateTrajectory(estimate, ground_truth, eval_options).ate_rmse_m};
+}
+
+TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
+  const synthetic::SyntheticViews views(101);
+  std::vector<int> frames;
+  for (int f = 0; f <= 100; f += 10) frames.push_back(f);
+  for (int f = 90; f >= 0; f -= 10) frames.push_back(f);
+
+  // Odometry error per keyframe step: 0.4 degrees of yaw, 5 % too long.
+  const SE3 yaw_error(Eigen::Quaterniond(Eigen::AngleAxisd(0.007, Eigen::Vector3d::UnitY())),
+                      Eigen::Vector3d::Zero());
+  std::vector<KeyframePtr> keyframes;
+  std::vector<SE3> truth;
+  SE3 raw;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const synthetic::RenderedView view = views.view(frames[i]);
+    auto k = std::make_shared<Keyframe>();
+    k->id = static_cast<int>(i);
+    k->frame = view.frame;
+    auto depth = std::make_shared<DepthMap>(view.frame, DepthFilterOptions{});
+    depth->initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(view.depth), 1e-4f);
+    depth->regularise();
+    k->depth = depth;
+    if (i > 0) {
+      const SE3 relative = truth.back().inverse() * view.world_from_camera;
+      k->parent = k->id - 1;
+      k->parent_from_keyframe = SE3(relative.rotation(), 1.05 * relative.translation()) * yaw_error;
+      raw = raw * k->parent_from_keyframe;
+    }
+    k->raw_world_from_keyframe = raw;
+    k->reference = TrackingReference::fromDepthMap(*depth, k->id, raw);
+    keyframes.push_back(k);
+    truth.push_back(view.world_from_camera);
+  }
+  // Truth relative to the first keyframe, as the map's world is.
+  const SE3 first = truth.front().inverse();
+  for (SE3& t : truth) t = first * t;
+
+  const GraphRun open = runGraph(keyframes, truth, false);
+  const GraphRun closed = runGraph(keyframes, truth, true);
+  std::cout << "out and back: " << closed.stats.loop_closures << " loop edges ("
+            << closed.stats.loop_attempts << " tried), keyframe ATE " << open.ate_m << " m open, "
+            << closed.ate_m << " m closed\n";
+  EXPECT_EQ(open.stats.loop_closures, 0);
+  EXPECT_GE(closed.stats.loop_closures, 1);
+  EXPECT_GE(closed.stats.optimisations, 1);
+  EXPECT_LT(closed.ate_m, 0.5 * open.ate_m);
+}
+
+}  // namespace
+}  // namespace semap::slam
