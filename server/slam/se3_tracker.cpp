@@ -36,6 +36,7 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
   const float max_y = static_cast<float>(target.image.rows) - 2.001f;
   const float image_variance = 2.0f * options.pixel_noise * options.pixel_noise;
   const float huber = options.huber;
+  const float good_base = huber * std::sqrt(image_variance);
 
   for (const ReferencePoint& point : points) {
     const Eigen::Vector3f ray((point.x - static_cast<float>(kc.cx)) / static_cast<float>(kc.fx),
@@ -58,10 +59,10 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
     const float normalised = residual / std::sqrt(variance);
     const float magnitude = std::abs(normalised);
     float weight;
+    if (std::abs(residual) <= good_base + options.good_gradient_factor * point.gradient) ++out.good;
     if (magnitude <= huber) {
       out.cost += normalised * normalised;
       weight = 1.0f / variance;
-      ++out.good;
     } else {
       out.cost += 2 * huber * magnitude - huber * huber;
       weight = huber / magnitude / variance;
@@ -150,6 +151,8 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
       result.points = current.inside;
     }
   }
+  if (!(gain < options.max_gain_change && gain * options.max_gain_change > 1.0f))
+    result.valid = false;
   result.frame_from_keyframe = pose;
   result.gain = gain;
   result.offset = offset;

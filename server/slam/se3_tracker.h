@@ -21,11 +21,15 @@ struct TrackerOptions {
   float pixel_noise = 4.0f;  // grey levels, per image
   float huber = 3.0f;        // on the variance-normalised residual
   bool affine_brightness = true;
-  float lambda_initial = 0.0f;     // LM damping (relative to the diagonal) at the start
-  float lambda_up = 5.0f;          // after a rejected step (from 1e-3 when zero)
-  float lambda_down = 0.5f;        // after an accepted one
-  float converged_ratio = 0.999f;  // an accepted step that lowers the error less: converged
-  float min_step = 1e-7f;          // a rejected step smaller than this ends the level
+  float lambda_initial = 0.0f;        // LM damping (relative to the diagonal) at the start
+  float lambda_up = 5.0f;             // after a rejected step (from 1e-3 when zero)
+  float lambda_down = 0.5f;           // after an accepted one
+  float converged_ratio = 0.999f;     // an accepted step that lowers the error less: converged
+  float min_step = 1e-7f;             // a rejected step smaller than this ends the level
+  float good_gradient_factor = 0.5f;  // pixels of misalignment a good residual may show
+  // Brightness gains outside [1 / x, x] (x = this) mean the fit explained the image away
+  // (a gain near 0 matches any frame, noise included): the result is not valid.
+  float max_gain_change = 2.0f;
   // Points needed at a level for a meaningful alignment.
   int min_points = 50;
 };
@@ -33,8 +37,11 @@ struct TrackerOptions {
 struct TrackingResult {
   SE3 frame_from_keyframe;
   float gain = 1, offset = 0;
-  // Share of the points inside the frame whose normalised residual is within the Huber
-  // threshold: LSD-SLAM's "good residuals", the quality used for ok / weak / lost.
+  // Share of the points inside the frame whose residual is small for the keyframe's own
+  // structure: |r| <= huber x image noise + good_gradient_factor x the point's keyframe
+  // gradient (what a fraction of a pixel of misalignment explains). The quality used for
+  // ok / weak / lost. Measured against the keyframe's gradient, not the frame's, so that a
+  // frame of noise (steep gradients everywhere) cannot pass.
   float quality = 0;
   // Share of the keyframe's points that land inside the frame (keyframe decision).
   float usage = 0;

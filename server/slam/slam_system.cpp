@@ -299,7 +299,8 @@ struct SlamSystem::Impl {
       log::debug("track", "frame " + std::to_string(frame->index) + " keyframe " +
                               std::to_string(reference->keyframe_id) + " quality " +
                               std::to_string(result.quality) + " usage " +
-                              std::to_string(result.usage) + " points " +
+                              std::to_string(result.usage) + " gain " +
+                              std::to_string(result.gain) + " points " +
                               std::to_string(result.points));
     if (state == TrackingState::kLost) {
       lose(frame);

@@ -1,5 +1,7 @@
 #include "slam/tracking_reference.h"
 
+#include <cmath>
+
 namespace semap::slam {
 
 std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
@@ -50,6 +52,7 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
       height = half_height;
     }
     const cv::Mat& image = depth.keyframe()->pyramid.level(level).image;
+    const cv::Mat& gradient = depth.keyframe()->pyramid.level(level).intensity_gradient;
     auto& points = reference->levels[static_cast<size_t>(level)];
     cv::Mat& dense = reference->idepth[static_cast<size_t>(level)];
     dense = cv::Mat(height, width, CV_32FC2, cv::Scalar::all(0));
@@ -62,8 +65,9 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
         // which are correlated.
         const float idepth = weighted[i] / precision[i];
         const float variance = static_cast<float>(count[i]) / precision[i];
+        const cv::Vec3f g = gradient.at<cv::Vec3f>(y, x);
         points.push_back({static_cast<float>(x), static_cast<float>(y), idepth, variance,
-                          image.at<float>(y, x)});
+                          image.at<float>(y, x), std::sqrt(g[1] * g[1] + g[2] * g[2])});
         dense.at<cv::Vec2f>(y, x) = {idepth, variance};
       }
   }

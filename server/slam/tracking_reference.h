@@ -17,6 +17,7 @@ struct ReferencePoint {
   float idepth;     // inverse depth, map units
   float variance;   // of the inverse depth
   float intensity;  // keyframe intensity at (x, y)
+  float gradient;   // keyframe gradient magnitude at (x, y), grey levels per pixel
 };
 
 struct TrackingReference {

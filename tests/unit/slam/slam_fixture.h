@@ -17,6 +17,14 @@ struct RenderedView {
   FramePtr frame;
   SE3 world_from_camera;
   cv::Mat depth;  // CV_32F metres
+
+  // The same image as input frame `index` (shares the pixels).
+  FramePtr withIndex(int index) const {
+    auto copy = std::make_shared<Frame>(*frame);
+    copy->index = index;
+    copy->timestamp = index / 30.0;
+    return copy;
+  }
 };
 
 class SyntheticViews {
@@ -33,11 +41,14 @@ class SyntheticViews {
 
   RenderedView view(int i) const {
     const synth::RenderedFrame r = synth::render(scene_, camera_, poses_[static_cast<size_t>(i)]);
+    return {frameFrom(r.rgb, i, camera_), poses_[static_cast<size_t>(i)], r.depth};
+  }
+
+  static FramePtr frameFrom(const cv::Mat& bgr, int index, const PinholeCamera& camera) {
     cv::Mat grey8, grey;
-    cv::cvtColor(r.rgb, grey8, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(bgr, grey8, cv::COLOR_BGR2GRAY);
     grey8.convertTo(grey, CV_32F);
-    return {std::make_shared<const Frame>(i, i / 30.0, r.rgb, grey, camera_),
-            poses_[static_cast<size_t>(i)], r.depth};
+    return std::make_shared<const Frame>(index, index / 30.0, bgr, grey, camera);
   }
 
   static cv::Mat inverseDepth(const cv::Mat& depth) {

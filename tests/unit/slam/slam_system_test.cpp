@@ -101,6 +101,52 @@ TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
   EXPECT_LT(atePercent(r), 5.0);
 }
 
+TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
+  const synthetic::SyntheticViews views(90);
+  SlamSystem slam(views.camera(), SlamOptions{});
+  int index = 0;
+  for (int i = 0; i < 70; ++i) slam.addFrame(views.view(i).withIndex(index++));
+  // Ten frames of noise (a covered lens, a cut in the video), then the scene again.
+  cv::RNG rng(5);
+  for (int i = 0; i < 10; ++i) {
+    cv::Mat noise(480, 640, CV_8UC3);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+    slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, index++, views.camera()));
+  }
+  for (int i = 66; i < 90; ++i) slam.addFrame(views.view(i).withIndex(index++));
+  slam.finish();
+  const std::vector<FrameRecord>& frames = slam.frames();
+  for (int i = 70; i < 80; ++i)
+    EXPECT_FALSE(frames[static_cast<size_t>(i)].hasPose()) << "noise frame " << i;
+  int relocalised = 0, tracked_after = 0;
+  for (int i = 80; i < index; ++i) {
+    relocalised += frames[static_cast<size_t>(i)].state == TrackingState::kRelocalised;
+    tracked_after += frames[static_cast<size_t>(i)].hasPose();
+  }
+  EXPECT_EQ(relocalised, 1);
+  EXPECT_GE(tracked_after, index - 80 - 2);
+  EXPECT_EQ(slam.stats().relocalisations, 1);
+}
+
+TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
+  const synthetic::SyntheticViews views(12);
+  SlamOptions options;
+  options.live = true;
+  options.queue_capacity = 1;
+  SlamSystem slam(views.camera(), options);
+  const std::vector<synthetic::RenderedView> rendered = [&] {
+    std::vector<synthetic::RenderedView> v;
+    for (int i = 0; i < 12; ++i) v.push_back(views.view(i));
+    return v;
+  }();
+  for (int i = 0; i < 240; ++i)  // far faster than the tracker
+    slam.addFrame(rendered[static_cast<size_t>(i % 12)].withIndex(i));
+  slam.finish();
+  const SlamStats stats = slam.stats();
+  EXPECT_EQ(stats.frames_in, 240);
+  EXPECT_GT(stats.frames_dropped, 0);
+}
+
 TEST(SlamSystem, OutdoorDrivingTracks) {
   const int frames = 200;
   const synthetic::SyntheticViews views(frames, "driving", "outdoor");
