@@ -125,6 +125,23 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     }
   }
 
+  // Neighbour edges: the keyframes just before the parent, aligned and verified the same
+  // way, so that each pose is held by more than one tracked chain.
+  int neighbours = 0;
+  if (parent != keyframes.end()) {
+    for (int id = keyframe->parent - 1;
+         id >= keyframe->parent - options_.neighbour_edges && id >= 0; --id) {
+      if (!keyframes.count(id)) continue;
+      const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+      Sim3 old_from_new;
+      if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) continue;
+      PoseGraphEdge edge{id, keyframe->id, old_from_new};
+      edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
+      new_edges.push_back(edge);
+      ++neighbours;
+    }
+  }
+
   std::lock_guard lock(mutex_);
   keyframes_[keyframe->id] = keyframe;
   poses_[keyframe->id] = {keyframe->id, world_from_new, 0};
@@ -134,8 +151,9 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   stats_.edges = static_cast<int>(edges_.size());
   stats_.loop_attempts += attempts;
   stats_.loop_closures += closures;
+  stats_.neighbour_edges += neighbours;
   std::vector<KeyframePose> changed = {poses_[keyframe->id]};
-  if (closures == 0) return changed;
+  if (closures == 0 && neighbours == 0) return changed;
 
   std::map<int, Sim3> values;
   for (const auto& [id, pose] : poses_) values[id] = pose.world_from_keyframe;

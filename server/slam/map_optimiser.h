@@ -23,6 +23,10 @@ struct MapOptimiserOptions {
   double loop_angle_deg = 40;
   int loop_min_separation = 8;
   int loop_candidates = 3;  // tried per keyframe, nearest first
+  // Keyframes before the parent also aligned to each new keyframe (0 = odometry only).
+  // Off: on the synthetic handheld sequence two neighbour edges gave 0.90 % ATE over 150
+  // frames against 0.69 % without, and no gain over 300.
+  int neighbour_edges = 0;
   // An alignment is accepted with these shares of good residuals.
   float min_photometric_quality = 0.6f;
   float min_depth_quality = 0.5f;
@@ -44,6 +48,7 @@ struct OptimiserStats {
   int edges = 0;
   int loop_closures = 0;
   int loop_attempts = 0;
+  int neighbour_edges = 0;
   int optimisations = 0;
 };
 

@@ -20,9 +20,10 @@ struct GraphRun {
 };
 
 GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<SE3>& truth,
-                  bool loop_closure) {
+                  bool loop_closure, int neighbour_edges = 0) {
   MapOptimiserOptions options;
   options.loop_closure = loop_closure;
+  options.neighbour_edges = neighbour_edges;
   // Keep the injected odometry error: the edges are the tracker's poses as given.
   options.max_correction_deg = 0;
   MapOptimiser optimiser(options);
@@ -39,10 +40,11 @@ GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<S
 }
 
 TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
-  const synthetic::SyntheticViews views(101);
+  const int far = synthetic::kSanitized ? 40 : 100;  // the turning point (frames)
+  const synthetic::SyntheticViews views(far + 1);
   std::vector<int> frames;
-  for (int f = 0; f <= 100; f += 10) frames.push_back(f);
-  for (int f = 90; f >= 0; f -= 10) frames.push_back(f);
+  for (int f = 0; f <= far; f += 10) frames.push_back(f);
+  for (int f = far - 10; f >= 0; f -= 10) frames.push_back(f);
 
   // Odometry error per keyframe step: 0.4 degrees of yaw, 5 % too long.
   const SE3 yaw_error(Eigen::Quaterniond(Eigen::AngleAxisd(0.007, Eigen::Vector3d::UnitY())),
@@ -83,6 +85,13 @@ TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
   EXPECT_GE(closed.stats.loop_closures, 1);
   EXPECT_GE(closed.stats.optimisations, 1);
   EXPECT_LT(closed.ate_m, 0.5 * open.ate_m);
+
+  // Edges to the keyframes before the parent, verified the same way, also pull the chain in.
+  const GraphRun neighbours = runGraph(keyframes, truth, false, 2);
+  std::cout << "neighbour edges: " << neighbours.stats.neighbour_edges << ", keyframe ATE "
+            << neighbours.ate_m << " m\n";
+  EXPECT_GT(neighbours.stats.neighbour_edges, static_cast<int>(frames.size()) / 2);
+  EXPECT_LT(neighbours.ate_m, open.ate_m);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // room seen along a handheld trajectory, at 640x480.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -12,6 +13,16 @@
 #include "synth/trajectory.h"
 
 namespace semap::slam::synthetic {
+
+// Sanitized builds run the code 20-30 times slower: the whole-sequence tests keep their
+// checks for memory and undefined behaviour but on a shorter stretch, and leave accuracy
+// bounds to the release build.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+inline int sequenceLength(int frames) { return kSanitized ? std::min(frames, 40) : frames; }
 
 struct RenderedView {
   FramePtr frame;

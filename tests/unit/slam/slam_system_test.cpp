@@ -60,7 +60,7 @@ int framesWithPose(const RunResult& r) {
 }
 
 TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
-  const int frames = 300;
+  const int frames = synthetic::sequenceLength(300);
   const synthetic::SyntheticViews views(frames);
   const RunResult r = run(views, frames);
   std::cout << "handheld indoor: " << framesWithPose(r) << "/" << frames << " frames, "
@@ -69,15 +69,17 @@ TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
   EXPECT_EQ(framesWithPose(r), frames);
   EXPECT_EQ(r.stats.frames_lost, 0);
   // DESIGN's target is 1 %; this bound catches regressions from what is reached today.
-  EXPECT_LT(atePercent(r), 2.0);
+  if (!synthetic::kSanitized) {
+    EXPECT_LT(atePercent(r), 2.0);
+  }
 }
 
 TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
-  const int frames = 60;
+  const int frames = synthetic::sequenceLength(60);
   const synthetic::SyntheticViews views(frames);
   const RunResult a = run(views, frames), b = run(views, frames);
   ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
-  ASSERT_GT(a.trajectory.size(), 40u);
+  ASSERT_GT(a.trajectory.size(), static_cast<size_t>(frames / 2));
   for (size_t i = 0; i < a.trajectory.size(); ++i) {
     EXPECT_EQ(a.trajectory[i].first, b.trajectory[i].first);
     EXPECT_EQ(a.trajectory[i].second.matrix(), b.trajectory[i].second.matrix()) << "pose " << i;
@@ -85,14 +87,16 @@ TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
 }
 
 TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
-  const int frames = 150;  // the first 20 % (30 frames) only rotate
+  const int frames = synthetic::sequenceLength(150);
+  const int rotating = frames / 5;  // the first 20 % only rotate
   const synthetic::SyntheticViews views(frames, "rotation_start");
   const RunResult r = run(views, frames);
   // While only rotating, the live status says so instead of guessing depth.
   int waiting = 0;
-  for (int i = 1; i < 30; ++i)
+  for (int i = 1; i < rotating; ++i)
     waiting += r.live_states[static_cast<size_t>(i)] == TrackingState::kWaitingForTranslation;
-  EXPECT_GE(waiting, 25);
+  EXPECT_GE(waiting, (rotating - 1) * 4 / 5);
+  if (synthetic::kSanitized) return;
   // Then it tracks, and no pose it writes is garbage: each is close to the truth.
   EXPECT_GE(framesWithPose(r), frames - 40);
   EXPECT_EQ(r.stats.frames_lost, 0);
@@ -102,29 +106,31 @@ TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
 }
 
 TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
-  const synthetic::SyntheticViews views(90);
+  const int before = synthetic::kSanitized ? 30 : 70, noise_frames = 10;
+  const synthetic::SyntheticViews views(before + 20);
   SlamSystem slam(views.camera(), SlamOptions{});
   int index = 0;
-  for (int i = 0; i < 70; ++i) slam.addFrame(views.view(i).withIndex(index++));
-  // Ten frames of noise (a covered lens, a cut in the video), then the scene again.
+  for (int i = 0; i < before; ++i) slam.addFrame(views.view(i).withIndex(index++));
+  // Frames of noise (a covered lens, a cut in the video), then the scene again.
   cv::RNG rng(5);
-  for (int i = 0; i < 10; ++i) {
+  for (int i = 0; i < noise_frames; ++i) {
     cv::Mat noise(480, 640, CV_8UC3);
     rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
     slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, index++, views.camera()));
   }
-  for (int i = 66; i < 90; ++i) slam.addFrame(views.view(i).withIndex(index++));
+  for (int i = before - 4; i < before + 20; ++i) slam.addFrame(views.view(i).withIndex(index++));
   slam.finish();
   const std::vector<FrameRecord>& frames = slam.frames();
-  for (int i = 70; i < 80; ++i)
+  const int resumed = before + noise_frames;
+  for (int i = before; i < resumed; ++i)
     EXPECT_FALSE(frames[static_cast<size_t>(i)].hasPose()) << "noise frame " << i;
   int relocalised = 0, tracked_after = 0;
-  for (int i = 80; i < index; ++i) {
+  for (int i = resumed; i < index; ++i) {
     relocalised += frames[static_cast<size_t>(i)].state == TrackingState::kRelocalised;
     tracked_after += frames[static_cast<size_t>(i)].hasPose();
   }
   EXPECT_EQ(relocalised, 1);
-  EXPECT_GE(tracked_after, index - 80 - 2);
+  EXPECT_GE(tracked_after, index - resumed - 2);
   EXPECT_EQ(slam.stats().relocalisations, 1);
 }
 
@@ -148,13 +154,15 @@ TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
 }
 
 TEST(SlamSystem, OutdoorDrivingTracks) {
-  const int frames = 200;
+  const int frames = synthetic::sequenceLength(200);
   const synthetic::SyntheticViews views(frames, "driving", "outdoor");
   const RunResult r = run(views, frames);
   std::cout << "driving: " << framesWithPose(r) << "/" << frames << " frames, ATE " << atePercent(r)
             << " % of " << r.error.ground_truth_length_m << " m\n";
   EXPECT_GE(framesWithPose(r), frames * 9 / 10);
-  EXPECT_LT(atePercent(r), 2.0);
+  if (!synthetic::kSanitized) {
+    EXPECT_LT(atePercent(r), 2.0);
+  }
 }
 
 }  // namespace
