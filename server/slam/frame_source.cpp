@@ -31,7 +31,9 @@ cv::Mat toBgr(const cv::Mat& image) {
 class VideoSource final : public FrameSource {
  public:
   explicit VideoSource(const fs::path& path) : path_(path) {
-    if (!capture_.open(path.string(), cv::CAP_FFMPEG) && !capture_.open(path.string()))
+    // FFmpeg, else OpenCV's own MJPEG reader; not GStreamer, which leaks on bad files.
+    if (!capture_.open(path.string(), cv::CAP_FFMPEG) &&
+        !capture_.open(path.string(), cv::CAP_OPENCV_MJPEG))
       fail(path, "not a video OpenCV can open");
     if (!capture_.read(first_) || first_.empty()) fail(path, "no frame could be decoded");
     fps_ = capture_.get(cv::CAP_PROP_FPS);

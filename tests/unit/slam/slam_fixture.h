@@ -14,8 +14,9 @@
 
 namespace semap::slam::synthetic {
 
-// Sanitized builds run the code 20-30 times slower: the whole-sequence tests keep their
-// checks for memory and undefined behaviour but on a shorter stretch, and leave accuracy
+// Sanitized builds run the code (the ray caster most) 20-30 times slower: there the
+// whole-sequence tests keep their checks for memory and undefined behaviour but on a
+// shorter stretch of half-size frames rendered without supersampling, and leave accuracy
 // bounds to the release build.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 inline constexpr bool kSanitized = true;
@@ -40,18 +41,22 @@ struct RenderedView {
 
 class SyntheticViews {
  public:
+  // `reduced`: 320x240 without supersampling (what sanitized whole-sequence runs use).
   explicit SyntheticViews(int frames, const std::string& trajectory = "handheld",
-                          const std::string& scene = "indoor")
+                          const std::string& scene = "indoor", bool reduced = false)
       : scene_(synth::sceneByName(scene, 1)),
         poses_(synth::makeTrajectory(scene_, trajectory, frames, 1)) {
-    camera_ = PinholeCamera::fromFieldOfView(640, 480, 62.7);
+    camera_ = reduced ? PinholeCamera::fromFieldOfView(320, 240, 62.7)
+                      : PinholeCamera::fromFieldOfView(640, 480, 62.7);
+    render_.supersampling = reduced ? 1 : 2;
   }
 
   const PinholeCamera& camera() const { return camera_; }
   const std::vector<SE3>& poses() const { return poses_; }
 
   RenderedView view(int i) const {
-    const synth::RenderedFrame r = synth::render(scene_, camera_, poses_[static_cast<size_t>(i)]);
+    const synth::RenderedFrame r =
+        synth::render(scene_, camera_, poses_[static_cast<size_t>(i)], render_);
     return {frameFrom(r.rgb, i, camera_), poses_[static_cast<size_t>(i)], r.depth};
   }
 
@@ -76,6 +81,7 @@ class SyntheticViews {
   synth::Scene scene_;
   std::vector<SE3> poses_;
   PinholeCamera camera_;
+  synth::RenderOptions render_;
 };
 
 }  // namespace semap::slam::synthetic

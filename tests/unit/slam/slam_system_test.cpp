@@ -61,7 +61,7 @@ int framesWithPose(const RunResult& r) {
 
 TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
   const int frames = synthetic::sequenceLength(300);
-  const synthetic::SyntheticViews views(frames);
+  const synthetic::SyntheticViews views(frames, "handheld", "indoor", synthetic::kSanitized);
   const RunResult r = run(views, frames);
   std::cout << "handheld indoor: " << framesWithPose(r) << "/" << frames << " frames, "
             << r.stats.keyframes << " keyframes, ATE " << r.error.ate_rmse_m
@@ -76,7 +76,7 @@ TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
 
 TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
   const int frames = synthetic::sequenceLength(60);
-  const synthetic::SyntheticViews views(frames);
+  const synthetic::SyntheticViews views(frames, "handheld", "indoor", synthetic::kSanitized);
   const RunResult a = run(views, frames), b = run(views, frames);
   ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
   ASSERT_GT(a.trajectory.size(), static_cast<size_t>(frames / 2));
@@ -89,7 +89,7 @@ TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
 TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
   const int frames = synthetic::sequenceLength(150);
   const int rotating = frames / 5;  // the first 20 % only rotate
-  const synthetic::SyntheticViews views(frames, "rotation_start");
+  const synthetic::SyntheticViews views(frames, "rotation_start", "indoor", synthetic::kSanitized);
   const RunResult r = run(views, frames);
   // While only rotating, the live status says so instead of guessing depth.
   int waiting = 0;
@@ -106,19 +106,22 @@ TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
 }
 
 TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
-  const int before = synthetic::kSanitized ? 30 : 70, noise_frames = 10;
+  const int before = synthetic::kSanitized ? 24 : 70, noise_frames = synthetic::kSanitized ? 4 : 10;
   const synthetic::SyntheticViews views(before + 20);
-  SlamSystem slam(views.camera(), SlamOptions{});
+  SlamOptions options;
+  options.collapse_frames = 10;  // a loss this late is not a collapsed young map
+  SlamSystem slam(views.camera(), options);
   int index = 0;
   for (int i = 0; i < before; ++i) slam.addFrame(views.view(i).withIndex(index++));
   // Frames of noise (a covered lens, a cut in the video), then the scene again.
   cv::RNG rng(5);
   for (int i = 0; i < noise_frames; ++i) {
-    cv::Mat noise(480, 640, CV_8UC3);
+    cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
     rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
     slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, index++, views.camera()));
   }
-  for (int i = before - 4; i < before + 20; ++i) slam.addFrame(views.view(i).withIndex(index++));
+  const int after = synthetic::kSanitized ? 8 : 20;
+  for (int i = before - 4; i < before + after; ++i) slam.addFrame(views.view(i).withIndex(index++));
   slam.finish();
   const std::vector<FrameRecord>& frames = slam.frames();
   const int resumed = before + noise_frames;
@@ -135,7 +138,7 @@ TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
 }
 
 TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
-  const synthetic::SyntheticViews views(12);
+  const synthetic::SyntheticViews views(12, "handheld", "indoor", synthetic::kSanitized);
   SlamOptions options;
   options.live = true;
   options.queue_capacity = 1;
@@ -155,7 +158,7 @@ TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
 
 TEST(SlamSystem, OutdoorDrivingTracks) {
   const int frames = synthetic::sequenceLength(200);
-  const synthetic::SyntheticViews views(frames, "driving", "outdoor");
+  const synthetic::SyntheticViews views(frames, "driving", "outdoor", synthetic::kSanitized);
   const RunResult r = run(views, frames);
   std::cout << "driving: " << framesWithPose(r) << "/" << frames << " frames, ATE " << atePercent(r)
             << " % of " << r.error.ground_truth_length_m << " m\n";
