@@ -94,6 +94,17 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     world_from_new = poses.at(keyframe->parent).world_from_keyframe * parent_from_new;
   }
 
+  // An edge from an earlier keyframe, if the alignment both ways agrees.
+  auto addVerifiedEdge = [&](int id) {
+    const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+    Sim3 old_from_new;
+    if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) return false;
+    PoseGraphEdge edge{id, keyframe->id, old_from_new};
+    edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
+    new_edges.push_back(edge);
+    return true;
+  };
+
   // Loop closure: earlier keyframes near the new one, nearest first.
   int closures = 0, attempts = 0;
   if (options_.loop_closure && parent != keyframes.end()) {
@@ -113,15 +124,8 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     std::sort(candidates.begin(), candidates.end());
     for (size_t c = 0; c < candidates.size() && static_cast<int>(c) < options_.loop_candidates;
          ++c) {
-      const int id = candidates[c].second;
       ++attempts;
-      const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
-      Sim3 old_from_new;
-      if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) continue;
-      PoseGraphEdge edge{id, keyframe->id, old_from_new};
-      edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
-      new_edges.push_back(edge);
-      ++closures;
+      if (addVerifiedEdge(candidates[c].second)) ++closures;
     }
   }
 
@@ -131,14 +135,7 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   if (parent != keyframes.end()) {
     for (int id = keyframe->parent - 1;
          id >= keyframe->parent - options_.neighbour_edges && id >= 0; --id) {
-      if (!keyframes.count(id)) continue;
-      const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
-      Sim3 old_from_new;
-      if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) continue;
-      PoseGraphEdge edge{id, keyframe->id, old_from_new};
-      edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
-      new_edges.push_back(edge);
-      ++neighbours;
+      if (keyframes.count(id) && addVerifiedEdge(id)) ++neighbours;
     }
   }
 
