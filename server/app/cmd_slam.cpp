@@ -27,7 +27,6 @@ int runSlamCommand(SlamArgs args) {
   args.run.slam.optimiser.loop_closure = !args.no_loop_closure;
   args.run.slam.validate();
   fs::create_directories(args.output);
-  bool warned = false;
   const slam::SlamRun run = slam::runSlam(args.run, [&](int done, int total) {
     if (args.quiet || (done % 50 != 0 && done != total)) return;
     std::cerr << "\rsemap slam: " << done;
@@ -35,10 +34,9 @@ int runSlamCommand(SlamArgs args) {
     std::cerr << " frames" << std::flush;
   });
   if (!args.quiet) std::cerr << "\n";
-  if (run.calibration.assumed && !warned) {
+  if (run.calibration.assumed) {
     std::cerr << "semap slam: WARNING: no calibration given or found; " << run.calibration.source
               << ". Give --calib for a metric-consistent map.\n";
-    warned = true;
   }
   const nlohmann::json report = writeSlamOutputs(run, args.run.slam, args.output);
   std::cout << nlohmann::json{{"output", args.output},         {"frames", report["frames"]},

@@ -20,9 +20,9 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
   const Rectifier rectifier(run.calibration.camera);
   run.camera = rectifier.outputCamera();
   run.system = std::make_unique<SlamSystem>(run.camera, options.slam, listener);
-  const int total = options.max_frames > 0 && source->frameCount() > 0
-                        ? std::min(options.max_frames, source->frameCount())
-                        : (options.max_frames > 0 ? options.max_frames : source->frameCount());
+  int total = source->frameCount();  // -1 when unknown
+  if (options.max_frames > 0)
+    total = total < 0 ? options.max_frames : std::min(total, options.max_frames);
   double read_seconds = 0;
   while (options.max_frames <= 0 || run.frames_read < options.max_frames) {
     const Clock::time_point read_start = Clock::now();

@@ -528,8 +528,8 @@ struct SlamSystem::Impl {
     keyframe->frame = depth->keyframe();
     keyframe->depth = std::make_shared<const DepthMap>(*depth);
     keyframe->raw_world_from_keyframe = raw_world_from_keyframe.at(current_keyframe);
-    keyframe->reference = TrackingReference::fromDepthMap(*depth, current_keyframe,
-                                                          keyframe->raw_world_from_keyframe);
+    keyframe->reference = TrackingReference::fromDepthMap(
+        *depth, current_keyframe, keyframe->raw_world_from_keyframe, /*dense=*/true);
     keyframe->parent = current_parent;
     keyframe->parent_from_keyframe = current_parent_from_keyframe;
     {

@@ -5,7 +5,7 @@
 namespace semap::slam {
 
 std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
-    const DepthMap& depth, int keyframe_id, const SE3& raw_world_from_keyframe) {
+    const DepthMap& depth, int keyframe_id, const SE3& raw_world_from_keyframe, bool dense) {
   auto reference = std::make_shared<TrackingReference>();
   reference->keyframe_id = keyframe_id;
   reference->raw_world_from_keyframe = raw_world_from_keyframe;
@@ -54,8 +54,8 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
     const cv::Mat& image = depth.keyframe()->pyramid.level(level).image;
     const cv::Mat& gradient = depth.keyframe()->pyramid.level(level).intensity_gradient;
     auto& points = reference->levels[static_cast<size_t>(level)];
-    cv::Mat& dense = reference->idepth[static_cast<size_t>(level)];
-    dense = cv::Mat(height, width, CV_32FC2, cv::Scalar::all(0));
+    cv::Mat& dense_level = reference->idepth[static_cast<size_t>(level)];
+    if (dense) dense_level = cv::Mat(height, width, CV_32FC2, cv::Scalar::all(0));
     // The tracker samples gradients one pixel around each point.
     for (int y = 1; y < height - 1; ++y)
       for (int x = 1; x < width - 1; ++x) {
@@ -68,7 +68,7 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
         const cv::Vec3f g = gradient.at<cv::Vec3f>(y, x);
         points.push_back({static_cast<float>(x), static_cast<float>(y), idepth, variance,
                           image.at<float>(y, x), std::sqrt(g[1] * g[1] + g[2] * g[2])});
-        dense.at<cv::Vec2f>(y, x) = {idepth, variance};
+        if (dense) dense_level.at<cv::Vec2f>(y, x) = {idepth, variance};
       }
   }
   return reference;

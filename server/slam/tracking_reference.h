@@ -26,15 +26,17 @@ struct TrackingReference {
   SE3 raw_world_from_keyframe;  // the tracker's chained pose of the keyframe
   std::array<std::vector<ReferencePoint>, kPyramidLevels> levels;
   // The same per level as dense images (CV_32FC2: inverse depth, variance; 0 where none),
-  // for depth residuals against this keyframe.
+  // for depth residuals against this keyframe; only built on request (finalised keyframes),
+  // not for the snapshot published after every mapping step.
   std::array<cv::Mat, kPyramidLevels> idepth;
   float mean_idepth = 1;
 
   // Level 0 takes every valid smoothed hypothesis; each coarser level the inverse-variance
-  // weighted mean of the valid pixels of each 2x2 block.
+  // weighted mean of the valid pixels of each 2x2 block. `dense` also fills `idepth`.
   static std::shared_ptr<const TrackingReference> fromDepthMap(const DepthMap& depth,
                                                                int keyframe_id,
-                                                               const SE3& raw_world_from_keyframe);
+                                                               const SE3& raw_world_from_keyframe,
+                                                               bool dense = false);
 };
 
 using ReferencePtr = std::shared_ptr<const TrackingReference>;

@@ -68,7 +68,7 @@ TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
       raw = raw * k->parent_from_keyframe;
     }
     k->raw_world_from_keyframe = raw;
-    k->reference = TrackingReference::fromDepthMap(*depth, k->id, raw);
+    k->reference = TrackingReference::fromDepthMap(*depth, k->id, raw, /*dense=*/true);
     keyframes.push_back(k);
     truth.push_back(view.world_from_camera);
   }
