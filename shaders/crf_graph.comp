@@ -1,58 +1,62 @@
 #version 450
-// The CRF's neighbour graph, one point per thread, in two passes over the same candidates
-// (gpu::crf::buildNeighborGraph is the reference and finds exactly the same ones):
-//   MODE 0: count the points j != i within `radius` in the 27 cells around i's cell;
-//   MODE 1: write the kept neighbours at offset[i] (from a scan of the kept counts): all of
-//           them, or — when there are more than `keep` — candidate floor((t + 1/2) * count /
-//           keep) for t = 0 .. keep - 1 (stratified), its kernel value scaled by count / keep.
-// Cells are found in a host-built hash table (linear probing) of the cell grid; candidates
-// are visited in a fixed order (cells x, y, z outermost to innermost, points by index), so
-// the result does not depend on scheduling. Distances are `precise` float, as in the
-// reference.
+// The CRF's neighbour graph, one point per thread (gpu::crf::buildNeighborGraph is the
+// reference and keeps exactly the same neighbours, in the same order):
+//   MODE 0: count the neighbours point i keeps;
+//   MODE 1: write them at offset[i] (a scan of the counts), with their kernel values, and
+//           the row's sum of kernel values;
+//   MODE 2: normalise: "after" row scale 1 / sum, or "symmetric" k / sqrt(d_i d_j).
+// Candidates (gpu/crf/cell_grid.h): the points of the cells that i's radius sphere touches,
+// at most 25 ranges of the cell-sorted order found by column lookups in a host-built hash
+// table and binary searches over the column's cells. With more than `keep` of them, `keep`
+// spread evenly are tested (each standing for total / keep); otherwise all are. Either way
+// a candidate is kept when it is not i and lies within the radius. Gaps and distances are
+// `precise` float, as in the reference.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 
 layout(local_size_x_id = 0) in;
-layout(constant_id = 1) const uint MODE = 0;      // 0 count, 1 fill
+layout(constant_id = 1) const uint MODE = 0;      // 0 count, 1 fill, 2 normalise
 layout(constant_id = 2) const uint FEATURES = 3;  // length of the kernel's feature vector
+layout(constant_id = 3) const int REACH = 2;      // cells searched either side (kCellReach)
 
 layout(std430, binding = 0) readonly buffer Positions { vec4 position[]; };
 layout(std430, binding = 1) readonly buffer Cells { ivec4 cell_of[]; };
 layout(std430, binding = 2) readonly buffer Order { uint order[]; };
-// Hash table entries: (key high word, key low word, begin, end); key high 0xffffffff = empty.
-layout(std430, binding = 3) readonly buffer Table { uvec4 table[]; };
-layout(std430, binding = 4) readonly buffer Features { float feature[]; };  // N x FEATURES
-layout(std430, binding = 5) buffer Counts { uint candidates[]; };          // MODE 0 writes
-layout(std430, binding = 6) readonly buffer Offsets { uint offset[]; };    // MODE 1 reads
-layout(std430, binding = 7) writeonly buffer Index { uint neighbor[]; };
-layout(std430, binding = 8) writeonly buffer Weight { float weight[]; };
+// Column table entries: (x word, y word, first cell, end cell); x word 0xffffffff = empty.
+layout(std430, binding = 3) readonly buffer Columns { uvec4 column[]; };
+layout(std430, binding = 4) readonly buffer CellZ { int cell_z[]; };
+layout(std430, binding = 5) readonly buffer CellBegin { uint cell_begin[]; };  // cells + 1
+// Features in vec4 groups, padded with zeros: a neighbour's are read with few vector loads.
+layout(std430, binding = 6) readonly buffer Features { vec4 feature[]; };  // N x FEATURE_GROUPS
+layout(std430, binding = 7) buffer Rows { uint row[]; };  // MODE 0: counts; then offsets
+layout(std430, binding = 8) buffer Index { uint neighbor[]; };
+layout(std430, binding = 9) buffer Weight { float weight[]; };
+layout(std430, binding = 10) buffer Degree { float degree[]; };
+layout(std430, binding = 11) writeonly buffer RowScale { float row_scale[]; };
 
 layout(push_constant) uniform Push {
-  uint count;        // points
-  uint table_mask;   // table size - 1 (a power of two)
-  uint keep;         // max_neighbors; 0 = all
-  float radius2;     // squared radius, map units
+  uint count;            // points
+  uint table_mask;       // column table size - 1 (a power of two)
+  uint keep;             // max_neighbors; 0 = all
+  uint normalization;    // 0 none, 1 symmetric, 2 after (gpu::crf::Normalization)
+  float radius2;         // squared radius, map units
+  float cell;            // cell edge, map units
   float inv_2_theta_p2;  // 1 / (2 theta_p^2)
   float inv_2_theta_g2;  // 1 / (2 theta_g^2)
 } pc;
 
-// Must match CellGrid::key and the host's table hash (gpu/crf/crf_graph_gpu.cpp).
-uvec2 cellKey(ivec3 c) {
-  const uint x = uint(c.x + (1 << 20)), y = uint(c.y + (1 << 20)), z = uint(c.z + (1 << 20));
-  // (x << 42) | (y << 21) | z as two 32-bit words.
-  const uint high = (x << 10) | (y >> 11);
-  const uint low = (y << 21) | z;
-  return uvec2(high, low);
-}
+const int kMaxRanges = (2 * REACH + 1) * (2 * REACH + 1);
+const uint FEATURE_GROUPS = (FEATURES + 3) / 4;
 
+// Must match CellGrid::columnWords and the host's table hash (gpu/crf/crf_graph_gpu.cpp).
 uint tableSlot(uvec2 key) { return (key.y * 0x9E3779B1u ^ key.x * 0x85EBCA77u) & pc.table_mask; }
 
-// [begin, end) of the cell's run in `order`, or an empty range.
-uvec2 findCell(ivec3 c) {
-  const uvec2 key = cellKey(c);
+// The column's cells [first, end), or an empty range.
+uvec2 findColumn(int x, int y) {
+  const uvec2 key = uvec2(uint(x + (1 << 20)), uint(y + (1 << 20)));
   uint slot = tableSlot(key);
   for (uint probe = 0; probe <= pc.table_mask; ++probe) {
-    const uvec4 e = table[slot];
+    const uvec4 e = column[slot];
     if (e.x == 0xffffffffu) return uvec2(0, 0);
     if (e.x == key.x && e.y == key.y) return e.zw;
     slot = (slot + 1) & pc.table_mask;
@@ -60,50 +64,148 @@ uvec2 findCell(ivec3 c) {
   return uvec2(0, 0);
 }
 
-float kernelValue(uint i, uint j) {
-  precise vec3 d = position[i].xyz - position[j].xyz;
+// First cell in [first, end) whose z is >= z (lower bound) or > z (upper bound).
+uint searchZ(uint first, uint end, int z, bool upper) {
+  while (first < end) {
+    const uint middle = first + (end - first) / 2;
+    const int v = cell_z[middle];
+    if (v < z || (upper && v == z)) first = middle + 1; else end = middle;
+  }
+  return first;
+}
+
+// As axisGap in gpu/crf/cell_grid.cpp.
+float axisGap(float p, int c, int own) {
+  precise float gap = 0.0;
+  if (c < own) gap = p - float(c + 1) * pc.cell;
+  if (c > own) gap = float(c) * pc.cell - p;
+  return gap;
+}
+
+uint range_begin[kMaxRanges], range_end[kMaxRanges];
+int ranges = 0;
+uint total = 0;
+
+// As candidateRanges in gpu/crf/cell_grid.cpp.
+void findCandidates(vec3 p, ivec3 c) {
+  for (int dx = -REACH; dx <= REACH; ++dx) {
+    precise float gx = axisGap(p.x, c.x + dx, c.x);
+    for (int dy = -REACH; dy <= REACH; ++dy) {
+      precise float gy = axisGap(p.y, c.y + dy, c.y);
+      precise float gxy = gx * gx + gy * gy;
+      if (gxy > pc.radius2) continue;
+      int z_low = c.z, z_high = c.z;
+      for (int dz = 1; dz <= REACH; ++dz) {
+        precise float gz = axisGap(p.z, c.z - dz, c.z);
+        precise float d2 = gxy + gz * gz;
+        if (d2 <= pc.radius2) z_low = c.z - dz;
+      }
+      for (int dz = 1; dz <= REACH; ++dz) {
+        precise float gz = axisGap(p.z, c.z + dz, c.z);
+        precise float d2 = gxy + gz * gz;
+        if (d2 <= pc.radius2) z_high = c.z + dz;
+      }
+      const uvec2 cells = findColumn(c.x + dx, c.y + dy);
+      if (cells.x == cells.y) continue;
+      const uint lo = searchZ(cells.x, cells.y, z_low, false);
+      const uint hi = searchZ(lo, cells.y, z_high, true);
+      if (lo == hi) continue;
+      range_begin[ranges] = cell_begin[lo];
+      range_end[ranges] = cell_begin[hi];
+      total += range_end[ranges] - range_begin[ranges];
+      ++ranges;
+    }
+  }
+}
+
+// As sampleIndex in gpu/crf/cell_grid.h.
+uint sampleIndex(uint t, uint samples) {
+  const uint twice = 2u * samples, whole = total / twice, rest = total % twice;
+  return (2u * t + 1u) * whole + ((2u * t + 1u) * rest) / twice;
+}
+
+vec4 own_feature[FEATURE_GROUPS];  // point i's, loaded once
+
+float kernelValue(vec3 p, uint j) {
+  precise vec3 d = p - position[j].xyz;
   precise float dp = d.x * d.x + d.y * d.y + d.z * d.z;
   precise float dg = 0.0;
-  for (uint f = 0; f < FEATURES; ++f) {
-    precise float e = feature[i * FEATURES + f] - feature[j * FEATURES + f];
-    dg += e * e;
+  for (uint g = 0; g < FEATURE_GROUPS; ++g) {
+    precise vec4 e = own_feature[g] - feature[j * FEATURE_GROUPS + g];
+    dg += e.x * e.x + e.y * e.y + e.z * e.z + e.w * e.w;
   }
   return exp(-dp * pc.inv_2_theta_p2 - dg * pc.inv_2_theta_g2);
+}
+
+bool withinRadius(vec3 p, uint j) {
+  const vec3 q = position[j].xyz;
+  precise float ex = q.x - p.x;
+  precise float ey = q.y - p.y;
+  precise float ez = q.z - p.z;
+  precise float d2 = ex * ex + ey * ey + ez * ez;
+  return d2 <= pc.radius2;
+}
+
+uint kept = 0;
+float kept_sum = 0.0;
+uint out_row = 0;
+
+void offer(uint i, vec3 p, uint j, float scale) {
+  if (j == i || !withinRadius(p, j)) return;
+  if (MODE == 1) {
+    const float w = kernelValue(p, j) * scale;
+    neighbor[out_row + kept] = j;
+    weight[out_row + kept] = w;
+    kept_sum += w;
+  }
+  ++kept;
+}
+
+void normalise(uint i) {
+  if (pc.normalization == 2u) {
+    const float d = degree[i];
+    row_scale[i] = d > 0.0 ? 1.0 / d : 0.0;
+    return;
+  }
+  row_scale[i] = 1.0;
+  if (pc.normalization != 1u) return;
+  const float di = degree[i];
+  for (uint e = row[i]; e < row[i + 1]; ++e) {
+    // Reads only neighbours' degrees and writes only this row: no race.
+    const float d = di * degree[neighbor[e]];
+    weight[e] = d > 0.0 ? weight[e] / sqrt(d) : 0.0;
+  }
 }
 
 void main() {
   const uint i = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
   if (i >= pc.count) return;
+  if (MODE == 2) {
+    normalise(i);
+    return;
+  }
   const vec3 p = position[i].xyz;
-  const ivec3 c = cell_of[i].xyz;
-  const uint total = MODE == 1 ? candidates[i] : 0u;
-  const bool sampled = MODE == 1 && pc.keep > 0 && total > pc.keep;
-  const float scale = sampled ? float(total) / float(pc.keep) : 1.0;
-  uint seen = 0, written = 0;
-  const uint row = MODE == 1 ? offset[i] : 0u;
-  for (int dx = -1; dx <= 1; ++dx)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dz = -1; dz <= 1; ++dz) {
-        const uvec2 range = findCell(c + ivec3(dx, dy, dz));
-        for (uint e = range.x; e < range.y; ++e) {
-          const uint j = order[e];
-          if (j == i) continue;
-          const vec3 q = position[j].xyz;
-          precise float ex = q.x - p.x;
-          precise float ey = q.y - p.y;
-          precise float ez = q.z - p.z;
-          precise float d2 = ex * ex + ey * ey + ez * ez;
-          if (d2 > pc.radius2) continue;
-          if (MODE == 1) {
-            const bool take = !sampled || (written < pc.keep && seen == (2u * written + 1u) * total / (2u * pc.keep));
-            if (take) {
-              neighbor[row + written] = j;
-              weight[row + written] = kernelValue(i, j) * scale;
-              ++written;
-            }
-          }
-          ++seen;
-        }
+  findCandidates(p, cell_of[i].xyz);
+  if (MODE == 1) {
+    out_row = row[i];
+    for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
+  }
+  if (pc.keep > 0 && total > pc.keep) {
+    const float scale = float(total) / float(pc.keep);
+    int r = 0;
+    uint range_start = 0;  // candidates in the ranges before r
+    for (uint t = 0; t < pc.keep; ++t) {
+      const uint s = sampleIndex(t, pc.keep);
+      while (s - range_start >= range_end[r] - range_begin[r]) {
+        range_start += range_end[r] - range_begin[r];
+        ++r;
       }
-  if (MODE == 0) candidates[i] = seen;
+      offer(i, p, order[range_begin[r] + (s - range_start)], scale);
+    }
+  } else {
+    for (int r = 0; r < ranges; ++r)
+      for (uint e = range_begin[r]; e < range_end[r]; ++e) offer(i, p, order[e], 1.0);
+  }
+  if (MODE == 0) row[i] = kept;
+  if (MODE == 1) degree[i] = kept_sum;
 }

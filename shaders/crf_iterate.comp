@@ -5,24 +5,31 @@
 //   E_i(l) = log P_i(l) - w1 s1_i (sum_j k1 (1 - Q_j(l))) - w2 s2_i (sum_j k2 (mu Q_j)(l))
 //   Q'_i = softmax(E_i)
 // s_m,i is the per-point row scale ("after" normalisation, else 1).
+//
+// Per-point rows are vec4 groups of classes (GROUPS per point, padded with Q = 0 and
+// log P = -1e30, which stay 0 and never win): a neighbour's Q is read with GROUPS vector
+// loads rather than M scalar ones, and the accumulators are a handful of registers. On
+// lavapipe this is what the iterations' time is made of.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint CLASSES = 2;  // M
 layout(constant_id = 2) const uint POTTS = 1;    // 1: kernel 2 uses Potts; 0: `compat`
+const uint GROUPS = (CLASSES + 3) / 4;
 
-layout(std430, binding = 0) readonly buffer LogP { float log_p[]; };  // N x M
-layout(std430, binding = 1) readonly buffer Q { float q[]; };          // N x M
-layout(std430, binding = 2) writeonly buffer QNext { float q_next[]; };
+layout(std430, binding = 0) readonly buffer LogP { vec4 log_p[]; };  // N x GROUPS
+layout(std430, binding = 1) readonly buffer Q { vec4 q[]; };          // N x GROUPS
+layout(std430, binding = 2) writeonly buffer QNext { vec4 q_next[]; };
 layout(std430, binding = 3) readonly buffer Offsets1 { uint offset1[]; };  // N + 1
 layout(std430, binding = 4) readonly buffer Index1 { uint index1[]; };
 layout(std430, binding = 5) readonly buffer Weight1 { float weight1[]; };
-layout(std430, binding = 6) readonly buffer Offsets2 { uint offset2[]; };
-layout(std430, binding = 7) readonly buffer Index2 { uint index2[]; };
-layout(std430, binding = 8) readonly buffer Weight2 { float weight2[]; };
-layout(std430, binding = 9) readonly buffer RowScale { vec2 row_scale[]; };  // (s1, s2) per point
-layout(std430, binding = 10) readonly buffer Compat { float compat[]; };     // M x M
+layout(std430, binding = 6) readonly buffer RowScale1 { float row_scale1[]; };
+layout(std430, binding = 7) readonly buffer Offsets2 { uint offset2[]; };
+layout(std430, binding = 8) readonly buffer Index2 { uint index2[]; };
+layout(std430, binding = 9) readonly buffer Weight2 { float weight2[]; };
+layout(std430, binding = 10) readonly buffer RowScale2 { float row_scale2[]; };
+layout(std430, binding = 11) readonly buffer Compat { vec4 compat[]; };  // M x GROUPS
 
 layout(push_constant) uniform Push {
   uint count;  // N
@@ -33,37 +40,45 @@ layout(push_constant) uniform Push {
 void main() {
   const uint i = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
   if (i >= pc.count) return;
-  float f1[CLASSES], f2[CLASSES], energy[CLASSES];
-  for (uint c = 0; c < CLASSES; ++c) f1[c] = f2[c] = 0.0;
+  vec4 f1[GROUPS], f2[GROUPS];
+  for (uint g = 0; g < GROUPS; ++g) f1[g] = f2[g] = vec4(0.0);
   float s1 = 0.0, s2 = 0.0;
   for (uint e = offset1[i]; e < offset1[i + 1]; ++e) {
     const float w = weight1[e];
-    const uint j = index1[e] * CLASSES;
-    for (uint c = 0; c < CLASSES; ++c) f1[c] += w * q[j + c];
+    const uint j = index1[e] * GROUPS;
+    for (uint g = 0; g < GROUPS; ++g) f1[g] += w * q[j + g];
     s1 += w;
   }
   for (uint e = offset2[i]; e < offset2[i + 1]; ++e) {
     const float w = weight2[e];
-    const uint j = index2[e] * CLASSES;
-    for (uint c = 0; c < CLASSES; ++c) f2[c] += w * q[j + c];
+    const uint j = index2[e] * GROUPS;
+    for (uint g = 0; g < GROUPS; ++g) f2[g] += w * q[j + g];
     s2 += w;
   }
-  const vec2 scale = row_scale[i];
-  float best = -3.0e38;
-  for (uint l = 0; l < CLASSES; ++l) {
-    float pairwise2 = 0.0;
+  const float a1 = pc.w1 * row_scale1[i], a2 = pc.w2 * row_scale2[i];
+  vec4 energy[GROUPS];
+  vec4 best4 = vec4(-3.0e38);
+  for (uint g = 0; g < GROUPS; ++g) {
+    vec4 pairwise2;
     if (POTTS == 1) {
-      pairwise2 = s2 - f2[l];
+      pairwise2 = s2 - f2[g];
     } else {
-      for (uint k = 0; k < CLASSES; ++k) pairwise2 += compat[l * CLASSES + k] * f2[k];
+      for (uint c = 0; c < 4; ++c) {
+        const uint l = min(4 * g + c, CLASSES - 1);  // padding lanes: any row, never wins
+        float sum = 0.0;
+        for (uint k = 0; k < GROUPS; ++k) sum += dot(compat[l * GROUPS + k], f2[k]);
+        pairwise2[c] = sum;
+      }
     }
-    energy[l] = log_p[i * CLASSES + l] - pc.w1 * scale.x * (s1 - f1[l]) - pc.w2 * scale.y * pairwise2;
-    best = max(best, energy[l]);
+    energy[g] = log_p[i * GROUPS + g] - a1 * (s1 - f1[g]) - a2 * pairwise2;
+    best4 = max(best4, energy[g]);
   }
+  const float best = max(max(best4.x, best4.y), max(best4.z, best4.w));
   float sum = 0.0;
-  for (uint l = 0; l < CLASSES; ++l) {
-    energy[l] = exp(energy[l] - best);
-    sum += energy[l];
+  for (uint g = 0; g < GROUPS; ++g) {
+    energy[g] = exp(energy[g] - best);
+    sum += energy[g].x + energy[g].y + energy[g].z + energy[g].w;
   }
-  for (uint l = 0; l < CLASSES; ++l) q_next[i * CLASSES + l] = energy[l] / sum;
+  const float inverse = 1.0 / sum;
+  for (uint g = 0; g < GROUPS; ++g) q_next[i * GROUPS + g] = energy[g] * inverse;
 }

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -16,6 +17,7 @@
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_graph_gpu.h"
+#include "gpu/crf/dense_crf.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/reduce.h"
 #include "gpu/ops/scan.h"
@@ -392,9 +394,8 @@ struct CrfBenchOptions {
   uint64_t points = 400'000;
   int classes = 13;  // the room's nyu13
   int iterations = 5;
-  int k = 64;  // max_neighbors
+  int k = gpu::crf::CrfOptions{}.max_neighbors;
   std::string device;
-  std::string graph = "auto";  // where the neighbour graph is built: auto | gpu | cpu
 };
 
 // The CRF on the noisy room cloud (35 % of the points wrong): graph build, GPU iterations and
@@ -410,28 +411,19 @@ int benchCrf(const CrfBenchOptions& o) {
   options.max_neighbors = o.k;
   options = options.resolved(cloud.median_depth);
   gpu::Context context({.device = o.device});
-  // The graph on the GPU, or in C++ (`--graph cpu`, and `auto` on a CPU device: lavapipe
-  // runs the GPU path on the same two cores, about 5x slower than the C++ loop).
-  const bool on_gpu = o.graph == "gpu" || (o.graph == "auto" && context.info().type != "cpu");
-  double graph_gpu_ms = 0, kernel_ms = 0;
-  gpu::crf::CrfGraphBuilderGpu builder(context);
+  gpu::crf::DenseCrfReport gpu_report;
+  const std::vector<float> q = gpu::crf::DenseCrf(context, o.classes, options).run(in, &gpu_report);
+  // The C++ reference on the same spatially ordered points: graphs, then iterations.
+  const gpu::crf::CrfInput sorted = gpu::crf::permuted(
+      in, gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps)));
   gpu::crf::NeighborGraph g1, g2;
-  const double graph_ms = wallMs([&] {
-    if (on_gpu) {
-      g1 = builder.build(in, options, 1, &kernel_ms);
-      graph_gpu_ms += kernel_ms;
-      g2 = builder.build(in, options, 2, &kernel_ms);
-      graph_gpu_ms += kernel_ms;
-    } else {
-      g1 = gpu::crf::buildNeighborGraph(in, options, 1);
-      g2 = gpu::crf::buildNeighborGraph(in, options, 2);
-    }
+  const double ref_graph_ms = wallMs([&] {
+    g1 = gpu::crf::buildNeighborGraph(sorted, options, 1);
+    g2 = gpu::crf::buildNeighborGraph(sorted, options, 2);
   });
-  gpu::crf::CrfTimings timings;
-  const std::vector<float> q =
-      gpu::crf::CrfGpu(context, o.classes, options).run(in, g1, g2, &timings);
   std::vector<float> q_ref;
-  const double ref_ms = wallMs([&] { q_ref = gpu::crf::meanField(in, options, g1, g2); });
+  const double ref_iterations_ms =
+      wallMs([&] { q_ref = gpu::crf::meanField(sorted, options, g1, g2); });
   auto accuracy = [&](const std::vector<float>& probabilities) {
     size_t right = 0;
     for (size_t i = 0; i < cloud.truth.size(); ++i) {
@@ -440,26 +432,35 @@ int benchCrf(const CrfBenchOptions& o) {
     }
     return static_cast<double>(right) / cloud.truth.size();
   };
+  // q is in the input's order, q_ref in the sorted one.
+  const std::vector<uint32_t> order =
+      gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
   double max_diff = 0;
-  for (size_t i = 0; i < q.size(); ++i)
-    max_diff = std::max(max_diff, double(std::abs(q[i] - q_ref[i])));
+  for (size_t k = 0; k < order.size(); ++k)
+    for (int c = 0; c < o.classes; ++c)
+      max_diff = std::max(max_diff,
+                          double(std::abs(q[order[k] * o.classes + c] - q_ref[k * o.classes + c])));
+  const double ref_total_ms = ref_graph_ms + ref_iterations_ms;
   std::cout << nlohmann::json{{"benchmark", "crf"},
                               {"points", cloud.truth.size()},
                               {"classes", o.classes},
                               {"iterations", o.iterations},
                               {"max_neighbors", o.k},
                               {"device", context.info().name},
-                              {"graph_build_ms", graph_ms},
-                              {"graph_built_on", on_gpu ? "gpu" : "cpu"},
-                              {"graph_build_gpu_device_ms", graph_gpu_ms},
-                              {"edges", {g1.index.size(), g2.index.size()}},
-                              {"gpu_iterations_ms", timings.iterations_ms},
+                              {"edges", {gpu_report.edges[0], gpu_report.edges[1]}},
+                              {"gpu_order_ms", gpu_report.order_ms},
+                              {"gpu_graph_ms", gpu_report.graph_ms},
+                              {"gpu_graph_device_ms", gpu_report.graph_device_ms},
+                              {"gpu_iterations_ms", gpu_report.iterations_ms},
                               {"gpu_ms_per_iteration",
-                               o.iterations ? timings.iterations_ms / o.iterations : 0.0},
-                              {"cpu_reference_iterations_ms", ref_ms},
+                               o.iterations ? gpu_report.iterations_ms / o.iterations : 0.0},
+                              {"gpu_total_ms", gpu_report.total_ms},
+                              {"cpu_reference_graph_ms", ref_graph_ms},
+                              {"cpu_reference_iterations_ms", ref_iterations_ms},
+                              {"cpu_reference_total_ms", ref_total_ms},
                               {"ratio_cpu_over_gpu",
-                               timings.iterations_ms > 0 ? ref_ms / timings.iterations_ms : 0.0},
-                              {"total_ms", graph_ms + timings.upload_ms + timings.iterations_ms},
+                               gpu_report.total_ms > 0 ? ref_total_ms / gpu_report.total_ms : 0.0},
+                              {"budget_ms", 2000},
                               {"accuracy_before", accuracy(cloud.probability)},
                               {"accuracy_after", accuracy(q)},
                               {"max_abs_difference_to_reference", max_diff}}
@@ -564,18 +565,11 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   crf_app->add_option("--iterations", crf_options->iterations, "Mean-field iterations")
       ->capture_default_str()
       ->check(CLI::Range(0, 100));
-  crf_app
-      ->add_option("--k", crf_options->k,
-                   "Strongest neighbours kept per point and kernel (0 = all)")
+  crf_app->add_option("--k", crf_options->k, "Neighbours sampled per point and kernel (0 = all)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
   crf_app->add_option("--device", crf_options->device,
                       "Vulkan device: an index or part of its name");
-  crf_app
-      ->add_option("--graph", crf_options->graph,
-                   "Where to build the neighbour graph: auto (the CPU on lavapipe), gpu, cpu")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"auto", "gpu", "cpu"}));
 
   return {
       addSlamBench(*bench),

@@ -12,8 +12,8 @@
 #include "app/command.h"
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
-#include "gpu/crf/crf_graph_gpu.h"
 #include "gpu/crf/crf_reference.h"
+#include "gpu/crf/dense_crf.h"
 #include "map/ply.h"
 
 namespace semap::app {
@@ -106,32 +106,25 @@ int runCrf(const CrfArgs& a) {
   const double scale = referenceScale(in);
   options = options.resolved(scale);
 
-  const auto t0 = std::chrono::steady_clock::now();
   std::vector<float> q;
-  gpu::crf::CrfTimings timings;
   std::string device = "C++ reference";
-  gpu::crf::NeighborGraph g1, g2;
-  auto t1 = t0;
+  gpu::crf::DenseCrfReport report;
   if (a.reference) {
-    g1 = gpu::crf::buildNeighborGraph(in, options, 1);
-    g2 = gpu::crf::buildNeighborGraph(in, options, 2);
-    t1 = std::chrono::steady_clock::now();
+    const auto t0 = std::chrono::steady_clock::now();
+    const gpu::crf::NeighborGraph g1 = gpu::crf::buildNeighborGraph(in, options, 1);
+    const gpu::crf::NeighborGraph g2 = gpu::crf::buildNeighborGraph(in, options, 2);
+    const auto t1 = std::chrono::steady_clock::now();
     q = gpu::crf::meanField(in, options, g1, g2);
+    const auto t2 = std::chrono::steady_clock::now();
+    report.graph_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    report.iterations_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    report.total_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
+    report.edges[0] = g1.index.size(), report.edges[1] = g2.index.size();
   } else {
     gpu::Context context({.device = a.device});
     device = context.info().name;
-    // The GPU builds stratified (or complete) graphs; the K strongest are chosen on the CPU,
-    // and so is every graph when the "GPU" is lavapipe on the same cores (measured: 145 s on
-    // the GPU path against 30 s in C++ for 200 k points on two cores).
-    const bool on_gpu = options.neighbor_sampling == gpu::crf::NeighborSampling::Stratified &&
-                        options.radius_sigmas > 0 && context.info().type != "cpu";
-    gpu::crf::CrfGraphBuilderGpu builder(context);
-    g1 = on_gpu ? builder.build(in, options, 1) : gpu::crf::buildNeighborGraph(in, options, 1);
-    g2 = on_gpu ? builder.build(in, options, 2) : gpu::crf::buildNeighborGraph(in, options, 2);
-    t1 = std::chrono::steady_clock::now();
-    q = gpu::crf::CrfGpu(context, in.classes, options).run(in, g1, g2, &timings);
+    q = gpu::crf::DenseCrf(context, in.classes, options).run(in, &report);
   }
-  const auto t2 = std::chrono::steady_clock::now();
 
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
   std::vector<double> label(n), confidence(n);
@@ -159,12 +152,11 @@ int runCrf(const CrfArgs& a) {
                               {"reference_scale", scale},
                               {"options", options.toJson()},
                               {"device", device},
-                              {"graph_ms",
-                               std::chrono::duration<double, std::milli>(t1 - t0).count()},
-                              {"inference_ms",
-                               std::chrono::duration<double, std::milli>(t2 - t1).count()},
-                              {"gpu_iterations_ms", timings.iterations_ms},
-                              {"edges", {g1.index.size(), g2.index.size()}},
+                              {"graph_on_gpu", report.graph_on_gpu},
+                              {"graph_ms", report.graph_ms},
+                              {"iterations_ms", report.iterations_ms},
+                              {"total_ms", report.total_ms},
+                              {"edges", {report.edges[0], report.edges[1]}},
                               {"output", a.output}}
                    .dump(2)
             << std::endl;

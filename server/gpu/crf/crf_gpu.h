@@ -1,5 +1,5 @@
 // The 3-D dense CRF's mean-field iterations on the GPU (shaders/crf_iterate.comp): the two
-// kernels' neighbour graphs are uploaded once, then every iteration is one gather-only
+// kernels' neighbour graphs stay in device memory, and every iteration is one gather-only
 // dispatch reading Q and writing the next Q (ping-pong buffers, no atomics). The graphs come
 // from CrfGraphBuilderGpu (crf_graph_gpu.h) or buildNeighborGraph (crf_reference.h).
 #pragma once
@@ -11,12 +11,24 @@
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
 #include "gpu/pipeline.h"
+#include "gpu/split_array.h"
 
 namespace semap::gpu {
 class Context;
 }
 
 namespace semap::gpu::crf {
+
+// A kernel's neighbour graph in device memory (NeighborGraph's layout): what CrfGpu
+// iterates over, built by CrfGraphBuilderGpu or uploaded from the host.
+struct DeviceGraph {
+  SplitArray offset;  // N + 1, one chunk
+  Buffer index, weight, row_scale;
+  uint32_t edges = 0;
+
+  static DeviceGraph upload(Context& context, const NeighborGraph& graph);
+  NeighborGraph download() const;
+};
 
 struct CrfTimings {
   double upload_ms = 0;      // host to device (wall)
@@ -29,8 +41,13 @@ class CrfGpu {
   // Q after options.iterations updates; N x classes. Graphs as from buildNeighborGraph.
   std::vector<float> run(const CrfInput& input, const NeighborGraph& smoothness,
                          const NeighborGraph& semantic, CrfTimings* timings = nullptr);
+  std::vector<float> run(const CrfInput& input, const DeviceGraph& smoothness,
+                         const DeviceGraph& semantic, CrfTimings* timings = nullptr);
 
  private:
+  // Throws when the input's classes differ from the op's or its arrays exceed one binding.
+  void checkSize(const CrfInput& input, size_t edges) const;
+
   Context& context_;
   int classes_;
   CrfOptions options_;

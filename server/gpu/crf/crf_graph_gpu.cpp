@@ -1,10 +1,12 @@
 #include "gpu/crf/crf_graph_gpu.h"
 
+#include <array>
 #include <bit>
 #include <stdexcept>
 
 #include "gpu/buffer.h"
 #include "gpu/context.h"
+#include "gpu/crf/cell_grid.h"
 #include "gpu/recorder.h"
 #include "gpu/split_array.h"
 #include "shaders/crf_graph.h"
@@ -14,16 +16,50 @@ namespace {
 
 // Must match `Push` in shaders/crf_graph.comp.
 struct GraphPush {
-  uint32_t count, table_mask, keep;
-  float radius2, inv_2_theta_p2, inv_2_theta_g2;
+  uint32_t count, table_mask, keep, normalization;
+  float radius2, cell, inv_2_theta_p2, inv_2_theta_g2;
 };
 
 // One point per thread; threads loop over many candidates, so small workgroups balance.
 constexpr uint32_t kWorkgroupSize = 64;
+constexpr uint32_t kEmptySlot = 0xffffffffu;
 
 // Must match tableSlot in shaders/crf_graph.comp.
-uint32_t tableSlot(uint32_t high, uint32_t low, uint32_t mask) {
-  return (low * 0x9E3779B1u ^ high * 0x85EBCA77u) & mask;
+uint32_t tableSlot(uint32_t x_word, uint32_t y_word, uint32_t mask) {
+  return (y_word * 0x9E3779B1u ^ x_word * 0x85EBCA77u) & mask;
+}
+
+uint32_t normalizationCode(Normalization n) {
+  switch (n) {
+    case Normalization::None:
+      return 0;
+    case Normalization::Symmetric:
+      return 1;
+    case Normalization::After:
+      return 2;
+  }
+  return 0;
+}
+
+// The grid's columns as a linear-probing hash table with twice as many slots as columns:
+// (x word, y word, first cell, end cell) per slot.
+std::vector<uint32_t> columnTable(const CellGrid& grid, uint32_t* mask) {
+  const uint32_t slots = std::bit_ceil(static_cast<uint32_t>(2 * grid.columns.size() + 1));
+  std::vector<uint32_t> table(4 * size_t{slots}, 0);
+  for (uint32_t s = 0; s < slots; ++s) table[4 * s] = kEmptySlot;
+  for (const auto& [key, cells] : grid.columns) {
+    const auto x = static_cast<uint32_t>(key >> 32), y = static_cast<uint32_t>(key);
+    uint32_t s = tableSlot(x, y, slots - 1);
+    while (table[4 * s] != kEmptySlot) s = (s + 1) & (slots - 1);
+    table[4 * s] = x, table[4 * s + 1] = y, table[4 * s + 2] = cells.first,
+              table[4 * s + 3] = cells.second;
+  }
+  *mask = slots - 1;
+  return table;
+}
+
+std::span<const std::byte> asBytes(const GraphPush& push) {
+  return std::as_bytes(std::span<const GraphPush>(&push, 1));
 }
 
 }  // namespace
@@ -36,13 +72,17 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features) {
   if (!slot) {
     const uint32_t wg = std::min(kWorkgroupSize, context_.info().max_workgroup_invocations);
     slot = std::make_unique<Pipeline>(
-        context_, PipelineDesc{"crf_graph", crf_graph, 9, sizeof(GraphPush), {wg, mode, features}});
+        context_, PipelineDesc{"crf_graph",
+                               crf_graph,
+                               12,
+                               sizeof(GraphPush),
+                               {wg, mode, features, static_cast<uint32_t>(kCellReach)}});
   }
   return *slot;
 }
 
-NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
-                                        double* gpu_ms) {
+DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
+                                      double* gpu_ms) {
   if (o.neighbor_sampling != NeighborSampling::Stratified && o.max_neighbors > 0)
     throw std::invalid_argument(
         "crf graph on the GPU: only stratified sampling (or all neighbours)");
@@ -51,114 +91,90 @@ NeighborGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o,
   const size_t n = in.size();
   const double theta_p = kernel == 1 ? o.theta_pn : o.theta_ps;
   const double theta_g = kernel == 1 ? o.theta_n : o.theta_s;
-  const double radius = o.radius_sigmas * theta_p;
   const uint32_t features = kernel == 1 ? 3u : static_cast<uint32_t>(in.classes);
-  if (n == 0) {
-    std::vector<std::vector<std::pair<float, uint32_t>>> none;
-    return finalizeGraph(none, o);
-  }
-  if (n * features * 4 > context_.info().max_storage_buffer_range)
-    throw std::invalid_argument("crf graph on the GPU: features exceed one storage binding");
+  const uint64_t limit = context_.info().max_storage_buffer_range;
+  if (n * (features + 3) / 4 * 16 > limit || n * 16 > limit)
+    throw std::invalid_argument("crf graph on the GPU: " + std::to_string(n) +
+                                " points exceed one storage binding");
 
-  // Host: the cell grid and its hash table (twice as many slots as cells).
-  const CellGrid grid = buildCellGrid(in.position, radius);
-  const uint32_t slots = std::bit_ceil(static_cast<uint32_t>(2 * grid.cells.size() + 1));
-  std::vector<uint32_t> table(4 * size_t{slots}, 0);
-  for (uint32_t s = 0; s < slots; ++s) table[4 * s] = 0xffffffffu;
-  for (const auto& [key, range] : grid.cells) {
-    const auto high = static_cast<uint32_t>(static_cast<uint64_t>(key) >> 32);
-    const auto low = static_cast<uint32_t>(static_cast<uint64_t>(key));
-    uint32_t s = tableSlot(high, low, slots - 1);
-    while (table[4 * s] != 0xffffffffu) s = (s + 1) & (slots - 1);
-    table[4 * s] = high, table[4 * s + 1] = low, table[4 * s + 2] = range.first,
-              table[4 * s + 3] = range.second;
-  }
+  const CellGrid grid = buildCellGrid(in.position, o.radius_sigmas * theta_p);
+  uint32_t table_mask = 0;
+  const std::vector<uint32_t> table = columnTable(grid, &table_mask);
   std::vector<float> position(4 * n);
   std::vector<int32_t> cells(4 * n, 0);
-  std::vector<float> feature(n * features);
+  const uint32_t stride = (features + 3) / 4 * 4;  // vec4 groups, zero-padded
+  std::vector<float> feature(n * stride, 0.0f);
   for (size_t i = 0; i < n; ++i) {
     for (int a = 0; a < 3; ++a) {
       position[4 * i + a] = in.position[i][a];
       cells[4 * i + a] = grid.cell_of[i][a];
     }
     for (uint32_t f = 0; f < features; ++f)
-      feature[i * features + f] = kernel == 1 ? in.normal[i][f] : in.probability[i * features + f];
+      feature[i * stride + f] = kernel == 1 ? in.normal[i][f] : in.probability[i * features + f];
   }
   const Buffer position_buffer = uploadBuffer(context_, position, "crf_graph.position");
   const Buffer cell_buffer = uploadBuffer(context_, cells, "crf_graph.cells");
   const Buffer order_buffer = uploadBuffer(context_, grid.order, "crf_graph.order");
-  const Buffer table_buffer = uploadBuffer(context_, table, "crf_graph.table");
+  const Buffer table_buffer = uploadBuffer(context_, table, "crf_graph.columns");
+  const Buffer cell_z_buffer = uploadBuffer(context_, grid.cell_z, "crf_graph.cell_z");
+  const Buffer cell_begin_buffer = uploadBuffer(context_, grid.cell_begin, "crf_graph.cell_begin");
   const Buffer feature_buffer = uploadBuffer(context_, feature, "crf_graph.features");
-  const Buffer candidates(context_, 4 * n, MemoryUsage::Device, "crf_graph.candidates");
-  SplitArray row_length(context_, n + 1, 4, "crf_graph.offsets");
-  if (row_length.chunks() != 1)
+  const Buffer degree(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
+                      "crf_graph.degree");
+  SplitArray rows(context_, n + 1, 4, "crf_graph.offsets");
+  if (rows.chunks() != 1)
     throw std::invalid_argument("crf graph on the GPU: too many points for one binding");
+  Buffer row_scale(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
+                   "crf_graph.row_scale");
   const Buffer total(context_, 4, MemoryUsage::Staging, "crf_graph.total");
 
   const Pipeline& count_pass = pipeline(0, features);
-  const Pipeline& fill_pass = pipeline(1, features);
   const uint32_t wg = count_pass.specialization(0);  // its workgroup size
   const GraphPush push{static_cast<uint32_t>(n),
-                       slots - 1,
+                       table_mask,
                        static_cast<uint32_t>(o.max_neighbors),
-                       static_cast<float>(radius * radius),
+                       normalizationCode(o.normalization),
+                       grid.radius * grid.radius,
+                       grid.cell,
                        static_cast<float>(1.0 / (2 * theta_p * theta_p)),
                        static_cast<float>(1.0 / (2 * theta_g * theta_g))};
   const Grid groups = Grid::linear((n + wg - 1) / wg, context_.info());
-  // Placeholders for the bindings a pass does not use (every binding must name a buffer).
-  const Buffer dummy(context_, 16, MemoryUsage::Device, "crf_graph.unused");
+  // Bindings the count pass does not touch still need a buffer each.
+  const Buffer unused(context_, 16, MemoryUsage::Device, "crf_graph.unused");
+  auto bindings = [&](const Buffer& index, const Buffer& weight) {
+    return std::array<Binding, 12>{
+        read(position_buffer), read(cell_buffer),        read(order_buffer),
+        read(table_buffer),    read(cell_z_buffer),      read(cell_begin_buffer),
+        read(feature_buffer),  readWrite(rows.chunk(0)), readWrite(index),
+        readWrite(weight),     readWrite(degree),        readWrite(row_scale)};
+  };
 
-  Recorder first(context_);
-  first.timestamp("start");
-  first.dispatch(count_pass,
-                 {read(position_buffer), read(cell_buffer), read(order_buffer), read(table_buffer),
-                  read(feature_buffer), write(candidates), read(dummy), write(dummy), write(dummy)},
-                 push, groups);
-  first.timestamp("count");
-  first.submitAndWait();
-  // Row lengths: min(candidates, keep) — a tiny host pass keeps the shader to two modes.
-  std::vector<uint32_t> counts(n);
-  candidates.downloadSpan(std::span<uint32_t>(counts));
-  std::vector<uint32_t> lengths(n + 1, 0);
-  for (size_t i = 0; i < n; ++i)
-    lengths[i] = o.max_neighbors > 0
-                     ? std::min<uint32_t>(counts[i], static_cast<uint32_t>(o.max_neighbors))
-                     : counts[i];
-  row_length.uploadSpan(std::span<const uint32_t>(lengths));
-
-  Recorder second(context_);
-  second.timestamp("start");
-  scan_.record(second, row_length, &total);
-  second.submitAndWait();
+  // Pass 0 and the scan: row lengths, then offsets and the edge count.
+  Recorder counting(context_);
+  counting.timestamp("start");
+  counting.fill(rows.chunk(0), 0);  // the entry past the last point stays 0 for the scan
+  counting.dispatch(count_pass, bindings(unused, unused), asBytes(push), groups);
+  counting.timestamp("count");
+  scan_.record(counting, rows, &total);
+  counting.timestamp("scan");
+  counting.submitAndWait();
   uint32_t edges = 0;
   total.downloadSpan(std::span<uint32_t>(&edges, 1));
-  const Buffer index_buffer(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
-                            "crf_graph.index");
-  const Buffer weight_buffer(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
-                             "crf_graph.weight");
-  Recorder third(context_);
-  third.timestamp("start");
-  third.dispatch(fill_pass,
-                 {read(position_buffer), read(cell_buffer), read(order_buffer), read(table_buffer),
-                  read(feature_buffer), readWrite(candidates), read(row_length.chunk(0)),
-                  write(index_buffer), write(weight_buffer)},
-                 push, groups);
-  third.timestamp("fill");
-  third.submitAndWait();
-  if (gpu_ms != nullptr) *gpu_ms = first.totalMs() + second.totalMs() + third.totalMs();
 
-  std::vector<uint32_t> offsets(n + 1), index(edges);
-  std::vector<float> weight(edges);
-  row_length.downloadSpan(std::span<uint32_t>(offsets));
-  if (edges > 0) {
-    index_buffer.downloadSpan(std::span<uint32_t>(index));
-    weight_buffer.downloadSpan(std::span<float>(weight));
-  }
-  std::vector<std::vector<std::pair<float, uint32_t>>> lists(n);
-  for (size_t i = 0; i < n; ++i)
-    for (uint32_t e = offsets[i]; e < offsets[i + 1]; ++e)
-      lists[i].emplace_back(weight[e], index[e]);
-  return finalizeGraph(lists, o);
+  Buffer index(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
+               "crf_graph.index");
+  Buffer weight(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
+                "crf_graph.weight");
+  Recorder filling(context_);
+  filling.timestamp("start");
+  filling.dispatch(pipeline(1, features), bindings(index, weight), asBytes(push), groups);
+  filling.timestamp("fill");
+  filling.dispatch(pipeline(2, features), bindings(index, weight), asBytes(push), groups);
+  filling.timestamp("normalise");
+  filling.submitAndWait();
+  if (gpu_ms != nullptr) *gpu_ms = counting.totalMs() + filling.totalMs();
+  return DeviceGraph{std::move(rows), std::move(index), std::move(weight), std::move(row_scale),
+                     edges};
 }
 
 }  // namespace semap::gpu::crf

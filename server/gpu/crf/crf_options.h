@@ -5,7 +5,7 @@
 // depth: a monocular map has no metric scale). JSON keys are the field names.
 //
 // The defaults were chosen on the noisy room cloud (synth/noisy_cloud.h, 35 % of the points
-// wrong in spatially correlated blobs): there they give 96.8 % right from 66.8 %, where the
+// wrong in spatially correlated blobs): there they give 96.7 % right from 67.1 %, where the
 // paper-style setting (strongest neighbours, no normalisation, w = 1) reaches 80-91 %.
 #pragma once
 
@@ -19,8 +19,9 @@ namespace semap::gpu::crf {
 enum class NeighborSampling {
   Strongest,   // the K largest kernel values (densecrf-style truncation); on a dense cloud
                // these are the nearest few centimetres, so large kernels lose their reach
-  Stratified,  // K spread evenly over the candidates in index order, weights scaled by
-               // candidates / K: an unbiased estimate of the full sum over the radius
+  Stratified,  // K candidates spread evenly in candidate order (gpu/crf/cell_grid.h), those
+               // within the radius kept with weights scaled by candidates / K: an unbiased
+               // estimate of the full sum over the radius at O(K) cost
 };
 
 enum class Normalization {
@@ -39,7 +40,9 @@ struct CrfOptions {
   double theta_s = 0.3;  // its bandwidth on class-probability vectors
   std::vector<std::vector<double>> compat;  // M x M for kernel 2; empty = Potts
   double radius_sigmas = 3;                 // neighbours within this many theta_p; 0 = every point
-  int max_neighbors = 64;  // keep K per point and kernel (see neighbor_sampling); 0 = all
+  // K per point and kernel (see neighbor_sampling); 0 = all. On the 400 k-point room cloud
+  // 32 keeps 96.7 % right against 96.9 % for 64, at half the graph and iteration time.
+  int max_neighbors = 32;
   NeighborSampling neighbor_sampling = NeighborSampling::Stratified;
   Normalization normalization = Normalization::After;
 

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
-#include <unordered_map>
 
 #include "core/parallel.h"
+#include "gpu/crf/cell_grid.h"
 
 namespace semap::gpu::crf {
 namespace {
@@ -43,88 +43,43 @@ void check(const CrfInput& in) {
 
 }  // namespace
 
-int64_t CellGrid::key(const Eigen::Array3i& c) {
-  return (int64_t{c.x() + (1 << 20)} << 42) | (int64_t{c.y() + (1 << 20)} << 21) |
-         int64_t{c.z() + (1 << 20)};
-}
-
-CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double cell) {
-  CellGrid g;
-  g.cell = cell;
-  const size_t n = position.size();
-  g.cell_of.resize(n);
-  std::vector<std::pair<int64_t, uint32_t>> keyed(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f& p = position[i];
-    g.cell_of[i] = Eigen::Array3i(static_cast<int>(std::floor(p.x() / cell)),
-                                  static_cast<int>(std::floor(p.y() / cell)),
-                                  static_cast<int>(std::floor(p.z() / cell)));
-    keyed[i] = {CellGrid::key(g.cell_of[i]), static_cast<uint32_t>(i)};
-  }
-  std::sort(keyed.begin(), keyed.end());
-  g.order.resize(n);
-  for (size_t a = 0; a < n;) {
-    size_t b = a;
-    while (b < n && keyed[b].first == keyed[a].first) ++b;
-    g.cells[keyed[a].first] = {static_cast<uint32_t>(a), static_cast<uint32_t>(b)};
-    a = b;
-  }
-  for (size_t i = 0; i < n; ++i) g.order[i] = keyed[i].second;
-  return g;
-}
-
 NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int kernel) {
   check(in);
   const KernelParams k = paramsOf(o, kernel);
   const size_t n = in.size();
   std::vector<std::vector<std::pair<float, uint32_t>>> lists(n);
-  const size_t keep = static_cast<size_t>(o.max_neighbors);
+  const auto keep = static_cast<uint32_t>(o.max_neighbors);
   const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
   if (k.radius > 0) {
     const CellGrid grid = buildCellGrid(in.position, k.radius);
-    // Distances in float, written out, so the GPU graph (shaders/crf_graph.comp) finds
-    // exactly the same candidates.
-    const float r2 = static_cast<float>(k.radius * k.radius);
-    // Candidates of i in a fixed order: the 27 cells around its own, x outermost, each
-    // cell's points by index. `visit(j)` sees each once.
-    auto forEachCandidate = [&](size_t i, auto&& visit) {
-      const Eigen::Vector3f& p = in.position[i];
-      const Eigen::Array3i c = grid.cell_of[i];
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dz = -1; dz <= 1; ++dz) {
-            const auto it = grid.cells.find(CellGrid::key(c + Eigen::Array3i(dx, dy, dz)));
-            if (it == grid.cells.end()) continue;
-            for (uint32_t e = it->second.first; e < it->second.second; ++e) {
-              const uint32_t j = grid.order[e];
-              if (j == i) continue;
-              const float ex = in.position[j].x() - p.x(), ey = in.position[j].y() - p.y(),
-                          ez = in.position[j].z() - p.z();
-              if (ex * ex + ey * ey + ez * ez <= r2) visit(j);
-            }
-          }
-    };
     parallelFor(n, [&](size_t begin, size_t end) {
       for (size_t i = begin; i < end; ++i) {
-        size_t count = 0;
-        if (stratified) forEachCandidate(i, [&](uint32_t) { ++count; });
-        if (stratified && count > keep) {
-          // Every stride-th candidate, each standing for `stride` of them: only the kept
-          // ones pay for a kernel value.
-          const double stride = static_cast<double>(count) / keep;
-          size_t seen = 0, picked = 0;
-          forEachCandidate(i, [&](uint32_t j) {
-            // Candidate floor((picked + 1/2) * count / keep), in integers as on the GPU.
-            if (picked < keep && seen == (2 * picked + 1) * count / (2 * keep)) {
-              lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j) * stride), j);
-              ++picked;
+        const Eigen::Vector3f& p = in.position[i];
+        const CandidateRanges ranges = candidateRanges(grid, p, grid.cell_of[i]);
+        // Distances in float, written out, so the GPU graph (shaders/crf_graph.comp) keeps
+        // exactly the same candidates.
+        auto offer = [&](uint32_t j, double scale) {
+          if (j == i) return;
+          const float ex = in.position[j].x() - p.x(), ey = in.position[j].y() - p.y(),
+                      ez = in.position[j].z() - p.z();
+          if (ex * ex + ey * ey + ez * ez <= grid.radius * grid.radius)
+            lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j) * scale), j);
+        };
+        if (stratified && ranges.total > keep) {
+          const double scale = static_cast<double>(ranges.total) / keep;
+          int range = 0;
+          uint32_t range_start = 0;  // candidates in the ranges before `range`
+          for (uint32_t t = 0; t < keep; ++t) {
+            const uint32_t s = sampleIndex(t, ranges.total, keep);
+            while (s - range_start >= ranges.end[range] - ranges.begin[range]) {
+              range_start += ranges.end[range] - ranges.begin[range];
+              ++range;
             }
-            ++seen;
-          });
+            offer(grid.order[ranges.begin[range] + (s - range_start)], scale);
+          }
         } else {
-          forEachCandidate(i, [&](uint32_t j) {
-            lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j)), j);
-          });
+          for (int r = 0; r < ranges.count; ++r)
+            for (uint32_t e = ranges.begin[r]; e < ranges.end[r]; ++e) offer(grid.order[e], 1.0);
         }
       }
     });
@@ -150,14 +105,15 @@ NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>
   for (size_t i = 0; i < n; ++i) {
     auto& l = lists[i];
     const bool cap = keep > 0 && l.size() > keep;
+    const auto by_index = [](const auto& a, const auto& b) { return a.second < b.second; };
     if (cap && o.neighbor_sampling == NeighborSampling::Strongest) {
       std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
         return a.first != b.first ? a.first > b.first : a.second < b.second;
       });
       l.resize(keep);
+      std::sort(l.begin(), l.end(), by_index);
     }
-    std::sort(l.begin(), l.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-    if (cap && stratified) {  // radius 0: every point is a candidate
+    if (cap && stratified) {  // only without a radius: lists of every other point
       const double stride = static_cast<double>(l.size()) / keep;
       std::vector<std::pair<float, uint32_t>> kept;
       for (size_t t = 0; t < keep; ++t) {

@@ -11,7 +11,6 @@
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -28,8 +27,9 @@ struct CrfInput {
 };
 
 // A kernel's neighbour graph in CSR form: point i's neighbours are index[offset[i] ..
-// offset[i+1]) with their kernel values (normalisation applied where it is per edge), in
-// ascending index order.
+// offset[i+1]) with their kernel values (normalisation applied where it is per edge). Rows
+// are in candidate order (cell_grid.h), or ascending index order without truncation and
+// for "strongest".
 struct NeighborGraph {
   std::vector<uint32_t> offset;  // size N + 1
   std::vector<uint32_t> index;
@@ -37,20 +37,13 @@ struct NeighborGraph {
   std::vector<float> row_scale;  // per point: 1 / sum_j k(i, j) for "after", else 1
 };
 
-// Points binned into cubic cells: a cell's points are one run of `order` (by index).
-struct CellGrid {
-  double cell = 0;                      // edge length, map units
-  std::vector<Eigen::Array3i> cell_of;  // per point
-  std::vector<uint32_t> order;          // points sorted by cell key, then index
-  std::unordered_map<int64_t, std::pair<uint32_t, uint32_t>> cells;  // key -> [begin, end)
-  // 21 bits per axis (offset by 2^20), so cell coordinates within +-10^6 cells.
-  static int64_t key(const Eigen::Array3i& cell);
-};
-CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double cell);
-
-// Kernel `kernel` (1 or 2) of `options` (bandwidths resolved) over `input`: neighbours within
-// radius_sigmas * theta_p found through a hash grid of that cell size (every other point when
-// radius_sigmas is 0), the max_neighbors strongest kept (ties to the lower index).
+// Kernel `kernel` (1 or 2) of `options` (bandwidths resolved) over `input`: the points within
+// radius_sigmas * theta_p of each point (every other point when radius_sigmas is 0), capped
+// to max_neighbors. Stratified: when a point has more candidates (cell_grid.h) than that,
+// max_neighbors of them spread evenly in candidate order, those within the radius kept with
+// their kernel value scaled by candidates / max_neighbors (an unbiased estimate of the sum
+// over the radius, found without visiting the others). Strongest: the max_neighbors largest
+// kernel values within the radius (ties to the lower index).
 NeighborGraph buildNeighborGraph(const CrfInput& input, const CrfOptions& options, int kernel);
 
 // Both kernels' graphs.
@@ -58,9 +51,9 @@ struct CrfGraph {
   NeighborGraph smoothness, semantic;
 };
 
-// Turns per-point candidate lists (kernel value, neighbour) into the graph: caps lists
-// longer than max_neighbors (strongest or stratified), orders rows by neighbour index,
-// applies the normalisation. Shared by the CPU and the GPU graph builders.
+// Turns per-point lists (kernel value, neighbour) into the graph: caps lists longer than
+// max_neighbors — to the strongest, or stratified (lists of every other point in index
+// order, as without a radius) — and applies the normalisation.
 NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
                             const CrfOptions& options);
 

@@ -11,6 +11,7 @@
 
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_graph_gpu.h"
+#include "gpu/crf/dense_crf.h"
 #include "support/gpu_fixture.h"
 #include "synth/noisy_cloud.h"
 
@@ -146,7 +147,7 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
         SCOPED_TRACE("keep " + std::to_string(keep) + " kernel " + std::to_string(kernel));
         const NeighborGraph cpu = buildNeighborGraph(in, o, kernel);
         double gpu_ms = 0;
-        const NeighborGraph gpu = builder.build(in, o, kernel, &gpu_ms);
+        const NeighborGraph gpu = builder.build(in, o, kernel, &gpu_ms).download();
         ASSERT_EQ(gpu.offset, cpu.offset);
         ASSERT_EQ(gpu.index, cpu.index);
         double worst = 0;
@@ -199,6 +200,28 @@ TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
   double worst = 0;
   for (size_t i = 0; i < gpu.size(); ++i) worst = std::max(worst, std::abs(gpu[i] - exact[i]));
   EXPECT_LT(worst, 1e-4);
+}
+
+TEST_F(CrfGpuExactTest, DenseCrfReordersAndRestoresThePoints) {
+  // All neighbours within the radius: the spatial order changes nothing but the order of
+  // summation, so DenseCrf's Q, back in the input's order, equals the reference's.
+  const CrfInput in = twoPlanes(4000, 8);
+  CrfOptions o;
+  o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbors = 0;
+  DenseCrfReport report;
+  const std::vector<float> q = DenseCrf(context(), in.classes, o).run(in, &report);
+  const std::vector<float> reference = meanField(in, o);
+  ASSERT_EQ(q.size(), reference.size());
+  double worst = 0;
+  for (size_t i = 0; i < q.size(); ++i)
+    worst = std::max(worst, double(std::abs(q[i] - reference[i])));
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_TRUE(report.graph_on_gpu);
+  EXPECT_GT(report.edges[0], 0u);
+  // The order itself: a permutation.
+  std::vector<uint32_t> order = mortonOrder(in.position, 0.05);
+  std::sort(order.begin(), order.end());
+  for (size_t k = 0; k < order.size(); ++k) ASSERT_EQ(order[k], k);
 }
 
 INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,

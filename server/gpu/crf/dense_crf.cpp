@@ -1,0 +1,113 @@
+#include "gpu/crf/dense_crf.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <stdexcept>
+
+namespace semap::gpu::crf {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// The 21 low bits of v spread to every third bit.
+uint64_t spreadBits(uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+}  // namespace
+
+std::vector<uint32_t> mortonOrder(const std::vector<Eigen::Vector3f>& position, double cell) {
+  const size_t n = position.size();
+  if (n == 0) return {};
+  if (!(cell > 0)) throw std::invalid_argument("crf: Morton cell must be positive");
+  Eigen::Vector3f low = position[0];
+  for (const auto& p : position) low = low.cwiseMin(p);
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t code = 0;
+    for (int a = 0; a < 3; ++a) {
+      // Clamped to 21 bits: a map wider than 2^21 cells only loses locality, not points.
+      const double c = std::clamp(std::floor((position[i][a] - low[a]) / cell), 0.0, 2097151.0);
+      code |= spreadBits(static_cast<uint64_t>(c)) << a;
+    }
+    keyed[i] = {code, static_cast<uint32_t>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<uint32_t> order(n);
+  for (size_t k = 0; k < n; ++k) order[k] = keyed[k].second;
+  return order;
+}
+
+CrfInput permuted(const CrfInput& in, const std::vector<uint32_t>& order) {
+  CrfInput out;
+  out.classes = in.classes;
+  const size_t m = static_cast<size_t>(in.classes);
+  out.position.resize(order.size());
+  out.normal.resize(order.size());
+  out.probability.resize(order.size() * m);
+  for (size_t k = 0; k < order.size(); ++k) {
+    out.position[k] = in.position[order[k]];
+    out.normal[k] = in.normal[order[k]];
+    std::copy_n(&in.probability[order[k] * m], m, &out.probability[k * m]);
+  }
+  return out;
+}
+
+DenseCrf::DenseCrf(Context& context, int classes, const CrfOptions& options)
+    : context_(context),
+      options_(options),
+      iterations_(context, classes, options),
+      graphs_(context) {}
+
+std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
+  DenseCrfReport r;
+  const auto start = std::chrono::steady_clock::now();
+  const size_t n = in.size(), m = static_cast<size_t>(in.classes);
+  if (in.normal.size() != n || in.probability.size() != n * m)
+    throw std::invalid_argument("crf: inconsistent input sizes");
+  // Cells of the smaller kernel's reach: neighbours then lie a few cells away on the curve.
+  const double theta = std::min(options_.theta_pn, options_.theta_ps);
+  const std::vector<uint32_t> order = mortonOrder(in.position, std::max(theta, 1e-12));
+  const CrfInput sorted = permuted(in, order);
+  r.order_ms = msSince(start);
+
+  const auto graph_start = std::chrono::steady_clock::now();
+  r.graph_on_gpu =
+      options_.radius_sigmas > 0 &&
+      (options_.neighbor_sampling == NeighborSampling::Stratified || options_.max_neighbors == 0);
+  std::optional<DeviceGraph> g1, g2;
+  if (r.graph_on_gpu) {
+    double device_ms = 0;
+    g1 = graphs_.build(sorted, options_, 1, &device_ms);
+    r.graph_device_ms += device_ms;
+    g2 = graphs_.build(sorted, options_, 2, &device_ms);
+    r.graph_device_ms += device_ms;
+  } else {
+    g1 = DeviceGraph::upload(context_, buildNeighborGraph(sorted, options_, 1));
+    g2 = DeviceGraph::upload(context_, buildNeighborGraph(sorted, options_, 2));
+  }
+  r.graph_ms = msSince(graph_start);
+  r.edges[0] = g1->edges, r.edges[1] = g2->edges;
+
+  CrfTimings timings;
+  const std::vector<float> q_sorted = iterations_.run(sorted, *g1, *g2, &timings);
+  r.iterations_ms = timings.iterations_ms;
+  std::vector<float> q(n * m);
+  for (size_t k = 0; k < n; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);
+  r.total_ms = msSince(start);
+  if (report != nullptr) *report = r;
+  return q;
+}
+
+}  // namespace semap::gpu::crf
