@@ -15,6 +15,9 @@
 #include "common.glsl"
 
 layout(local_size_x_id = 0) in;
+// M as a specialisation constant: the per-class loops unroll and the point's state lives in
+// registers, read once and written once.
+layout(constant_id = 1) const uint CLASSES = 2;
 
 layout(std430, binding = 0) readonly buffer Keyframes { uint keyframe_of_point[]; };
 layout(std430, binding = 1) readonly buffer Positions { vec4 position_in_keyframe[]; };
@@ -30,7 +33,7 @@ layout(std430, binding = 9) readonly buffer LogTable { float log_of_score[]; }; 
 
 layout(push_constant) uniform Push {
   uint count;        // points in this block
-  uint classes;      // M
+  uint classes;      // M, as CLASSES (checked on the host)
   uint width;        // of the observing keyframe, pixels
   uint height;
   float fx, fy;      // its intrinsics
@@ -78,25 +81,26 @@ void main() {
     if (disagreement > allowed) return;
   }
 
-  const uint base = p * pc.classes;
-  const uint scores = pixel * pc.classes;
+  const uint base = p * CLASSES;
+  const uint scores = pixel * CLASSES;
+  float l[CLASSES];
   precise float best = -3.0e38;
-  for (uint c = 0; c < pc.classes; ++c) {
-    precise float l = log_probability[base + c] + log_of_score[scoreAt(scores + c)];
-    log_probability[base + c] = l;
-    best = max(best, l);
+  for (uint c = 0; c < CLASSES; ++c) {
+    precise float v = log_probability[base + c] + log_of_score[scoreAt(scores + c)];
+    l[c] = v;
+    best = max(best, v);
   }
   uint best_class = 0;
   float sum = 0.0;
   bool found = false;
-  for (uint c = 0; c < pc.classes; ++c) {
-    precise float l = log_probability[base + c] - best;
-    log_probability[base + c] = l;
-    if (!found && l == 0.0) {
+  for (uint c = 0; c < CLASSES; ++c) {
+    precise float v = l[c] - best;
+    log_probability[base + c] = v;
+    if (!found && v == 0.0) {
       best_class = c;
       found = true;
     }
-    sum += exp(l);
+    sum += exp(v);
   }
   label[p] = best_class;
   confidence[p] = 1.0 / sum;

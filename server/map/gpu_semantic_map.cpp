@@ -60,6 +60,8 @@ GpuSemanticMap::Block GpuSemanticMap::makeBlock() {
                buffer(n * 4, "confidence"),
                buffer(n * 16, "world_position"),
                buffer(n * 16, "world_normal"),
+               buffer(n * 4, "crf_label"),
+               buffer(n * 4, "crf_confidence"),
                0};
 }
 
@@ -89,6 +91,8 @@ uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
     b.keyframe.uploadSpan(std::span<const uint32_t>(keyframe), at * 4);
     b.colour.uploadSpan(std::span<const uint32_t>(colour), at * 4);
     b.label.uploadSpan(std::span<const uint32_t>(label), at * 4);
+    b.crf_label.uploadSpan(std::span<const uint32_t>(label), at * 4);
+    b.crf_confidence.uploadSpan(std::span<const float>(confidence), at * 4);
     b.position.uploadSpan(std::span<const float>(position), at * 16);
     b.normal.uploadSpan(std::span<const float>(normal), at * 16);
     b.confidence.uploadSpan(std::span<const float>(confidence), at * 4);
@@ -183,6 +187,45 @@ void GpuSemanticMap::updateWorldPoints() {
   recorder.submitAndWait();
 }
 
+void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
+                                gpu::crf::DenseCrfReport* report) {
+  if (size_ == 0) return;
+  updateWorldPoints();
+  const std::vector<Eigen::Vector4f> world = worldPositions(), normals = worldNormals();
+  const std::vector<float> logp = logProbabilities();
+  std::vector<uint32_t> label = labels();
+  std::vector<float> confidence = confidences();
+  // The CRF's input: points with a pose, their fused probabilities (logp's largest is 0).
+  const size_t m = options_.classes;
+  gpu::crf::CrfInput in;
+  in.classes = static_cast<int>(m);
+  std::vector<size_t> member;
+  for (size_t i = 0; i < size_; ++i) {
+    if (world[i].w() == 0.0f) continue;
+    member.push_back(i);
+    in.position.push_back(world[i].head<3>());
+    in.normal.push_back(normals[i].head<3>());
+    double sum = 0;
+    for (size_t c = 0; c < m; ++c) sum += std::exp(static_cast<double>(logp[i * m + c]));
+    for (size_t c = 0; c < m; ++c)
+      in.probability.push_back(static_cast<float>(std::exp(double(logp[i * m + c])) / sum));
+  }
+  const std::vector<float> q =
+      gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
+  for (size_t k = 0; k < member.size(); ++k) {
+    const float* row = &q[k * m];
+    const auto best = static_cast<uint32_t>(std::max_element(row, row + m) - row);
+    label[member[k]] = best;
+    confidence[member[k]] = row[best];
+  }
+  size_t at = 0;
+  for (Block& b : blocks_) {
+    b.crf_label.uploadSpan(std::span<const uint32_t>(label).subspan(at, b.count));
+    b.crf_confidence.uploadSpan(std::span<const float>(confidence).subspan(at, b.count));
+    at += b.count;
+  }
+}
+
 template <typename T>
 std::vector<T> GpuSemanticMap::gather(gpu::Buffer Block::*member, size_t per_point) const {
   std::vector<T> out(size_ * per_point);
@@ -207,6 +250,14 @@ std::vector<Eigen::Vector4f> GpuSemanticMap::worldPositions() const {
 }
 std::vector<Eigen::Vector4f> GpuSemanticMap::worldNormals() const {
   return gather<Eigen::Vector4f>(&Block::world_normal, 1);
+}
+
+std::vector<uint32_t> GpuSemanticMap::crfLabels() const {
+  return gather<uint32_t>(&Block::crf_label, 1);
+}
+
+std::vector<float> GpuSemanticMap::crfConfidences() const {
+  return gather<float>(&Block::crf_confidence, 1);
 }
 
 }  // namespace semap::map

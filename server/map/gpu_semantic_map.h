@@ -3,10 +3,11 @@
 //
 // Each point stores its keyframe, its position and normal in that keyframe's frame, a colour,
 // and M log-probabilities (normalised so the largest is 0) with the fused label and
-// confidence. Blocks hold at most blockPoints() points, chosen so that no buffer of a block
-// exceeds one storage binding (128 MiB on lavapipe): kernels run once per block, and the map
-// grows block by block without moving what is there. A pose-graph update rewrites only the
-// pose table; updateWorldPoints() then recomputes world positions and normals on the GPU.
+// confidence, and the CRF's label and confidence. Blocks hold at most blockPoints() points, chosen
+// so that no buffer of a block exceeds one storage binding (128 MiB on lavapipe): kernels run once
+// per block, and the map grows block by block without moving what is there. A pose-graph update
+// rewrites only the pose table; updateWorldPoints() then recomputes world positions and normals on
+// the GPU.
 //
 // Not thread-safe: owned by the semantic thread, which owns the GPU queue.
 #pragma once
@@ -24,6 +25,7 @@
 #include "core/transform.h"
 #include "gpu/buffer.h"
 #include "gpu/context.h"
+#include "gpu/crf/dense_crf.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/world_points.h"
 
@@ -73,18 +75,25 @@ class GpuSemanticMap {
   void fuse(const KeyframeObservation& observation);
   // Recomputes world positions and normals of all points from the pose table.
   void updateWorldPoints();
+  // The 3-D dense CRF over the whole map (gpu/crf/dense_crf.h) from the fused probabilities,
+  // in world coordinates (world points are updated first): sets every point's CRF label and
+  // confidence. `options` with bandwidths resolved for the map's scale. Points of keyframes
+  // without a pose keep their fused label.
+  void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr);
 
   // Host copies, in point order (for exports, tests and the CRF's reference).
   std::vector<float> logProbabilities() const;  // classes per point
   std::vector<uint32_t> labels() const;
   std::vector<float> confidences() const;
+  std::vector<uint32_t> crfLabels() const;  // the fused label until regularise() runs
+  std::vector<float> crfConfidences() const;
   std::vector<Eigen::Vector4f> worldPositions() const;  // after updateWorldPoints(); w = 0: no pose
   std::vector<Eigen::Vector4f> worldNormals() const;
 
  private:
   struct Block {
     gpu::Buffer keyframe, position, normal, colour, log_probability, label, confidence,
-        world_position, world_normal;
+        world_position, world_normal, crf_label, crf_confidence;
     uint32_t count = 0;
   };
   Block makeBlock();

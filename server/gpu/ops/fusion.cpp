@@ -34,9 +34,17 @@ std::vector<float> logScoreTable(float eps) {
 
 FuseLabelsOp::FuseLabelsOp(Context& context)
     : context_(context),
-      workgroup_size_(std::min(kWorkgroupSize, context.info().max_workgroup_invocations)) {
-  pipeline_ = std::make_unique<Pipeline>(
-      context, PipelineDesc{"fuse_labels", fuse_labels, 10, sizeof(FusionPush), {workgroup_size_}});
+      workgroup_size_(std::min(kWorkgroupSize, context.info().max_workgroup_invocations)) {}
+
+const Pipeline& FuseLabelsOp::pipeline(uint32_t classes) {
+  std::unique_ptr<Pipeline>& slot = pipelines_[classes];
+  if (!slot)
+    slot = std::make_unique<Pipeline>(context_, PipelineDesc{"fuse_labels",
+                                                             fuse_labels,
+                                                             10,
+                                                             sizeof(FusionPush),
+                                                             {workgroup_size_, classes}});
+  return *slot;
 }
 
 void FuseLabelsOp::record(Recorder& recorder, const FusionPoints& points,
@@ -55,7 +63,7 @@ void FuseLabelsOp::record(Recorder& recorder, const FusionPoints& points,
                         v.cx + 0.5f,  v.cy + 0.5f, v.near,  v.occlusion_sigmas, v.keyframes};
   const uint64_t groups = (points.count + workgroup_size_ - 1) / workgroup_size_;
   recorder.dispatch(
-      *pipeline_,
+      pipeline(v.classes),
       {read(*points.keyframe), read(*points.position), readWrite(*points.log_probability),
        write(*points.label), write(*points.confidence), read(*v.transforms), read(*v.inverse_depth),
        read(*v.inverse_depth_sigma), read(*v.scores), read(*v.log_table)},

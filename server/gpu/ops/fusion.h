@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 
 #include "gpu/buffer.h"
@@ -49,9 +50,12 @@ class FuseLabelsOp {
   void record(Recorder& recorder, const FusionPoints& points, const FusionObservation& view);
 
  private:
+  // The kernel specialised for a class count, built on first use (a shader compile).
+  const Pipeline& pipeline(uint32_t classes);
+
   Context& context_;
   uint32_t workgroup_size_;
-  std::unique_ptr<Pipeline> pipeline_;
+  std::map<uint32_t, std::unique_ptr<Pipeline>> pipelines_;
 };
 
 }  // namespace semap::gpu

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <iostream>
 #include <random>
 
 #include "gpu/reference.h"
@@ -92,6 +93,75 @@ TEST_F(SemanticMapTest, BlocksFuseLikeTheReference) {
   ASSERT_EQ(logp.size(), state.log_probability.size());
   EXPECT_EQ(std::memcmp(logp.data(), state.log_probability.data(), logp.size() * 4), 0);
   EXPECT_EQ(map.labels(), state.label);
+}
+
+TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
+  // The paper's chain in small: five keyframes of the room add their points, then each
+  // fuses its simulated CNN scores (65 % right, errors spatially correlated) into every map
+  // point it sees; then the CRF over the whole map.
+  const synth::Scene scene = synth::indoorRoom(4);
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
+  const int views = 5;
+  const std::vector<SE3> poses = synth::makeTrajectory(scene, "handheld", 40 * views, 4);
+  std::vector<synth::RenderedFrame> frames;
+  std::vector<cv::Mat> labels;
+  for (int v = 0; v < views; ++v) {
+    frames.push_back(synth::render(scene, camera, poses[40 * v], {.supersampling = 1}));
+    labels.push_back(frames.back().label);
+  }
+  const auto m = static_cast<uint32_t>(scene.classes.size());
+  const synth::SimulatedCnn cnn(scene.classes, {.accuracy = 0.65, .seed = 4}, labels);
+  GpuSemanticMap map(context(), {.classes = m});
+  std::vector<KeyframeObservation> observations;
+  std::vector<uint8_t> truth;
+  std::vector<uint32_t> single;  // each point's label from its own keyframe's scores alone
+  std::vector<float> depths;
+  for (int v = 0; v < views; ++v) {
+    const auto kf = static_cast<uint32_t>(v);
+    map.setKeyframePose(kf, Sim3(poses[40 * v]));
+    KeyframeObservation o{kf, camera, cv::Mat(120, 160, CV_32F, cv::Scalar(0)),
+                          cv::Mat(120, 160, CV_32F, cv::Scalar(0)), cnn.predict(labels[v], v)};
+    const Eigen::Matrix3f camera_from_world =
+        poses[40 * v].rotation().toRotationMatrix().transpose().cast<float>();
+    std::vector<MapPoint> points;
+    for (int y = 0; y < 120; ++y)
+      for (int x = 0; x < 160; ++x) {
+        const float z = frames[v].depth.at<float>(y, x);
+        if (!(z > 0)) continue;
+        o.inverse_depth.at<float>(y, x) = 1 / z;
+        o.inverse_depth_sigma.at<float>(y, x) = 0.02f / z;
+        if ((x + y) % 2 != 0) continue;
+        const cv::Vec3f n = frames[v].normal.at<cv::Vec3f>(y, x);
+        points.push_back({kf,
+                          camera.unproject(x, y, z).cast<float>(),
+                          camera_from_world * Eigen::Vector3f(n[0], n[1], n[2]),
+                          {0, 0, 0}});
+        truth.push_back(labels[v].at<uint8_t>(y, x));
+        const uint8_t* s = o.scores.pixel(x, y);
+        single.push_back(static_cast<uint32_t>(std::max_element(s, s + m) - s));
+        depths.push_back(z);
+      }
+    map.addPoints(points);
+    observations.push_back(std::move(o));
+  }
+  for (const KeyframeObservation& o : observations) map.fuse(o);
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  gpu::crf::DenseCrfReport report;
+  map.regularise(gpu::crf::CrfOptions{}.resolved(depths[depths.size() / 2]), &report);
+  auto accuracy = [&](const std::vector<uint32_t>& l) {
+    size_t right = 0;
+    for (size_t i = 0; i < truth.size(); ++i) right += l[i] == truth[i];
+    return double(right) / truth.size();
+  };
+  const double one = accuracy(single), fused = accuracy(map.labels()),
+               crf = accuracy(map.crfLabels());
+  std::cout << "single view " << one << ", fused " << fused << ", crf " << crf << " ("
+            << truth.size() << " points, CRF " << report.total_ms << " ms)\n";
+  EXPECT_GT(fused, one + 0.03);
+  EXPECT_GT(crf, fused + 0.05);
+  EXPECT_GT(crf, 0.9);
+  const std::vector<float> confidence = map.crfConfidences();
+  for (float c : confidence) ASSERT_TRUE(c > 1.0f / m - 1e-6f && c <= 1.0f + 1e-6f);
 }
 
 TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
