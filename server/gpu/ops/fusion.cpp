@@ -39,11 +39,10 @@ FuseLabelsOp::FuseLabelsOp(Context& context)
 const Pipeline& FuseLabelsOp::pipeline(uint32_t classes) {
   std::unique_ptr<Pipeline>& slot = pipelines_[classes];
   if (!slot)
-    slot = std::make_unique<Pipeline>(context_, PipelineDesc{"fuse_labels",
-                                                             fuse_labels,
-                                                             10,
-                                                             sizeof(FusionPush),
-                                                             {workgroup_size_, classes}});
+    slot = std::make_unique<Pipeline>(
+        context_,
+        PipelineDesc{
+            "fuse_labels", fuse_labels, 10, sizeof(FusionPush), {workgroup_size_, classes}});
   return *slot;
 }
 
