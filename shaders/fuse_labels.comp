@@ -25,7 +25,7 @@ layout(std430, binding = 2) buffer LogProbabilities { float log_probability[]; }
 layout(std430, binding = 3) writeonly buffer Labels { uint label[]; };
 layout(std430, binding = 4) writeonly buffer Confidences { float confidence[]; };
 // observer_from_keyframe for every keyframe: 12 floats, a 3x4 row-major matrix (Sim3).
-layout(std430, binding = 5) readonly buffer Transforms { float transform[]; };
+layout(std430, binding = 5) readonly buffer Transforms { vec4 transform[]; };
 layout(std430, binding = 6) readonly buffer InverseDepth { float inverse_depth[]; };
 layout(std430, binding = 7) readonly buffer InverseDepthSigma { float inverse_depth_sigma[]; };
 layout(std430, binding = 8) readonly buffer Scores { uint score_words[]; };  // uint8, H x W x M
@@ -53,7 +53,8 @@ int exactFloorDiv(float numerator, float z) {
   return i;
 }
 
-uint scoreAt(uint index) { return (score_words[index >> 2] >> (8u * (index & 3u))) & 255u; }
+// The words holding a pixel's M bytes, loaded once.
+const uint SCORE_WORDS = (CLASSES + 3) / 4 + 1;
 
 void main() {
   const uint p = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
@@ -61,10 +62,11 @@ void main() {
   const uint kf = keyframe_of_point[p];
   if (kf >= pc.keyframes) return;
   const vec4 x = position_in_keyframe[p];
-  const uint t = kf * 12u;
-  precise float cx = transform[t + 0] * x.x + transform[t + 1] * x.y + transform[t + 2] * x.z + transform[t + 3];
-  precise float cy = transform[t + 4] * x.x + transform[t + 5] * x.y + transform[t + 6] * x.z + transform[t + 7];
-  precise float cz = transform[t + 8] * x.x + transform[t + 9] * x.y + transform[t + 10] * x.z + transform[t + 11];
+  // Three vector loads rather than twelve scalar ones (lavapipe pays per load).
+  const vec4 r0 = transform[kf * 3u], r1 = transform[kf * 3u + 1u], r2 = transform[kf * 3u + 2u];
+  precise float cx = r0.x * x.x + r0.y * x.y + r0.z * x.z + r0.w;
+  precise float cy = r1.x * x.x + r1.y * x.y + r1.z * x.z + r1.w;
+  precise float cz = r2.x * x.x + r2.y * x.y + r2.z * x.z + r2.w;
   if (!(cz > pc.near)) return;
   precise float u_numerator = pc.fx * cx + pc.cx_half * cz;
   precise float v_numerator = pc.fy * cy + pc.cy_half * cz;
@@ -83,10 +85,16 @@ void main() {
 
   const uint base = p * CLASSES;
   const uint scores = pixel * CLASSES;
+  const uint first_word = scores >> 2;
+  uint words[SCORE_WORDS];
+  for (uint w = 0; w < SCORE_WORDS; ++w)
+    words[w] = first_word + w <= ((scores + CLASSES - 1) >> 2) ? score_words[first_word + w] : 0u;
   float l[CLASSES];
   precise float best = -3.0e38;
   for (uint c = 0; c < CLASSES; ++c) {
-    precise float v = log_probability[base + c] + log_of_score[scoreAt(scores + c)];
+    const uint at = (scores & 3u) + c;  // byte within `words`
+    const uint score = (words[at >> 2] >> (8u * (at & 3u))) & 255u;
+    precise float v = log_probability[base + c] + log_of_score[score];
     l[c] = v;
     best = max(best, v);
   }
