@@ -28,14 +28,16 @@ layout(std430, binding = 4) readonly buffer CellZ { int cell_z[]; };
 layout(std430, binding = 5) readonly buffer CellBegin { uint cell_begin[]; };  // cells + 1
 // Features in vec4 groups, padded with zeros: a neighbour's are read with few vector loads.
 layout(std430, binding = 6) readonly buffer Features { vec4 feature[]; };  // N x FEATURE_GROUPS
-layout(std430, binding = 7) buffer Rows { uint row[]; };  // MODE 0: counts; then offsets
+// The slice's rows: MODE 0 writes counts, a scan makes them offsets from the slice's first edge.
+layout(std430, binding = 7) buffer Rows { uint row[]; };
 layout(std430, binding = 8) buffer Index { uint neighbor[]; };
 layout(std430, binding = 9) buffer Weight { float weight[]; };
 layout(std430, binding = 10) buffer Degree { float degree[]; };
 layout(std430, binding = 11) writeonly buffer RowScale { float row_scale[]; };
 
 layout(push_constant) uniform Push {
-  uint count;            // points
+  uint first;            // the slice's first point (gpu/crf/device_graph.h)
+  uint count;            // its points
   uint table_mask;       // column table size - 1 (a power of two)
   uint keep;             // max_neighbors; 0 = all
   uint normalization;    // 0 none, 1 symmetric, 2 after (gpu::crf::Normalization)
@@ -161,7 +163,7 @@ void offer(uint i, vec3 p, uint j, float scale) {
   ++kept;
 }
 
-void normalise(uint i) {
+void normalise(uint i, uint r) {
   if (pc.normalization == 2u) {
     const float d = degree[i];
     row_scale[i] = d > 0.0 ? 1.0 / d : 0.0;
@@ -170,7 +172,7 @@ void normalise(uint i) {
   row_scale[i] = 1.0;
   if (pc.normalization != 1u) return;
   const float di = degree[i];
-  for (uint e = row[i]; e < row[i + 1]; ++e) {
+  for (uint e = row[r]; e < row[r + 1]; ++e) {
     // Reads only neighbours' degrees and writes only this row: no race.
     const float d = di * degree[neighbor[e]];
     weight[e] = d > 0.0 ? weight[e] / sqrt(d) : 0.0;
@@ -178,16 +180,17 @@ void normalise(uint i) {
 }
 
 void main() {
-  const uint i = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
-  if (i >= pc.count) return;
+  const uint r = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+  if (r >= pc.count) return;
+  const uint i = pc.first + r;  // the point; r is its row in the slice
   if (MODE == 2) {
-    normalise(i);
+    normalise(i, r);
     return;
   }
   const vec3 p = position[i].xyz;
   findCandidates(p, cell_of[i].xyz);
   if (MODE == 1) {
-    out_row = row[i];
+    out_row = row[r];
     for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
   }
   if (pc.keep > 0 && total > pc.keep) {
@@ -206,6 +209,6 @@ void main() {
     for (int r = 0; r < ranges; ++r)
       for (uint e = range_begin[r]; e < range_end[r]; ++e) offer(i, p, order[e], 1.0);
   }
-  if (MODE == 0) row[i] = kept;
+  if (MODE == 0) row[r] = kept;
   if (MODE == 1) degree[i] = kept_sum;
 }

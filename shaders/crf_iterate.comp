@@ -21,7 +21,7 @@ const uint GROUPS = (CLASSES + 3) / 4;
 layout(std430, binding = 0) readonly buffer LogP { vec4 log_p[]; };  // N x GROUPS
 layout(std430, binding = 1) readonly buffer Q { vec4 q[]; };          // N x GROUPS
 layout(std430, binding = 2) writeonly buffer QNext { vec4 q_next[]; };
-layout(std430, binding = 3) readonly buffer Offsets1 { uint offset1[]; };  // N + 1
+layout(std430, binding = 3) readonly buffer Offsets1 { uint offset1[]; };  // slice points + 1
 layout(std430, binding = 4) readonly buffer Index1 { uint index1[]; };
 layout(std430, binding = 5) readonly buffer Weight1 { float weight1[]; };
 layout(std430, binding = 6) readonly buffer RowScale1 { float row_scale1[]; };
@@ -32,24 +32,26 @@ layout(std430, binding = 10) readonly buffer RowScale2 { float row_scale2[]; };
 layout(std430, binding = 11) readonly buffer Compat { vec4 compat[]; };  // M x GROUPS
 
 layout(push_constant) uniform Push {
-  uint count;  // N
+  uint first;  // the graph slice's first point (gpu/crf/device_graph.h)
+  uint count;  // its points
   float w1;
   float w2;
 } pc;
 
 void main() {
-  const uint i = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
-  if (i >= pc.count) return;
+  const uint r = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+  if (r >= pc.count) return;
+  const uint i = pc.first + r;  // the point; r is its row in the slice
   vec4 f1[GROUPS], f2[GROUPS];
   for (uint g = 0; g < GROUPS; ++g) f1[g] = f2[g] = vec4(0.0);
   float s1 = 0.0, s2 = 0.0;
-  for (uint e = offset1[i]; e < offset1[i + 1]; ++e) {
+  for (uint e = offset1[r]; e < offset1[r + 1]; ++e) {
     const float w = weight1[e];
     const uint j = index1[e] * GROUPS;
     for (uint g = 0; g < GROUPS; ++g) f1[g] += w * q[j + g];
     s1 += w;
   }
-  for (uint e = offset2[i]; e < offset2[i + 1]; ++e) {
+  for (uint e = offset2[r]; e < offset2[r + 1]; ++e) {
     const float w = weight2[e];
     const uint j = index2[e] * GROUPS;
     for (uint g = 0; g < GROUPS; ++g) f2[g] += w * q[j + g];

@@ -12,20 +12,30 @@
 namespace semap::gpu::crf {
 namespace {
 
+// Must match `Push` in shaders/crf_iterate.comp.
 struct IteratePush {
-  uint32_t count;
+  uint32_t first, count;  // the slice's points
   float w1, w2;
 };
+
+// The longest row: graphs from the host are sliced for it.
+uint32_t maxRow(const NeighborGraph& g) {
+  uint32_t longest = 1;
+  for (size_t i = 0; i + 1 < g.offset.size(); ++i)
+    longest = std::max(longest, g.offset[i + 1] - g.offset[i]);
+  return longest;
+}
 
 // One point per thread; each thread holds 3 x M floats, so workgroups stay small.
 constexpr uint32_t kWorkgroupSize = 64;
 
 }  // namespace
 
-CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options)
+CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes)
     : context_(context),
       classes_(classes),
       options_(options),
+      edge_array_bytes_(edge_array_bytes),
       workgroup_size_(std::min(kWorkgroupSize, context.info().max_workgroup_invocations)) {
   options_.validate(classes);
   if (classes < 1 || classes > 64) throw std::invalid_argument("crf: classes must be in [1, 64]");
@@ -38,43 +48,19 @@ CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options)
                              options_.compat.empty() ? 1u : 0u}});
 }
 
-DeviceGraph DeviceGraph::upload(Context& context, const NeighborGraph& g) {
-  SplitArray offset(context, g.offset.size(), 4, "crf.offset");
-  if (offset.chunks() != 1)
-    throw std::invalid_argument("crf: too many points for one storage binding");
-  offset.uploadSpan(std::span<const uint32_t>(g.offset));
-  return DeviceGraph{std::move(offset), uploadBuffer(context, g.index, "crf.index"),
-                     uploadBuffer(context, g.weight, "crf.weight"),
-                     uploadBuffer(context, g.row_scale, "crf.row_scale"),
-                     static_cast<uint32_t>(g.index.size())};
-}
-
-NeighborGraph DeviceGraph::download() const {
-  NeighborGraph g;
-  const size_t n = offset.size() - 1;
-  g.offset.resize(n + 1);
-  offset.downloadSpan(std::span<uint32_t>(g.offset));
-  g.index.resize(edges);
-  g.weight.resize(edges);
-  g.row_scale.resize(n);
-  if (edges > 0) {
-    index.downloadSpan(std::span<uint32_t>(g.index));
-    weight.downloadSpan(std::span<float>(g.weight));
-  }
-  if (n > 0) row_scale.downloadSpan(std::span<float>(g.row_scale));
-  return g;
-}
-
 std::vector<float> CrfGpu::run(const CrfInput& in, const NeighborGraph& smoothness,
                                const NeighborGraph& semantic, CrfTimings* timings) {
   const size_t n = in.size();
   if (smoothness.offset.size() != n + 1 || semantic.offset.size() != n + 1)
     throw std::invalid_argument("crf: neighbour graphs do not match the input");
   if (n == 0) return {};
-  checkSize(in, std::max(smoothness.index.size(), semantic.index.size()));
+  checkSize(in);
   const auto start = std::chrono::steady_clock::now();
-  const DeviceGraph g1 = DeviceGraph::upload(context_, smoothness);
-  const DeviceGraph g2 = DeviceGraph::upload(context_, semantic);
+  const uint32_t slice =
+      slicePoints(n, static_cast<int>(std::max(maxRow(smoothness), maxRow(semantic))),
+                  edgeArrayLimit(context_.info(), edge_array_bytes_));
+  const DeviceGraph g1 = DeviceGraph::upload(context_, smoothness, slice);
+  const DeviceGraph g2 = DeviceGraph::upload(context_, semantic, slice);
   const double upload_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   std::vector<float> q = run(in, g1, g2, timings);
@@ -82,27 +68,30 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const NeighborGraph& smoothne
   return q;
 }
 
-void CrfGpu::checkSize(const CrfInput& in, size_t edges) const {
+void CrfGpu::checkSize(const CrfInput& in) const {
   const size_t n = in.size();
   const size_t m = static_cast<size_t>(classes_);
   if (in.classes != classes_ || in.probability.size() != n * m)
     throw std::invalid_argument("crf: input does not match the op's class count");
-  const uint64_t limit = context_.info().max_storage_buffer_range;
-  if (n * (m + 3) / 4 * 16 > limit || edges * 4 > limit)
-    throw std::invalid_argument(
-        "crf: " + std::to_string(n) + " points of " + std::to_string(m) + " classes with " +
-        std::to_string(edges) +
-        " edges exceed one storage binding; run the CRF on parts of the map");
+  if (n * ((m + 3) / 4) * 16 > edgeArrayLimit(context_.info(), 0))
+    throw std::invalid_argument("crf: " + std::to_string(n) + " points of " + std::to_string(m) +
+                                " classes exceed one storage binding for Q; run the CRF on "
+                                "parts of the map");
 }
 
 std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness,
                                const DeviceGraph& semantic, CrfTimings* timings) {
   const size_t n = in.size();
   const size_t m = static_cast<size_t>(classes_);
-  if (smoothness.offset.size() != n + 1 || semantic.offset.size() != n + 1)
+  if (smoothness.points() != n || semantic.points() != n ||
+      smoothness.slices.size() != semantic.slices.size())
     throw std::invalid_argument("crf: neighbour graphs do not match the input");
+  for (size_t k = 0; k < smoothness.slices.size(); ++k)
+    if (smoothness.slices[k].begin != semantic.slices[k].begin ||
+        smoothness.slices[k].count != semantic.slices[k].count)
+      throw std::invalid_argument("crf: the two kernels' graphs are sliced differently");
   if (n == 0) return {};
-  checkSize(in, std::max(smoothness.edges, semantic.edges));
+  checkSize(in);
   const auto start = std::chrono::steady_clock::now();
   // Rows padded to whole vec4 groups (shaders/crf_iterate.comp): Q = 0, log P = -1e30.
   const size_t stride = (m + 3) / 4 * 4;
@@ -125,18 +114,21 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
 
   Recorder recorder(context_);
   recorder.timestamp("start");
-  const IteratePush push{static_cast<uint32_t>(n), static_cast<float>(options_.w1),
-                         static_cast<float>(options_.w2)};
-  const Grid grid = Grid::linear((n + workgroup_size_ - 1) / workgroup_size_, context_.info());
   for (int it = 0; it < options_.iterations; ++it) {
     const Buffer& from = q[it % 2];
     const Buffer& to = q[(it + 1) % 2];
-    recorder.dispatch(*pipeline_,
-                      {read(log_p_buffer), read(from), write(to), read(smoothness.offset.chunk(0)),
-                       read(smoothness.index), read(smoothness.weight), read(smoothness.row_scale),
-                       read(semantic.offset.chunk(0)), read(semantic.index), read(semantic.weight),
-                       read(semantic.row_scale), read(compat_buffer)},
-                      push, grid);
+    for (size_t k = 0; k < smoothness.slices.size(); ++k) {
+      const GraphSlice& s1 = smoothness.slices[k];
+      const GraphSlice& s2 = semantic.slices[k];
+      const IteratePush push{s1.begin, s1.count, static_cast<float>(options_.w1),
+                             static_cast<float>(options_.w2)};
+      recorder.dispatch(
+          *pipeline_,
+          {read(log_p_buffer), read(from), write(to), read(s1.offset.chunk(0)), read(s1.index),
+           read(s1.weight), read(smoothness.row_scale), read(s2.offset.chunk(0)), read(s2.index),
+           read(s2.weight), read(semantic.row_scale), read(compat_buffer)},
+          push, Grid::linear((s1.count + workgroup_size_ - 1) / workgroup_size_, context_.info()));
+    }
   }
   recorder.timestamp("iterations");
   recorder.submitAndWait();

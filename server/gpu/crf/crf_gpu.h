@@ -10,25 +10,14 @@
 #include "gpu/buffer.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
+#include "gpu/crf/device_graph.h"
 #include "gpu/pipeline.h"
-#include "gpu/split_array.h"
 
 namespace semap::gpu {
 class Context;
 }
 
 namespace semap::gpu::crf {
-
-// A kernel's neighbour graph in device memory (NeighborGraph's layout): what CrfGpu
-// iterates over, built by CrfGraphBuilderGpu or uploaded from the host.
-struct DeviceGraph {
-  SplitArray offset;  // N + 1, one chunk
-  Buffer index, weight, row_scale;
-  uint32_t edges = 0;
-
-  static DeviceGraph upload(Context& context, const NeighborGraph& graph);
-  NeighborGraph download() const;
-};
 
 struct CrfTimings {
   double upload_ms = 0;      // host to device (wall)
@@ -37,20 +26,24 @@ struct CrfTimings {
 
 class CrfGpu {
  public:
-  CrfGpu(Context& context, int classes, const CrfOptions& options);
+  // `edge_array_bytes` lowers the per-slice edge array limit below the device's (0 = none).
+  CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes = 0);
   // Q after options.iterations updates; N x classes. Graphs as from buildNeighborGraph.
   std::vector<float> run(const CrfInput& input, const NeighborGraph& smoothness,
                          const NeighborGraph& semantic, CrfTimings* timings = nullptr);
+  // Graphs sliced alike (as CrfGraphBuilderGpu makes them for the same options and limit).
   std::vector<float> run(const CrfInput& input, const DeviceGraph& smoothness,
                          const DeviceGraph& semantic, CrfTimings* timings = nullptr);
 
  private:
-  // Throws when the input's classes differ from the op's or its arrays exceed one binding.
-  void checkSize(const CrfInput& input, size_t edges) const;
+  // Throws when the input's classes differ from the op's or its per-point arrays exceed one
+  // binding.
+  void checkSize(const CrfInput& input) const;
 
   Context& context_;
   int classes_;
   CrfOptions options_;
+  uint64_t edge_array_bytes_;
   uint32_t workgroup_size_;
   std::unique_ptr<Pipeline> pipeline_;
 };

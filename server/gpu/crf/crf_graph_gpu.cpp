@@ -16,7 +16,8 @@ namespace {
 
 // Must match `Push` in shaders/crf_graph.comp.
 struct GraphPush {
-  uint32_t count, table_mask, keep, normalization;
+  uint32_t first, count;  // the slice's points (gpu/crf/device_graph.h)
+  uint32_t table_mask, keep, normalization;
   float radius2, cell, inv_2_theta_p2, inv_2_theta_g2;
 };
 
@@ -64,8 +65,8 @@ std::span<const std::byte> asBytes(const GraphPush& push) {
 
 }  // namespace
 
-CrfGraphBuilderGpu::CrfGraphBuilderGpu(Context& context)
-    : context_(context), scan_(context, ElementType::U32) {}
+CrfGraphBuilderGpu::CrfGraphBuilderGpu(Context& context, uint64_t edge_array_bytes)
+    : context_(context), edge_array_bytes_(edge_array_bytes), scan_(context, ElementType::U32) {}
 
 const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features) {
   std::unique_ptr<Pipeline>& slot = pipelines_[{mode, features}];
@@ -92,8 +93,8 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   const double theta_p = kernel == 1 ? o.theta_pn : o.theta_ps;
   const double theta_g = kernel == 1 ? o.theta_n : o.theta_s;
   const uint32_t features = kernel == 1 ? 3u : static_cast<uint32_t>(in.classes);
-  const uint64_t limit = context_.info().max_storage_buffer_range;
-  if (n * (features + 3) / 4 * 16 > limit || n * 16 > limit)
+  const uint64_t binding = edgeArrayLimit(context_.info(), 0);
+  if (n * ((features + 3) / 4) * 16 > binding || n * 16 > binding)
     throw std::invalid_argument("crf graph on the GPU: " + std::to_string(n) +
                                 " points exceed one storage binding");
 
@@ -121,60 +122,95 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   const Buffer feature_buffer = uploadBuffer(context_, feature, "crf_graph.features");
   const Buffer degree(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
                       "crf_graph.degree");
-  SplitArray rows(context_, n + 1, 4, "crf_graph.offsets");
-  if (rows.chunks() != 1)
-    throw std::invalid_argument("crf graph on the GPU: too many points for one binding");
-  Buffer row_scale(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
-                   "crf_graph.row_scale");
-  const Buffer total(context_, 4, MemoryUsage::Staging, "crf_graph.total");
+  DeviceGraph graph;
+  graph.row_scale =
+      Buffer(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device, "crf_graph.row_scale");
+  const uint64_t limit = edgeArrayLimit(context_.info(), edge_array_bytes_);
+  const uint32_t slice_points = slicePoints(n, o.max_neighbors, limit);
+  std::vector<SplitArray> rows;
+  for (size_t begin = 0; begin < n; begin += slice_points) {
+    rows.emplace_back(context_, std::min<size_t>(slice_points, n - begin) + 1, 4,
+                      "crf_graph.offsets");
+    if (rows.back().chunks() != 1)
+      throw std::invalid_argument("crf graph on the GPU: too many points in one slice");
+  }
+  const Buffer totals(context_, std::max<size_t>(16, 4 * rows.size()), MemoryUsage::Staging,
+                      "crf_graph.totals");
 
   const Pipeline& count_pass = pipeline(0, features);
   const uint32_t wg = count_pass.specialization(0);  // its workgroup size
-  const GraphPush push{static_cast<uint32_t>(n),
-                       table_mask,
-                       static_cast<uint32_t>(o.max_neighbors),
-                       normalizationCode(o.normalization),
-                       grid.radius * grid.radius,
-                       grid.cell,
-                       static_cast<float>(1.0 / (2 * theta_p * theta_p)),
-                       static_cast<float>(1.0 / (2 * theta_g * theta_g))};
-  const Grid groups = Grid::linear((n + wg - 1) / wg, context_.info());
+  auto push = [&](size_t slice) {
+    const auto first = static_cast<uint32_t>(slice * slice_points);
+    return GraphPush{first,
+                     static_cast<uint32_t>(std::min<size_t>(slice_points, n - first)),
+                     table_mask,
+                     static_cast<uint32_t>(o.max_neighbors),
+                     normalizationCode(o.normalization),
+                     grid.radius * grid.radius,
+                     grid.cell,
+                     static_cast<float>(1.0 / (2 * theta_p * theta_p)),
+                     static_cast<float>(1.0 / (2 * theta_g * theta_g))};
+  };
+  auto groups = [&](size_t slice) {
+    return Grid::linear((push(slice).count + wg - 1) / wg, context_.info());
+  };
   // Bindings the count pass does not touch still need a buffer each.
   const Buffer unused(context_, 16, MemoryUsage::Device, "crf_graph.unused");
-  auto bindings = [&](const Buffer& index, const Buffer& weight) {
+  auto bindings = [&](const SplitArray& row, const Buffer& index, const Buffer& weight) {
     return std::array<Binding, 12>{
-        read(position_buffer), read(cell_buffer),        read(order_buffer),
-        read(table_buffer),    read(cell_z_buffer),      read(cell_begin_buffer),
-        read(feature_buffer),  readWrite(rows.chunk(0)), readWrite(index),
-        readWrite(weight),     readWrite(degree),        readWrite(row_scale)};
+        read(position_buffer), read(cell_buffer),       read(order_buffer),
+        read(table_buffer),    read(cell_z_buffer),     read(cell_begin_buffer),
+        read(feature_buffer),  readWrite(row.chunk(0)), readWrite(index),
+        readWrite(weight),     readWrite(degree),       readWrite(graph.row_scale)};
   };
 
-  // Pass 0 and the scan: row lengths, then offsets and the edge count.
+  // Pass 0 and the scans: row lengths, then offsets and each slice's edge count.
   Recorder counting(context_);
   counting.timestamp("start");
-  counting.fill(rows.chunk(0), 0);  // the entry past the last point stays 0 for the scan
-  counting.dispatch(count_pass, bindings(unused, unused), asBytes(push), groups);
+  for (size_t k = 0; k < rows.size(); ++k) {
+    counting.fill(rows[k].chunk(0), 0);  // the entry past the last row stays 0 for the scan
+    const GraphPush p = push(k);
+    counting.dispatch(count_pass, bindings(rows[k], unused, unused), asBytes(p), groups(k));
+    scan_.record(counting, rows[k], &totals, 4 * k);
+  }
   counting.timestamp("count");
-  scan_.record(counting, rows, &total);
-  counting.timestamp("scan");
   counting.submitAndWait();
-  uint32_t edges = 0;
-  total.downloadSpan(std::span<uint32_t>(&edges, 1));
+  std::vector<uint32_t> edges(rows.size(), 0);
+  if (!rows.empty()) totals.download(std::as_writable_bytes(std::span<uint32_t>(edges)));
 
-  Buffer index(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
-               "crf_graph.index");
-  Buffer weight(context_, std::max<uint64_t>(16, 4ull * edges), MemoryUsage::Device,
-                "crf_graph.weight");
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (4ull * edges[k] > limit)
+      throw std::invalid_argument("crf graph on the GPU: " + std::to_string(edges[k]) +
+                                  " edges exceed one storage binding; cap max_neighbors");
+    graph.slices.push_back(GraphSlice{static_cast<uint32_t>(k * slice_points),
+                                      static_cast<uint32_t>(rows[k].size() - 1), std::move(rows[k]),
+                                      Buffer(context_, std::max<uint64_t>(16, 4ull * edges[k]),
+                                             MemoryUsage::Device, "crf_graph.index"),
+                                      Buffer(context_, std::max<uint64_t>(16, 4ull * edges[k]),
+                                             MemoryUsage::Device, "crf_graph.weight"),
+                                      edges[k]});
+    graph.edges += edges[k];
+  }
+  // Every slice's rows and degrees first: the symmetric normalisation reads neighbours'.
   Recorder filling(context_);
   filling.timestamp("start");
-  filling.dispatch(pipeline(1, features), bindings(index, weight), asBytes(push), groups);
+  for (size_t k = 0; k < graph.slices.size(); ++k) {
+    const GraphSlice& slice = graph.slices[k];
+    const GraphPush p = push(k);
+    filling.dispatch(pipeline(1, features), bindings(slice.offset, slice.index, slice.weight),
+                     asBytes(p), groups(k));
+  }
   filling.timestamp("fill");
-  filling.dispatch(pipeline(2, features), bindings(index, weight), asBytes(push), groups);
+  for (size_t k = 0; k < graph.slices.size(); ++k) {
+    const GraphSlice& slice = graph.slices[k];
+    const GraphPush p = push(k);
+    filling.dispatch(pipeline(2, features), bindings(slice.offset, slice.index, slice.weight),
+                     asBytes(p), groups(k));
+  }
   filling.timestamp("normalise");
   filling.submitAndWait();
   if (gpu_ms != nullptr) *gpu_ms = counting.totalMs() + filling.totalMs();
-  return DeviceGraph{std::move(rows), std::move(index), std::move(weight), std::move(row_scale),
-                     edges};
+  return graph;
 }
 
 }  // namespace semap::gpu::crf

@@ -1,9 +1,9 @@
 // The CRF's neighbour graphs built on the GPU (shaders/crf_graph.comp), left in device memory
-// for the iterations: a count pass over every point's candidates, ScanOp for the row offsets,
-// a fill pass that writes the kept neighbours, a pass that normalises. The cell grid is
-// sorted on the host (one sort). The graph equals buildNeighborGraph's: the same neighbours
-// in the same order, weights to float rounding of exp. Stratified sampling or all
-// neighbours; "strongest" stays on the CPU.
+// for the iterations, in slices (device_graph.h): per slice a count pass over every point's
+// candidates, ScanOp for the row offsets, a fill pass that writes the kept neighbours, a pass that
+// normalises. The cell grid is sorted on the host (one sort). The graph equals
+// buildNeighborGraph's: the same neighbours in the same order, weights to float rounding of exp.
+// Stratified sampling or all neighbours; "strongest" stays on the CPU.
 #pragma once
 
 #include <map>
@@ -24,7 +24,8 @@ namespace semap::gpu::crf {
 
 class CrfGraphBuilderGpu {
  public:
-  explicit CrfGraphBuilderGpu(Context& context);
+  // `edge_array_bytes` lowers the per-slice edge array limit below the device's (0 = none).
+  explicit CrfGraphBuilderGpu(Context& context, uint64_t edge_array_bytes = 0);
   // Throws std::invalid_argument for Strongest sampling, radius_sigmas 0 or arrays beyond
   // one storage binding. `gpu_ms`, when given, receives the device time of all passes.
   DeviceGraph build(const CrfInput& input, const CrfOptions& options, int kernel,
@@ -36,6 +37,7 @@ class CrfGraphBuilderGpu {
   const Pipeline& pipeline(uint32_t mode, uint32_t features);
 
   Context& context_;
+  uint64_t edge_array_bytes_;
   ScanOp scan_;
   std::map<std::pair<uint32_t, uint32_t>, std::unique_ptr<Pipeline>> pipelines_;
 };

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <optional>
 #include <stdexcept>
 
 namespace semap::gpu::crf {
@@ -64,11 +63,11 @@ CrfInput permuted(const CrfInput& in, const std::vector<uint32_t>& order) {
   return out;
 }
 
-DenseCrf::DenseCrf(Context& context, int classes, const CrfOptions& options)
-    : context_(context),
-      options_(options),
-      iterations_(context, classes, options),
-      graphs_(context) {}
+DenseCrf::DenseCrf(Context& context, int classes, const CrfOptions& options,
+                   uint64_t edge_array_bytes)
+    : options_(options),
+      iterations_(context, classes, options, edge_array_bytes),
+      graphs_(context, edge_array_bytes) {}
 
 std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   DenseCrfReport r;
@@ -86,22 +85,24 @@ std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   r.graph_on_gpu =
       options_.radius_sigmas > 0 &&
       (options_.neighbor_sampling == NeighborSampling::Stratified || options_.max_neighbors == 0);
-  std::optional<DeviceGraph> g1, g2;
+  CrfTimings timings;
+  std::vector<float> q_sorted;
   if (r.graph_on_gpu) {
     double device_ms = 0;
-    g1 = graphs_.build(sorted, options_, 1, &device_ms);
+    const DeviceGraph g1 = graphs_.build(sorted, options_, 1, &device_ms);
     r.graph_device_ms += device_ms;
-    g2 = graphs_.build(sorted, options_, 2, &device_ms);
+    const DeviceGraph g2 = graphs_.build(sorted, options_, 2, &device_ms);
     r.graph_device_ms += device_ms;
+    r.graph_ms = msSince(graph_start);
+    r.edges[0] = g1.edges, r.edges[1] = g2.edges;
+    q_sorted = iterations_.run(sorted, g1, g2, &timings);
   } else {
-    g1 = DeviceGraph::upload(context_, buildNeighborGraph(sorted, options_, 1));
-    g2 = DeviceGraph::upload(context_, buildNeighborGraph(sorted, options_, 2));
+    const NeighborGraph g1 = buildNeighborGraph(sorted, options_, 1);
+    const NeighborGraph g2 = buildNeighborGraph(sorted, options_, 2);
+    r.graph_ms = msSince(graph_start);
+    r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
+    q_sorted = iterations_.run(sorted, g1, g2, &timings);
   }
-  r.graph_ms = msSince(graph_start);
-  r.edges[0] = g1->edges, r.edges[1] = g2->edges;
-
-  CrfTimings timings;
-  const std::vector<float> q_sorted = iterations_.run(sorted, *g1, *g2, &timings);
   r.iterations_ms = timings.iterations_ms;
   std::vector<float> q(n * m);
   for (size_t k = 0; k < n; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);

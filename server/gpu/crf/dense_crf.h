@@ -37,13 +37,13 @@ CrfInput permuted(const CrfInput& input, const std::vector<uint32_t>& order);
 
 class DenseCrf {
  public:
-  // `options` with bandwidths resolved (CrfOptions::resolved).
-  DenseCrf(Context& context, int classes, const CrfOptions& options);
+  // `options` with bandwidths resolved (CrfOptions::resolved). `edge_array_bytes` lowers the
+  // graphs' per-slice limit below the device's (0 = none; tests use it).
+  DenseCrf(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes = 0);
   // Q, N x classes in the input's order.
   std::vector<float> run(const CrfInput& input, DenseCrfReport* report = nullptr);
 
  private:
-  Context& context_;
   CrfOptions options_;
   CrfGpu iterations_;
   CrfGraphBuilderGpu graphs_;

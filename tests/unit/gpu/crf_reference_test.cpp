@@ -224,6 +224,40 @@ TEST_F(CrfGpuExactTest, DenseCrfReordersAndRestoresThePoints) {
   for (size_t k = 0; k < order.size(); ++k) ASSERT_EQ(order[k], k);
 }
 
+TEST_F(CrfGpuExactTest, SlicedGraphsGiveTheSameResult) {
+  // Edge arrays limited to 64 KiB: 512 points per slice at K = 32, so 3000 points make six
+  // slices. The graph, downloaded, is the reference's; Q equals the one-slice run.
+  const CrfInput in = twoPlanes(3000, 9);
+  for (Normalization normalization : {Normalization::Symmetric, Normalization::After}) {
+    CrfOptions o;
+    o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbors = 32;
+    o.normalization = normalization;
+    constexpr uint64_t kLimit = 64 * 1024;
+    EXPECT_EQ(slicePoints(in.size(), o.max_neighbors, kLimit), 512u);
+    CrfGraphBuilderGpu sliced_builder(context(), kLimit);
+    const DeviceGraph sliced = sliced_builder.build(in, o, 2);
+    EXPECT_EQ(sliced.slices.size(), 6u);
+    const NeighborGraph reference = buildNeighborGraph(in, o, 2);
+    const NeighborGraph downloaded = sliced.download();
+    EXPECT_EQ(downloaded.offset, reference.offset);
+    EXPECT_EQ(downloaded.index, reference.index);
+    const std::vector<float> whole = DenseCrf(context(), in.classes, o).run(in);
+    const std::vector<float> parts = DenseCrf(context(), in.classes, o, kLimit).run(in);
+    double worst = 0;
+    for (size_t i = 0; i < whole.size(); ++i)
+      worst = std::max(worst, double(std::abs(whole[i] - parts[i])));
+    EXPECT_LT(worst, 1e-6);
+    // Host graphs ("strongest") are sliced on upload the same way.
+    o.neighbor_sampling = NeighborSampling::Strongest;
+    const std::vector<float> strongest = DenseCrf(context(), in.classes, o).run(in);
+    const std::vector<float> strongest_parts = DenseCrf(context(), in.classes, o, kLimit).run(in);
+    worst = 0;
+    for (size_t i = 0; i < whole.size(); ++i)
+      worst = std::max(worst, double(std::abs(strongest[i] - strongest_parts[i])));
+    EXPECT_LT(worst, 1e-6);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,
                          ::testing::Values(Normalization::None, Normalization::Symmetric,
                                            Normalization::After));
