@@ -7,9 +7,10 @@
 //   MODE 2: normalise: "after" row scale 1 / sum, or "symmetric" k / sqrt(d_i d_j).
 // Candidates (gpu/crf/cell_grid.h): the points of the cells that i's radius sphere touches,
 // at most 25 ranges of the cell-sorted order found by column lookups in a host-built hash
-// table and binary searches over the column's cells. With more than `keep` of them, `keep`
-// spread evenly are tested (each standing for total / keep); otherwise all are. Either way
-// a candidate is kept when it is not i and lies within the radius. Gaps and distances are
+// table and binary searches over the column's cells. Stratified: with more than `keep` of
+// them, `keep` spread evenly are tested (each standing for total / keep), otherwise all are.
+// Either way a candidate is kept when it is not i and lies within the radius. Strongest: of
+// all candidates within the radius, the `keep` largest kernel values. Gaps and distances are
 // `precise` float, as in the reference.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
@@ -41,6 +42,7 @@ layout(push_constant) uniform Push {
   uint table_mask;       // column table size - 1 (a power of two)
   uint keep;             // max_neighbors; 0 = all
   uint normalization;    // 0 none, 1 symmetric, 2 after (gpu::crf::Normalization)
+  uint strongest;        // 1: keep the `keep` strongest within the radius; 0: stratified
   float radius2;         // squared radius, map units
   float cell;            // cell edge, map units
   float inv_2_theta_p2;  // 1 / (2 theta_p^2)
@@ -148,9 +150,31 @@ bool withinRadius(vec3 p, uint j) {
   return d2 <= pc.radius2;
 }
 
+uint out_row = 0;  // MODE 1: the row's first edge
+
+void swapSlots(uint a, uint b) {
+  const uint j = neighbor[out_row + a];
+  const float w = weight[out_row + a];
+  neighbor[out_row + a] = neighbor[out_row + b];
+  weight[out_row + a] = weight[out_row + b];
+  neighbor[out_row + b] = j;
+  weight[out_row + b] = w;
+}
+
+// Restores the max-heap on index below `at` within the first `size` slots.
+void siftByIndex(uint at, uint size) {
+  for (;;) {
+    uint child = 2 * at + 1;
+    if (child >= size) return;
+    if (child + 1 < size && neighbor[out_row + child + 1] > neighbor[out_row + child]) ++child;
+    if (neighbor[out_row + at] >= neighbor[out_row + child]) return;
+    swapSlots(at, child);
+    at = child;
+  }
+}
+
 uint kept = 0;
 float kept_sum = 0.0;
-uint out_row = 0;
 
 void offer(uint i, vec3 p, uint j, float scale) {
   if (j == i || !withinRadius(p, j)) return;
@@ -161,6 +185,56 @@ void offer(uint i, vec3 p, uint j, float scale) {
     kept_sum += w;
   }
   ++kept;
+}
+
+// "Strongest": the row's `size` slots hold a binary heap whose root is the weakest kept
+// neighbour (smallest kernel value; on a tie the larger index), so every candidate costs
+// O(log K); the row is then heap-sorted into ascending index order, as the reference keeps it.
+bool weaker(float wa, uint ja, float wb, uint jb) { return wa < wb || (wa == wb && ja > jb); }
+
+void keepStrongest(uint i, vec3 p, uint size) {
+  uint held = 0;
+  for (int k = 0; k < ranges; ++k)
+    for (uint e = range_begin[k]; e < range_end[k]; ++e) {
+      const uint j = order[e];
+      if (j == i || !withinRadius(p, j)) continue;
+      const float w = kernelValue(p, j);
+      uint at;
+      if (held < size) {
+        at = held++;
+        while (at > 0) {  // sift up past stronger parents
+          const uint parent = (at - 1) / 2;
+          if (!weaker(w, j, weight[out_row + parent], neighbor[out_row + parent])) break;
+          weight[out_row + at] = weight[out_row + parent];
+          neighbor[out_row + at] = neighbor[out_row + parent];
+          at = parent;
+        }
+      } else if (size > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
+        at = 0;  // replace the weakest, sift down past weaker children
+        for (;;) {
+          uint child = 2 * at + 1;
+          if (child >= size) break;
+          if (child + 1 < size && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
+                                         weight[out_row + child], neighbor[out_row + child]))
+            ++child;
+          if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
+          weight[out_row + at] = weight[out_row + child];
+          neighbor[out_row + at] = neighbor[out_row + child];
+          at = child;
+        }
+      } else {
+        continue;
+      }
+      weight[out_row + at] = w;
+      neighbor[out_row + at] = j;
+    }
+  // Heap sort by index: a max-heap on the index, its root swapped to the end each round.
+  for (uint start = size / 2; start-- > 0;) siftByIndex(start, size);
+  for (uint end = size; end > 1; --end) {
+    swapSlots(0, end - 1);
+    siftByIndex(0, end - 1);
+  }
+  for (uint k = 0; k < size; ++k) kept_sum += weight[out_row + k];
 }
 
 void normalise(uint i, uint r) {
@@ -193,21 +267,32 @@ void main() {
     out_row = row[r];
     for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
   }
-  if (pc.keep > 0 && total > pc.keep) {
+  if (pc.strongest == 1u && pc.keep > 0) {
+    if (MODE == 0) {
+      for (int k = 0; k < ranges; ++k)
+        for (uint e = range_begin[k]; e < range_end[k]; ++e) {
+          const uint j = order[e];
+          if (j != i && withinRadius(p, j)) ++kept;
+        }
+      kept = min(kept, pc.keep);
+    } else {
+      keepStrongest(i, p, row[r + 1] - row[r]);
+    }
+  } else if (pc.keep > 0 && total > pc.keep) {
     const float scale = float(total) / float(pc.keep);
-    int r = 0;
-    uint range_start = 0;  // candidates in the ranges before r
+    int range = 0;
+    uint range_start = 0;  // candidates in the ranges before `range`
     for (uint t = 0; t < pc.keep; ++t) {
       const uint s = sampleIndex(t, pc.keep);
-      while (s - range_start >= range_end[r] - range_begin[r]) {
-        range_start += range_end[r] - range_begin[r];
-        ++r;
+      while (s - range_start >= range_end[range] - range_begin[range]) {
+        range_start += range_end[range] - range_begin[range];
+        ++range;
       }
-      offer(i, p, order[range_begin[r] + (s - range_start)], scale);
+      offer(i, p, order[range_begin[range] + (s - range_start)], scale);
     }
   } else {
-    for (int r = 0; r < ranges; ++r)
-      for (uint e = range_begin[r]; e < range_end[r]; ++e) offer(i, p, order[e], 1.0);
+    for (int k = 0; k < ranges; ++k)
+      for (uint e = range_begin[k]; e < range_end[k]; ++e) offer(i, p, order[e], 1.0);
   }
   if (MODE == 0) row[r] = kept;
   if (MODE == 1) degree[i] = kept_sum;

@@ -395,6 +395,7 @@ struct CrfBenchOptions {
   int classes = 13;  // the room's nyu13
   int iterations = 5;
   int k = gpu::crf::CrfOptions{}.max_neighbors;
+  std::string sampling = "stratified";  // or strongest
   std::string device;
 };
 
@@ -409,6 +410,8 @@ int benchCrf(const CrfBenchOptions& o) {
   gpu::crf::CrfOptions options;
   options.iterations = o.iterations;
   options.max_neighbors = o.k;
+  options.neighbor_sampling = o.sampling == "strongest" ? gpu::crf::NeighborSampling::Strongest
+                                                        : gpu::crf::NeighborSampling::Stratified;
   options = options.resolved(cloud.median_depth);
   gpu::Context context({.device = o.device});
   gpu::crf::DenseCrfReport gpu_report;
@@ -446,6 +449,7 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"classes", o.classes},
                               {"iterations", o.iterations},
                               {"max_neighbors", o.k},
+                              {"sampling", o.sampling},
                               {"device", context.info().name},
                               {"edges", {gpu_report.edges[0], gpu_report.edges[1]}},
                               {"gpu_order_ms", gpu_report.order_ms},
@@ -568,6 +572,9 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   crf_app->add_option("--k", crf_options->k, "Neighbours sampled per point and kernel (0 = all)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
+  crf_app->add_option("--sampling", crf_options->sampling, "How K neighbours are chosen")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"stratified", "strongest"}));
   crf_app->add_option("--device", crf_options->device,
                       "Vulkan device: an index or part of its name");
 

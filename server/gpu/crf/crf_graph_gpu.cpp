@@ -17,7 +17,7 @@ namespace {
 // Must match `Push` in shaders/crf_graph.comp.
 struct GraphPush {
   uint32_t first, count;  // the slice's points (gpu/crf/device_graph.h)
-  uint32_t table_mask, keep, normalization;
+  uint32_t table_mask, keep, normalization, strongest;
   float radius2, cell, inv_2_theta_p2, inv_2_theta_g2;
 };
 
@@ -84,9 +84,6 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features) {
 
 DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
                                       double* gpu_ms) {
-  if (o.neighbor_sampling != NeighborSampling::Stratified && o.max_neighbors > 0)
-    throw std::invalid_argument(
-        "crf graph on the GPU: only stratified sampling (or all neighbours)");
   if (!(o.radius_sigmas > 0))
     throw std::invalid_argument("crf graph on the GPU: needs radius_sigmas > 0");
   const size_t n = in.size();
@@ -146,6 +143,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
                      table_mask,
                      static_cast<uint32_t>(o.max_neighbors),
                      normalizationCode(o.normalization),
+                     o.neighbor_sampling == NeighborSampling::Strongest ? 1u : 0u,
                      grid.radius * grid.radius,
                      grid.cell,
                      static_cast<float>(1.0 / (2 * theta_p * theta_p)),

@@ -2,8 +2,8 @@
 // for the iterations, in slices (device_graph.h): per slice a count pass over every point's
 // candidates, ScanOp for the row offsets, a fill pass that writes the kept neighbours, a pass that
 // normalises. The cell grid is sorted on the host (one sort). The graph equals
-// buildNeighborGraph's: the same neighbours in the same order, weights to float rounding of exp.
-// Stratified sampling or all neighbours; "strongest" stays on the CPU.
+// buildNeighborGraph's: the same neighbours in the same order, weights to float rounding of exp
+// (so with "strongest" a near-tie at the K-th place may fall the other way).
 #pragma once
 
 #include <map>
@@ -26,8 +26,8 @@ class CrfGraphBuilderGpu {
  public:
   // `edge_array_bytes` lowers the per-slice edge array limit below the device's (0 = none).
   explicit CrfGraphBuilderGpu(Context& context, uint64_t edge_array_bytes = 0);
-  // Throws std::invalid_argument for Strongest sampling, radius_sigmas 0 or arrays beyond
-  // one storage binding. `gpu_ms`, when given, receives the device time of all passes.
+  // Throws std::invalid_argument for radius_sigmas 0 or per-point arrays beyond one storage
+  // binding. `gpu_ms`, when given, receives the device time of all passes.
   DeviceGraph build(const CrfInput& input, const CrfOptions& options, int kernel,
                     double* gpu_ms = nullptr);
 

@@ -105,13 +105,15 @@ NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>
   for (size_t i = 0; i < n; ++i) {
     auto& l = lists[i];
     const bool cap = keep > 0 && l.size() > keep;
-    const auto by_index = [](const auto& a, const auto& b) { return a.second < b.second; };
-    if (cap && o.neighbor_sampling == NeighborSampling::Strongest) {
-      std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
-        return a.first != b.first ? a.first > b.first : a.second < b.second;
-      });
-      l.resize(keep);
-      std::sort(l.begin(), l.end(), by_index);
+    if (keep > 0 && o.neighbor_sampling == NeighborSampling::Strongest) {
+      if (cap) {
+        std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
+          return a.first != b.first ? a.first > b.first : a.second < b.second;
+        });
+        l.resize(keep);
+      }
+      std::sort(l.begin(), l.end(),
+                [](const auto& a, const auto& b) { return a.second < b.second; });
     }
     if (cap && stratified) {  // only without a radius: lists of every other point
       const double stride = static_cast<double>(l.size()) / keep;

@@ -82,9 +82,7 @@ std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   r.order_ms = msSince(start);
 
   const auto graph_start = std::chrono::steady_clock::now();
-  r.graph_on_gpu =
-      options_.radius_sigmas > 0 &&
-      (options_.neighbor_sampling == NeighborSampling::Stratified || options_.max_neighbors == 0);
+  r.graph_on_gpu = options_.radius_sigmas > 0;
   CrfTimings timings;
   std::vector<float> q_sorted;
   if (r.graph_on_gpu) {

@@ -2,8 +2,8 @@
 // use. Points are first put in a spatial (Morton) order, so that a point's neighbours are
 // near it in memory — on a map the input order follows keyframes and pixel rows, and
 // gathering neighbours scattered over the whole array costs more than the arithmetic — then
-// both kernels' graphs are built (on the GPU, or in C++ for "strongest" and for no
-// truncation), the mean-field runs on the GPU, and Q comes back in the input's order.
+// both kernels' graphs are built (on the GPU, or in C++ without truncation), the mean-field runs on
+// the GPU, and Q comes back in the input's order.
 #pragma once
 
 #include <memory>

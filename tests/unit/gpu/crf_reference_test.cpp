@@ -160,9 +160,31 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
         EXPECT_GT(gpu_ms, 0.0);
       }
     }
-  CrfOptions strongest;
-  strongest.neighbor_sampling = NeighborSampling::Strongest;
-  EXPECT_THROW(builder.build(in, strongest.resolved(1.0), 1), std::invalid_argument);
+  // "Strongest": the same rows, but for near-ties at the K-th place (GPU and C++ exp round
+  // differently), and Q the same.
+  CrfOptions o;
+  o.max_neighbors = 16;
+  o.neighbor_sampling = NeighborSampling::Strongest;
+  o = o.resolved(cloud.median_depth * 0.5);
+  for (int kernel : {1, 2}) {
+    const NeighborGraph cpu = buildNeighborGraph(in, o, kernel);
+    const NeighborGraph gpu = builder.build(in, o, kernel).download();
+    ASSERT_EQ(gpu.offset, cpu.offset);
+    size_t differing = 0;
+    for (size_t i = 0; i + 1 < cpu.offset.size(); ++i)
+      differing +=
+          !std::equal(cpu.index.begin() + cpu.offset[i], cpu.index.begin() + cpu.offset[i + 1],
+                      gpu.index.begin() + gpu.offset[i]);
+    EXPECT_LE(differing, in.size() / 1000) << "kernel " << kernel;
+  }
+  // The iterations over the GPU's graphs equal the reference's over the same graphs.
+  const DeviceGraph g1 = builder.build(in, o, 1), g2 = builder.build(in, o, 2);
+  const std::vector<float> q = CrfGpu(context(), in.classes, o).run(in, g1, g2);
+  const std::vector<float> reference = meanField(in, o, g1.download(), g2.download());
+  double worst = 0;
+  for (size_t i = 0; i < q.size(); ++i)
+    worst = std::max(worst, double(std::abs(q[i] - reference[i])));
+  EXPECT_LT(worst, 1e-4);
 }
 
 TEST_F(CrfGpuExactTest, DefaultsCleanANoisyRoomCloud) {
