@@ -4,6 +4,9 @@
 //   MODE 0: count the neighbours point i keeps;
 //   MODE 1: write them at offset[i] (a scan of the counts), with their kernel values, and
 //           the row's sum of kernel values;
+//   MODE 3: as MODE 1 but into `keep` slots per row and writing the row's length — with a
+//           cap on the row, one pass over the candidates instead of two;
+//   MODE 4: compact the slots into the rows at offset[i] (a scan of the lengths);
 //   MODE 2: normalise: "after" row scale 1 / sum, or "symmetric" k / sqrt(d_i d_j).
 // Candidates (gpu/crf/cell_grid.h): the points of the cells that i's radius sphere touches,
 // at most 25 ranges of the cell-sorted order found by column lookups in a host-built hash
@@ -16,7 +19,9 @@
 #include "common.glsl"
 
 layout(local_size_x_id = 0) in;
-layout(constant_id = 1) const uint MODE = 0;      // 0 count, 1 fill, 2 normalise
+// 0 count, 1 fill, 2 normalise, 3 fill slots, 4 compact slots (see the passes above)
+layout(constant_id = 1) const uint MODE = 0;
+const bool FILLING = MODE == 1 || MODE == 3;
 layout(constant_id = 2) const uint FEATURES = 3;  // length of the kernel's feature vector
 layout(constant_id = 3) const int REACH = 2;      // cells searched either side (kCellReach)
 
@@ -35,6 +40,10 @@ layout(std430, binding = 8) buffer Index { uint neighbor[]; };
 layout(std430, binding = 9) buffer Weight { float weight[]; };
 layout(std430, binding = 10) buffer Degree { float degree[]; };
 layout(std430, binding = 11) writeonly buffer RowScale { float row_scale[]; };
+// MODE 3 writes a row's neighbours into `keep` slots at r * keep (bindings 8 and 9), MODE 4
+// reads them from here.
+layout(std430, binding = 12) readonly buffer SlotIndex { uint slot_neighbor[]; };
+layout(std430, binding = 13) readonly buffer SlotWeight { float slot_weight[]; };
 
 layout(push_constant) uniform Push {
   uint first;            // the slice's first point (gpu/crf/device_graph.h)
@@ -150,7 +159,7 @@ bool withinRadius(vec3 p, uint j) {
   return d2 <= pc.radius2;
 }
 
-uint out_row = 0;  // MODE 1: the row's first edge
+uint out_row = 0;  // filling: the row's first edge
 
 void swapSlots(uint a, uint b) {
   const uint j = neighbor[out_row + a];
@@ -178,7 +187,7 @@ float kept_sum = 0.0;
 
 void offer(uint i, vec3 p, uint j, float scale) {
   if (j == i || !withinRadius(p, j)) return;
-  if (MODE == 1) {
+  if (FILLING) {
     const float w = kernelValue(p, j) * scale;
     neighbor[out_row + kept] = j;
     weight[out_row + kept] = w;
@@ -192,7 +201,8 @@ void offer(uint i, vec3 p, uint j, float scale) {
 // O(log K); the row is then heap-sorted into ascending index order, as the reference keeps it.
 bool weaker(float wa, uint ja, float wb, uint jb) { return wa < wb || (wa == wb && ja > jb); }
 
-void keepStrongest(uint i, vec3 p, uint size) {
+// Returns how many it keeps: min(candidates within the radius, capacity).
+uint keepStrongest(uint i, vec3 p, uint capacity) {
   uint held = 0;
   for (int k = 0; k < ranges; ++k)
     for (uint e = range_begin[k]; e < range_end[k]; ++e) {
@@ -200,7 +210,7 @@ void keepStrongest(uint i, vec3 p, uint size) {
       if (j == i || !withinRadius(p, j)) continue;
       const float w = kernelValue(p, j);
       uint at;
-      if (held < size) {
+      if (held < capacity) {
         at = held++;
         while (at > 0) {  // sift up past stronger parents
           const uint parent = (at - 1) / 2;
@@ -209,12 +219,12 @@ void keepStrongest(uint i, vec3 p, uint size) {
           neighbor[out_row + at] = neighbor[out_row + parent];
           at = parent;
         }
-      } else if (size > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
+      } else if (capacity > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
         at = 0;  // replace the weakest, sift down past weaker children
         for (;;) {
           uint child = 2 * at + 1;
-          if (child >= size) break;
-          if (child + 1 < size && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
+          if (child >= capacity) break;
+          if (child + 1 < capacity && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
                                          weight[out_row + child], neighbor[out_row + child]))
             ++child;
           if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
@@ -229,12 +239,21 @@ void keepStrongest(uint i, vec3 p, uint size) {
       neighbor[out_row + at] = j;
     }
   // Heap sort by index: a max-heap on the index, its root swapped to the end each round.
-  for (uint start = size / 2; start-- > 0;) siftByIndex(start, size);
-  for (uint end = size; end > 1; --end) {
+  for (uint start = held / 2; start-- > 0;) siftByIndex(start, held);
+  for (uint end = held; end > 1; --end) {
     swapSlots(0, end - 1);
     siftByIndex(0, end - 1);
   }
-  for (uint k = 0; k < size; ++k) kept_sum += weight[out_row + k];
+  for (uint k = 0; k < held; ++k) kept_sum += weight[out_row + k];
+  return held;
+}
+
+void compact(uint r) {
+  const uint from = r * pc.keep;
+  for (uint e = row[r]; e < row[r + 1]; ++e) {
+    neighbor[e] = slot_neighbor[from + e - row[r]];
+    weight[e] = slot_weight[from + e - row[r]];
+  }
 }
 
 void normalise(uint i, uint r) {
@@ -261,10 +280,14 @@ void main() {
     normalise(i, r);
     return;
   }
+  if (MODE == 4) {
+    compact(r);
+    return;
+  }
   const vec3 p = position[i].xyz;
   findCandidates(p, cell_of[i].xyz);
-  if (MODE == 1) {
-    out_row = row[r];
+  if (FILLING) {
+    out_row = MODE == 1 ? row[r] : r * pc.keep;
     for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
   }
   if (pc.strongest == 1u && pc.keep > 0) {
@@ -276,7 +299,7 @@ void main() {
         }
       kept = min(kept, pc.keep);
     } else {
-      keepStrongest(i, p, row[r + 1] - row[r]);
+      kept = keepStrongest(i, p, MODE == 1 ? row[r + 1] - row[r] : pc.keep);
     }
   } else if (pc.keep > 0 && total > pc.keep) {
     const float scale = float(total) / float(pc.keep);
@@ -294,6 +317,6 @@ void main() {
     for (int k = 0; k < ranges; ++k)
       for (uint e = range_begin[k]; e < range_end[k]; ++e) offer(i, p, order[e], 1.0);
   }
-  if (MODE == 0) row[r] = kept;
-  if (MODE == 1) degree[i] = kept_sum;
+  if (MODE == 0 || MODE == 3) row[r] = kept;
+  if (FILLING) degree[i] = kept_sum;
 }

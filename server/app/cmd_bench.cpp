@@ -414,8 +414,14 @@ int benchCrf(const CrfBenchOptions& o) {
                                                         : gpu::crf::NeighborSampling::Stratified;
   options = options.resolved(cloud.median_depth);
   gpu::Context context({.device = o.device});
-  gpu::crf::DenseCrfReport gpu_report;
-  const std::vector<float> q = gpu::crf::DenseCrf(context, o.classes, options).run(in, &gpu_report);
+  // A session keeps its DenseCrf: the first run on a small cloud pays for the pipelines'
+  // creation (shader compiles), reported apart from the timed run.
+  gpu::crf::DenseCrf crf(context, o.classes, options);
+  gpu::crf::DenseCrfReport first_report, gpu_report;
+  const synth::NoisyCloud warm_cloud = synth::noisyRoomCloud(2000, 0.65, 2);
+  crf.run({o.classes, warm_cloud.position, warm_cloud.normal, warm_cloud.probability},
+          &first_report);
+  const std::vector<float> q = crf.run(in, &gpu_report);
   // The C++ reference on the same spatially ordered points: graphs, then iterations.
   const gpu::crf::CrfInput sorted = gpu::crf::permuted(
       in, gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps)));
@@ -452,6 +458,7 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"sampling", o.sampling},
                               {"device", context.info().name},
                               {"edges", {gpu_report.edges[0], gpu_report.edges[1]}},
+                              {"gpu_first_run_ms_2000_points", first_report.total_ms},
                               {"gpu_order_ms", gpu_report.order_ms},
                               {"gpu_graph_ms", gpu_report.graph_ms},
                               {"gpu_graph_device_ms", gpu_report.graph_device_ms},

@@ -75,7 +75,7 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features) {
     slot = std::make_unique<Pipeline>(
         context_, PipelineDesc{"crf_graph",
                                crf_graph,
-                               12,
+                               14,
                                sizeof(GraphPush),
                                {wg, mode, features, static_cast<uint32_t>(kCellReach)}});
   }
@@ -154,21 +154,40 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   };
   // Bindings the count pass does not touch still need a buffer each.
   const Buffer unused(context_, 16, MemoryUsage::Device, "crf_graph.unused");
-  auto bindings = [&](const SplitArray& row, const Buffer& index, const Buffer& weight) {
-    return std::array<Binding, 12>{
+  auto bindings = [&](const SplitArray& row, const Buffer& index, const Buffer& weight,
+                      const Buffer& slot_index, const Buffer& slot_weight) {
+    return std::array<Binding, 14>{
         read(position_buffer), read(cell_buffer),       read(order_buffer),
         read(table_buffer),    read(cell_z_buffer),     read(cell_begin_buffer),
         read(feature_buffer),  readWrite(row.chunk(0)), readWrite(index),
-        readWrite(weight),     readWrite(degree),       readWrite(graph.row_scale)};
+        readWrite(weight),     readWrite(degree),       readWrite(graph.row_scale),
+        read(slot_index),      read(slot_weight)};
   };
+  // With a cap, rows are written once into K slots each and compacted after the scan;
+  // without, a count pass sizes them first.
+  const bool slotted = o.max_neighbors > 0;
+  std::vector<Buffer> slot_index, slot_weight;
+  if (slotted)
+    for (size_t k = 0; k < rows.size(); ++k) {
+      const uint64_t bytes = 4ull * (rows[k].size() - 1) * static_cast<uint64_t>(o.max_neighbors);
+      slot_index.emplace_back(context_, bytes, MemoryUsage::Device, "crf_graph.slot_index");
+      slot_weight.emplace_back(context_, bytes, MemoryUsage::Device, "crf_graph.slot_weight");
+    }
 
-  // Pass 0 and the scans: row lengths, then offsets and each slice's edge count.
+  // The first pass and the scans: row lengths, then offsets and each slice's edge count.
   Recorder counting(context_);
   counting.timestamp("start");
   for (size_t k = 0; k < rows.size(); ++k) {
     counting.fill(rows[k].chunk(0), 0);  // the entry past the last row stays 0 for the scan
     const GraphPush p = push(k);
-    counting.dispatch(count_pass, bindings(rows[k], unused, unused), asBytes(p), groups(k));
+    if (slotted) {
+      counting.dispatch(pipeline(3, features),
+                        bindings(rows[k], slot_index[k], slot_weight[k], unused, unused),
+                        asBytes(p), groups(k));
+    } else {
+      counting.dispatch(count_pass, bindings(rows[k], unused, unused, unused, unused), asBytes(p),
+                        groups(k));
+    }
     scan_.record(counting, rows[k], &totals, 4 * k);
   }
   counting.timestamp("count");
@@ -195,15 +214,24 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   for (size_t k = 0; k < graph.slices.size(); ++k) {
     const GraphSlice& slice = graph.slices[k];
     const GraphPush p = push(k);
-    filling.dispatch(pipeline(1, features), bindings(slice.offset, slice.index, slice.weight),
-                     asBytes(p), groups(k));
+    if (slotted) {
+      filling.dispatch(
+          pipeline(4, features),
+          bindings(slice.offset, slice.index, slice.weight, slot_index[k], slot_weight[k]),
+          asBytes(p), groups(k));
+    } else {
+      filling.dispatch(pipeline(1, features),
+                       bindings(slice.offset, slice.index, slice.weight, unused, unused),
+                       asBytes(p), groups(k));
+    }
   }
   filling.timestamp("fill");
   for (size_t k = 0; k < graph.slices.size(); ++k) {
     const GraphSlice& slice = graph.slices[k];
     const GraphPush p = push(k);
-    filling.dispatch(pipeline(2, features), bindings(slice.offset, slice.index, slice.weight),
-                     asBytes(p), groups(k));
+    filling.dispatch(pipeline(2, features),
+                     bindings(slice.offset, slice.index, slice.weight, unused, unused), asBytes(p),
+                     groups(k));
   }
   filling.timestamp("normalise");
   filling.submitAndWait();
