@@ -45,6 +45,7 @@ add_subdirectory(server/eval)
 add_subdirectory(server/slam)
 add_subdirectory(server/semantics)
 add_subdirectory(server/map)
+add_subdirectory(server/pipeline)
 add_subdirectory(server/net)
 add_subdirectory(server/app)
 

@@ -50,12 +50,13 @@ layout(push_constant) uniform Push {
   uint count;            // its points
   uint table_mask;       // column table size - 1 (a power of two)
   uint keep;             // max_neighbors; 0 = all
-  uint normalization;    // 0 none, 1 symmetric, 2 after (gpu::crf::Normalization)
+  uint normalization;    // 0 none, 1 symmetric, 2 after, 3 mean (gpu::crf::Normalization)
   uint strongest;        // 1: keep the `keep` strongest within the radius; 0: stratified
   float radius2;         // squared radius, map units
   float cell;            // cell edge, map units
   float inv_2_theta_p2;  // 1 / (2 theta_p^2)
   float inv_2_theta_g2;  // 1 / (2 theta_g^2)
+  float mean_scale;      // "mean": points / sum of every row's kernel sum
 } pc;
 
 const int kMaxRanges = (2 * REACH + 1) * (2 * REACH + 1);
@@ -262,7 +263,7 @@ void normalise(uint i, uint r) {
     row_scale[i] = d > 0.0 ? 1.0 / d : 0.0;
     return;
   }
-  row_scale[i] = 1.0;
+  row_scale[i] = pc.normalization == 3u ? pc.mean_scale : 1.0;
   if (pc.normalization != 1u) return;
   const float di = degree[i];
   for (uint e = row[r]; e < row[r + 1]; ++e) {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -396,6 +397,7 @@ struct CrfBenchOptions {
   int iterations = 5;
   int k = gpu::crf::CrfOptions{}.max_neighbors;
   std::string sampling = "stratified";  // or strongest
+  std::string options_file;             // CRF options JSON; empty = the defaults
   std::string device;
 };
 
@@ -408,6 +410,11 @@ int benchCrf(const CrfBenchOptions& o) {
                                 std::to_string(cloud.classes.size()) + " classes");
   gpu::crf::CrfInput in{o.classes, cloud.position, cloud.normal, cloud.probability};
   gpu::crf::CrfOptions options;
+  if (!o.options_file.empty()) {
+    std::ifstream file(o.options_file);
+    if (!file) throw std::runtime_error("cannot read " + o.options_file);
+    options = gpu::crf::CrfOptions::fromJson(nlohmann::json::parse(file));
+  }
   options.iterations = o.iterations;
   options.max_neighbors = o.k;
   options.neighbor_sampling = o.sampling == "strongest" ? gpu::crf::NeighborSampling::Strongest
@@ -456,6 +463,7 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"iterations", o.iterations},
                               {"max_neighbors", o.k},
                               {"sampling", o.sampling},
+                              {"options", options.toJson()},
                               {"device", context.info().name},
                               {"edges", {gpu_report.edges[0], gpu_report.edges[1]}},
                               {"gpu_first_run_ms_2000_points", first_report.total_ms},
@@ -579,6 +587,8 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   crf_app->add_option("--k", crf_options->k, "Neighbours sampled per point and kernel (0 = all)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
+  crf_app->add_option("--options", crf_options->options_file,
+                      "CRF options as JSON (iterations, k and sampling from the flags)");
   crf_app->add_option("--sampling", crf_options->sampling, "How K neighbours are chosen")
       ->capture_default_str()
       ->check(CLI::IsMember({"stratified", "strongest"}));

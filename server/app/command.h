@@ -28,11 +28,10 @@ Command addSynthCommand(CLI::App& root);
 Command addSegmentCommand(CLI::App& root);
 Command addCrfCommand(CLI::App& root);
 Command addSlamCommand(CLI::App& root);
+Command addMapCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
 Command addSlamBench(CLI::App& bench);  // `bench slam`, registered by addBenchCommands
 std::vector<Command> addEvalCommands(CLI::App& root);
-// Commands whose implementation lands with later work (see README, "Status").
-std::vector<Command> addPlannedCommands(CLI::App& root);
 
 // Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.
 void addVersionFlag(CLI::App& app);

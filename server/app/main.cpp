@@ -25,11 +25,11 @@ int runMain(int argc, char** argv) {
   commands.push_back(addDevicesCommand(root));
   commands.push_back(addSynthCommand(root));
   commands.push_back(addSlamCommand(root));
+  commands.push_back(addMapCommand(root));
   commands.push_back(addSegmentCommand(root));
   commands.push_back(addCrfCommand(root));
   for (Command& c : addBenchCommands(root)) commands.push_back(std::move(c));
   for (Command& c : addEvalCommands(root)) commands.push_back(std::move(c));
-  for (Command& c : addPlannedCommands(root)) commands.push_back(std::move(c));
 
   try {
     root.parse(argc, argv);

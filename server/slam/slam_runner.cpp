@@ -55,10 +55,23 @@ std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointF
       const float relative_std = std::sqrt(h.variance_smoothed) / h.idepth_smoothed;
       if (relative_std > filter.max_relative_std) continue;
       const cv::Vec3b bgr = colour.at<cv::Vec3b>(y, x);
-      points.push_back({camera.unproject(x, y, 1.0 / h.idepth_smoothed).cast<float>(), bgr[2],
+      points.push_back({x, y, camera.unproject(x, y, 1.0 / h.idepth_smoothed).cast<float>(), bgr[2],
                         bgr[1], bgr[0], relative_std});
     }
   return points;
+}
+
+void inverseDepthImages(const Keyframe& keyframe, cv::Mat* inverse_depth, cv::Mat* sigma) {
+  const DepthMap& depth = *keyframe.depth;
+  *inverse_depth = cv::Mat(depth.height(), depth.width(), CV_32F, cv::Scalar(0));
+  *sigma = cv::Mat(depth.height(), depth.width(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      const DepthHypothesis& h = depth.at(x, y);
+      if (!h.valid || !(h.idepth_smoothed > 0)) continue;
+      inverse_depth->at<float>(y, x) = h.idepth_smoothed;
+      sigma->at<float>(y, x) = std::sqrt(h.variance_smoothed);
+    }
 }
 
 }  // namespace semap::slam

@@ -38,6 +38,7 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
 
 // A keyframe's semi-dense points that passed the filter, in its own frame.
 struct KeyframePoint {
+  int x, y;                  // its pixel
   Eigen::Vector3f position;  // keyframe frame, map units
   uint8_t r, g, b;
   float idepth_std;  // standard deviation of the inverse depth, relative to it
@@ -50,5 +51,9 @@ struct PointFilter {
 };
 
 std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointFilter& filter = {});
+
+// The keyframe's smoothed inverse depth and its standard deviation per pixel (CV_32F, 0
+// where there is no valid hypothesis), as fusion's occlusion test and the normals read them.
+void inverseDepthImages(const Keyframe& keyframe, cv::Mat* inverse_depth, cv::Mat* sigma);
 
 }  // namespace semap::slam

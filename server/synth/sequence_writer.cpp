@@ -15,17 +15,17 @@
 #include "synth/trajectory.h"
 
 namespace semap::synth {
-namespace fs = std::filesystem;
-namespace {
-
-// TUM RGB-D depth images store depth * 5000 in 16 bits: 0.2 mm steps up to 13.1 m.
-constexpr double kDepthScale = 5000.0;
 
 std::string frameName(int i) {
   char name[16];
   std::snprintf(name, sizeof name, "%06d", i);
   return name;
 }
+namespace fs = std::filesystem;
+namespace {
+
+// TUM RGB-D depth images store depth * 5000 in 16 bits: 0.2 mm steps up to 13.1 m.
+constexpr double kDepthScale = 5000.0;
 
 void writeText(const fs::path& file, const std::string& text) { writeFileAtomically(file, text); }
 

@@ -19,6 +19,7 @@ struct GraphPush {
   uint32_t first, count;  // the slice's points (gpu/crf/device_graph.h)
   uint32_t table_mask, keep, normalization, strongest;
   float radius2, cell, inv_2_theta_p2, inv_2_theta_g2;
+  float mean_scale;  // "mean": points / sum of all rows' kernel sums (set before MODE 2)
 };
 
 // One point per thread; threads loop over many candidates, so small workgroups balance.
@@ -38,6 +39,8 @@ uint32_t normalizationCode(Normalization n) {
       return 1;
     case Normalization::After:
       return 2;
+    case Normalization::Mean:
+      return 3;
   }
   return 0;
 }
@@ -134,6 +137,8 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   const Buffer totals(context_, std::max<size_t>(16, 4 * rows.size()), MemoryUsage::Staging,
                       "crf_graph.totals");
 
+  float mean_scale = 0;  // for "mean", once the kernel sums are known
+  double fill_ms = 0;    // device time of a first submission of the fill passes
   const Pipeline& count_pass = pipeline(0, features);
   const uint32_t wg = count_pass.specialization(0);  // its workgroup size
   auto push = [&](size_t slice) {
@@ -147,7 +152,8 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
                      grid.radius * grid.radius,
                      grid.cell,
                      static_cast<float>(1.0 / (2 * theta_p * theta_p)),
-                     static_cast<float>(1.0 / (2 * theta_g * theta_g))};
+                     static_cast<float>(1.0 / (2 * theta_g * theta_g)),
+                     mean_scale};
   };
   auto groups = [&](size_t slice) {
     return Grid::linear((push(slice).count + wg - 1) / wg, context_.info());
@@ -208,7 +214,8 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
                                       edges[k]});
     graph.edges += edges[k];
   }
-  // Every slice's rows and degrees first: the symmetric normalisation reads neighbours'.
+  // Every slice's rows and degrees first: the symmetric normalisation reads neighbours', the
+  // mean one all of them.
   Recorder filling(context_);
   filling.timestamp("start");
   for (size_t k = 0; k < graph.slices.size(); ++k) {
@@ -226,6 +233,16 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
     }
   }
   filling.timestamp("fill");
+  if (o.normalization == Normalization::Mean && n > 0) {
+    filling.submitAndWait();
+    fill_ms = filling.totalMs();
+    std::vector<float> degrees(n);
+    degree.downloadSpan(std::span<float>(degrees));
+    double sum = 0;
+    for (float d : degrees) sum += d;
+    mean_scale = sum > 0 ? static_cast<float>(n / sum) : 0.0f;
+    filling.timestamp("start");
+  }
   for (size_t k = 0; k < graph.slices.size(); ++k) {
     const GraphSlice& slice = graph.slices[k];
     const GraphPush p = push(k);
@@ -235,7 +252,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   }
   filling.timestamp("normalise");
   filling.submitAndWait();
-  if (gpu_ms != nullptr) *gpu_ms = counting.totalMs() + filling.totalMs();
+  if (gpu_ms != nullptr) *gpu_ms = counting.totalMs() + fill_ms + filling.totalMs();
   return graph;
 }
 

@@ -22,6 +22,8 @@ const char* normalizationName(Normalization n) {
       return "symmetric";
     case Normalization::After:
       return "after";
+    case Normalization::Mean:
+      return "mean";
   }
   return "?";
 }
@@ -122,15 +124,18 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
       o.neighbor_sampling = NeighborSampling::Stratified;
     else
       throw std::invalid_argument("crf options: neighbor_sampling must be strongest or stratified");
-    const std::string n = j.value("normalization", std::string("after"));
+    const std::string n = j.value("normalization", std::string("mean"));
     if (n == "none")
       o.normalization = Normalization::None;
     else if (n == "symmetric")
       o.normalization = Normalization::Symmetric;
     else if (n == "after")
       o.normalization = Normalization::After;
+    else if (n == "mean")
+      o.normalization = Normalization::Mean;
     else
-      throw std::invalid_argument("crf options: normalization must be none, symmetric or after");
+      throw std::invalid_argument(
+          "crf options: normalization must be none, symmetric, after or mean");
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("crf options: ") + e.what());
   }

@@ -4,9 +4,15 @@
 // left at 0 they default to a fraction of the map's reference scale (its median scene
 // depth: a monocular map has no metric scale). JSON keys are the field names.
 //
-// The defaults were chosen on the noisy room cloud (synth/noisy_cloud.h, 35 % of the points
-// wrong in spatially correlated blobs): there they give 96.7 % right from 67.1 %, where the
-// paper-style setting (strongest neighbours, no normalisation, w = 1) reaches 80-91 %.
+// The defaults were chosen on semap maps of three synthetic sequences (two rooms, one street;
+// 320 x 240, 150 frames, simulated CNN at 70 %): the CRF raises the fused labels' pixel
+// average by 10.4, 10.6 and 7.5 points and their class average by 5.1, 1.7 and 0.7, where
+// "after" normalisation with w = 5 gains as much on pixels but loses 11-24 points of class
+// average: it divides by each point's own kernel sum, so a sparse point (a small class, an
+// edge) is pulled by its few neighbours as hard as a dense one by many. On the noisy room
+// cloud (synth/noisy_cloud.h, 35 % of the points wrong in spatially correlated blobs) the
+// defaults give 93.5 % right from 67.1 %, "after" with w = 5 96.7 %, the paper-style
+// setting (strongest neighbours, no normalisation, w = 1) 80-91 %.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
@@ -28,23 +34,26 @@ enum class Normalization {
   None,       // exactly the paper's sum over j != i
   Symmetric,  // k(i, j) / sqrt(d_i d_j), d_i = sum_j k(i, j)
   After,      // each filtered sum divided by sum_j k(i, j)
+  Mean,       // every sum divided by the mean over points of sum_j k(i, j): the paper's
+              // unnormalised sums, made independent of the map's point density
 };
 
 struct CrfOptions {
   int iterations = 5;    // mean-field updates (densecrf's default)
-  double w1 = 5.0;       // weight of the smoothness kernel
+  double w1 = 4.0;       // weight of the smoothness kernel
   double theta_pn = 0;   // its spatial bandwidth, map units (0: 0.07 x reference scale)
   double theta_n = 0.3;  // its normal bandwidth (difference of unit normals)
-  double w2 = 5.0;       // weight of the semantic kernel
+  double w2 = 4.0;       // weight of the semantic kernel
   double theta_ps = 0;   // its spatial bandwidth, map units (0: 0.10 x reference scale)
   double theta_s = 0.3;  // its bandwidth on class-probability vectors
   std::vector<std::vector<double>> compat;  // M x M for kernel 2; empty = Potts
   double radius_sigmas = 3;                 // neighbours within this many theta_p; 0 = every point
   // K per point and kernel (see neighbor_sampling); 0 = all. On the 400 k-point room cloud
-  // 32 keeps 96.7 % right against 96.9 % for 64, at half the graph and iteration time.
+  // ("after", w = 5) 32 keeps 96.7 % right against 96.9 % for 64, at half the graph and
+  // iteration time.
   int max_neighbors = 32;
   NeighborSampling neighbor_sampling = NeighborSampling::Stratified;
-  Normalization normalization = Normalization::After;
+  Normalization normalization = Normalization::Mean;
 
   // Throws std::invalid_argument naming the field; `classes` checks compat's size.
   void validate(int classes) const;

@@ -146,6 +146,11 @@ NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>
   } else if (o.normalization == Normalization::After) {
     for (size_t i = 0; i < n; ++i)
       g.row_scale[i] = degree[i] > 0 ? static_cast<float>(1.0 / degree[i]) : 0.0f;
+  } else if (o.normalization == Normalization::Mean && n > 0) {
+    double sum = 0;
+    for (double d : degree) sum += d;
+    const float scale = sum > 0 ? static_cast<float>(n / sum) : 0.0f;
+    std::fill(g.row_scale.begin(), g.row_scale.end(), scale);
   }
   return g;
 }
@@ -220,9 +225,14 @@ std::vector<double> meanFieldBruteForce(const CrfInput& in, const CrfOptions& o)
       d1[i] += a[i * n + j];
       d2[i] += b[i * n + j];
     }
+  double mean1 = 0, mean2 = 0;
+  for (size_t i = 0; i < n; ++i) mean1 += d1[i] / n, mean2 += d2[i] / n;
   for (size_t i = 0; i < n; ++i)
     for (size_t j = 0; j < n; ++j) {
-      if (o.normalization == Normalization::Symmetric) {
+      if (o.normalization == Normalization::Mean) {
+        a[i * n + j] /= mean1;
+        b[i * n + j] /= mean2;
+      } else if (o.normalization == Normalization::Symmetric) {
         a[i * n + j] /= std::sqrt(d1[i] * d1[j]);
         b[i * n + j] /= std::sqrt(d2[i] * d2[j]);
       } else if (o.normalization == Normalization::After) {

@@ -57,7 +57,7 @@ TEST_P(ExactWithoutTruncation, MatchesBruteForce) {
 
 INSTANTIATE_TEST_SUITE_P(Normalizations, ExactWithoutTruncation,
                          ::testing::Values(Normalization::None, Normalization::Symmetric,
-                                           Normalization::After));
+                                           Normalization::After, Normalization::Mean));
 
 TEST(CrfReference, TruncatedKernelStaysCloseAndSmooths) {
   const CrfInput in = twoPlanes(1500, 4);
@@ -137,7 +137,8 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
                     cloud.probability};
   CrfGraphBuilderGpu builder(context());
   for (int keep : {16, 0})
-    for (Normalization normalization : {Normalization::After, Normalization::Symmetric}) {
+    for (Normalization normalization :
+         {Normalization::After, Normalization::Symmetric, Normalization::Mean}) {
       CrfOptions o;
       o.max_neighbors = keep;
       o.normalization = normalization;
@@ -187,15 +188,20 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
   EXPECT_LT(worst, 1e-4);
 }
 
-TEST_F(CrfGpuExactTest, DefaultsCleanANoisyRoomCloud) {
-  // 35 % of the points wrong in spatially correlated blobs; the defaults must fix most.
+TEST_F(CrfGpuExactTest, CleansANoisyRoomCloud) {
+  // 35 % of the points wrong in spatially correlated blobs: "after" with strong weights
+  // fixes most, the (map-tuned) defaults many.
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(40'000, 0.65, 2);
   const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
                     cloud.probability};
-  const CrfOptions o = CrfOptions{}.resolved(cloud.median_depth);
+  CrfOptions strong;
+  strong.normalization = Normalization::After, strong.w1 = 5, strong.w2 = 5;
+  const CrfOptions o = strong.resolved(cloud.median_depth);
   const std::vector<float> q =
       CrfGpu(context(), in.classes, o)
           .run(in, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+  const std::vector<float> q_defaults =
+      DenseCrf(context(), in.classes, CrfOptions{}.resolved(cloud.median_depth)).run(in);
   auto accuracy = [&](const std::vector<float>& p) {
     size_t right = 0;
     for (size_t i = 0; i < cloud.truth.size(); ++i) {
@@ -204,10 +210,13 @@ TEST_F(CrfGpuExactTest, DefaultsCleanANoisyRoomCloud) {
     }
     return double(right) / cloud.truth.size();
   };
-  const double before = accuracy(cloud.probability), after = accuracy(q);
-  std::cout << "noisy room cloud: " << before << " -> " << after << "\n";
+  const double before = accuracy(cloud.probability), after = accuracy(q),
+               defaults = accuracy(q_defaults);
+  std::cout << "noisy room cloud: " << before << " -> " << after << " (after, w = 5), " << defaults
+            << " (defaults)\n";
   EXPECT_LT(before, 0.70);
   EXPECT_GE(after, 0.95);
+  EXPECT_GE(defaults, 0.88);
 }
 
 TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
@@ -282,7 +291,7 @@ TEST_F(CrfGpuExactTest, SlicedGraphsGiveTheSameResult) {
 
 INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,
                          ::testing::Values(Normalization::None, Normalization::Symmetric,
-                                           Normalization::After));
+                                           Normalization::After, Normalization::Mean));
 
 TEST(CrfOptions, JsonIsStrict) {
   CrfOptions o = CrfOptions::fromJson({{"iterations", 3},

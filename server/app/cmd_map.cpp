@@ -1,0 +1,159 @@
+// `semap map`: the offline main job. SLAM, segmentation of the keyframes, fusion and the CRF
+// (pipeline/mapping_session.h), then the files other tools read: map.ply (binary: x y z,
+// red green blue, label, confidence, crf_label, crf_confidence, keyframe; the class names in
+// the header), trajectory.txt and keyframes.txt (TUM), points.ply (the SLAM points alone),
+// report.json, and — where the input has ground-truth labels — eval.json with the table on
+// stdout.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "app/command.h"
+#include "app/slam_outputs.h"
+#include "core/atomic_file.h"
+#include "map/ply.h"
+#include "pipeline/map_evaluation.h"
+#include "pipeline/mapping_session.h"
+
+namespace semap::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MapArgs {
+  pipeline::MappingOptions mapping;
+  std::string crf = "final";
+  std::string crf_options_file;
+  std::string output;
+  bool quiet = false;
+};
+
+void writeMapPly(const pipeline::MappingResult& r, const fs::path& file) {
+  map::PlyTable ply;
+  ply.properties = {{"x", "float"},         {"y", "float"},
+                    {"z", "float"},         {"red", "uchar"},
+                    {"green", "uchar"},     {"blue", "uchar"},
+                    {"label", "uchar"},     {"confidence", "float"},
+                    {"crf_label", "uchar"}, {"crf_confidence", "float"},
+                    {"keyframe", "int"}};
+  ply.comments.push_back("semap map: semi-dense semantic map, world frame");
+  ply.comments.push_back("class set " + r.classes.name);
+  for (size_t c = 0; c < r.classes.size(); ++c)
+    ply.comments.push_back("class " + std::to_string(c) + " " + r.classes.classes[c].name);
+  ply.values.reserve(r.points.size() * ply.properties.size());
+  for (const pipeline::MappedPoint& p : r.points)
+    ply.values.insert(ply.values.end(),
+                      {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]),
+                       double(p.rgb[1]), double(p.rgb[2]), double(p.label), p.confidence,
+                       double(p.crf_label), p.crf_confidence, double(p.keyframe)});
+  map::writePly(file, ply);
+}
+
+int runMapCommand(MapArgs args) {
+  pipeline::MappingOptions& o = args.mapping;
+  o.crf = args.crf == "off" ? pipeline::CrfSchedule::Off : pipeline::CrfSchedule::Final;
+  if (!args.crf_options_file.empty()) {
+    std::ifstream in(args.crf_options_file);
+    if (!in) throw std::runtime_error("cannot read " + args.crf_options_file);
+    try {
+      o.crf_options = gpu::crf::CrfOptions::fromJson(nlohmann::json::parse(in));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(args.crf_options_file + ": " + e.what());
+    }
+  }
+  o.run.slam.validate();
+  fs::create_directories(args.output);
+  const pipeline::MappingResult result = pipeline::runMapping(o, nullptr, [&](int done, int total) {
+    if (args.quiet || (done % 50 != 0 && done != total)) return;
+    std::cerr << "\rsemap map: " << done;
+    if (total > 0) std::cerr << "/" << total;
+    std::cerr << " frames" << std::flush;
+  });
+  if (!args.quiet) std::cerr << "\n";
+  if (result.slam.calibration.assumed)
+    std::cerr << "semap map: WARNING: no calibration given or found; "
+              << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
+
+  nlohmann::json report = writeSlamOutputs(result.slam, o.run.slam, args.output);
+  writeMapPly(result, fs::path(args.output) / "map.ply");
+  nlohmann::json warnings = report["warnings"];
+  for (const std::string& w : result.warnings) warnings.push_back(w);
+  report["warnings"] = warnings;
+  report["mapping"] = {
+      {"segmenter", result.segmenter},
+      {"class_set", result.classes.name},
+      {"map_points", result.points.size()},
+      {"keyframes_segmented", result.keyframes_segmented},
+      {"keyframes_failed", result.keyframes_failed},
+      {"map_resets", result.map_resets},
+      {"segmentation_ms_per_keyframe",
+       result.keyframes_segmented ? result.segmentation_ms / result.keyframes_segmented : 0.0},
+      {"fusion_ms_per_keyframe",
+       result.keyframes_segmented ? result.fusion_ms / result.keyframes_segmented : 0.0},
+      {"median_depth", result.median_depth},
+      {"crf",
+       {{"ran", result.crf_ran},
+        {"options", o.crf_options.resolved(result.median_depth).toJson()},
+        {"graph_ms", result.crf.graph_ms},
+        {"iterations_ms", result.crf.iterations_ms},
+        {"total_ms", result.crf.total_ms}}}};
+  const fs::path labels = fs::path(o.run.input) / "labels";
+  nlohmann::json summary = {{"output", args.output},
+                            {"frames", report["frames"]},
+                            {"keyframes", report["keyframes"]},
+                            {"map_points", result.points.size()},
+                            {"segmenter", result.segmenter},
+                            {"warnings", warnings}};
+  if (fs::is_directory(labels)) {
+    const pipeline::MapEvaluation e = pipeline::evaluateMap(result, labels);
+    writeFileAtomically(fs::path(args.output) / "eval.json",
+                        e.toJson(result.classes).dump(2) + "\n");
+    report["evaluation"] = {{"pixels", e.pixels},
+                            {"frames", e.frames},
+                            {"single_pixel_avg", e.single.pixel_avg},
+                            {"fused_pixel_avg", e.fused.pixel_avg},
+                            {"crf_pixel_avg", e.crf.pixel_avg}};
+    summary["evaluation"] = report["evaluation"];
+    if (!args.quiet) std::cerr << e.table(result.classes);
+  }
+  writeFileAtomically(fs::path(args.output) / "report.json", report.dump(2) + "\n");
+  std::cout << summary.dump(2) << std::endl;
+  return kExitOk;
+}
+
+}  // namespace
+
+Command addMapCommand(CLI::App& root) {
+  auto args = std::make_shared<MapArgs>();
+  CLI::App* app = root.add_subcommand(
+      "map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports");
+  addVersionFlag(*app);
+  app->add_option("input", args->mapping.run.input,
+                  "Video file, image folder, TUM RGB-D folder or synthetic sequence")
+      ->required();
+  app->add_option("--calib", args->mapping.run.calibration,
+                  "Calibration: a calib.json file or a preset (tum-fr1, tum-fr2, tum-fr3); "
+                  "default: calib.json beside the input, else a 60-degree field of view");
+  app->add_option("-o,--output", args->output, "Output directory (created)")->required();
+  auto* model = app->add_option("--model", args->mapping.model,
+                                "Segmentation model (name or manifest); default: the simulated "
+                                "CNN for a synthetic sequence, else " +
+                                    std::string(pipeline::kDefaultModel));
+  app->add_flag("--simulated", args->mapping.simulated, "The simulated CNN (needs INPUT/labels)")
+      ->excludes(model);
+  app->add_option("--classes", args->mapping.classes, "Class set (name or JSON file)");
+  app->add_option("--crf", args->crf, "When the CRF runs")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"final", "off"}));
+  app->add_option("--crf-options", args->crf_options_file, "CRF options as JSON (see README)");
+  app->add_option("--max-frames", args->mapping.run.max_frames,
+                  "Stop after this many frames (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--device", args->mapping.device, "Vulkan device: an index or part of its name");
+  app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  return {"map", app, [args] { return runMapCommand(*args); }};
+}
+
+}  // namespace semap::app

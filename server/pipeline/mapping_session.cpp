@@ -1,0 +1,266 @@
+#include "pipeline/mapping_session.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "core/bounded_queue.h"
+#include "gpu/context.h"
+#include "map/gpu_semantic_map.h"
+#include "semantics/dnn_segmenter.h"
+#include "semantics/model_manifest.h"
+#include "semantics/segmentation_worker.h"
+#include "semantics/simulated_segmenter.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool isSyntheticSequence(const fs::path& input) {
+  return fs::is_directory(input / "labels") && fs::is_regular_file(input / "classes.json");
+}
+
+struct Segmentation {
+  std::unique_ptr<semantics::Segmenter> segmenter;
+  ClassSet classes;
+};
+
+Segmentation makeSegmenter(const MappingOptions& o) {
+  const fs::path input = o.run.input;
+  if (o.simulated || (o.model.empty() && isSyntheticSequence(input))) {
+    if (!fs::is_directory(input / "labels"))
+      throw std::invalid_argument("the simulated CNN needs ground-truth labels in " +
+                                  (input / "labels").string());
+    ClassSet classes = !o.classes.empty() ? loadClassSet(o.classes)
+                                          : loadClassSet((input / "classes.json").string());
+    auto segmenter = semantics::makeSimulatedSegmenter((input / "labels").string(), classes);
+    return {std::move(segmenter), std::move(classes)};
+  }
+  const semantics::ModelManifest manifest =
+      semantics::findModel(o.model.empty() ? kDefaultModel : o.model);
+  ClassSet classes = o.classes.empty() ? manifest.class_set : loadClassSet(o.classes);
+  auto segmenter = semantics::makeDnnSegmenter(manifest, classes);
+  return {std::move(segmenter), std::move(classes)};
+}
+
+// A segmented keyframe on its way to the semantic thread.
+struct SemanticTask {
+  slam::KeyframePtr keyframe;
+  ScoreMap scores;
+  int generation = 0;  // the SLAM map it belongs to (a reset starts a new one)
+};
+
+// Joins the stages: it is the SLAM listener (mapping thread), the segmentation worker's
+// callback (segmentation thread) and runs the semantic thread.
+class Session : public slam::SlamListener {
+ public:
+  Session(const MappingOptions& options, MapPublisher* publisher, Segmentation segmentation,
+          MappingResult& result)
+      : options_(options),
+        publisher_(publisher),
+        result_(result),
+        context_({.device = options.device}),
+        tasks_(kSemanticQueue) {
+    result_.classes = segmentation.classes;
+    result_.segmenter = segmentation.segmenter->describe();
+    map_ = makeMap();
+    worker_ = std::make_unique<semantics::SegmentationWorker>(
+        std::move(segmentation.segmenter),
+        [this](semantics::SegmentationWorker::Result r) { segmented(std::move(r)); });
+    semantic_thread_ = std::thread([this] { semanticLoop(); });
+  }
+
+  ~Session() override { stop(); }
+
+  // SLAM's mapping thread.
+  void keyframeFinalised(const slam::KeyframePtr& keyframe, const slam::KeyframePose&) override {
+    const int index = keyframe->frame->index;
+    {
+      std::lock_guard lock(mutex_);
+      pending_[index] = {keyframe, generation_.load()};
+    }
+    worker_->submit({keyframe->frame->colour, index, synth::frameName(index)});
+  }
+  void mapReset() override { ++generation_; }
+
+  // Waits for every stage; rethrows a semantic-thread error.
+  void finish() {
+    worker_->finish();
+    tasks_.close();
+    if (semantic_thread_.joinable()) semantic_thread_.join();
+    if (error_) std::rethrow_exception(error_);
+  }
+
+  // After finish(): the optimised poses place the map; the CRF runs; the points come home.
+  void complete(const slam::SlamSystem& system) {
+    for (const auto& [keyframe, pose] : system.keyframes())
+      map_->setKeyframePose(static_cast<uint32_t>(keyframe->id), pose.world_from_keyframe);
+    map_->updateWorldPoints();
+    if (!depths_.empty()) {
+      std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
+      result_.median_depth = depths_[depths_.size() / 2];
+    }
+    if (options_.crf == CrfSchedule::Final && map_->size() > 0) {
+      map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
+      result_.crf_ran = true;
+      if (publisher_ != nullptr) publisher_->labelsUpdated("crf");
+    }
+    const std::vector<Eigen::Vector4f> world = map_->worldPositions();
+    const std::vector<uint32_t> label = map_->labels(), crf_label = map_->crfLabels();
+    const std::vector<float> confidence = map_->confidences(),
+                             crf_confidence = map_->crfConfidences();
+    result_.points.reserve(world.size());
+    for (size_t i = 0; i < world.size(); ++i) {
+      if (world[i].w() == 0.0f) continue;  // its keyframe left the optimised map
+      result_.points.push_back({world[i].head<3>(), colour_[i], static_cast<uint8_t>(label[i]),
+                                static_cast<uint8_t>(crf_label[i]), confidence[i],
+                                crf_confidence[i], keyframe_of_[i]});
+    }
+    const auto stats = worker_->stats();
+    result_.keyframes_segmented = static_cast<int>(stats.segmented);
+    result_.segmentation_ms = stats.total_ms;
+  }
+
+ private:
+  // Keyframes waiting for the semantic thread: a few keep the GPU busy, and backpressure
+  // reaches SLAM through the segmentation queue, so a file source loses nothing.
+  static constexpr size_t kSemanticQueue = 4;
+
+  std::unique_ptr<map::GpuSemanticMap> makeMap() {
+    return std::make_unique<map::GpuSemanticMap>(
+        context_,
+        map::SemanticMapOptions{.classes = static_cast<uint32_t>(result_.classes.size())});
+  }
+
+  void stop() {
+    if (worker_) worker_->finish();
+    tasks_.close();
+    if (semantic_thread_.joinable()) semantic_thread_.join();
+  }
+
+  // The segmentation thread.
+  void segmented(semantics::SegmentationWorker::Result r) {
+    Pending pending;
+    {
+      std::lock_guard lock(mutex_);
+      const auto it = pending_.find(static_cast<int>(r.frame_index));
+      if (it == pending_.end()) return;
+      pending = it->second;
+      pending_.erase(it);
+    }
+    if (!r.segmentation) {
+      std::lock_guard lock(mutex_);
+      ++result_.keyframes_failed;
+      result_.warnings.push_back("keyframe at frame " + std::to_string(r.frame_index) +
+                                 " not segmented, skipped: " + r.error);
+      return;
+    }
+    tasks_.push({pending.keyframe, std::move(r.segmentation->scores), pending.generation});
+  }
+
+  // The semantic thread: owns the GPU map until finish().
+  void semanticLoop() {
+    while (auto task = tasks_.pop()) {
+      if (error_) continue;  // drain, so that no stage blocks on a full queue
+      try {
+        handle(*task);
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+    }
+  }
+
+  void handle(const SemanticTask& task) {
+    if (task.generation != generation_in_map_) {
+      map_ = makeMap();
+      colour_.clear(), keyframe_of_.clear(), depths_.clear();
+      result_.keyframe_labels.clear();
+      generation_in_map_ = task.generation;
+      ++result_.map_resets;
+      if (publisher_ != nullptr) publisher_->mapReset();
+    }
+    const slam::Keyframe& kf = *task.keyframe;
+    const PinholeCamera& camera = kf.frame->camera();
+    if (task.scores.width != camera.width || task.scores.height != camera.height) {
+      std::lock_guard lock(mutex_);
+      ++result_.keyframes_failed;
+      result_.warnings.push_back("keyframe at frame " + std::to_string(kf.frame->index) +
+                                 ": scores of " + std::to_string(task.scores.width) + "x" +
+                                 std::to_string(task.scores.height) + " for a " +
+                                 std::to_string(camera.width) + "x" +
+                                 std::to_string(camera.height) + " keyframe, skipped");
+      return;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    cv::Mat inverse_depth, sigma;
+    slam::inverseDepthImages(kf, &inverse_depth, &sigma);
+    const cv::Mat normals = map::normalsFromInverseDepth(inverse_depth, camera, options_.normals);
+    std::vector<map::MapPoint> points;
+    for (const slam::KeyframePoint& p : slam::keyframePoints(kf, options_.points)) {
+      const cv::Vec3f n = normals.at<cv::Vec3f>(p.y, p.x);
+      points.push_back(
+          {static_cast<uint32_t>(kf.id), p.position, {n[0], n[1], n[2]}, {p.r, p.g, p.b}});
+      colour_.push_back({p.r, p.g, p.b});
+      keyframe_of_.push_back(kf.id);
+      depths_.push_back(p.position.z());
+    }
+    map_->setKeyframePose(static_cast<uint32_t>(kf.id), Sim3(kf.raw_world_from_keyframe));
+    const uint64_t first = map_->addPoints(points);
+    if (publisher_ != nullptr) publisher_->keyframeAdded(kf.id, first, points.size());
+    map_->fuse({static_cast<uint32_t>(kf.id), camera, inverse_depth, sigma, task.scores});
+    result_.fusion_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    result_.keyframe_labels.push_back({kf.id, kf.frame->index, synth::frameName(kf.frame->index),
+                                       semantics::argmaxLabels(task.scores)});
+    if (publisher_ != nullptr) publisher_->labelsUpdated("fusion");
+  }
+
+  struct Pending {
+    slam::KeyframePtr keyframe;
+    int generation = 0;
+  };
+
+  const MappingOptions& options_;
+  MapPublisher* publisher_;
+  MappingResult& result_;
+  gpu::Context context_;
+  std::unique_ptr<map::GpuSemanticMap> map_;
+  std::unique_ptr<semantics::SegmentationWorker> worker_;
+  BoundedQueue<SemanticTask> tasks_;
+  std::thread semantic_thread_;
+  std::exception_ptr error_;  // the semantic thread's; read after it is joined
+
+  std::mutex mutex_;  // pending_, and result_'s counters shared with the segmentation thread
+  std::map<int, Pending> pending_;  // by frame index
+  std::atomic<int> generation_{0};
+
+  // The semantic thread's, per map point.
+  int generation_in_map_ = 0;
+  std::vector<std::array<uint8_t, 3>> colour_;
+  std::vector<int> keyframe_of_;
+  std::vector<float> depths_;
+};
+
+}  // namespace
+
+MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
+                         const std::function<void(int, int)>& progress) {
+  MappingResult result;
+  Segmentation segmentation = makeSegmenter(options);
+  options.crf_options.validate(static_cast<int>(segmentation.classes.size()));
+  Session session(options, publisher, std::move(segmentation), result);
+  result.slam = slam::runSlam(options.run, progress, &session);
+  session.finish();
+  session.complete(*result.slam.system);
+  return result;
+}
+
+}  // namespace semap::pipeline

@@ -1,0 +1,95 @@
+// The mapping session (DESIGN.md §3): a source runs through the SLAM threads; every
+// finalised keyframe goes to the segmentation thread (keyframes only, as in the paper); the
+// semantic thread, which owns the GPU queue, adds the keyframe's points with their normals
+// to the GPU semantic map and fuses the keyframe's class scores into every point it sees.
+// When the source ends, the optimised keyframe poses place the map and the CRF regularises
+// it (schedule `final`, the paper's; `off` skips it).
+//
+// Fusion uses the keyframes' tracking-chained poses: they are what the keyframes were
+// aligned with, accurate between neighbours, and — unlike pose-graph updates, which arrive
+// from another thread at moments that depend on timing — the same on every run, so a file
+// source gives the same map every time.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/class_set.h"
+#include "gpu/crf/crf_options.h"
+#include "gpu/crf/dense_crf.h"
+#include "map/normals.h"
+#include "slam/slam_runner.h"
+
+namespace semap::pipeline {
+
+enum class CrfSchedule { Final, Off };
+
+struct MappingOptions {
+  slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit
+  // The segmenter: a model name or manifest; empty = the simulated CNN where the input is a
+  // synthetic sequence (INPUT/labels and INPUT/classes.json), else kDefaultModel.
+  std::string model;
+  bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
+  std::string classes;     // class set name or file; empty = the model's or the sequence's
+  CrfSchedule crf = CrfSchedule::Final;
+  gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
+  slam::PointFilter points;
+  map::NormalOptions normals;
+  std::string device;  // Vulkan device: index or part of its name
+};
+
+// The model for real inputs when none is named.
+inline constexpr const char* kDefaultModel = "enet-cityscapes";
+
+// What a session tells the outside while it runs (the server implements it). Called from the
+// semantic thread, in order.
+class MapPublisher {
+ public:
+  virtual ~MapPublisher() = default;
+  // Points [first, first + count) of the map came from keyframe `keyframe`.
+  virtual void keyframeAdded(int /*keyframe*/, uint64_t /*first*/, size_t /*count*/) {}
+  // Labels changed: after a keyframe's fusion ("fusion") or after the CRF ("crf").
+  virtual void labelsUpdated(const std::string& /*stage*/) {}
+  virtual void mapReset() {}
+};
+
+struct MappedPoint {
+  Eigen::Vector3f position;  // world frame, optimised poses
+  std::array<uint8_t, 3> rgb;
+  uint8_t label, crf_label;  // the CRF label equals the fused one when the CRF is off
+  float confidence, crf_confidence;
+  int keyframe;
+};
+
+// A keyframe's own CNN labels (argmax, the "single frame" of the evaluation).
+struct KeyframeLabels {
+  int keyframe = -1;
+  int frame_index = -1;
+  std::string name;  // the frame's stem in the input
+  cv::Mat labels;    // CV_8U, rectified camera size
+};
+
+struct MappingResult {
+  slam::SlamRun slam;
+  ClassSet classes;
+  std::string segmenter;  // describe()
+  std::vector<MappedPoint> points;
+  std::vector<KeyframeLabels> keyframe_labels;
+  int keyframes_segmented = 0, keyframes_failed = 0, map_resets = 0;
+  double segmentation_ms = 0, fusion_ms = 0;  // totals
+  double median_depth = 0;                    // of the points in their keyframes: the CRF's scale
+  bool crf_ran = false;
+  gpu::crf::DenseCrfReport crf;
+  std::vector<std::string> warnings;
+};
+
+// Throws std::runtime_error / std::invalid_argument with the reason for bad inputs.
+// `progress(frames_read, frames_total or -1)` after each frame.
+MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher = nullptr,
+                         const std::function<void(int, int)>& progress = {});
+
+}  // namespace semap::pipeline
