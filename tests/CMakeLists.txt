@@ -43,6 +43,8 @@ semap_add_gtest(slam_tests
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
+semap_add_gtest(pipeline_tests SOURCES unit/pipeline/mapping_session_test.cpp
+  LIBS semap_pipeline semap_synth)
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
 add_test(NAME cli.semap

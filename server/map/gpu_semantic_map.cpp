@@ -67,6 +67,7 @@ GpuSemanticMap::Block GpuSemanticMap::makeBlock() {
 
 uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
   const uint64_t first = size_;
+  if (!points.empty()) crf_current_ = false;
   size_t done = 0;
   while (done < points.size()) {
     if (blocks_.empty() || blocks_.back().count == block_points_) blocks_.push_back(makeBlock());
@@ -91,8 +92,6 @@ uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
     b.keyframe.uploadSpan(std::span<const uint32_t>(keyframe), at * 4);
     b.colour.uploadSpan(std::span<const uint32_t>(colour), at * 4);
     b.label.uploadSpan(std::span<const uint32_t>(label), at * 4);
-    b.crf_label.uploadSpan(std::span<const uint32_t>(label), at * 4);
-    b.crf_confidence.uploadSpan(std::span<const float>(confidence), at * 4);
     b.position.uploadSpan(std::span<const float>(position), at * 16);
     b.normal.uploadSpan(std::span<const float>(normal), at * 16);
     b.confidence.uploadSpan(std::span<const float>(confidence), at * 4);
@@ -140,6 +139,7 @@ void GpuSemanticMap::fuse(const KeyframeObservation& o) {
       o.inverse_depth_sigma.size() != size || o.inverse_depth_sigma.type() != CV_32F)
     throw std::invalid_argument("fuse: inverse depth maps must be CV_32F of the camera size");
   if (size_ == 0) return;
+  crf_current_ = false;
 
   const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
   const std::vector<float> transforms = transformTable(&observer_from_world);
@@ -224,6 +224,7 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
     b.crf_confidence.uploadSpan(std::span<const float>(confidence).subspan(at, b.count));
     at += b.count;
   }
+  crf_current_ = true;
 }
 
 template <typename T>
@@ -253,11 +254,11 @@ std::vector<Eigen::Vector4f> GpuSemanticMap::worldNormals() const {
 }
 
 std::vector<uint32_t> GpuSemanticMap::crfLabels() const {
-  return gather<uint32_t>(&Block::crf_label, 1);
+  return crf_current_ ? gather<uint32_t>(&Block::crf_label, 1) : labels();
 }
 
 std::vector<float> GpuSemanticMap::crfConfidences() const {
-  return gather<float>(&Block::crf_confidence, 1);
+  return crf_current_ ? gather<float>(&Block::crf_confidence, 1) : confidences();
 }
 
 }  // namespace semap::map

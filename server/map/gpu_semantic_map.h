@@ -85,7 +85,9 @@ class GpuSemanticMap {
   std::vector<float> logProbabilities() const;  // classes per point
   std::vector<uint32_t> labels() const;
   std::vector<float> confidences() const;
-  std::vector<uint32_t> crfLabels() const;  // the fused label until regularise() runs
+  // The CRF's labels and confidences from the last regularise(); the fused ones where it has
+  // not run since points were added or fused.
+  std::vector<uint32_t> crfLabels() const;
   std::vector<float> crfConfidences() const;
   std::vector<Eigen::Vector4f> worldPositions() const;  // after updateWorldPoints(); w = 0: no pose
   std::vector<Eigen::Vector4f> worldNormals() const;
@@ -106,6 +108,7 @@ class GpuSemanticMap {
   uint32_t block_points_ = 0;
   std::vector<Block> blocks_;
   uint64_t size_ = 0;
+  bool crf_current_ = false;  // the CRF buffers hold regularise()'s result for every point
   std::vector<Sim3> world_from_keyframe_;
   std::vector<bool> has_pose_;
   gpu::Buffer log_table_;

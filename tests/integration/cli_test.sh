@@ -25,9 +25,9 @@ expect_exit 2 "port out of range" -- "$semap" serve --port 70000
 expect_exit 2 "port not a number" -- "$semap" serve --port eighty
 expect_exit 2 "bad bench type" -- "$semap" bench scan --type f64
 expect_exit 2 "bench without kernel" -- "$semap" bench
-# A command not built yet says so and fails (exit 1), rather than pretending.
-expect_exit 1 "planned command" -- "$semap" map clip.mp4
-expect_contains "$err" "not available" "planned command explains itself"
+# A missing required option is a usage error (exit 2) that names the option.
+expect_exit 2 "map without an output" -- "$semap" map clip.mp4
+expect_contains "$err" "--output is required" "map asks for its output"
 
 # devices: text and JSON; lavapipe is installed by the set-up, so it is always listed.
 expect_exit 0 "devices" -- "$semap" devices
@@ -169,5 +169,28 @@ expect_exit 0 "bench slam" -- "$semap" bench slam "$sseq" --max-frames 40
 for key in '"tracking_only_fps"' '"whole_slam_fps"' '"frames": 40'; do
   expect_contains "$out" "$key" "bench slam prints $key"
 done
+
+# map: the same sequence through the whole pipeline (simulated CNN picked up by itself).
+expect_exit 0 "map on a synthetic folder" -- "$semap" map "$sseq" -q -o "$tmp/map"
+for f in map.ply trajectory.txt keyframes.txt report.json eval.json; do
+  [ -s "$tmp/map/$f" ] && pass || fail "map wrote $f"
+done
+header=$(head -c 1200 "$tmp/map/map.ply" | tr -d "\\000")
+for p in "format binary_little_endian" "property uchar label" "property float confidence" \
+         "property uchar crf_label" "property float crf_confidence" "property int keyframe" \
+         "comment class 0 "; do
+  expect_contains "$header" "$p" "map.ply header has '$p'"
+done
+for key in '"single"' '"fused"' '"crf"' '"pixel_avg"' '"class_avg"' '"miou"' '"per_class"'; do
+  expect_contains "$(cat "$tmp/map/eval.json")" "$key" "eval.json has $key"
+done
+expect_contains "$(cat "$tmp/map/report.json")" '"segmenter"' "map report names the segmenter"
+expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
+expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
+expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"
+expect_contains "$err" "not a video" "map names a non-video file"
+expect_exit 1 "map --simulated without labels" -- "$semap" map "$tmp/empty" --simulated -q -o "$tmp/x"
+expect_contains "$err" "labels" "map names the missing labels"
+expect_exit 2 "map with an unknown CRF schedule" -- "$semap" map "$sseq" --crf sometimes -o "$tmp/x"
 
 finish

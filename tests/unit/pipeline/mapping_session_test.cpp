@@ -1,0 +1,113 @@
+// The mapping session end to end on a rendered sequence written to disk, as `semap map`
+// runs it: SLAM, the simulated CNN on keyframes, fusion, the CRF, and the paper's Table 1
+// evaluation. Fusion must beat a single view by a wide margin and the CRF must improve the
+// fused labels on both averages; the same input must give the same map.
+#include "pipeline/mapping_session.h"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "pipeline/map_evaluation.h"
+#include "support/temp_dir.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::pipeline {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+class MappingSessionTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir("mapping");
+    synth::SequenceOptions o;
+    // Sanitizers slow the renderer and SLAM some thirty-fold: a shorter, plainer sequence
+    // checks the plumbing there; the full one checks the numbers.
+    o.frames = kSanitized ? 60 : 150;
+    o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+    o.write_video = false;
+    if (kSanitized) o.render.supersampling = 1;
+    synth::writeSequence(o, dir_->path() / "room");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static MappingOptions options() {
+    MappingOptions o;
+    o.run.input = dir_->path() / "room";
+    return o;
+  }
+  static test::TempDir* dir_;
+};
+test::TempDir* MappingSessionTest::dir_ = nullptr;
+
+TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
+  struct Counter : MapPublisher {
+    int keyframes = 0, fusions = 0, crfs = 0;
+    uint64_t points = 0;
+    void keyframeAdded(int, uint64_t first, size_t count) override {
+      EXPECT_EQ(first, points);  // chunks arrive in map order
+      points += count;
+      ++keyframes;
+    }
+    void labelsUpdated(const std::string& stage) override {
+      (stage == "crf" ? crfs : fusions) += 1;
+    }
+  } counter;
+  const MappingResult r = runMapping(options(), &counter);
+  EXPECT_GE(r.keyframes_segmented, 2);
+  EXPECT_EQ(r.keyframes_failed, 0);
+  EXPECT_EQ(counter.keyframes, r.keyframes_segmented);
+  EXPECT_EQ(counter.fusions, r.keyframes_segmented);
+  EXPECT_EQ(counter.crfs, 1);
+  EXPECT_TRUE(r.crf_ran);
+  ASSERT_GT(r.points.size(), 1000u);
+  EXPECT_LE(r.points.size(), counter.points);
+  EXPECT_EQ(r.classes.name, "nyu13");
+  for (const MappedPoint& p : r.points) {
+    ASSERT_LT(p.label, r.classes.size());
+    ASSERT_LT(p.crf_label, r.classes.size());
+    ASSERT_TRUE(p.confidence > 0 && p.confidence <= 1.0f + 1e-6f);
+  }
+  const MapEvaluation e = evaluateMap(r, dir_->path() / "room" / "labels");
+  std::cout << e.table(r.classes);
+  EXPECT_EQ(e.frames, r.keyframes_segmented);
+  EXPECT_GT(e.pixels, 1000u);
+  if (kSanitized) return;
+  // Measured on this sequence: single 71.6 %, fused 83.2 %, CRF 93.6 % pixel average; class
+  // average 68.3 %, 72.4 %, 77.5 %.
+  EXPECT_GE(e.fused.pixel_avg, e.single.pixel_avg + 0.08);
+  EXPECT_GE(e.crf.pixel_avg, e.fused.pixel_avg + 0.03);
+  EXPECT_GT(e.crf.class_avg, e.fused.class_avg);
+}
+
+TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
+  MappingOptions o = options();
+  o.crf = CrfSchedule::Off;  // the CRF is covered above; fusion and geometry are the point here
+  const MappingResult a = runMapping(o), b = runMapping(o);
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (size_t i = 0; i < a.points.size(); ++i) {
+    ASSERT_EQ(a.points[i].position, b.points[i].position) << i;
+    ASSERT_EQ(a.points[i].label, b.points[i].label) << i;
+    ASSERT_EQ(a.points[i].crf_label, a.points[i].label) << i;  // the CRF was off
+  }
+}
+
+TEST_F(MappingSessionTest, BadInputsAreRefused) {
+  MappingOptions o;
+  o.run.input = dir_->path() / "missing";
+  EXPECT_ANY_THROW(runMapping(o));
+  o = options();
+  o.simulated = true;
+  o.run.input = dir_->path();  // a folder without labels/
+  EXPECT_THROW(runMapping(o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace semap::pipeline
