@@ -25,6 +25,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev curl
   # real test sequences for SLAM (ViSP's cube and Castle-simu, ../shared/data/README.md)
   visp-images-data
+  # another project's PLY reader, to check that semap's PLY files load elsewhere
+  python3-meshio
   # web viewer build and browser tests
   chromium
 )

@@ -36,7 +36,8 @@ semap_add_gtest(semantics_tests
   SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
-  LIBS semap_map semap_synth)
+          unit/map/draco_export_test.cpp
+  LIBS semap_map semap_synth draco::draco)
 semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
           unit/slam/inputs_test.cpp unit/slam/pose_graph_test.cpp unit/slam/initialiser_test.cpp

@@ -1,9 +1,9 @@
 // `semap map`: the offline main job. SLAM, segmentation of the keyframes, fusion and the CRF
 // (pipeline/mapping_session.h), then the files other tools read: map.ply (binary: x y z,
 // red green blue, label, confidence, crf_label, crf_confidence, keyframe; the class names in
-// the header), trajectory.txt and keyframes.txt (TUM), points.ply (the SLAM points alone),
-// report.json, and — where the input has ground-truth labels — eval.json with the table on
-// stdout.
+// the header), map.drc (the same points in Draco), trajectory.txt and keyframes.txt (TUM),
+// points.ply (the SLAM points alone), report.json, and — where the input has ground-truth labels —
+// eval.json with the table on stdout.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,6 +13,7 @@
 #include "app/command.h"
 #include "app/slam_outputs.h"
 #include "core/atomic_file.h"
+#include "map/draco_export.h"
 #include "map/ply.h"
 #include "pipeline/map_evaluation.h"
 #include "pipeline/mapping_session.h"
@@ -78,6 +79,16 @@ int runMapCommand(MapArgs args) {
 
   nlohmann::json report = writeSlamOutputs(result.slam, o.run.slam, args.output);
   writeMapPly(result, fs::path(args.output) / "map.ply");
+  map::LabelledCloud cloud;
+  for (const pipeline::MappedPoint& p : result.points) {
+    cloud.position.push_back(p.position);
+    cloud.rgb.push_back(p.rgb);
+    cloud.label.push_back(p.label);
+    cloud.confidence.push_back(p.confidence);
+    cloud.crf_label.push_back(p.crf_label);
+    cloud.crf_confidence.push_back(p.crf_confidence);
+  }
+  map::writeDraco(fs::path(args.output) / "map.drc", cloud, result.classes);
   nlohmann::json warnings = report["warnings"];
   for (const std::string& w : result.warnings) warnings.push_back(w);
   report["warnings"] = warnings;

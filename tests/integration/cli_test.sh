@@ -172,7 +172,7 @@ done
 
 # map: the same sequence through the whole pipeline (simulated CNN picked up by itself).
 expect_exit 0 "map on a synthetic folder" -- "$semap" map "$sseq" -q -o "$tmp/map"
-for f in map.ply trajectory.txt keyframes.txt report.json eval.json; do
+for f in map.ply map.drc trajectory.txt keyframes.txt report.json eval.json; do
   [ -s "$tmp/map/$f" ] && pass || fail "map wrote $f"
 done
 header=$(head -c 1200 "$tmp/map/map.ply" | tr -d "\\000")
@@ -185,6 +185,19 @@ for key in '"single"' '"fused"' '"crf"' '"pixel_avg"' '"class_avg"' '"miou"' '"p
   expect_contains "$(cat "$tmp/map/eval.json")" "$key" "eval.json has $key"
 done
 expect_contains "$(cat "$tmp/map/report.json")" '"segmenter"' "map report names the segmenter"
+# Debian's own decoder reads the Draco file back to as many points as the PLY holds.
+expect_exit 0 "draco_decoder reads map.drc" -- draco_decoder -i "$tmp/map/map.drc" -o "$tmp/map/decoded.ply"
+ply_points=$(head -c 600 "$tmp/map/map.ply" | tr -d "\\000" | sed -n 's/^element vertex //p')
+drc_points=$(head -c 600 "$tmp/map/decoded.ply" | tr -d "\\000" | sed -n 's/^element vertex //p')
+[ -n "$ply_points" ] && [ "$ply_points" = "$drc_points" ] && pass ||
+  fail "map.drc decodes to $drc_points points, map.ply has $ply_points"
+# meshio (another project's PLY reader) loads map.ply with its labels.
+expect_exit 0 "meshio reads map.ply" -- /usr/bin/python3 -c "
+import meshio, sys
+m = meshio.read(sys.argv[1])
+print(len(m.points), *sorted(m.point_data))" "$tmp/map/map.ply"
+expect_contains "$out" "$ply_points " "meshio sees every point"
+expect_contains "$out" "crf_label" "meshio sees the CRF labels"
 expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
 expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
 expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"
