@@ -50,6 +50,7 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
     ++counts[slam::stateName(r.state)];
   }
   nlohmann::json warnings = nlohmann::json::array();
+  for (const std::string& w : run.warnings) warnings.push_back(w);
   if (run.calibration.assumed)
     warnings.push_back("no calibration given or found: " + run.calibration.source);
   if (stats.frames_lost > 0)

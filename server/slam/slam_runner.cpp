@@ -26,7 +26,16 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
   double read_seconds = 0;
   while (options.max_frames <= 0 || run.frames_read < options.max_frames) {
     const Clock::time_point read_start = Clock::now();
-    std::optional<InputFrame> input = source->next();
+    std::optional<InputFrame> input;
+    try {
+      input = source->next();
+    } catch (const std::exception& e) {
+      // A source that breaks mid-way still leaves the map of what came before.
+      if (run.frames_read == 0) throw;
+      run.warnings.push_back("the input failed after " + std::to_string(run.frames_read) +
+                             " frames (" + e.what() + "); the map covers the frames before");
+      break;
+    }
     if (!input) break;
     cv::Mat colour, grey;
     rectifier.rectify(input->image, colour, grey);
@@ -37,6 +46,10 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
     ++run.frames_read;
     if (progress) progress(run.frames_read, total);
   }
+  if (total > 0 && run.frames_read < total && run.warnings.empty())
+    run.warnings.push_back("the input ended after " + std::to_string(run.frames_read) + " of " +
+                           std::to_string(total) +
+                           " frames (truncated or damaged); the map covers the frames read");
   run.system->finish();
   run.read_seconds = read_seconds;
   run.seconds = std::chrono::duration<double>(Clock::now() - start).count();

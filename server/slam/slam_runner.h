@@ -28,6 +28,7 @@ struct SlamRun {
   int frames_read = 0;
   double seconds = 0;                  // wall time, reading included
   double read_seconds = 0;             // decoding and rectification alone
+  std::vector<std::string> warnings;   // an input that ended early or broke mid-way
   std::unique_ptr<SlamSystem> system;  // finished
 };
 

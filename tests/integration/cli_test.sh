@@ -205,5 +205,21 @@ expect_contains "$err" "not a video" "map names a non-video file"
 expect_exit 1 "map --simulated without labels" -- "$semap" map "$tmp/empty" --simulated -q -o "$tmp/x"
 expect_contains "$err" "labels" "map names the missing labels"
 expect_exit 2 "map with an unknown CRF schedule" -- "$semap" map "$sseq" --crf sometimes -o "$tmp/x"
+# A damaged input leaves the map of what came before, with a warning: an unreadable image in
+# the middle of a folder, a video cut off half-way (its index at the front, so it opens).
+cp -r "$sseq" "$tmp/damaged-seq"
+printf 'garbage' > "$tmp/damaged-seq/rgb/000030.png"
+expect_exit 0 "map on a folder with a broken image" -- "$semap" map "$tmp/damaged-seq" -q -o "$tmp/map-damaged"
+expect_contains "$out" "failed after 30 frames" "map warns about the broken image"
+expect_contains "$out" '"frames": 30' "map keeps the frames before it"
+ffmpeg -loglevel error -y -i "$video" -c copy -movflags +faststart "$tmp/faststart.mp4"
+size=$(stat -c %s "$tmp/faststart.mp4")
+head -c $((size * 6 / 10)) "$tmp/faststart.mp4" > "$tmp/cut.mp4"
+expect_exit 0 "map on a cut-off video" -- "$semap" map "$tmp/cut.mp4" --calib "$sseq/calib.json" -q -o "$tmp/map-cut"
+expect_contains "$out" "frames (truncated or damaged)" "map warns about the cut-off video"
+expect_exit 0 "bench map" -- "$semap" bench map "$sseq" --max-frames 40 --crf off
+for key in '"end_to_end_fps"' '"slam_alone_fps"' '"fusion_ms_per_keyframe"' '"frames": 40'; do
+  expect_contains "$out" "$key" "bench map prints $key"
+done
 
 finish
