@@ -14,6 +14,7 @@
 #include "core/class_set.h"
 #include "eval/label_metrics.h"
 #include "eval/trajectory_error.h"
+#include "pipeline/map_files.h"
 
 namespace semap::app {
 namespace fs = std::filesystem;
@@ -116,6 +117,37 @@ int runLabels(const LabelArgs& a) {
   return kExitOk;
 }
 
+struct MapEvalArgs {
+  std::string map_dir, gt;
+  bool quiet = false;
+};
+
+// The semi-dense labelling table of a `semap map` output against an input's labels/.
+int runMapEval(const MapEvalArgs& a) {
+  const pipeline::SavedMap m = pipeline::readSavedMap(a.map_dir);
+  std::filesystem::path labels = a.gt;
+  if (std::filesystem::is_directory(labels / "labels")) labels /= "labels";
+  if (!std::filesystem::is_directory(labels))
+    throw std::runtime_error("no ground-truth label directory at " + a.gt);
+  const pipeline::MapEvaluation e =
+      pipeline::evaluateMap(m.points, m.keyframes, m.camera, m.classes.size(), labels);
+  if (e.frames == 0)
+    throw std::runtime_error("no keyframe of " + a.map_dir + " has a label image in " +
+                             labels.string());
+  if (!a.quiet) std::cerr << e.table(m.classes);
+  const nlohmann::json out = e.toJson(m.classes);
+  writeFileAtomically(std::filesystem::path(a.map_dir) / "eval.json", out.dump(2) + "\n");
+  std::cout << nlohmann::json{{"pixels", e.pixels},
+                              {"frames", e.frames},
+                              {"single_pixel_avg", e.single.pixel_avg},
+                              {"fused_pixel_avg", e.fused.pixel_avg},
+                              {"crf_pixel_avg", e.crf.pixel_avg},
+                              {"output", (std::filesystem::path(a.map_dir) / "eval.json").string()}}
+                   .dump(2)
+            << std::endl;
+  return kExitOk;
+}
+
 }  // namespace
 
 std::vector<Command> addEvalCommands(CLI::App& root) {
@@ -156,8 +188,20 @@ std::vector<Command> addEvalCommands(CLI::App& root) {
       ->required();
   l->add_option("--json", labels->json, "Also write JSON to this file ('-' = stdout only)");
 
+  auto map_eval = std::make_shared<MapEvalArgs>();
+  CLI::App* me = group->add_subcommand(
+      "map", "Labelling table of a semap map output: single frame, fused, CRF (eval.json)");
+  addVersionFlag(*me);
+  me->add_option("map", map_eval->map_dir, "Output directory of `semap map`")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  me->add_option("--gt", map_eval->gt, "The input sequence (its labels/) or a label directory")
+      ->required();
+  me->add_flag("-q,--quiet", map_eval->quiet, "No table on stderr");
+
   return {{"eval traj", t, [traj] { return runTraj(*traj); }},
-          {"eval labels", l, [labels] { return runLabels(*labels); }}};
+          {"eval labels", l, [labels] { return runLabels(*labels); }},
+          {"eval map", me, [map_eval] { return runMapEval(*map_eval); }}};
 }
 
 }  // namespace semap::app

@@ -1,7 +1,8 @@
 // `semap map`: the offline main job. SLAM, segmentation of the keyframes, fusion and the CRF
 // (pipeline/mapping_session.h), then the files other tools read: map.ply (binary: x y z,
 // red green blue, label, confidence, crf_label, crf_confidence, keyframe; the class names in
-// the header), map.drc (the same points in Draco), trajectory.txt and keyframes.txt (TUM),
+// the header), map.drc (the same points in Draco), keyframes.json and keyframes/*.png (for
+// `semap eval map`), trajectory.txt and keyframes.txt (TUM),
 // points.ply (the SLAM points alone), report.json, and — where the input has ground-truth labels —
 // eval.json with the table on stdout.
 #include <filesystem>
@@ -14,8 +15,8 @@
 #include "app/slam_outputs.h"
 #include "core/atomic_file.h"
 #include "map/draco_export.h"
-#include "map/ply.h"
 #include "pipeline/map_evaluation.h"
+#include "pipeline/map_files.h"
 #include "pipeline/mapping_session.h"
 
 namespace semap::app {
@@ -30,27 +31,6 @@ struct MapArgs {
   std::string output;
   bool quiet = false;
 };
-
-void writeMapPly(const pipeline::MappingResult& r, const fs::path& file) {
-  map::PlyTable ply;
-  ply.properties = {{"x", "float"},         {"y", "float"},
-                    {"z", "float"},         {"red", "uchar"},
-                    {"green", "uchar"},     {"blue", "uchar"},
-                    {"label", "uchar"},     {"confidence", "float"},
-                    {"crf_label", "uchar"}, {"crf_confidence", "float"},
-                    {"keyframe", "int"}};
-  ply.comments.push_back("semap map: semi-dense semantic map, world frame");
-  ply.comments.push_back("class set " + r.classes.name);
-  for (size_t c = 0; c < r.classes.size(); ++c)
-    ply.comments.push_back("class " + std::to_string(c) + " " + r.classes.classes[c].name);
-  ply.values.reserve(r.points.size() * ply.properties.size());
-  for (const pipeline::MappedPoint& p : r.points)
-    ply.values.insert(ply.values.end(),
-                      {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]),
-                       double(p.rgb[1]), double(p.rgb[2]), double(p.label), p.confidence,
-                       double(p.crf_label), p.crf_confidence, double(p.keyframe)});
-  map::writePly(file, ply);
-}
 
 int runMapCommand(MapArgs args) {
   pipeline::MappingOptions& o = args.mapping;
@@ -78,7 +58,8 @@ int runMapCommand(MapArgs args) {
               << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
 
   nlohmann::json report = writeSlamOutputs(result.slam, o.run.slam, args.output);
-  writeMapPly(result, fs::path(args.output) / "map.ply");
+  pipeline::writeMapPly(result, fs::path(args.output) / "map.ply");
+  pipeline::writeKeyframeFiles(result, args.output);
   map::LabelledCloud cloud;
   for (const pipeline::MappedPoint& p : result.points) {
     cloud.position.push_back(p.position);
@@ -118,7 +99,9 @@ int runMapCommand(MapArgs args) {
                             {"segmenter", result.segmenter},
                             {"warnings", warnings}};
   if (fs::is_directory(labels)) {
-    const pipeline::MapEvaluation e = pipeline::evaluateMap(result, labels);
+    const pipeline::MapEvaluation e =
+        pipeline::evaluateMap(result.points, pipeline::evaluatedKeyframes(result),
+                              result.slam.camera, result.classes.size(), labels);
     writeFileAtomically(fs::path(args.output) / "eval.json",
                         e.toJson(result.classes).dump(2) + "\n");
     report["evaluation"] = {{"pixels", e.pixels},

@@ -40,28 +40,40 @@ std::string MapEvaluation::table(const ClassSet& classes) const {
   return out;
 }
 
-MapEvaluation evaluateMap(const MappingResult& result, const std::filesystem::path& labels_dir) {
-  const size_t m = result.classes.size();
-  eval::ConfusionMatrix single(m), fused(m), crf(m);
+std::vector<EvaluatedKeyframe> evaluatedKeyframes(const MappingResult& result) {
   std::map<int, Sim3> pose_of;
   for (const auto& [keyframe, pose] : result.slam.system->keyframes())
     pose_of[keyframe->id] = pose.world_from_keyframe;
-  const PinholeCamera& camera = result.slam.camera;
-  MapEvaluation e;
+  std::vector<EvaluatedKeyframe> keyframes;
   for (const KeyframeLabels& k : result.keyframe_labels) {
-    const std::filesystem::path file = labels_dir / (k.name + ".png");
     const auto pose = pose_of.find(k.keyframe);
-    if (!std::filesystem::is_regular_file(file) || pose == pose_of.end()) continue;
+    if (pose != pose_of.end()) keyframes.push_back({k.name, pose->second, k.labels});
+  }
+  return keyframes;
+}
+
+MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
+                          const std::vector<EvaluatedKeyframe>& keyframes,
+                          const PinholeCamera& camera, size_t m,
+                          const std::filesystem::path& labels_dir) {
+  eval::ConfusionMatrix single(m), fused(m), crf(m);
+  MapEvaluation e;
+  for (const EvaluatedKeyframe& k : keyframes) {
+    const std::filesystem::path file = labels_dir / (k.name + ".png");
+    if (!std::filesystem::is_regular_file(file)) continue;
+    if (k.labels.type() != CV_8U || k.labels.cols != camera.width || k.labels.rows != camera.height)
+      throw std::invalid_argument("evaluation: keyframe " + k.name +
+                                  "'s CNN labels are not an 8-bit image of the camera's size");
     const cv::Mat truth = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
     if (truth.type() != CV_8U || truth.cols != camera.width || truth.rows != camera.height)
       throw std::runtime_error(file.string() + ": not an 8-bit label image of " +
                                std::to_string(camera.width) + "x" + std::to_string(camera.height));
     // The nearest map point per pixel.
-    const Sim3 keyframe_from_world = pose->second.inverse();
+    const Sim3 keyframe_from_world = k.world_from_keyframe.inverse();
     cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(0));
     cv::Mat nearest(camera.height, camera.width, CV_32S, cv::Scalar(-1));
-    for (size_t i = 0; i < result.points.size(); ++i) {
-      const Eigen::Vector3d c = keyframe_from_world * result.points[i].position.cast<double>();
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d c = keyframe_from_world * points[i].position.cast<double>();
       if (!(c.z() > 1e-6)) continue;
       const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
       const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
@@ -78,7 +90,7 @@ MapEvaluation evaluateMap(const MappingResult& result, const std::filesystem::pa
         if (i < 0) continue;
         const uint8_t t = truth.at<uint8_t>(v, u);
         if (t >= m) continue;  // void
-        const MappedPoint& p = result.points[static_cast<size_t>(i)];
+        const MappedPoint& p = points[static_cast<size_t>(i)];
         single.add(t, k.labels.at<uint8_t>(v, u));
         fused.add(t, p.label);
         crf.add(t, p.crf_label);

@@ -7,7 +7,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
+#include "core/camera.h"
+#include "core/transform.h"
 #include "eval/label_metrics.h"
 #include "pipeline/mapping_session.h"
 
@@ -24,8 +27,21 @@ struct MapEvaluation {
   std::string table(const ClassSet& classes) const;
 };
 
-// Ground truth: <labels_dir>/<frame stem>.png (CV_8U class indices, 255 void) at the
-// rectified camera's size. Frames without a label image are skipped.
-MapEvaluation evaluateMap(const MappingResult& result, const std::filesystem::path& labels_dir);
+// What the evaluation needs of a keyframe: where it was and what its CNN said.
+struct EvaluatedKeyframe {
+  std::string name;  // the frame's stem: the ground truth is <labels_dir>/<name>.png
+  Sim3 world_from_keyframe;
+  cv::Mat labels;  // CV_8U, the camera's size
+};
+
+// Ground truth: CV_8U class indices (255 void) at the camera's size. Keyframes without a
+// label image are skipped.
+MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
+                          const std::vector<EvaluatedKeyframe>& keyframes,
+                          const PinholeCamera& camera, size_t classes,
+                          const std::filesystem::path& labels_dir);
+
+// The keyframes of a session, with their optimised poses.
+std::vector<EvaluatedKeyframe> evaluatedKeyframes(const MappingResult& result);
 
 }  // namespace semap::pipeline

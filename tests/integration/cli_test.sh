@@ -8,7 +8,7 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" bench "bench segment" devices; do
+for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" "eval map" bench "bench segment" "bench map" devices; do
   expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
   expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
@@ -185,6 +185,15 @@ for key in '"single"' '"fused"' '"crf"' '"pixel_avg"' '"class_avg"' '"miou"' '"p
   expect_contains "$(cat "$tmp/map/eval.json")" "$key" "eval.json has $key"
 done
 expect_contains "$(cat "$tmp/map/report.json")" '"segmenter"' "map report names the segmenter"
+[ -s "$tmp/map/keyframes.json" ] && ls "$tmp/map/keyframes/"*.png > /dev/null && pass ||
+  fail "map wrote keyframes.json and keyframes/*.png"
+pixels=$(sed -n 's/^  "pixels": \([0-9]*\),*$/\1/p' "$tmp/map/eval.json")
+[ -n "$pixels" ] && pass || fail "eval.json has a pixel count"
+expect_exit 0 "eval map recomputes the table" -- "$semap" eval map "$tmp/map" --gt "$sseq" -q
+expect_contains "$out" "\"pixels\": $pixels" "eval map finds the same $pixels pixels"
+expect_exit 1 "eval map without labels" -- "$semap" eval map "$tmp/map" --gt "$tmp/empty" -q
+expect_exit 1 "eval map of a non-map" -- "$semap" eval map "$tmp/empty" --gt "$sseq" -q
+expect_contains "$err" "keyframes.json" "eval map names the missing file"
 # Debian's own decoder reads the Draco file back to as many points as the PLY holds.
 expect_exit 0 "draco_decoder reads map.drc" -- draco_decoder -i "$tmp/map/map.drc" -o "$tmp/map/decoded.ply"
 ply_points=$(head -c 600 "$tmp/map/map.ply" | tr -d "\\000" | sed -n 's/^element vertex //p')

@@ -75,7 +75,8 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
     ASSERT_LT(p.crf_label, r.classes.size());
     ASSERT_TRUE(p.confidence > 0 && p.confidence <= 1.0f + 1e-6f);
   }
-  const MapEvaluation e = evaluateMap(r, dir_->path() / "room" / "labels");
+  const MapEvaluation e = evaluateMap(r.points, evaluatedKeyframes(r), r.slam.camera,
+                                      r.classes.size(), dir_->path() / "room" / "labels");
   std::cout << e.table(r.classes);
   EXPECT_EQ(e.frames, r.keyframes_segmented);
   EXPECT_GT(e.pixels, 1000u);

@@ -1,0 +1,118 @@
+#include "pipeline/map_files.h"
+
+#include <fstream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+
+#include "core/atomic_file.h"
+#include "map/ply.h"
+
+namespace semap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* const kMapColumns[] = {"x",       "y",     "z",          "red",       "green",
+                                   "blue",    "label", "confidence", "crf_label", "crf_confidence",
+                                   "keyframe"};
+
+}  // namespace
+
+void writeMapPly(const MappingResult& r, const fs::path& file) {
+  map::PlyTable ply;
+  for (const char* name : kMapColumns) {
+    const std::string n = name;
+    const bool byte = n == "red" || n == "green" || n == "blue" || n == "label" || n == "crf_label";
+    ply.properties.push_back({n, n == "keyframe" ? "int" : byte ? "uchar" : "float"});
+  }
+  ply.comments.push_back("semap map: semi-dense semantic map, world frame");
+  ply.comments.push_back("class set " + r.classes.name);
+  for (size_t c = 0; c < r.classes.size(); ++c)
+    ply.comments.push_back("class " + std::to_string(c) + " " + r.classes.classes[c].name);
+  ply.values.reserve(r.points.size() * ply.properties.size());
+  for (const MappedPoint& p : r.points)
+    ply.values.insert(ply.values.end(),
+                      {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]),
+                       double(p.rgb[1]), double(p.rgb[2]), double(p.label), p.confidence,
+                       double(p.crf_label), p.crf_confidence, double(p.keyframe)});
+  map::writePly(file, ply);
+}
+
+void writeKeyframeFiles(const MappingResult& r, const fs::path& directory) {
+  fs::create_directories(directory / "keyframes");
+  std::map<int, Sim3> pose_of;
+  for (const auto& [keyframe, pose] : r.slam.system->keyframes())
+    pose_of[keyframe->id] = pose.world_from_keyframe;
+  nlohmann::json keyframes = nlohmann::json::array();
+  for (const KeyframeLabels& k : r.keyframe_labels) {
+    const auto pose = pose_of.find(k.keyframe);
+    if (pose == pose_of.end()) continue;
+    const fs::path image = directory / "keyframes" / (k.name + ".png");
+    if (!cv::imwrite(image.string(), k.labels))
+      throw std::runtime_error("cannot write " + image.string());
+    const Sim3& s = pose->second;
+    keyframes.push_back(
+        {{"id", k.keyframe},
+         {"frame", k.frame_index},
+         {"name", k.name},
+         {"translation", {s.translation().x(), s.translation().y(), s.translation().z()}},
+         {"rotation_xyzw",
+          {s.rotation().x(), s.rotation().y(), s.rotation().z(), s.rotation().w()}},
+         {"scale", s.scale()}});
+  }
+  const nlohmann::json doc = {{"camera", r.slam.camera.toJson()},
+                              {"classes", r.classes.toJson()},
+                              {"keyframes", keyframes}};
+  writeFileAtomically(directory / "keyframes.json", doc.dump(2) + "\n");
+}
+
+SavedMap readSavedMap(const fs::path& directory) {
+  SavedMap m;
+  const fs::path json_file = directory / "keyframes.json";
+  std::ifstream in(json_file);
+  if (!in) throw std::runtime_error("cannot read " + json_file.string() + " (not a semap map?)");
+  try {
+    const nlohmann::json doc = nlohmann::json::parse(in);
+    m.camera = PinholeCamera::fromJson(doc.at("camera"));
+    m.classes = ClassSet::fromJson(doc.at("classes"));
+    for (const nlohmann::json& k : doc.at("keyframes")) {
+      const auto& t = k.at("translation");
+      const auto& q = k.at("rotation_xyzw");
+      EvaluatedKeyframe e;
+      e.name = k.at("name").get<std::string>();
+      e.world_from_keyframe =
+          Sim3(Eigen::Quaterniond(q.at(3).get<double>(), q.at(0).get<double>(),
+                                  q.at(1).get<double>(), q.at(2).get<double>()),
+               Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>()),
+               k.at("scale").get<double>());
+      const fs::path image = directory / "keyframes" / (e.name + ".png");
+      e.labels = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
+      if (e.labels.empty()) throw std::runtime_error("cannot read " + image.string());
+      m.keyframes.push_back(std::move(e));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(json_file.string() + ": " + e.what());
+  }
+  const map::PlyTable ply = map::readPly(directory / "map.ply");
+  std::vector<size_t> column;
+  for (const char* name : kMapColumns) {
+    const auto c = ply.column(name);
+    if (!c) throw std::runtime_error((directory / "map.ply").string() + ": no property " + name);
+    column.push_back(*c);
+  }
+  m.points.resize(ply.rows());
+  for (size_t i = 0; i < ply.rows(); ++i) {
+    auto v = [&](int k) { return ply.at(i, column[static_cast<size_t>(k)]); };
+    m.points[i] = {Eigen::Vector3f(float(v(0)), float(v(1)), float(v(2))),
+                   {uint8_t(v(3)), uint8_t(v(4)), uint8_t(v(5))},
+                   uint8_t(v(6)),
+                   uint8_t(v(8)),
+                   float(v(7)),
+                   float(v(9)),
+                   int(v(10))};
+  }
+  return m;
+}
+
+}  // namespace semap::pipeline
