@@ -34,7 +34,9 @@ struct MapArgs {
 
 int runMapCommand(MapArgs args) {
   pipeline::MappingOptions& o = args.mapping;
-  o.crf = args.crf == "off" ? pipeline::CrfSchedule::Off : pipeline::CrfSchedule::Final;
+  o.crf = args.crf == "off"        ? pipeline::CrfSchedule::Off
+          : args.crf == "periodic" ? pipeline::CrfSchedule::Periodic
+                                   : pipeline::CrfSchedule::Final;
   if (!args.crf_options_file.empty()) {
     std::ifstream in(args.crf_options_file);
     if (!in) throw std::runtime_error("cannot read " + args.crf_options_file);
@@ -87,6 +89,8 @@ int runMapCommand(MapArgs args) {
       {"median_depth", result.median_depth},
       {"crf",
        {{"ran", result.crf_ran},
+        {"runs", result.crf_runs},
+        {"schedule", args.crf},
         {"options", o.crf_options.resolved(result.median_depth).toJson()},
         {"graph_ms", result.crf.graph_ms},
         {"iterations_ms", result.crf.iterations_ms},
@@ -138,9 +142,14 @@ Command addMapCommand(CLI::App& root) {
   app->add_flag("--simulated", args->mapping.simulated, "The simulated CNN (needs INPUT/labels)")
       ->excludes(model);
   app->add_option("--classes", args->mapping.classes, "Class set (name or JSON file)");
-  app->add_option("--crf", args->crf, "When the CRF runs")
+  app->add_option("--crf", args->crf,
+                  "When the CRF runs: at the end (the paper), also every --crf-every keyframes "
+                  "while mapping, or never")
       ->capture_default_str()
-      ->check(CLI::IsMember({"final", "off"}));
+      ->check(CLI::IsMember({"final", "periodic", "off"}));
+  app->add_option("--crf-every", args->mapping.crf_every, "Keyframes between periodic CRF runs")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app->add_option("--crf-options", args->crf_options_file, "CRF options as JSON (see README)");
   app->add_option("--max-frames", args->mapping.run.max_frames,
                   "Stop after this many frames (0 = all)")

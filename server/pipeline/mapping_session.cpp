@@ -51,11 +51,13 @@ Segmentation makeSegmenter(const MappingOptions& o) {
   return {std::move(segmenter), std::move(classes)};
 }
 
-// A segmented keyframe on its way to the semantic thread.
+// A segmented keyframe on its way to the semantic thread, or (keyframe empty) a pose update
+// for the publisher.
 struct SemanticTask {
   slam::KeyframePtr keyframe;
   ScoreMap scores;
   int generation = 0;  // the SLAM map it belongs to (a reset starts a new one)
+  std::vector<slam::KeyframePose> poses;
 };
 
 // Joins the stages: it is the SLAM listener (mapping thread), the segmentation worker's
@@ -90,6 +92,11 @@ class Session : public slam::SlamListener {
     worker_->submit({keyframe->frame->colour, index, synth::frameName(index)});
   }
   void mapReset() override { ++generation_; }
+  // SLAM's graph thread. Only the publisher hears of it before the end: fusion keeps the
+  // tracking poses (see the header).
+  void posesUpdated(const std::vector<slam::KeyframePose>& poses) override {
+    if (publisher_ != nullptr) tasks_.push({nullptr, {}, generation_.load(), poses});
+  }
 
   // Waits for every stage; rethrows a semantic-thread error.
   void finish() {
@@ -108,11 +115,7 @@ class Session : public slam::SlamListener {
       std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
       result_.median_depth = depths_[depths_.size() / 2];
     }
-    if (options_.crf == CrfSchedule::Final && map_->size() > 0) {
-      map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
-      result_.crf_ran = true;
-      if (publisher_ != nullptr) publisher_->labelsUpdated("crf");
-    }
+    if (options_.crf != CrfSchedule::Off && map_->size() > 0) regularise();
     const std::vector<Eigen::Vector4f> world = map_->worldPositions();
     const std::vector<uint32_t> label = map_->labels(), crf_label = map_->crfLabels();
     const std::vector<float> confidence = map_->confidences(),
@@ -178,7 +181,18 @@ class Session : public slam::SlamListener {
     }
   }
 
+  void regularise() {
+    map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
+    result_.crf_ran = true;
+    ++result_.crf_runs;
+    if (publisher_ != nullptr) publisher_->labelsUpdated("crf");
+  }
+
   void handle(const SemanticTask& task) {
+    if (!task.keyframe) {
+      publisher_->posesUpdated(task.poses);
+      return;
+    }
     if (task.generation != generation_in_map_) {
       map_ = makeMap();
       colour_.clear(), keyframe_of_.clear(), depths_.clear();
@@ -221,6 +235,12 @@ class Session : public slam::SlamListener {
     result_.keyframe_labels.push_back({kf.id, kf.frame->index, synth::frameName(kf.frame->index),
                                        semantics::argmaxLabels(task.scores)});
     if (publisher_ != nullptr) publisher_->labelsUpdated("fusion");
+    if (options_.crf == CrfSchedule::Periodic && ++keyframes_since_crf_ >= options_.crf_every) {
+      std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
+      result_.median_depth = depths_[depths_.size() / 2];
+      regularise();
+      keyframes_since_crf_ = 0;
+    }
   }
 
   struct Pending {
@@ -244,6 +264,7 @@ class Session : public slam::SlamListener {
 
   // The semantic thread's, per map point.
   int generation_in_map_ = 0;
+  int keyframes_since_crf_ = 0;
   std::vector<std::array<uint8_t, 3>> colour_;
   std::vector<int> keyframe_of_;
   std::vector<float> depths_;

@@ -3,7 +3,9 @@
 // semantic thread, which owns the GPU queue, adds the keyframe's points with their normals
 // to the GPU semantic map and fuses the keyframe's class scores into every point it sees.
 // When the source ends, the optimised keyframe poses place the map and the CRF regularises
-// it (schedule `final`, the paper's; `off` skips it).
+// it (schedule `final`, the paper's; `periodic` also runs it over the whole map every
+// crf_every keyframes, so a viewer sees regularised labels while the map grows; `off` skips
+// it). Pose-graph updates reach the publisher as they happen.
 //
 // Fusion uses the keyframes' tracking-chained poses: they are what the keyframes were
 // aligned with, accurate between neighbours, and — unlike pose-graph updates, which arrive
@@ -26,7 +28,7 @@
 
 namespace semap::pipeline {
 
-enum class CrfSchedule { Final, Off };
+enum class CrfSchedule { Final, Periodic, Off };
 
 struct MappingOptions {
   slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit
@@ -36,6 +38,7 @@ struct MappingOptions {
   bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
   std::string classes;     // class set name or file; empty = the model's or the sequence's
   CrfSchedule crf = CrfSchedule::Final;
+  int crf_every = 10;                // keyframes between two CRF runs for Periodic
   gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
   slam::PointFilter points;
   map::NormalOptions normals;
@@ -54,6 +57,8 @@ class MapPublisher {
   virtual void keyframeAdded(int /*keyframe*/, uint64_t /*first*/, size_t /*count*/) {}
   // Labels changed: after a keyframe's fusion ("fusion") or after the CRF ("crf").
   virtual void labelsUpdated(const std::string& /*stage*/) {}
+  // The pose graph moved keyframes (their chunks move with them).
+  virtual void posesUpdated(const std::vector<slam::KeyframePose>& /*poses*/) {}
   virtual void mapReset() {}
 };
 
@@ -83,6 +88,7 @@ struct MappingResult {
   double segmentation_ms = 0, fusion_ms = 0;  // totals
   double median_depth = 0;                    // of the points in their keyframes: the CRF's scale
   bool crf_ran = false;
+  int crf_runs = 0;  // periodic runs and the final one
   gpu::crf::DenseCrfReport crf;
   std::vector<std::string> warnings;
 };

@@ -207,6 +207,11 @@ m = meshio.read(sys.argv[1])
 print(len(m.points), *sorted(m.point_data))" "$tmp/map/map.ply"
 expect_contains "$out" "$ply_points " "meshio sees every point"
 expect_contains "$out" "crf_label" "meshio sees the CRF labels"
+expect_exit 0 "map again" -- "$semap" map "$sseq" -q -o "$tmp/map-again"
+cmp -s "$tmp/map/map.ply" "$tmp/map-again/map.ply" && cmp -s "$tmp/map/map.drc" "$tmp/map-again/map.drc" &&
+  pass || fail "the same input gives the same map.ply and map.drc"
+expect_exit 0 "map with a periodic CRF" -- "$semap" map "$sseq" -q --crf periodic --crf-every 1 -o "$tmp/map-periodic"
+expect_contains "$(cat "$tmp/map-periodic/report.json")" '"schedule": "periodic"' "map reports the CRF schedule"
 expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
 expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
 expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"

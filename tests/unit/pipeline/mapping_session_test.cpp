@@ -100,6 +100,23 @@ TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
   }
 }
 
+TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
+  struct Counter : MapPublisher {
+    int keyframes = 0, crfs = 0;
+    void keyframeAdded(int, uint64_t, size_t) override { ++keyframes; }
+    void labelsUpdated(const std::string& stage) override { crfs += stage == "crf"; }
+  } counter;
+  MappingOptions o = options();
+  o.crf = CrfSchedule::Periodic;
+  o.crf_every = 2;
+  const MappingResult r = runMapping(o, &counter);
+  EXPECT_EQ(r.crf_runs, counter.keyframes / 2 + 1);
+  EXPECT_EQ(counter.crfs, r.crf_runs);
+  size_t changed = 0;
+  for (const MappedPoint& p : r.points) changed += p.crf_label != p.label;
+  EXPECT_GT(changed, 0u);  // the final run's labels, not the fused ones
+}
+
 TEST_F(MappingSessionTest, BadInputsAreRefused) {
   MappingOptions o;
   o.run.input = dir_->path() / "missing";
