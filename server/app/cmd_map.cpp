@@ -5,6 +5,8 @@
 // `semap eval map`), trajectory.txt and keyframes.txt (TUM),
 // points.ply (the SLAM points alone), report.json, and — where the input has ground-truth labels —
 // eval.json with the table on stdout.
+#include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -23,6 +25,14 @@ namespace semap::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
+// written as usual, with a warning. A second signal kills the process as usual.
+std::atomic<bool> stop_requested{false};
+extern "C" void requestStop(int signal_number) {
+  stop_requested = true;
+  std::signal(signal_number, SIG_DFL);
+}
 
 struct MapArgs {
   pipeline::MappingOptions mapping;
@@ -48,6 +58,9 @@ int runMapCommand(MapArgs args) {
   }
   o.run.slam.validate();
   fs::create_directories(args.output);
+  o.run.stop = &stop_requested;
+  std::signal(SIGINT, requestStop);
+  std::signal(SIGTERM, requestStop);
   const pipeline::MappingResult result = pipeline::runMapping(o, nullptr, [&](int done, int total) {
     if (args.quiet || (done % 50 != 0 && done != total)) return;
     std::cerr << "\rsemap map: " << done;

@@ -25,6 +25,11 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
     total = total < 0 ? options.max_frames : std::min(total, options.max_frames);
   double read_seconds = 0;
   while (options.max_frames <= 0 || run.frames_read < options.max_frames) {
+    if (options.stop != nullptr && options.stop->load()) {
+      run.warnings.push_back("stopped after " + std::to_string(run.frames_read) +
+                             " frames; the map covers the frames read");
+      break;
+    }
     const Clock::time_point read_start = Clock::now();
     std::optional<InputFrame> input;
     try {

@@ -3,6 +3,7 @@
 // `semap bench slam` and the mapping pipeline.
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -19,6 +20,8 @@ struct SlamRunOptions {
   std::string calibration;  // preset, file, or empty (see resolveCalibration)
   SlamOptions slam;
   int max_frames = 0;  // 0 = all
+  // Set from another thread to stop reading: the frames read so far are finished normally.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct SlamRun {

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <filesystem>
 #include <iostream>
 
 #include "pipeline/map_evaluation.h"
@@ -115,6 +117,42 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   size_t changed = 0;
   for (const MappedPoint& p : r.points) changed += p.crf_label != p.label;
   EXPECT_GT(changed, 0u);  // the final run's labels, not the fused ones
+}
+
+TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
+  std::atomic<bool> stop{false};
+  struct Stopper : MapPublisher {
+    std::atomic<bool>* stop;
+    explicit Stopper(std::atomic<bool>* s) : stop(s) {}
+    void keyframeAdded(int, uint64_t, size_t) override { *stop = true; }
+  } stopper(&stop);
+  MappingOptions o = options();
+  o.run.stop = &stop;
+  const MappingResult r = runMapping(o, &stopper);
+  EXPECT_TRUE(stop.load());
+  EXPECT_LT(r.slam.frames_read, kSanitized ? 60 : 150);
+  EXPECT_GT(r.points.size(), 0u);  // what was mapped before the stop is kept
+  EXPECT_TRUE(r.crf_ran);
+  ASSERT_FALSE(r.slam.warnings.empty());
+  EXPECT_NE(r.slam.warnings[0].find("stopped after"), std::string::npos);
+}
+
+TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
+  // The simulated CNN reads each frame's labels: without them a keyframe cannot be segmented.
+  const std::filesystem::path copy = dir_->path() / "holes";
+  std::filesystem::copy(dir_->path() / "room", copy, std::filesystem::copy_options::recursive);
+  for (int i = 15; i < 45; ++i)
+    std::filesystem::remove(copy / "labels" / (synth::frameName(i) + ".png"));
+  MappingOptions o = options();
+  o.run.input = copy;
+  const MappingResult r = runMapping(o);
+  EXPECT_GT(r.keyframes_failed, 0);
+  EXPECT_GT(r.keyframes_segmented, 0);
+  EXPECT_GT(r.points.size(), 0u);
+  bool warned = false;
+  for (const std::string& w : r.warnings) warned |= w.find("not segmented") != std::string::npos;
+  EXPECT_TRUE(warned);
+  std::filesystem::remove_all(copy);
 }
 
 TEST_F(MappingSessionTest, BadInputsAreRefused) {
