@@ -393,7 +393,7 @@ int benchFusion(const FusionBenchOptions& o) {
 
 struct CrfBenchOptions {
   uint64_t points = 400'000;
-  int classes = 13;  // the room's nyu13
+  int classes = 14;  // the room's nyu13 and one never true (DESIGN.md §12 budgets 14)
   int iterations = 5;
   int k = gpu::crf::CrfOptions{}.max_neighbors;
   std::string sampling = "stratified";  // or strongest
@@ -405,10 +405,22 @@ struct CrfBenchOptions {
 // the C++ reference's, and the labelling accuracy before and after.
 int benchCrf(const CrfBenchOptions& o) {
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(o.points, 0.65, 1);
-  if (o.classes != static_cast<int>(cloud.classes.size()))
-    throw std::invalid_argument("bench crf: the room cloud has " +
-                                std::to_string(cloud.classes.size()) + " classes");
-  gpu::crf::CrfInput in{o.classes, cloud.position, cloud.normal, cloud.probability};
+  const int room = static_cast<int>(cloud.classes.size());
+  if (o.classes < room)
+    throw std::invalid_argument("bench crf: the room cloud needs at least its " +
+                                std::to_string(room) + " classes");
+  // Classes beyond the room's are never true and get the CNN's floor of probability
+  // (1/255, one quantisation step), so the work is that of a larger class set.
+  auto input = [&](const synth::NoisyCloud& c) {
+    gpu::crf::CrfInput in{o.classes, c.position, c.normal, {}};
+    const float extra = 1.0f / 255.0f, keep = 1.0f - extra * static_cast<float>(o.classes - room);
+    for (size_t i = 0; i < c.truth.size(); ++i) {
+      for (int k = 0; k < room; ++k) in.probability.push_back(keep * c.probability[i * room + k]);
+      for (int k = room; k < o.classes; ++k) in.probability.push_back(extra);
+    }
+    return in;
+  };
+  const gpu::crf::CrfInput in = input(cloud);
   gpu::crf::CrfOptions options;
   if (!o.options_file.empty()) {
     std::ifstream file(o.options_file);
@@ -426,8 +438,7 @@ int benchCrf(const CrfBenchOptions& o) {
   gpu::crf::DenseCrf crf(context, o.classes, options);
   gpu::crf::DenseCrfReport first_report, gpu_report;
   const synth::NoisyCloud warm_cloud = synth::noisyRoomCloud(2000, 0.65, 2);
-  crf.run({o.classes, warm_cloud.position, warm_cloud.normal, warm_cloud.probability},
-          &first_report);
+  crf.run(input(warm_cloud), &first_report);
   const std::vector<float> q = crf.run(in, &gpu_report);
   // The C++ reference on the same spatially ordered points: graphs, then iterations.
   const gpu::crf::CrfInput sorted = gpu::crf::permuted(
@@ -480,7 +491,7 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"ratio_cpu_over_gpu",
                                gpu_report.total_ms > 0 ? ref_total_ms / gpu_report.total_ms : 0.0},
                               {"budget_ms", 2000},
-                              {"accuracy_before", accuracy(cloud.probability)},
+                              {"accuracy_before", accuracy(in.probability)},
                               {"accuracy_after", accuracy(q)},
                               {"max_abs_difference_to_reference", max_diff}}
                    .dump(2)
@@ -579,8 +590,11 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   crf_app->add_option("--points", crf_options->points, "Points")
       ->capture_default_str()
       ->check(CLI::Range(uint64_t{100}, uint64_t{5'000'000}));
-  crf_app->add_option("--classes", crf_options->classes, "Classes (the room has 13)")
-      ->capture_default_str();
+  crf_app
+      ->add_option("--classes", crf_options->classes,
+                   "Classes: the room's 13, or more (never true, at the CNN's floor)")
+      ->capture_default_str()
+      ->check(CLI::Range(13, 64));
   crf_app->add_option("--iterations", crf_options->iterations, "Mean-field iterations")
       ->capture_default_str()
       ->check(CLI::Range(0, 100));
