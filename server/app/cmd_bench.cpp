@@ -422,11 +422,7 @@ int benchCrf(const CrfBenchOptions& o) {
   };
   const gpu::crf::CrfInput in = input(cloud);
   gpu::crf::CrfOptions options;
-  if (!o.options_file.empty()) {
-    std::ifstream file(o.options_file);
-    if (!file) throw std::runtime_error("cannot read " + o.options_file);
-    options = gpu::crf::CrfOptions::fromJson(nlohmann::json::parse(file));
-  }
+  if (!o.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(o.options_file);
   options.iterations = o.iterations;
   options.max_neighbors = o.k;
   options.neighbor_sampling = o.sampling == "strongest" ? gpu::crf::NeighborSampling::Strongest
@@ -441,8 +437,9 @@ int benchCrf(const CrfBenchOptions& o) {
   crf.run(input(warm_cloud), &first_report);
   const std::vector<float> q = crf.run(in, &gpu_report);
   // The C++ reference on the same spatially ordered points: graphs, then iterations.
-  const gpu::crf::CrfInput sorted = gpu::crf::permuted(
-      in, gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps)));
+  const std::vector<uint32_t> order =
+      gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
+  const gpu::crf::CrfInput sorted = gpu::crf::permuted(in, order);
   gpu::crf::NeighborGraph g1, g2;
   const double ref_graph_ms = wallMs([&] {
     g1 = gpu::crf::buildNeighborGraph(sorted, options, 1);
@@ -460,8 +457,6 @@ int benchCrf(const CrfBenchOptions& o) {
     return static_cast<double>(right) / cloud.truth.size();
   };
   // q is in the input's order, q_ref in the sorted one.
-  const std::vector<uint32_t> order =
-      gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
   double max_diff = 0;
   for (size_t k = 0; k < order.size(); ++k)
     for (int c = 0; c < o.classes; ++c)

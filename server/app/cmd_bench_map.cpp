@@ -25,7 +25,7 @@ double secondsSince(Clock::time_point start) {
 }
 
 int benchMap(MapBenchOptions o) {
-  o.mapping.crf = o.crf == "off" ? pipeline::CrfSchedule::Off : pipeline::CrfSchedule::Final;
+  o.mapping.crf = pipeline::crfScheduleFromName(o.crf);
   const Clock::time_point slam_start = Clock::now();
   const slam::SlamRun slam_only = slam::runSlam(o.mapping.run);
   const double slam_s = secondsSince(slam_start);

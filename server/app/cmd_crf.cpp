@@ -91,17 +91,7 @@ int runCrf(const CrfArgs& a) {
   map::PlyTable table = map::readPly(a.input);
   const gpu::crf::CrfInput in = readCloud(table, a.input);
   gpu::crf::CrfOptions options;
-  if (!a.options_file.empty()) {
-    std::ifstream f(a.options_file);
-    if (!f) throw std::runtime_error("cannot read " + a.options_file);
-    try {
-      options = gpu::crf::CrfOptions::fromJson(nlohmann::json::parse(f));
-    } catch (const nlohmann::json::exception& e) {
-      throw std::runtime_error(a.options_file + ": " + e.what());
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(a.options_file + ": " + e.what());
-    }
-  }
+  if (!a.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(a.options_file);
   options.validate(in.classes);
   const double scale = referenceScale(in);
   options = options.resolved(scale);

@@ -44,18 +44,9 @@ struct MapArgs {
 
 int runMapCommand(MapArgs args) {
   pipeline::MappingOptions& o = args.mapping;
-  o.crf = args.crf == "off"        ? pipeline::CrfSchedule::Off
-          : args.crf == "periodic" ? pipeline::CrfSchedule::Periodic
-                                   : pipeline::CrfSchedule::Final;
-  if (!args.crf_options_file.empty()) {
-    std::ifstream in(args.crf_options_file);
-    if (!in) throw std::runtime_error("cannot read " + args.crf_options_file);
-    try {
-      o.crf_options = gpu::crf::CrfOptions::fromJson(nlohmann::json::parse(in));
-    } catch (const std::exception& e) {
-      throw std::runtime_error(args.crf_options_file + ": " + e.what());
-    }
-  }
+  o.crf = pipeline::crfScheduleFromName(args.crf);
+  if (!args.crf_options_file.empty())
+    o.crf_options = gpu::crf::CrfOptions::fromFile(args.crf_options_file);
   o.run.slam.validate();
   fs::create_directories(args.output);
   o.run.stop = &stop_requested;

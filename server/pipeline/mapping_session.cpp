@@ -111,10 +111,7 @@ class Session : public slam::SlamListener {
     for (const auto& [keyframe, pose] : system.keyframes())
       map_->setKeyframePose(static_cast<uint32_t>(keyframe->id), pose.world_from_keyframe);
     map_->updateWorldPoints();
-    if (!depths_.empty()) {
-      std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
-      result_.median_depth = depths_[depths_.size() / 2];
-    }
+    updateMedianDepth();
     if (options_.crf != CrfSchedule::Off && map_->size() > 0) regularise();
     const std::vector<Eigen::Vector4f> world = map_->worldPositions();
     const std::vector<uint32_t> label = map_->labels(), crf_label = map_->crfLabels();
@@ -181,6 +178,13 @@ class Session : public slam::SlamListener {
     }
   }
 
+  // The map's reference scale for the CRF: the median depth of its points in their keyframes.
+  void updateMedianDepth() {
+    if (depths_.empty()) return;
+    std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
+    result_.median_depth = depths_[depths_.size() / 2];
+  }
+
   void regularise() {
     map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
     result_.crf_ran = true;
@@ -236,8 +240,7 @@ class Session : public slam::SlamListener {
                                        semantics::argmaxLabels(task.scores)});
     if (publisher_ != nullptr) publisher_->labelsUpdated("fusion");
     if (options_.crf == CrfSchedule::Periodic && ++keyframes_since_crf_ >= options_.crf_every) {
-      std::nth_element(depths_.begin(), depths_.begin() + depths_.size() / 2, depths_.end());
-      result_.median_depth = depths_[depths_.size() / 2];
+      updateMedianDepth();
       regularise();
       keyframes_since_crf_ = 0;
     }
@@ -271,6 +274,13 @@ class Session : public slam::SlamListener {
 };
 
 }  // namespace
+
+CrfSchedule crfScheduleFromName(const std::string& name) {
+  if (name == "final") return CrfSchedule::Final;
+  if (name == "periodic") return CrfSchedule::Periodic;
+  if (name == "off") return CrfSchedule::Off;
+  throw std::invalid_argument("CRF schedule must be final, periodic or off, not '" + name + "'");
+}
 
 MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
                          const std::function<void(int, int)>& progress) {

@@ -29,6 +29,8 @@
 namespace semap::pipeline {
 
 enum class CrfSchedule { Final, Periodic, Off };
+// "final", "periodic" or "off"; throws std::invalid_argument otherwise.
+CrfSchedule crfScheduleFromName(const std::string& name);
 
 struct MappingOptions {
   slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit

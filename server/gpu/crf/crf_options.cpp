@@ -1,6 +1,7 @@
 #include "gpu/crf/crf_options.h"
 
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
@@ -140,6 +141,18 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
     throw std::invalid_argument(std::string("crf options: ") + e.what());
   }
   return o;
+}
+
+CrfOptions CrfOptions::fromFile(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot read " + file);
+  try {
+    return fromJson(nlohmann::json::parse(in));
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(file + ": " + e.what());
+  }
 }
 
 }  // namespace semap::gpu::crf

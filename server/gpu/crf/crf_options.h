@@ -63,6 +63,8 @@ struct CrfOptions {
   nlohmann::json toJson() const;
   // Missing keys keep their defaults; an unknown key is an error.
   static CrfOptions fromJson(const nlohmann::json& json);
+  // The same from a JSON file; throws std::runtime_error naming the file and the problem.
+  static CrfOptions fromFile(const std::string& file);
 };
 
 }  // namespace semap::gpu::crf
