@@ -52,12 +52,8 @@ int runMapCommand(MapArgs args) {
   o.run.stop = &stop_requested;
   std::signal(SIGINT, requestStop);
   std::signal(SIGTERM, requestStop);
-  const pipeline::MappingResult result = pipeline::runMapping(o, nullptr, [&](int done, int total) {
-    if (args.quiet || (done % 50 != 0 && done != total)) return;
-    std::cerr << "\rsemap map: " << done;
-    if (total > 0) std::cerr << "/" << total;
-    std::cerr << " frames" << std::flush;
-  });
+  const pipeline::MappingResult result =
+      pipeline::runMapping(o, nullptr, frameProgress("semap map", args.quiet));
   if (!args.quiet) std::cerr << "\n";
   if (result.slam.calibration.assumed)
     std::cerr << "semap map: WARNING: no calibration given or found; "

@@ -27,12 +27,7 @@ int runSlamCommand(SlamArgs args) {
   args.run.slam.optimiser.loop_closure = !args.no_loop_closure;
   args.run.slam.validate();
   fs::create_directories(args.output);
-  const slam::SlamRun run = slam::runSlam(args.run, [&](int done, int total) {
-    if (args.quiet || (done % 50 != 0 && done != total)) return;
-    std::cerr << "\rsemap slam: " << done;
-    if (total > 0) std::cerr << "/" << total;
-    std::cerr << " frames" << std::flush;
-  });
+  const slam::SlamRun run = slam::runSlam(args.run, frameProgress("semap slam", args.quiet));
   if (!args.quiet) std::cerr << "\n";
   if (run.calibration.assumed) {
     std::cerr << "semap slam: WARNING: no calibration given or found; " << run.calibration.source

@@ -37,4 +37,8 @@ std::vector<Command> addEvalCommands(CLI::App& root);
 // Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.
 void addVersionFlag(CLI::App& app);
 
+// A progress(done, total) callback that shows "<prefix>: done/total frames" on stderr every
+// 50 frames and at the end (nothing when `quiet`); total < 0 means unknown.
+std::function<void(int, int)> frameProgress(std::string prefix, bool quiet);
+
 }  // namespace semap::app

@@ -11,6 +11,15 @@ namespace semap::app {
 
 void addVersionFlag(CLI::App& app) { app.set_version_flag("--version", std::string(kVersion)); }
 
+std::function<void(int, int)> frameProgress(std::string prefix, bool quiet) {
+  return [prefix = std::move(prefix), quiet](int done, int total) {
+    if (quiet || (done % 50 != 0 && done != total)) return;
+    std::cerr << "\r" << prefix << ": " << done;
+    if (total > 0) std::cerr << "/" << total;
+    std::cerr << " frames" << std::flush;
+  };
+}
+
 namespace {
 
 int runMain(int argc, char** argv) {
