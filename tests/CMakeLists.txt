@@ -36,7 +36,7 @@ semap_add_gtest(semantics_tests
   SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
-          unit/map/draco_export_test.cpp
+          unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp
   LIBS semap_map semap_synth draco::draco)
 semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
@@ -44,8 +44,20 @@ semap_add_gtest(slam_tests
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
+semap_add_gtest(service_tests
+  SOURCES unit/stream/frame_channel_test.cpp unit/stream/stream_publisher_test.cpp
+          unit/service/send_queue_test.cpp unit/service/map_relay_test.cpp
+          unit/store/catalog_test.cpp
+  LIBS semap_stream semap_service semap_store semap_synth)
 semap_add_gtest(pipeline_tests SOURCES unit/pipeline/mapping_session_test.cpp
   LIBS semap_pipeline semap_synth)
+
+# `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
+semap_add_gtest(server_integration_tests SOURCES integration/server_test.cpp
+  LIBS semap_map semap_synth semap_proto Boost::headers)
+target_include_directories(server_integration_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/integration")
+target_compile_definitions(server_integration_tests PRIVATE SEMAP_BINARY="$<TARGET_FILE:semap>")
+add_dependencies(server_integration_tests semap)
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
 add_test(NAME cli.semap

@@ -8,17 +8,11 @@
 #include <atomic>
 #include <csignal>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <nlohmann/json.hpp>
 
 #include "app/command.h"
-#include "app/slam_outputs.h"
-#include "core/atomic_file.h"
-#include "map/draco_export.h"
-#include "pipeline/map_evaluation.h"
-#include "pipeline/map_files.h"
+#include "app/map_outputs.h"
 #include "pipeline/mapping_session.h"
 
 namespace semap::app {
@@ -59,65 +53,9 @@ int runMapCommand(MapArgs args) {
     std::cerr << "semap map: WARNING: no calibration given or found; "
               << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
 
-  nlohmann::json report = writeSlamOutputs(result.slam, o.run.slam, args.output);
-  pipeline::writeMapPly(result, fs::path(args.output) / "map.ply");
-  pipeline::writeKeyframeFiles(result, args.output);
-  map::LabelledCloud cloud;
-  for (const pipeline::MappedPoint& p : result.points) {
-    cloud.position.push_back(p.position);
-    cloud.rgb.push_back(p.rgb);
-    cloud.label.push_back(p.label);
-    cloud.confidence.push_back(p.confidence);
-    cloud.crf_label.push_back(p.crf_label);
-    cloud.crf_confidence.push_back(p.crf_confidence);
-  }
-  map::writeDraco(fs::path(args.output) / "map.drc", cloud, result.classes);
-  nlohmann::json warnings = report["warnings"];
-  for (const std::string& w : result.warnings) warnings.push_back(w);
-  report["warnings"] = warnings;
-  report["mapping"] = {
-      {"segmenter", result.segmenter},
-      {"class_set", result.classes.name},
-      {"map_points", result.points.size()},
-      {"keyframes_segmented", result.keyframes_segmented},
-      {"keyframes_failed", result.keyframes_failed},
-      {"map_resets", result.map_resets},
-      {"segmentation_ms_per_keyframe",
-       result.keyframes_segmented ? result.segmentation_ms / result.keyframes_segmented : 0.0},
-      {"fusion_ms_per_keyframe",
-       result.keyframes_segmented ? result.fusion_ms / result.keyframes_segmented : 0.0},
-      {"median_depth", result.median_depth},
-      {"crf",
-       {{"ran", result.crf_ran},
-        {"runs", result.crf_runs},
-        {"schedule", args.crf},
-        {"options", o.crf_options.resolved(result.median_depth).toJson()},
-        {"graph_ms", result.crf.graph_ms},
-        {"iterations_ms", result.crf.iterations_ms},
-        {"total_ms", result.crf.total_ms}}}};
-  const fs::path labels = fs::path(o.run.input) / "labels";
-  nlohmann::json summary = {{"output", args.output},
-                            {"frames", report["frames"]},
-                            {"keyframes", report["keyframes"]},
-                            {"map_points", result.points.size()},
-                            {"segmenter", result.segmenter},
-                            {"warnings", warnings}};
-  if (fs::is_directory(labels)) {
-    const pipeline::MapEvaluation e =
-        pipeline::evaluateMap(result.points, pipeline::evaluatedKeyframes(result),
-                              result.slam.camera, result.classes.size(), labels);
-    writeFileAtomically(fs::path(args.output) / "eval.json",
-                        e.toJson(result.classes).dump(2) + "\n");
-    report["evaluation"] = {{"pixels", e.pixels},
-                            {"frames", e.frames},
-                            {"single_pixel_avg", e.single.pixel_avg},
-                            {"fused_pixel_avg", e.fused.pixel_avg},
-                            {"crf_pixel_avg", e.crf.pixel_avg}};
-    summary["evaluation"] = report["evaluation"];
-    if (!args.quiet) std::cerr << e.table(result.classes);
-  }
-  writeFileAtomically(fs::path(args.output) / "report.json", report.dump(2) + "\n");
-  std::cout << summary.dump(2) << std::endl;
+  const MapOutputs out = writeMapOutputs(result, o, args.crf, args.output);
+  if (!args.quiet) std::cerr << out.table;
+  std::cout << out.summary.dump(2) << std::endl;
   return kExitOk;
 }
 

@@ -1,6 +1,7 @@
-// `semap serve`: the mapping server. For now: the viewer's files at `/` and GET /healthz
-// with the version and the Vulkan device; the session API and the live stream come with the
-// server work (DESIGN.md §9-§11).
+// `semap serve`: the mapping server (DESIGN.md §9-§11): the viewer at `/`, the session API
+// (uploads become sessions, each run by a `semap worker` process), the live map stream over
+// WebSocket, snapshots, GET /healthz and /metrics. With --demo (the default) a synthetic
+// room is rendered and mapped on first start, so a new user sees a map without a video.
 #include <unistd.h>
 
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "gpu/context.h"
 #include "net/http_server.h"
 #include "net/router.h"
+#include "service/session_manager.h"
 
 namespace semap::app {
 namespace fs = std::filesystem;
@@ -21,9 +23,13 @@ namespace {
 
 struct ServeOptions {
   net::ServerOptions server;
+  service::ManagerOptions sessions;
   std::string data_dir = "data";
   std::string web_dir;  // empty: see defaultWebDir()
   std::string device;
+  std::string token;  // empty: $SEMAP_TOKEN, else none
+  double worker_memory_gib = 0;
+  double worker_hours = 0;
 };
 
 // The viewer build: $SEMAP_WEB_DIR, else an installed share/semap/web beside the binary,
@@ -73,12 +79,26 @@ int runServe(ServeOptions options) {
 
   const nlohmann::json device = probeDevice(options.device);
   const bool device_ok = !device.contains("error");
-  net::Router router({.web_root = web_dir}, [device, device_ok] {
-    return nlohmann::json{{"status", device_ok ? "ok" : "degraded"},
-                          {"version", kVersion},
-                          {"vulkan_device", device_ok ? device["name"] : nlohmann::json(nullptr)},
-                          {"vulkan", device}};
-  });
+  if (options.token.empty())
+    if (const char* env = std::getenv("SEMAP_TOKEN"); env != nullptr) options.token = env;
+
+  service::ManagerOptions& m = options.sessions;
+  m.data_dir = data_dir;
+  std::error_code ec;
+  m.executable = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find the semap executable: " + ec.message());
+  m.device = options.device;
+  m.worker.memory_bytes = static_cast<uint64_t>(options.worker_memory_gib * (1ull << 30));
+  m.worker.max_seconds = options.worker_hours * 3600;
+  service::SessionManager sessions(m, kVersion);
+  net::Router router({.web_root = web_dir, .sessions = &sessions, .token = options.token},
+                     [device, device_ok] {
+                       return nlohmann::json{
+                           {"status", device_ok ? "ok" : "degraded"},
+                           {"version", kVersion},
+                           {"vulkan_device", device_ok ? device["name"] : nlohmann::json(nullptr)},
+                           {"vulkan", device}};
+                     });
   net::HttpServer server(options.server, router);
   server.start();
   // The address line is read by scripts and tests (with --port 0 it names the real port).
@@ -93,6 +113,11 @@ int runServe(ServeOptions options) {
 
 Command addServeCommand(CLI::App& root) {
   auto options = std::make_shared<ServeOptions>();
+  options->sessions.demo = true;
+  // A worker that runs for half a day or takes more than 16 GiB of address space is stuck or
+  // runaway; VGA clips map at tens of frames per second in well under 2 GiB.
+  options->worker_hours = 12;
+  options->worker_memory_gib = 16;
   CLI::App* app = root.add_subcommand("serve", "Run the mapping server and its browser viewer");
   addVersionFlag(*app);
   app->add_option("--host", options->server.host, "Address to listen on")->capture_default_str();
@@ -109,6 +134,29 @@ Command addServeCommand(CLI::App& root) {
   app->add_option("--io-threads", options->server.io_threads, "Threads serving connections")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
+  app->add_option("--token", options->token,
+                  "Bearer token required on the API and the stream (default: $SEMAP_TOKEN; "
+                  "none: open to anyone who can reach the port)");
+  app->add_option("--max-upload", options->server.max_upload_bytes, "Largest upload, bytes")
+      ->capture_default_str();
+  app->add_option("--max-running", options->sessions.max_running, "Sessions processed at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  app->add_option("--max-queued", options->sessions.max_queued,
+                  "Sessions waiting at most; more uploads are refused with 503")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--worker-memory", options->worker_memory_gib,
+                  "Address-space limit of a worker, GiB (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--worker-hours", options->worker_hours,
+                  "Wall-time limit of a worker, hours (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app->add_flag("--demo,!--no-demo", options->sessions.demo,
+                "Render and map a synthetic demo room on first start")
+      ->capture_default_str();
   return {"serve", app, [options] { return runServe(*options); }};
 }
 

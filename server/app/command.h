@@ -29,6 +29,7 @@ Command addSegmentCommand(CLI::App& root);
 Command addCrfCommand(CLI::App& root);
 Command addSlamCommand(CLI::App& root);
 Command addMapCommand(CLI::App& root);
+Command addWorkerCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
 Command addSlamBench(CLI::App& bench);  // `bench slam`, registered by addBenchCommands
 Command addMapBench(CLI::App& bench);   // `bench map`, likewise

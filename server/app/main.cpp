@@ -35,6 +35,7 @@ int runMain(int argc, char** argv) {
   commands.push_back(addSynthCommand(root));
   commands.push_back(addSlamCommand(root));
   commands.push_back(addMapCommand(root));
+  commands.push_back(addWorkerCommand(root));
   commands.push_back(addSegmentCommand(root));
   commands.push_back(addCrfCommand(root));
   for (Command& c : addBenchCommands(root)) commands.push_back(std::move(c));

@@ -7,8 +7,10 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/version.hpp>
+#include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -17,11 +19,13 @@
 #include "core/log.h"
 #include "core/version.h"
 #include "net/router.h"
+#include "net/websocket_session.h"
 
 namespace semap::net {
 namespace asio = boost::asio;
 namespace beast = boost::beast;
 namespace http = beast::http;
+namespace websocket = beast::websocket;
 using tcp = asio::ip::tcp;
 
 void ServerOptions::validate() const {
@@ -52,40 +56,134 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
  private:
   void read() {
-    parser_.emplace();
-    parser_->header_limit(options_.max_header_bytes);
-    parser_->body_limit(options_.max_body_bytes);
+    header_parser_.emplace();
+    header_parser_->header_limit(options_.max_header_bytes);
+    expire();
+    http::async_read_header(stream_, buffer_, *header_parser_,
+                            beast::bind_front_handler(&Connection::onHeader, shared_from_this()));
+  }
+
+  void expire() {
     stream_.expires_after(
         std::chrono::milliseconds(static_cast<int64_t>(options_.idle_timeout_s * 1000)));
-    http::async_read(stream_, buffer_, *parser_,
+  }
+
+  // Returns true when the connection is finished with (an error answered or dropped).
+  bool readFailed(beast::error_code ec) {
+    if (!ec) return false;
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
+        ec == asio::error::connection_reset || ec == asio::error::operation_aborted ||
+        ec == asio::error::eof)
+      close();
+    else if (ec == http::error::header_limit)
+      answerAndClose(HttpReply::error(431, "header_too_large", "request header too large"));
+    else if (ec == http::error::body_limit)
+      answerAndClose(HttpReply::error(413, "body_too_large", "request body too large"));
+    else
+      answerAndClose(HttpReply::error(400, "bad_request", ec.message()));
+    return true;
+  }
+
+  void onHeader(beast::error_code ec, size_t /*bytes*/) {
+    if (readFailed(ec)) return;
+    const auto& message = header_parser_->get();
+    request_ = HttpRequest{};
+    request_.method = std::string(message.method_string());
+    request_.target = std::string(message.target());
+    for (const auto& field : message)
+      request_.headers.emplace(std::string(field.name_string()), std::string(field.value()));
+
+    if (websocket::is_upgrade(message)) {
+      HttpReply refusal;
+      std::shared_ptr<service::MapRelay> relay = router_.streamRelay(request_, &refusal);
+      if (!relay) return answerAndClose(std::move(refusal));
+      stream_.expires_never();
+      return startWebSocket(stream_.release_socket(), header_parser_->release(), std::move(relay),
+                            {});
+    }
+    if (router_.isUpload(request_)) return startUpload();
+
+    body_parser_.emplace(std::move(*header_parser_));
+    body_parser_->body_limit(options_.max_body_bytes);
+    http::async_read(stream_, buffer_, *body_parser_,
                      beast::bind_front_handler(&Connection::onRead, shared_from_this()));
   }
 
   void onRead(beast::error_code ec, size_t /*bytes*/) {
-    if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
-        ec == asio::error::connection_reset || ec == asio::error::operation_aborted)
-      return close();
-    if (ec == http::error::header_limit)
-      return answerAndClose(HttpReply::error(431, "header_too_large", "request header too large"));
-    if (ec == http::error::body_limit)
-      return answerAndClose(HttpReply::error(413, "body_too_large", "request body too large"));
-    if (ec) return answerAndClose(HttpReply::error(400, "bad_request", ec.message()));
-
-    const auto& message = parser_->get();
-    HttpRequest request;
-    request.method = std::string(message.method_string());
-    request.target = std::string(message.target());
-    for (const auto& field : message)
-      request.headers.emplace(std::string(field.name_string()), std::string(field.value()));
+    if (readFailed(ec)) return;
+    const auto& message = body_parser_->get();
     HttpReply reply;
     try {
-      reply = router_.handle(request);
+      reply = router_.handle(request_);
     } catch (const std::exception& e) {
-      log::error("http", std::string("route ") + request.target + " failed: " + e.what());
+      log::error("http", std::string("route ") + request_.target + " failed: " + e.what());
       reply = HttpReply::error(500, "internal", e.what());
     }
     send(std::move(reply), message.keep_alive(), message.method() == http::verb::head,
          message.version());
+  }
+
+  // An upload: the body streams into a file, read piece by piece so that the idle timeout
+  // applies to each piece rather than to the whole (a 4 GiB upload takes a while).
+  void startUpload() {
+    if (std::optional<HttpReply> refusal = router_.checkUpload(request_, options_.max_upload_bytes))
+      return answerAndClose(std::move(*refusal));
+    upload_file_ = router_.uploadFile();
+    upload_parser_.emplace(std::move(*header_parser_));
+    upload_parser_->body_limit(options_.max_upload_bytes);
+    beast::error_code ec;
+    upload_parser_->get().body().open(upload_file_.c_str(), beast::file_mode::write, ec);
+    if (ec)
+      return answerAndClose(HttpReply::error(507, "insufficient_storage",
+                                             "cannot store the upload: " + ec.message()));
+    const auto expect = request_.header("Expect");
+    if (expect &&
+        beast::iequals(beast::string_view(expect->data(), expect->size()), "100-continue")) {
+      auto go_on = std::make_shared<http::response<http::empty_body>>(http::status::continue_, 11);
+      return http::async_write(stream_, *go_on,
+                               [self = shared_from_this(), go_on](beast::error_code error, size_t) {
+                                 if (error) return self->abandonUpload(), self->close();
+                                 self->readUpload();
+                               });
+    }
+    readUpload();
+  }
+
+  void readUpload() {
+    if (upload_parser_->is_done()) return onUpload();  // an empty body: nothing to read
+    expire();
+    http::async_read_some(
+        stream_, buffer_, *upload_parser_,
+        [self = shared_from_this()](beast::error_code ec, size_t) {
+          if (ec) {
+            self->abandonUpload();
+            self->readFailed(ec == http::error::end_of_stream ? http::error::partial_message : ec);
+            return;
+          }
+          if (!self->upload_parser_->is_done()) return self->readUpload();
+          self->onUpload();
+        });
+  }
+
+  void abandonUpload() {
+    if (upload_parser_) upload_parser_->get().body().close();
+    std::error_code ec;
+    if (!upload_file_.empty()) std::filesystem::remove(upload_file_, ec);
+    upload_file_.clear();
+  }
+
+  void onUpload() {
+    auto& message = upload_parser_->get();
+    message.body().close();
+    HttpReply reply;
+    try {
+      reply = router_.finishUpload(request_, upload_file_);
+    } catch (const std::exception& e) {
+      log::error("http", std::string("upload failed: ") + e.what());
+      reply = HttpReply::error(500, "internal", e.what());
+    }
+    upload_file_.clear();  // the session owns it now, or it is gone
+    send(std::move(reply), message.keep_alive(), false, message.version());
   }
 
   void answerAndClose(HttpReply reply) { send(std::move(reply), false, false, 11); }
@@ -170,7 +268,11 @@ class Connection : public std::enable_shared_from_this<Connection> {
   beast::flat_buffer buffer_;
   std::array<char, 4096> discard_{};
   size_t drained_ = 0;
-  std::optional<http::request_parser<http::string_body>> parser_;
+  std::optional<http::request_parser<http::empty_body>> header_parser_;
+  std::optional<http::request_parser<http::string_body>> body_parser_;
+  std::optional<http::request_parser<http::file_body>> upload_parser_;
+  std::filesystem::path upload_file_;
+  HttpRequest request_;
   const Router& router_;
   const ServerOptions& options_;
 };

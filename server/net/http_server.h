@@ -16,13 +16,14 @@ namespace semap::net {
 class Router;
 
 struct ServerOptions {
-  std::string host = "127.0.0.1";         // address to listen on; "0.0.0.0" for every interface
-  uint16_t port = 8080;                   // 0 = any free port (see HttpServer::port)
-  int io_threads = 2;                     // threads running the I/O loop
-  uint32_t max_header_bytes = 16 * 1024;  // larger request headers get 431
-  uint64_t max_body_bytes = 1024 * 1024;  // bodies of non-upload requests
-  double idle_timeout_s = 60;             // a connection silent this long is closed
-  bool handle_signals = false;            // stop on SIGINT / SIGTERM (the `serve` command sets it)
+  std::string host = "127.0.0.1";          // address to listen on; "0.0.0.0" for every interface
+  uint16_t port = 8080;                    // 0 = any free port (see HttpServer::port)
+  int io_threads = 2;                      // threads running the I/O loop
+  uint32_t max_header_bytes = 16 * 1024;   // larger request headers get 431
+  uint64_t max_body_bytes = 1024 * 1024;   // bodies of non-upload requests
+  uint64_t max_upload_bytes = 4ull << 30;  // a video upload (POST /api/v1/sessions)
+  double idle_timeout_s = 60;              // a connection silent this long is closed
+  bool handle_signals = false;             // stop on SIGINT / SIGTERM (the `serve` command sets it)
 
   void validate() const;  // throws std::invalid_argument naming the bad field
 };

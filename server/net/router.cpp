@@ -76,8 +76,11 @@ HttpReply Router::handle(const HttpRequest& request) const {
     const nlohmann::json health = health_();
     return HttpReply::json(health.value("status", "") == "ok" ? 200 : 503, health);
   }
-  if (target.path.starts_with("/api/"))
-    return HttpReply::error(404, "not_found", "no such API route: " + std::string(target.path));
+  if (target.path == "/metrics") {
+    if (!get_or_head) return HttpReply::error(405, "method_not_allowed", "use GET for /metrics");
+    return metrics();
+  }
+  if (target.path.starts_with("/api/")) return handleApi(request, target.path, target.query);
   if (!get_or_head) {
     HttpReply reply = HttpReply::error(405, "method_not_allowed", "static files are read-only");
     reply.headers.emplace_back("Allow", "GET, HEAD");

@@ -4,9 +4,16 @@
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "net/http_types.h"
+
+namespace semap::service {
+class SessionManager;
+class MapRelay;
+}  // namespace semap::service
 
 namespace semap::net {
 
@@ -14,6 +21,11 @@ struct RouterOptions {
   // Built viewer files (web/dist). Empty or missing: "/" serves a short page saying how to
   // build the viewer, and other static paths are 404.
   std::filesystem::path web_root;
+  // The session API (DESIGN.md §10); null: every /api/ route is 404.
+  service::SessionManager* sessions = nullptr;
+  // Required on every API route and the stream when set: "Authorization: Bearer <token>", or
+  // "?token=<token>" (browsers cannot set headers on a WebSocket or a download link).
+  std::string token;
 };
 
 class Router {
@@ -26,7 +38,25 @@ class Router {
 
   HttpReply handle(const HttpRequest& request) const;
 
+  // Uploads (POST /api/v1/sessions) arrive in three steps, so that the body goes to a file:
+  // isUpload() after the header; checkUpload() answers a request refused before its body
+  // (bad token, a Content-Length over the limit); uploadFile() names where the body goes;
+  // finishUpload() creates the session from it.
+  bool isUpload(const HttpRequest& request) const;
+  std::optional<HttpReply> checkUpload(const HttpRequest& request, uint64_t max_bytes) const;
+  std::filesystem::path uploadFile() const;
+  HttpReply finishUpload(const HttpRequest& request, const std::filesystem::path& body) const;
+
+  // A WebSocket upgrade to GET /api/v1/sessions/{id}/stream: the session's relay, or the
+  // reply that refuses it.
+  std::shared_ptr<service::MapRelay> streamRelay(const HttpRequest& request,
+                                                 HttpReply* refusal) const;
+
  private:
+  HttpReply handleApi(const HttpRequest& request, std::string_view path,
+                      std::string_view query) const;
+  HttpReply metrics() const;
+  std::optional<HttpReply> checkToken(const HttpRequest& request) const;
   HttpReply serveStatic(const HttpRequest& request, std::string_view path) const;
 
   RouterOptions options_;

@@ -108,8 +108,12 @@ class Session : public slam::SlamListener {
 
   // After finish(): the optimised poses place the map; the CRF runs; the points come home.
   void complete(const slam::SlamSystem& system) {
-    for (const auto& [keyframe, pose] : system.keyframes())
+    std::vector<slam::KeyframePose> poses;
+    for (const auto& [keyframe, pose] : system.keyframes()) {
       map_->setKeyframePose(static_cast<uint32_t>(keyframe->id), pose.world_from_keyframe);
+      poses.push_back(pose);
+    }
+    if (publisher_ != nullptr) publisher_->posesUpdated(poses);
     map_->updateWorldPoints();
     updateMedianDepth();
     if (options_.crf != CrfSchedule::Off && map_->size() > 0) regularise();
@@ -189,7 +193,15 @@ class Session : public slam::SlamListener {
     map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
     result_.crf_ran = true;
     ++result_.crf_runs;
-    if (publisher_ != nullptr) publisher_->labelsUpdated("crf");
+    publishLabels(LabelLayer::Crf);
+  }
+
+  void publishLabels(LabelLayer layer) {
+    if (publisher_ == nullptr) return;
+    const bool crf = layer == LabelLayer::Crf;
+    const std::vector<uint32_t> labels = crf ? map_->crfLabels() : map_->labels();
+    const std::vector<float> confidences = crf ? map_->crfConfidences() : map_->confidences();
+    publisher_->labelsUpdated(layer, labels, confidences);
   }
 
   void handle(const SemanticTask& task) {
@@ -230,15 +242,20 @@ class Session : public slam::SlamListener {
       keyframe_of_.push_back(kf.id);
       depths_.push_back(p.position.z());
     }
-    map_->setKeyframePose(static_cast<uint32_t>(kf.id), Sim3(kf.raw_world_from_keyframe));
+    const Sim3 world_from_keyframe(kf.raw_world_from_keyframe);
+    map_->setKeyframePose(static_cast<uint32_t>(kf.id), world_from_keyframe);
     const uint64_t first = map_->addPoints(points);
-    if (publisher_ != nullptr) publisher_->keyframeAdded(kf.id, first, points.size());
     map_->fuse({static_cast<uint32_t>(kf.id), camera, inverse_depth, sigma, task.scores});
     result_.fusion_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    result_.keyframe_labels.push_back({kf.id, kf.frame->index, synth::frameName(kf.frame->index),
-                                       semantics::argmaxLabels(task.scores)});
-    if (publisher_ != nullptr) publisher_->labelsUpdated("fusion");
+    const cv::Mat labels = semantics::argmaxLabels(task.scores);
+    result_.keyframe_labels.push_back(
+        {kf.id, kf.frame->index, synth::frameName(kf.frame->index), labels});
+    if (publisher_ != nullptr) {
+      publisher_->keyframeAdded(
+          {kf.id, first, world_from_keyframe, camera, points, kf.frame->colour, labels});
+      publishLabels(LabelLayer::Fused);
+    }
     if (options_.crf == CrfSchedule::Periodic && ++keyframes_since_crf_ >= options_.crf_every) {
       updateMedianDepth();
       regularise();
@@ -287,6 +304,7 @@ MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
   MappingResult result;
   Segmentation segmentation = makeSegmenter(options);
   options.crf_options.validate(static_cast<int>(segmentation.classes.size()));
+  if (publisher != nullptr) publisher->started(segmentation.classes);
   Session session(options, publisher, std::move(segmentation), result);
   result.slam = slam::runSlam(options.run, progress, &session);
   session.finish();

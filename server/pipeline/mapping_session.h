@@ -17,12 +17,14 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "core/class_set.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/dense_crf.h"
+#include "map/gpu_semantic_map.h"
 #include "map/normals.h"
 #include "slam/slam_runner.h"
 
@@ -50,17 +52,35 @@ struct MappingOptions {
 // The model for real inputs when none is named.
 inline constexpr const char* kDefaultModel = "enet-cityscapes";
 
-// What a session tells the outside while it runs (the server implements it). Called from the
-// semantic thread, in order.
+enum class LabelLayer { Fused, Crf };
+
+// A keyframe's points as they enter the map, for the publisher.
+struct KeyframeChunkData {
+  int keyframe = -1;
+  uint64_t first = 0;        // map index of its first point; its points are [first, first + size)
+  Sim3 world_from_keyframe;  // the pose fusion placed it with
+  PinholeCamera camera;      // rectified
+  std::span<const map::MapPoint> points;  // in the keyframe's own frame
+  cv::Mat image;                          // CV_8UC3 BGR, the rectified keyframe image
+  cv::Mat labels;                         // CV_8U, the CNN's argmax labels of that image
+};
+
+// What a session tells the outside while it runs (the worker streams it to the server).
+// Called from the semantic thread, in order; the spans are valid during the call only.
 class MapPublisher {
  public:
   virtual ~MapPublisher() = default;
-  // Points [first, first + count) of the map came from keyframe `keyframe`.
-  virtual void keyframeAdded(int /*keyframe*/, uint64_t /*first*/, size_t /*count*/) {}
-  // Labels changed: after a keyframe's fusion ("fusion") or after the CRF ("crf").
-  virtual void labelsUpdated(const std::string& /*stage*/) {}
-  // The pose graph moved keyframes (their chunks move with them).
+  // Before anything else: the classes the map's labels index.
+  virtual void started(const ClassSet& /*classes*/) {}
+  // A keyframe's points joined the map and its scores were fused; labelsUpdated(Fused) follows.
+  virtual void keyframeAdded(const KeyframeChunkData& /*chunk*/) {}
+  // Labels of the whole map in point order: after a keyframe's fusion, after each CRF run.
+  virtual void labelsUpdated(LabelLayer /*layer*/, std::span<const uint32_t> /*labels*/,
+                             std::span<const float> /*confidences*/) {}
+  // The pose graph moved keyframes (their chunks move with them); at the end, every
+  // keyframe's optimised pose.
   virtual void posesUpdated(const std::vector<slam::KeyframePose>& /*poses*/) {}
+  // SLAM started a new map: every point published so far is gone.
   virtual void mapReset() {}
 };
 

@@ -53,13 +53,18 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
   struct Counter : MapPublisher {
     int keyframes = 0, fusions = 0, crfs = 0;
     uint64_t points = 0;
-    void keyframeAdded(int, uint64_t first, size_t count) override {
-      EXPECT_EQ(first, points);  // chunks arrive in map order
-      points += count;
+    void keyframeAdded(const KeyframeChunkData& chunk) override {
+      EXPECT_EQ(chunk.first, points);  // chunks arrive in map order
+      EXPECT_FALSE(chunk.image.empty());
+      EXPECT_EQ(chunk.image.size(), chunk.labels.size());
+      points += chunk.points.size();
       ++keyframes;
     }
-    void labelsUpdated(const std::string& stage) override {
-      (stage == "crf" ? crfs : fusions) += 1;
+    void labelsUpdated(LabelLayer layer, std::span<const uint32_t> labels,
+                       std::span<const float> confidences) override {
+      EXPECT_EQ(labels.size(), points);  // the whole map, in point order
+      EXPECT_EQ(confidences.size(), points);
+      (layer == LabelLayer::Crf ? crfs : fusions) += 1;
     }
   } counter;
   const MappingResult r = runMapping(options(), &counter);
@@ -105,8 +110,11 @@ TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
 TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   struct Counter : MapPublisher {
     int keyframes = 0, crfs = 0;
-    void keyframeAdded(int, uint64_t, size_t) override { ++keyframes; }
-    void labelsUpdated(const std::string& stage) override { crfs += stage == "crf"; }
+    void keyframeAdded(const KeyframeChunkData&) override { ++keyframes; }
+    void labelsUpdated(LabelLayer layer, std::span<const uint32_t>,
+                       std::span<const float>) override {
+      crfs += layer == LabelLayer::Crf;
+    }
   } counter;
   MappingOptions o = options();
   o.crf = CrfSchedule::Periodic;
@@ -124,7 +132,7 @@ TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
   struct Stopper : MapPublisher {
     std::atomic<bool>* stop;
     explicit Stopper(std::atomic<bool>* s) : stop(s) {}
-    void keyframeAdded(int, uint64_t, size_t) override { *stop = true; }
+    void keyframeAdded(const KeyframeChunkData&) override { *stop = true; }
   } stopper(&stop);
   MappingOptions o = options();
   o.run.stop = &stop;

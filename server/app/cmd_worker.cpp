@@ -1,0 +1,136 @@
+// `semap worker`: one session of the server (DESIGN.md §3). The server starts it with the
+// session's job.json and a socket on --fd; it maps the input as `semap map` does, streams
+// the map to the server as it grows (stream/stream_publisher.h), and writes the snapshot
+// into DIR/map (built in DIR/map.partial and renamed, so a crash leaves no half snapshot).
+// SIGTERM ends the input early; what was mapped is kept and the session ends interrupted.
+//
+// `semap worker --probe FILE` prints what OpenCV sees in a file (frames, size) and fails for
+// anything it cannot decode: the server's upload check, run apart from the server.
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "app/command.h"
+#include "app/map_outputs.h"
+#include "core/log.h"
+#include "slam/frame_source.h"
+#include "stream/frame_channel.h"
+#include "stream/job.h"
+#include "stream/stream_publisher.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::atomic<bool> stop_requested{false};
+extern "C" void requestWorkerStop(int signal_number) {
+  stop_requested = true;
+  std::signal(signal_number, SIG_DFL);
+}
+
+struct WorkerArgs {
+  std::string job;
+  std::string probe;
+  int fd = -1;
+};
+
+int runProbe(const std::string& file) {
+  const std::unique_ptr<slam::FrameSource> source = slam::openFrameSource(file);
+  const cv::Size size = source->frameSize();
+  // A file that opens but yields no frame is as useless as one that does not open.
+  if (!source->next()) throw std::runtime_error("no frame could be decoded from it");
+  std::cout << nlohmann::json{{"frames", source->frameCount()},
+                              {"width", size.width},
+                              {"height", size.height},
+                              {"source", source->description()}}
+                   .dump()
+            << std::endl;
+  return kExitOk;
+}
+
+// The demo's sequence: small enough to map within a minute here, with every indoor class.
+void synthesizeDemo(const fs::path& directory) {
+  if (fs::is_regular_file(directory / "sequence.json")) return;
+  const fs::path partial = directory.string() + ".partial";
+  fs::remove_all(partial);
+  synth::SequenceOptions o;
+  o.scene = "indoor";
+  o.trajectory = "handheld";
+  o.frames = 200;
+  o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+  synth::writeSequence(o, partial, [](int, int) {
+    // A stop request during the rendering ends it: there is nothing to keep yet.
+    if (stop_requested) throw std::runtime_error("stopped while rendering the demo sequence");
+  });
+  fs::remove_all(directory);
+  fs::rename(partial, directory);
+}
+
+int runWorker(const WorkerArgs& args) {
+  if (!args.probe.empty()) return runProbe(args.probe);
+  if (args.job.empty() || args.fd < 0) throw std::invalid_argument("worker: give --job and --fd");
+  std::ifstream in(args.job);
+  if (!in) throw std::runtime_error("worker: cannot read " + args.job);
+  const stream::Job job = stream::Job::fromJson(nlohmann::json::parse(in));
+  const fs::path dir = fs::path(args.job).parent_path();
+  std::signal(SIGTERM, requestWorkerStop);
+  std::signal(SIGINT, requestWorkerStop);
+
+  stream::FrameWriter writer(args.fd);
+  std::unique_ptr<stream::StreamPublisher> publisher;
+  try {
+    if (job.synthesize) synthesizeDemo(job.input);
+    pipeline::MappingOptions o = job.mappingOptions();
+    o.run.stop = &stop_requested;
+    publisher = std::make_unique<stream::StreamPublisher>(
+        [&writer](const proto::ServerMessage& m) {
+          // The server has gone: stop, there is no one to map for.
+          if (!writer.write(m)) stop_requested = true;
+        },
+        stream::StreamPublisherOptions{.preview_dir = dir / "previews"});
+    fs::create_directories(dir / "previews");
+    const pipeline::MappingResult result = pipeline::runMapping(
+        o, publisher.get(), [&](int read, int total) { publisher->progress(read, total); });
+    const fs::path partial = dir / "map.partial";
+    fs::remove_all(partial);
+    const MapOutputs out = writeMapOutputs(result, o, job.crf, partial);
+    fs::remove_all(dir / "map");
+    fs::rename(partial, dir / "map");
+    std::vector<std::string> warnings;
+    for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
+    publisher->finalStatus(
+        stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE, "",
+        warnings);
+    return kExitOk;
+  } catch (const std::exception& e) {
+    log::error("worker", e.what());
+    proto::ServerMessage m;
+    m.mutable_status()->set_state(proto::SessionStatus::FAILED);
+    m.mutable_status()->set_error(e.what());
+    writer.write(m);
+    return kExitFailure;
+  }
+}
+
+}  // namespace
+
+Command addWorkerCommand(CLI::App& root) {
+  auto args = std::make_shared<WorkerArgs>();
+  CLI::App* app = root.add_subcommand(
+      "worker", "Run one session for the server (started by `semap serve`), or probe a video");
+  addVersionFlag(*app);
+  app->add_option("--job", args->job, "The session's job.json");
+  app->add_option("--fd", args->fd, "File descriptor of the socket to the server");
+  app->add_option("--probe", args->probe, "Print what OpenCV reads in FILE and exit");
+  return {"worker", app, [args] { return runWorker(*args); }};
+}
+
+}  // namespace semap::app

@@ -1,0 +1,24 @@
+// The files a mapping session leaves behind (shared by `semap map` and `semap worker`):
+// map.ply, map.drc, keyframes.json with keyframes/*.png, the SLAM files (slam_outputs.h),
+// eval.json where the input has ground-truth labels, and report.json. Each written atomically.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pipeline/mapping_session.h"
+
+namespace semap::app {
+
+struct MapOutputs {
+  nlohmann::json report;   // as written to report.json
+  nlohmann::json summary;  // the short form `semap map` prints
+  std::string table;       // the evaluation table; empty without ground truth
+};
+
+MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
+                           const pipeline::MappingOptions& options, const std::string& crf_schedule,
+                           const std::filesystem::path& directory);
+
+}  // namespace semap::app

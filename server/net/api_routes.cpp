@@ -1,0 +1,236 @@
+// The session API of the Router (DESIGN.md §10): sessions, their files, uploads, the stream
+// upgrade, and /metrics.
+#include <algorithm>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "net/router.h"
+#include "net/url.h"
+#include "service/api_error.h"
+#include "service/session_manager.h"
+
+namespace semap::net {
+namespace {
+
+constexpr std::string_view kSessions = "/api/v1/sessions";
+
+HttpReply methodNotAllowed(std::string_view allow) {
+  HttpReply reply = HttpReply::error(405, "method_not_allowed", "allowed: " + std::string(allow));
+  reply.headers.emplace_back("Allow", std::string(allow));
+  return reply;
+}
+
+// The query string as decoded key/value pairs; nullopt for a malformed escape. A '+' is a
+// space in a query (HTML forms).
+std::optional<std::map<std::string, std::string>> parseQuery(std::string_view query) {
+  std::map<std::string, std::string> out;
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    if (pair.empty()) continue;
+    const size_t eq = pair.find('=');
+    std::string key(pair.substr(0, eq));
+    std::string value(eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1));
+    std::replace(key.begin(), key.end(), '+', ' ');
+    std::replace(value.begin(), value.end(), '+', ' ');
+    const auto k = percentDecode(key), v = percentDecode(value);
+    if (!k || !v) return std::nullopt;
+    out[*k] = *v;
+  }
+  return out;
+}
+
+// The session id and what follows it in /api/v1/sessions/{id}/{rest}; nullopt if the path
+// is not under a session.
+struct SessionPath {
+  std::string id;
+  std::string rest;  // decoded; empty for the session itself
+};
+std::optional<SessionPath> sessionPath(std::string_view path) {
+  if (!path.starts_with(kSessions) || path.size() <= kSessions.size() + 1 ||
+      path[kSessions.size()] != '/')
+    return std::nullopt;
+  std::string_view tail = path.substr(kSessions.size() + 1);
+  const size_t slash = tail.find('/');
+  const auto id = percentDecode(tail.substr(0, slash));
+  if (!id || id->empty()) return std::nullopt;
+  SessionPath out{*id, ""};
+  if (slash != std::string_view::npos) {
+    const auto rest = percentDecode(tail.substr(slash + 1));
+    if (!rest) return std::nullopt;
+    out.rest = *rest;
+  }
+  return out;
+}
+
+std::string contentTypeOf(const std::string& name) {
+  if (name.ends_with(".ply") || name.ends_with(".drc")) return "application/octet-stream";
+  if (name.ends_with(".txt")) return "text/plain; charset=utf-8";
+  if (name.ends_with(".json")) return "application/json";
+  if (name.ends_with("/image")) return "image/jpeg";
+  if (name.ends_with("/segmentation")) return "image/png";
+  return "application/octet-stream";
+}
+
+}  // namespace
+
+std::optional<HttpReply> Router::checkToken(const HttpRequest& request) const {
+  if (options_.token.empty()) return std::nullopt;
+  if (const auto auth = request.header("Authorization");
+      auth && *auth == "Bearer " + options_.token)
+    return std::nullopt;
+  const auto query = parseQuery(splitTarget(request.target).query);
+  if (query && query->contains("token") && query->at("token") == options_.token)
+    return std::nullopt;
+  HttpReply reply = HttpReply::error(401, "unauthorized", "a valid token is required");
+  reply.headers.emplace_back("WWW-Authenticate", "Bearer");
+  return reply;
+}
+
+bool Router::isUpload(const HttpRequest& request) const {
+  return options_.sessions != nullptr && request.method == "POST" &&
+         splitTarget(request.target).path == kSessions;
+}
+
+std::optional<HttpReply> Router::checkUpload(const HttpRequest& request, uint64_t max_bytes) const {
+  if (auto refusal = checkToken(request)) return refusal;
+  const std::string type(request.header("Content-Type").value_or(""));
+  if (!type.empty() && !type.starts_with("video/") && !type.starts_with("application/octet-stream"))
+    return HttpReply::error(
+        415, "unsupported_media_type",
+        "send the video itself as the body (video/* or application/octet-stream), "
+        "not " +
+            type);
+  if (const auto length = request.header("Content-Length")) {
+    try {
+      if (std::stoull(std::string(*length)) > max_bytes)
+        return HttpReply::error(
+            413, "body_too_large",
+            "the upload is larger than the limit of " + std::to_string(max_bytes) + " bytes");
+    } catch (const std::exception&) {
+      return HttpReply::error(400, "bad_request", "Content-Length is not a number");
+    }
+  }
+  if (!parseQuery(splitTarget(request.target).query))
+    return HttpReply::error(400, "bad_query", "the query string has a malformed escape");
+  return std::nullopt;
+}
+
+std::filesystem::path Router::uploadFile() const { return options_.sessions->newUploadFile(); }
+
+HttpReply Router::finishUpload(const HttpRequest& request,
+                               const std::filesystem::path& body) const {
+  std::map<std::string, std::string> parameters =
+      parseQuery(splitTarget(request.target).query).value_or(std::map<std::string, std::string>{});
+  parameters.erase("token");
+  // Parameters may come as headers too: X-Semap-Name, X-Semap-Calibration, ...
+  for (const char* name :
+       {"name", "calibration", "classes", "model", "crf", "crf_every", "max_frames"}) {
+    std::string header = std::string("X-Semap-") + name;
+    std::replace(header.begin(), header.end(), '_', '-');
+    if (const auto value = request.header(header); value && !parameters.contains(name))
+      parameters[name] = std::string(*value);
+  }
+  try {
+    const nlohmann::json session = options_.sessions->createFromUpload(body, parameters);
+    HttpReply reply = HttpReply::json(201, session);
+    reply.headers.emplace_back("Location",
+                               std::string(kSessions) + "/" + session["id"].get<std::string>());
+    return reply;
+  } catch (const service::ApiError& e) {
+    return HttpReply::error(e.status(), e.code(), e.what());
+  }
+}
+
+std::shared_ptr<service::MapRelay> Router::streamRelay(const HttpRequest& request,
+                                                       HttpReply* refusal) const {
+  const SplitTarget target = splitTarget(request.target);
+  const std::optional<SessionPath> session = sessionPath(target.path);
+  if (options_.sessions == nullptr || !session || session->rest != "stream") {
+    *refusal = HttpReply::error(404, "not_found", "WebSocket only at /api/v1/sessions/{id}/stream");
+    return nullptr;
+  }
+  if (auto r = checkToken(request)) {
+    *refusal = *r;
+    return nullptr;
+  }
+  std::shared_ptr<service::MapRelay> relay = options_.sessions->relay(session->id);
+  if (!relay) *refusal = HttpReply::error(404, "not_found", "no session " + session->id);
+  return relay;
+}
+
+HttpReply Router::handleApi(const HttpRequest& request, std::string_view path,
+                            std::string_view /*query*/) const {
+  if (options_.sessions == nullptr)
+    return HttpReply::error(404, "not_found", "no such API route: " + std::string(path));
+  if (auto refusal = checkToken(request)) return *refusal;
+  service::SessionManager& sessions = *options_.sessions;
+  const bool get = request.method == "GET" || request.method == "HEAD";
+  try {
+    if (path == kSessions) {
+      if (!get) return methodNotAllowed("GET, HEAD, POST");
+      nlohmann::json list = nlohmann::json::array();
+      for (nlohmann::json& s : sessions.list()) list.push_back(std::move(s));
+      return HttpReply::json(200, {{"sessions", list}});
+    }
+    const std::optional<SessionPath> session = sessionPath(path);
+    if (!session)
+      return HttpReply::error(404, "not_found", "no such API route: " + std::string(path));
+    if (session->rest.empty()) {
+      if (request.method == "DELETE") {
+        if (!sessions.remove(session->id))
+          return HttpReply::error(404, "not_found", "no session " + session->id);
+        return HttpReply::json(200, {{"deleted", session->id}});
+      }
+      if (!get) return methodNotAllowed("GET, HEAD, DELETE");
+      const auto status = sessions.status(session->id);
+      if (!status) return HttpReply::error(404, "not_found", "no session " + session->id);
+      return HttpReply::json(200, *status);
+    }
+    if (session->rest == "resume") {
+      if (request.method != "POST") return methodNotAllowed("POST");
+      return HttpReply::json(202, sessions.resume(session->id));
+    }
+    if (session->rest == "stream")
+      return HttpReply::error(426, "upgrade_required", "the stream is a WebSocket");
+    if (!get) return methodNotAllowed("GET, HEAD");
+    if (!sessions.status(session->id))
+      return HttpReply::error(404, "not_found", "no session " + session->id);
+    const auto file = sessions.file(session->id, session->rest);
+    if (!file)
+      return HttpReply::error(
+          404, "not_found",
+          "session " + session->id + " has no file '" + session->rest + "' (yet)");
+    HttpReply reply;
+    reply.content_type = contentTypeOf(session->rest);
+    reply.file = *file;
+    reply.headers.emplace_back("Cache-Control", "no-cache");
+    const std::string download = std::filesystem::path(session->rest).filename().string();
+    if (download.find('.') != std::string::npos)
+      reply.headers.emplace_back("Content-Disposition",
+                                 "attachment; filename=\"" + session->id + "-" + download + "\"");
+    return reply;
+  } catch (const service::ApiError& e) {
+    return HttpReply::error(e.status(), e.code(), e.what());
+  }
+}
+
+HttpReply Router::metrics() const {
+  std::string out;
+  if (options_.sessions != nullptr) {
+    out += "# HELP semap_sessions Sessions in the catalog by state.\n# TYPE semap_sessions gauge\n";
+    for (const auto& [state, count] : options_.sessions->countByState())
+      out += "semap_sessions{state=\"" + state + "\"} " + std::to_string(count) + "\n";
+    out +=
+        "# HELP semap_subscribers WebSocket subscribers of all sessions.\n"
+        "# TYPE semap_subscribers gauge\n";
+    out += "semap_subscribers " + std::to_string(options_.sessions->subscribers()) + "\n";
+  }
+  HttpReply reply;
+  reply.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  reply.body = out;
+  return reply;
+}
+
+}  // namespace semap::net

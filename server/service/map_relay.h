@@ -1,0 +1,58 @@
+// One session's live map on the server side (DESIGN.md §9): it keeps the latest state the
+// worker streamed — Hello, status, every keyframe chunk (moved by the latest poses), every
+// chunk's latest fused and CRF labels, the newest preview — so that a late subscriber starts
+// from the current map, and forwards each new message to the subscribers. Thread-safe.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "semap.pb.h"
+#include "service/send_queue.h"
+
+namespace semap::service {
+
+// A receiver of stream messages (a WebSocket connection). send() must not block: it queues.
+class Subscriber {
+ public:
+  virtual ~Subscriber() = default;
+  // `key` names what the message supersedes (see SendQueue); empty: nothing.
+  virtual void send(Bytes message, const std::string& key) = 0;
+};
+
+class MapRelay {
+ public:
+  MapRelay(std::string session_id, std::string server_version);
+
+  // A message from the worker (or the server's own status for the session).
+  void publish(const proto::ServerMessage& message);
+  // Sends the current map to `subscriber`, then every later message, until unsubscribe().
+  void subscribe(const std::shared_ptr<Subscriber>& subscriber);
+  void unsubscribe(const Subscriber* subscriber);
+
+  size_t subscribers() const;
+  uint64_t points() const;  // in the chunks held
+  proto::SessionStatus status() const;
+
+ private:
+  static std::string keyOf(const proto::ServerMessage& message);
+  proto::ServerMessage helloLocked() const;
+  proto::ServerMessage posesLocked() const;
+  void sendAllLocked(const proto::ServerMessage& message);
+
+  std::string session_id_, server_version_;
+  mutable std::mutex mutex_;
+  proto::Hello hello_;  // the worker's (class set, camera)
+  proto::SessionStatus status_;
+  std::map<uint32_t, proto::KeyframeChunk> chunks_;
+  std::map<std::pair<uint32_t, int>, proto::LabelUpdate> labels_;  // by keyframe, layer
+  proto::FramePreview preview_;
+  bool has_preview_ = false;
+  std::vector<std::weak_ptr<Subscriber>> subscribers_;
+};
+
+}  // namespace semap::service

@@ -1,0 +1,572 @@
+#include "service/session_manager.h"
+
+#include <algorithm>
+#include <fstream>
+#include <random>
+#include <set>
+
+#include "core/atomic_file.h"
+#include "core/class_set.h"
+#include "core/log.h"
+#include "semantics/model_manifest.h"
+#include "service/api_error.h"
+#include "slam/calibration.h"
+
+namespace semap::service {
+namespace fs = std::filesystem;
+
+struct SessionManager::Running {
+  std::unique_ptr<WorkerProcess> worker;
+  proto::SessionStatus last_status;
+  bool reported_failure = false;
+  bool deleted = false;
+  double last_saved = 0;
+};
+
+namespace {
+
+// Progress reaches the catalog at most this often (status messages come 4 times a second).
+constexpr double kSaveIntervalS = 1.0;
+
+const std::set<std::string> kParameters = {"name", "calibration", "classes",   "model",
+                                           "crf",  "crf_every",   "max_frames"};
+
+std::string newId() {
+  static std::mutex mutex;
+  static std::mt19937_64 random{std::random_device{}()};
+  std::lock_guard lock(mutex);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string id;
+  uint64_t bits = random();
+  for (int i = 0; i < 12; ++i, bits >>= 4) id += kHex[bits & 15];
+  return id;
+}
+
+proto::SessionStatus::State stateFromName(const std::string& name) {
+  if (name == "queued") return proto::SessionStatus::QUEUED;
+  if (name == "running") return proto::SessionStatus::RUNNING;
+  if (name == "done") return proto::SessionStatus::DONE;
+  if (name == "failed") return proto::SessionStatus::FAILED;
+  if (name == "interrupted") return proto::SessionStatus::INTERRUPTED;
+  return proto::SessionStatus::STATE_UNSPECIFIED;
+}
+
+nlohmann::json progressJson(const proto::SessionStatus& s) {
+  nlohmann::json fps = nlohmann::json::object();
+  for (const proto::StageRate& r : s.rates()) fps[r.stage()] = r.fps();
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const std::string& w : s.warnings()) warnings.push_back(w);
+  return {{"frames_read", s.frames_read()},
+          {"frames_total", s.frames_total()},
+          {"frames_tracked", s.frames_tracked()},
+          {"keyframes", s.keyframes()},
+          {"points", s.points()},
+          {"fps", fps},
+          {"warnings", warnings}};
+}
+
+int intParameter(const std::map<std::string, std::string>& p, const std::string& name, int fallback,
+                 int minimum) {
+  const auto it = p.find(name);
+  if (it == p.end()) return fallback;
+  size_t used = 0;
+  int value = 0;
+  try {
+    value = std::stoi(it->second, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != it->second.size() || used == 0 || value < minimum)
+    throw ApiError(400, "bad_parameter",
+                   name + " must be an integer of at least " + std::to_string(minimum));
+  return value;
+}
+
+// A model or class-set name from a request: a plain name, never a path.
+bool isPlainName(const std::string& name) {
+  if (name.empty() || name.size() > 64 || name.front() == '.') return false;
+  for (char c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
+      return false;
+  return true;
+}
+
+// The upload's extension from the name the user gave ("clip.mp4" -> ".mp4"), so that tools
+// looking at the file see what it is; ".video" when there is none or it looks odd.
+std::string uploadExtension(const std::string& name) {
+  const std::string ext = fs::path(name).extension().string();
+  if (ext.size() < 2 || ext.size() > 6) return ".video";
+  for (size_t i = 1; i < ext.size(); ++i)
+    if (!std::isalnum(static_cast<unsigned char>(ext[i]))) return ".video";
+  return ext;
+}
+
+}  // namespace
+
+void ManagerOptions::validate() const {
+  if (data_dir.empty()) throw std::invalid_argument("sessions: no data directory");
+  if (max_running < 1 || max_running > 64)
+    throw std::invalid_argument("sessions: max_running must be in [1, 64]");
+  if (max_queued < 0) throw std::invalid_argument("sessions: max_queued must not be negative");
+  if (worker.max_seconds < 0) throw std::invalid_argument("sessions: negative worker time limit");
+}
+
+SessionManager::SessionManager(ManagerOptions options, std::string server_version)
+    : options_(std::move(options)),
+      server_version_(std::move(server_version)),
+      catalog_((options_.validate(), fs::create_directories(options_.data_dir / "sessions"),
+                fs::create_directories(options_.data_dir / "uploads"),
+                options_.data_dir / "semap.db")) {
+  for (const std::string& id : catalog_.interruptRunning("the server stopped while it ran"))
+    log::warn("sessions", "session " + id + " was interrupted by a server stop");
+  // Bodies that were arriving when the server stopped are of no use.
+  for (const fs::directory_entry& e : fs::directory_iterator(options_.data_dir / "uploads"))
+    fs::remove_all(e.path());
+  std::lock_guard lock(mutex_);
+  for (const store::SessionRecord& r : catalog_.list())
+    if (r.state == "queued") queue_.push_back(r.id);
+  if (options_.demo) startDemo();
+  scheduleLocked();
+}
+
+SessionManager::~SessionManager() {
+  std::unique_lock lock(mutex_);
+  stopping_ = true;
+  queue_.clear();
+  for (auto& [id, running] : running_) running->worker->terminate();
+  // A worker asked to stop writes what it mapped; give it a moment, then kill it.
+  if (!idle_.wait_for(lock, std::chrono::seconds(10), [&] { return running_.empty(); })) {
+    for (auto& [id, running] : running_) running->worker->kill();
+    idle_.wait(lock, [&] { return running_.empty(); });
+  }
+  std::vector<std::unique_ptr<WorkerProcess>> finished = std::move(finished_);
+  lock.unlock();
+  finished.clear();  // joins the reading threads
+}
+
+fs::path SessionManager::sessionDir(const std::string& id) const {
+  return options_.data_dir / "sessions" / id;
+}
+
+fs::path SessionManager::newUploadFile() {
+  return options_.data_dir / "uploads" / (newId() + ".upload");
+}
+
+void SessionManager::startDemo() {
+  for (store::SessionRecord& r : catalog_.list()) {
+    if (!r.job.value("synthesize", false)) continue;
+    // There is one already; one that a server stop interrupted runs again.
+    if (r.state == "interrupted") {
+      r.state = "queued";
+      r.error.clear();
+      r.updated_at = store::unixNow();
+      catalog_.update(r);
+      queue_.push_back(r.id);
+    }
+    return;
+  }
+  stream::Job job;
+  job.id = "demo";
+  job.name = "demo: a synthetic room";
+  job.input = options_.data_dir / "demo";
+  job.synthesize = true;
+  job.device = options_.device;
+  fs::create_directories(sessionDir(job.id));
+  writeFileAtomically(sessionDir(job.id) / "job.json", job.toJson().dump(2));
+  store::SessionRecord record;
+  record.id = job.id;
+  record.name = job.name;
+  record.state = "queued";
+  record.created_at = record.updated_at = store::unixNow();
+  record.job = job.toJson();
+  catalog_.insert(record);
+  queue_.push_back(job.id);
+}
+
+nlohmann::json SessionManager::createFromUpload(const fs::path& file,
+                                                const std::map<std::string, std::string>& p) {
+  struct RemoveOnError {
+    fs::path path;
+    ~RemoveOnError() {
+      std::error_code ec;
+      if (!path.empty()) fs::remove_all(path, ec);
+    }
+  } upload{file};
+  for (const auto& [key, value] : p)
+    if (!kParameters.contains(key))
+      throw ApiError(400, "bad_parameter", "unknown parameter '" + key + "'");
+  std::error_code ec;
+  if (fs::file_size(file, ec) == 0 || ec)
+    throw ApiError(400, "empty_body", "the request body is empty: send the video as the body");
+
+  stream::Job job;
+  job.id = newId();
+  job.name = p.contains("name") ? p.at("name") : "upload " + job.id;
+  job.device = options_.device;
+  if (p.contains("crf")) {
+    job.crf = p.at("crf");
+    if (job.crf != "final" && job.crf != "periodic" && job.crf != "off")
+      throw ApiError(400, "bad_parameter", "crf must be final, periodic or off");
+  }
+  job.crf_every = intParameter(p, "crf_every", job.crf_every, 1);
+  job.max_frames = intParameter(p, "max_frames", 0, 0);
+  if (p.contains("classes")) {
+    job.classes = p.at("classes");
+    if (!builtinClassSet(job.classes))
+      throw ApiError(400, "bad_parameter", "unknown class set '" + job.classes + "'");
+  }
+  job.model = p.contains("model") ? p.at("model") : pipeline::kDefaultModel;
+  if (!isPlainName(job.model)) throw ApiError(400, "bad_parameter", "model must be a model's name");
+  try {
+    semantics::findModel(job.model);
+  } catch (const std::exception& e) {
+    throw ApiError(400, "unknown_model", e.what());
+  }
+
+  nlohmann::json probe;
+  try {
+    probe = nlohmann::json::parse(runHelper(
+        options_.executable, {"worker", "--probe", file.string()}, options_.probe_timeout_s));
+  } catch (const std::exception& e) {
+    throw ApiError(400, "not_a_video",
+                   std::string("the upload is not a video semap can read: ") + e.what());
+  }
+
+  const fs::path dir = sessionDir(job.id);
+  fs::create_directories(dir);
+  RemoveOnError session_dir{dir};
+  job.input = dir / ("upload" + uploadExtension(job.name));
+  fs::rename(file, job.input);
+  upload.path.clear();
+  if (p.contains("calibration")) {
+    const std::string& c = p.at("calibration");
+    if (!c.empty() && c.front() == '{') {
+      writeFileAtomically(dir / "calib.json", c);
+      job.calibration = (dir / "calib.json").string();
+    } else {
+      const auto presets = slam::calibrationPresets();
+      if (std::find(presets.begin(), presets.end(), c) == presets.end())
+        throw ApiError(400, "bad_calibration",
+                       "calibration must be a JSON object or a preset (tum-fr1, tum-fr2, tum-fr3)");
+      job.calibration = c;
+    }
+    try {
+      slam::resolveCalibration(job.calibration, job.input, probe.at("width").get<int>(),
+                               probe.at("height").get<int>());
+    } catch (const std::exception& e) {
+      throw ApiError(400, "bad_calibration", e.what());
+    }
+  }
+  job.validate();
+  writeFileAtomically(dir / "job.json", job.toJson().dump(2));
+
+  store::SessionRecord record;
+  record.id = job.id;
+  record.name = job.name;
+  record.state = "queued";
+  record.created_at = record.updated_at = store::unixNow();
+  record.job = job.toJson();
+  record.progress = {{"frames_read", 0}, {"frames_total", probe.value("frames", 0)}};
+  std::lock_guard lock(mutex_);
+  if (stopping_) throw ApiError(503, "stopping", "the server is stopping");
+  if (static_cast<int>(queue_.size()) >= options_.max_queued)
+    throw ApiError(503, "queue_full", "too many sessions are waiting; try again later");
+  catalog_.insert(record);
+  session_dir.path.clear();
+  log::info("sessions", "session " + job.id + " queued: " + job.name);
+  queueLocked(job.id);
+  return describe(record);
+}
+
+void SessionManager::queueLocked(const std::string& id) {
+  queue_.push_back(id);
+  if (const auto record = catalog_.get(id)) publishStatus(*record);
+  scheduleLocked();
+}
+
+void SessionManager::scheduleLocked() {
+  finished_.clear();  // never called from a worker's own thread with its worker in here
+  while (!stopping_ && !queue_.empty() &&
+         static_cast<int>(running_.size()) < options_.max_running) {
+    const std::string id = queue_.front();
+    queue_.pop_front();
+    startLocked(id);
+  }
+}
+
+void SessionManager::startLocked(const std::string& id) {
+  std::optional<store::SessionRecord> record = catalog_.get(id);
+  if (!record) return;
+  auto running = std::make_unique<Running>();
+  Running* r = running.get();
+  running_[id] = std::move(running);
+  const fs::path dir = sessionDir(id);
+  try {
+    fs::create_directories(dir / "previews");
+    r->worker = std::make_unique<WorkerProcess>(
+        options_.executable,
+        std::vector<std::string>{"worker", "--job", (dir / "job.json").string()},
+        dir / "worker.log", options_.worker,
+        [this, id](const proto::ServerMessage& m) { onMessage(id, m); },
+        [this, id](const WorkerExit& e) { onExit(id, e); });
+  } catch (const std::exception& e) {
+    running_.erase(id);
+    setState(*record, "failed", std::string("the worker could not start: ") + e.what());
+    return;
+  }
+  setState(*record, "running", "");
+  log::info("sessions",
+            "session " + id + " running (worker pid " + std::to_string(r->worker->pid()) + ")");
+}
+
+void SessionManager::setState(store::SessionRecord& record, const std::string& state,
+                              const std::string& error) {
+  record.state = state;
+  record.error = error;
+  record.updated_at = store::unixNow();
+  catalog_.update(record);
+  publishStatus(record);
+}
+
+void SessionManager::publishStatus(const store::SessionRecord& record) {
+  proto::ServerMessage m;
+  proto::SessionStatus& s = *m.mutable_status();
+  s.set_state(stateFromName(record.state));
+  const nlohmann::json& p = record.progress;
+  s.set_frames_read(p.value("frames_read", uint64_t{0}));
+  s.set_frames_total(p.value("frames_total", uint64_t{0}));
+  s.set_frames_tracked(p.value("frames_tracked", uint64_t{0}));
+  s.set_keyframes(p.value("keyframes", 0u));
+  s.set_points(p.value("points", uint64_t{0}));
+  if (p.contains("fps"))
+    for (const auto& [stage, fps] : p["fps"].items()) {
+      proto::StageRate& rate = *s.add_rates();
+      rate.set_stage(stage);
+      rate.set_fps(fps.get<double>());
+    }
+  if (p.contains("warnings"))
+    for (const auto& w : p["warnings"]) s.add_warnings(w.get<std::string>());
+  s.set_error(record.error);
+  relayLocked(record.id)->publish(m);
+}
+
+void SessionManager::onMessage(const std::string& id, const proto::ServerMessage& m) {
+  std::shared_ptr<MapRelay> relay;
+  {
+    std::lock_guard lock(mutex_);
+    const auto it = running_.find(id);
+    if (it == running_.end() || it->second->deleted) return;
+    relay = relayLocked(id);
+    if (m.has_status()) {
+      Running& r = *it->second;
+      r.last_status = m.status();
+      if (m.status().state() == proto::SessionStatus::FAILED) r.reported_failure = true;
+      const double now = store::unixNow();
+      if (now - r.last_saved >= kSaveIntervalS) {
+        if (std::optional<store::SessionRecord> record = catalog_.get(id)) {
+          record->progress = progressJson(m.status());
+          record->updated_at = now;
+          catalog_.update(*record);
+        }
+        r.last_saved = now;
+      }
+    }
+  }
+  if (m.has_status() && m.status().state() != proto::SessionStatus::RUNNING) return;  // see onExit
+  relay->publish(m);
+}
+
+void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
+  std::lock_guard lock(mutex_);
+  const auto it = running_.find(id);
+  if (it == running_.end()) return;
+  std::unique_ptr<Running> running = std::move(it->second);
+  running_.erase(it);
+  if (running->deleted) {
+    std::error_code ec;
+    fs::remove_all(sessionDir(id), ec);
+  } else if (std::optional<store::SessionRecord> record = catalog_.get(id)) {
+    const proto::SessionStatus& last = running->last_status;
+    record->progress = progressJson(last);
+    const bool done = exit.exit_code == 0 && last.state() == proto::SessionStatus::DONE;
+    if (done) {
+      std::error_code ec;
+      const fs::path report = sessionDir(id) / "map" / "report.json";
+      if (fs::is_regular_file(report, ec)) {
+        std::ifstream in(report);
+        record->stats = nlohmann::json::parse(in, nullptr, false);
+        if (record->stats.is_discarded()) record->stats = nlohmann::json::object();
+      }
+      setState(*record, "done", "");
+    } else if (stopping_ || last.state() == proto::SessionStatus::INTERRUPTED) {
+      setState(*record, "interrupted", "the server stopped while it ran");
+    } else {
+      std::string reason = running->reported_failure && !last.error().empty()
+                               ? last.error()
+                               : "the worker " + exit.describe() + " after " +
+                                     std::to_string(last.frames_read()) + " frames";
+      setState(*record, "failed", reason);
+    }
+    log::info("sessions", "session " + id + ": " + record->state +
+                              (record->error.empty() ? "" : " (" + record->error + ")"));
+  }
+  finished_.push_back(std::move(running->worker));
+  if (!stopping_) {
+    // scheduleLocked() clears finished_, which holds the worker whose thread runs this.
+    while (!queue_.empty() && static_cast<int>(running_.size()) < options_.max_running) {
+      const std::string next = queue_.front();
+      queue_.pop_front();
+      startLocked(next);
+    }
+  }
+  idle_.notify_all();
+}
+
+std::shared_ptr<MapRelay> SessionManager::relayLocked(const std::string& id) {
+  auto& relay = relays_[id];
+  if (!relay) relay = std::make_shared<MapRelay>(id, server_version_);
+  return relay;
+}
+
+std::shared_ptr<MapRelay> SessionManager::relay(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  if (!catalog_.get(id)) return nullptr;
+  return const_cast<SessionManager*>(this)->relayLocked(id);
+}
+
+nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
+  nlohmann::json out = {{"id", r.id},
+                        {"name", r.name},
+                        {"state", r.state},
+                        {"created_at", r.created_at},
+                        {"updated_at", r.updated_at},
+                        {"error", r.error}};
+  nlohmann::json progress = r.progress;
+  for (const char* key : {"frames_read", "frames_total", "frames_tracked", "keyframes", "points"})
+    out[key] = progress.value(key, 0);
+  out["fps"] = progress.value("fps", nlohmann::json::object());
+  out["warnings"] = progress.value("warnings", nlohmann::json::array());
+  nlohmann::json parameters = r.job;
+  parameters.erase("input");
+  parameters.erase("id");
+  parameters.erase("device");
+  // A calibration given as JSON is a file in the session's directory: no server paths out.
+  if (parameters.value("calibration", "").ends_with("calib.json"))
+    parameters["calibration"] = "json";
+  out["parameters"] = parameters;
+  nlohmann::json files = nlohmann::json::object();
+  for (const char* name :
+       {"map.ply", "map.drc", "trajectory.txt", "keyframes.txt", "report.json", "eval.json"}) {
+    std::error_code ec;
+    if (fs::is_regular_file(sessionDir(r.id) / "map" / name, ec))
+      files[name] = "/api/v1/sessions/" + r.id + "/" + name;
+  }
+  out["files"] = files;
+  if (r.state == "done" && r.stats.contains("mapping"))
+    out["points"] = r.stats["mapping"].value("map_points", out["points"].get<uint64_t>());
+  return out;
+}
+
+std::vector<nlohmann::json> SessionManager::list() const {
+  std::vector<nlohmann::json> out;
+  for (const store::SessionRecord& r : catalog_.list()) out.push_back(describe(r));
+  return out;
+}
+
+std::optional<nlohmann::json> SessionManager::status(const std::string& id) const {
+  const std::optional<store::SessionRecord> r = catalog_.get(id);
+  if (!r) return std::nullopt;
+  nlohmann::json out = describe(*r);
+  std::lock_guard lock(mutex_);
+  const auto it = running_.find(id);
+  if (it != running_.end() &&
+      it->second->last_status.state() != proto::SessionStatus::STATE_UNSPECIFIED) {
+    // Fresher than the catalog, which is written once a second.
+    const nlohmann::json live = progressJson(it->second->last_status);
+    for (const auto& [key, value] : live.items()) out[key] = value;
+  }
+  return out;
+}
+
+bool SessionManager::remove(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  if (!catalog_.get(id)) return false;
+  std::erase(queue_, id);
+  relays_.erase(id);
+  catalog_.remove(id);
+  const auto it = running_.find(id);
+  if (it != running_.end()) {
+    it->second->deleted = true;  // the files go when the worker has gone
+    it->second->worker->kill();
+  } else {
+    std::error_code ec;
+    fs::remove_all(sessionDir(id), ec);
+  }
+  log::info("sessions", "session " + id + " deleted");
+  return true;
+}
+
+nlohmann::json SessionManager::resume(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  std::optional<store::SessionRecord> record = catalog_.get(id);
+  if (!record) throw ApiError(404, "not_found", "no session " + id);
+  if (record->state != "interrupted" && record->state != "failed")
+    throw ApiError(
+        409, "not_resumable",
+        "only an interrupted or failed session can resume; this one is " + record->state);
+  record->progress = {{"frames_read", 0},
+                      {"frames_total", record->progress.value("frames_total", 0)}};
+  record->error.clear();
+  record->state = "queued";
+  record->updated_at = store::unixNow();
+  catalog_.update(*record);
+  std::error_code ec;
+  fs::remove_all(sessionDir(id) / "map", ec);
+  queueLocked(id);
+  return describe(*record);
+}
+
+std::optional<fs::path> SessionManager::file(const std::string& id, const std::string& name) const {
+  static const std::set<std::string> kMapFiles = {"map.ply",       "map.drc",     "trajectory.txt",
+                                                  "keyframes.txt", "report.json", "eval.json"};
+  if (!isPlainName(id)) return std::nullopt;
+  fs::path path;
+  if (kMapFiles.contains(name)) {
+    path = sessionDir(id) / "map" / name;
+  } else if (name.starts_with("keyframes/")) {
+    const std::string rest = name.substr(10);
+    const size_t slash = rest.find('/');
+    if (slash == std::string::npos || slash == 0 || slash > 9) return std::nullopt;
+    const std::string k = rest.substr(0, slash), what = rest.substr(slash + 1);
+    if (!std::all_of(k.begin(), k.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      return std::nullopt;
+    if (what == "image")
+      path = sessionDir(id) / "previews" / (k + ".jpg");
+    else if (what == "segmentation")
+      path = sessionDir(id) / "previews" / (k + "_segmentation.png");
+    else
+      return std::nullopt;
+  } else {
+    return std::nullopt;
+  }
+  if (!catalog_.get(id)) return std::nullopt;
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return std::nullopt;
+  return path;
+}
+
+std::map<std::string, int> SessionManager::countByState() const {
+  std::map<std::string, int> counts;
+  for (const char* s : {"queued", "running", "done", "failed", "interrupted"}) counts[s] = 0;
+  for (const store::SessionRecord& r : catalog_.list()) ++counts[r.state];
+  return counts;
+}
+
+size_t SessionManager::subscribers() const {
+  std::lock_guard lock(mutex_);
+  size_t n = 0;
+  for (const auto& [id, relay] : relays_) n += relay->subscribers();
+  return n;
+}
+
+}  // namespace semap::service

@@ -1,0 +1,256 @@
+#include "stream/stream_publisher.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/atomic_file.h"
+
+namespace semap::stream {
+namespace {
+
+uint8_t confidenceByte(float c) {
+  return static_cast<uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f));
+}
+
+std::string encodeImage(const std::string& extension, const cv::Mat& image) {
+  std::vector<uchar> bytes;
+  if (!cv::imencode(extension, image, bytes))
+    throw std::runtime_error("preview: cannot encode a " + extension + " image");
+  return std::string(bytes.begin(), bytes.end());
+}
+
+cv::Mat colourLabels(const cv::Mat& labels, const ClassSet& classes) {
+  cv::Mat out(labels.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < labels.rows; ++y)
+    for (int x = 0; x < labels.cols; ++x) {
+      const uint8_t l = labels.at<uint8_t>(y, x);
+      if (l >= classes.size()) continue;
+      const auto& rgb = classes.classes[l].rgb;
+      out.at<cv::Vec3b>(y, x) = {rgb[2], rgb[1], rgb[0]};
+    }
+  return out;
+}
+
+}  // namespace
+
+proto::Sim3 toProto(const Sim3& pose) {
+  proto::Sim3 out;
+  const Eigen::Quaterniond q(pose.rotation());
+  out.set_qx(q.x()), out.set_qy(q.y()), out.set_qz(q.z()), out.set_qw(q.w());
+  const Eigen::Vector3d t = pose.translation();
+  out.set_tx(t.x()), out.set_ty(t.y()), out.set_tz(t.z());
+  out.set_scale(pose.scale());
+  return out;
+}
+
+StreamPublisher::StreamPublisher(Sink sink, StreamPublisherOptions options)
+    : sink_(std::move(sink)), options_(std::move(options)) {}
+
+void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
+  if (!hello_sent_) {
+    // What a viewer needs to read the stream: the classes, and the camera (known once SLAM
+    // has its first keyframe). The server adds its version and the session id.
+    proto::ServerMessage message;
+    proto::Hello& hello = *message.mutable_hello();
+    hello.set_class_set(classes_.name);
+    for (const ClassInfo& cls : classes_.classes) {
+      proto::ClassInfo& info = *hello.add_classes();
+      info.set_name(cls.name);
+      info.set_rgb((uint32_t{cls.rgb[0]} << 16) | (uint32_t{cls.rgb[1]} << 8) | cls.rgb[2]);
+    }
+    proto::Camera& camera = *hello.mutable_camera();
+    camera.set_width(static_cast<uint32_t>(c.camera.width));
+    camera.set_height(static_cast<uint32_t>(c.camera.height));
+    camera.set_fx(c.camera.fx), camera.set_fy(c.camera.fy);
+    camera.set_cx(c.camera.cx), camera.set_cy(c.camera.cy);
+    sink_(message);
+    hello_sent_ = true;
+  }
+  // The chunk goes out with its fused labels, from the labelsUpdated(Fused) that follows.
+  Chunk chunk;
+  chunk.first = c.first;
+  chunk.size = c.points.size();
+  chunk.world_from_keyframe = c.world_from_keyframe;
+  for (const map::MapPoint& p : c.points) {
+    chunk.points.position.push_back(p.position);
+    chunk.points.rgb.push_back(p.rgb);
+  }
+  chunks_[c.keyframe] = std::move(chunk);
+  {
+    std::lock_guard lock(mutex_);
+    points_ += c.points.size();
+    ++keyframes_;
+  }
+  sendPreview(c);
+}
+
+void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
+                                std::span<const float> confidences) {
+  map::ChunkPoints& points = chunk.points;
+  points.label.resize(chunk.size);
+  points.confidence.resize(chunk.size);
+  for (size_t i = 0; i < chunk.size; ++i) {
+    points.label[i] = static_cast<uint8_t>(labels[chunk.first + i]);
+    points.confidence[i] = confidenceByte(confidences[chunk.first + i]);
+  }
+  map::EncodedChunk encoded = map::encodeChunk(points, options_.codec);
+  chunk.decoded_order = std::move(encoded.decoded_order);
+  auto& sent_labels = chunk.sent_labels[0];
+  auto& sent_confidences = chunk.sent_confidences[0];
+  sent_labels.resize(chunk.size), sent_confidences.resize(chunk.size);
+  for (size_t d = 0; d < chunk.size; ++d) {
+    sent_labels[d] = static_cast<char>(points.label[chunk.decoded_order[d]]);
+    sent_confidences[d] = static_cast<char>(points.confidence[chunk.decoded_order[d]]);
+  }
+  chunk.points = {};
+  proto::ServerMessage message;
+  proto::KeyframeChunk& out = *message.mutable_chunk();
+  out.set_keyframe_id(static_cast<uint32_t>(keyframe));
+  out.set_revision(1);
+  *out.mutable_world_from_keyframe() = toProto(chunk.world_from_keyframe);
+  out.set_draco(std::move(encoded.bytes));
+  out.set_point_count(static_cast<uint32_t>(chunk.size));
+  sink_(message);
+}
+
+void StreamPublisher::labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
+                                    std::span<const float> confidences) {
+  const int index = layer == pipeline::LabelLayer::Crf ? 1 : 0;
+  std::string new_labels, new_confidences;
+  for (auto& [keyframe, chunk] : chunks_) {
+    if (chunk.first + chunk.size > labels.size()) continue;  // not in this map (cannot happen)
+    if (chunk.decoded_order.empty() && chunk.size > 0) {
+      sendChunk(keyframe, chunk, labels, confidences);
+      if (index == 0) continue;  // the chunk carries them
+    }
+    new_labels.resize(chunk.size), new_confidences.resize(chunk.size);
+    for (size_t d = 0; d < chunk.size; ++d) {
+      const uint64_t i = chunk.first + chunk.decoded_order[d];
+      new_labels[d] = static_cast<char>(labels[i]);
+      new_confidences[d] = static_cast<char>(confidenceByte(confidences[i]));
+    }
+    if (new_labels == chunk.sent_labels[index] && new_confidences == chunk.sent_confidences[index])
+      continue;
+    chunk.sent_labels[index] = new_labels;
+    chunk.sent_confidences[index] = new_confidences;
+    proto::ServerMessage message;
+    proto::LabelUpdate& out = *message.mutable_labels();
+    out.set_keyframe_id(static_cast<uint32_t>(keyframe));
+    out.set_revision(1);
+    out.set_layer(index == 1 ? proto::LabelUpdate::CRF : proto::LabelUpdate::FUSED);
+    out.set_labels(new_labels);
+    out.set_confidences(new_confidences);
+    sink_(message);
+  }
+}
+
+void StreamPublisher::posesUpdated(const std::vector<slam::KeyframePose>& poses) {
+  proto::ServerMessage message;
+  proto::PoseUpdate& out = *message.mutable_poses();
+  for (const slam::KeyframePose& pose : poses) {
+    if (!chunks_.contains(pose.id)) continue;  // a keyframe not (yet) in the map
+    proto::KeyframePose& p = *out.add_keyframes();
+    p.set_keyframe_id(static_cast<uint32_t>(pose.id));
+    *p.mutable_world_from_keyframe() = toProto(pose.world_from_keyframe);
+  }
+  if (out.keyframes_size() > 0) sink_(message);
+}
+
+void StreamPublisher::mapReset() {
+  chunks_.clear();
+  {
+    std::lock_guard lock(mutex_);
+    points_ = 0;
+    keyframes_ = 0;
+  }
+  proto::ServerMessage message;
+  message.mutable_reset()->set_reason("tracking was lost; mapping starts again");
+  sink_(message);
+}
+
+void StreamPublisher::sendPreview(const pipeline::KeyframeChunkData& c) {
+  if (c.image.empty() || c.labels.empty()) return;
+  const cv::Mat segmentation = colourLabels(c.labels, classes_);
+  if (!options_.preview_dir.empty()) {
+    const std::string stem = (options_.preview_dir / std::to_string(c.keyframe)).string();
+    writeFileAtomically(stem + ".jpg", encodeImage(".jpg", c.image));
+    writeFileAtomically(stem + "_segmentation.png", encodeImage(".png", segmentation));
+  }
+  const double scale = std::min(
+      1.0, options_.preview_size / static_cast<double>(std::max(c.image.cols, c.image.rows)));
+  cv::Mat image = c.image, labels = segmentation;
+  if (scale < 1.0) {
+    cv::resize(c.image, image, {}, scale, scale, cv::INTER_AREA);
+    cv::resize(segmentation, labels, image.size(), 0, 0, cv::INTER_NEAREST);
+  }
+  proto::ServerMessage message;
+  proto::FramePreview& out = *message.mutable_preview();
+  out.set_keyframe_id(static_cast<uint32_t>(c.keyframe));
+  // JPEG for both: one mime type per message, and the colour-coded labels survive it well
+  // enough for a thumbnail (the full-size PNG is in the session's files).
+  out.set_mime_type("image/jpeg");
+  out.set_image(encodeImage(".jpg", image));
+  out.set_segmentation(encodeImage(".jpg", labels));
+  sink_(message);
+}
+
+void StreamPublisher::progress(int frames_read, int frames_total) {
+  const auto now = std::chrono::steady_clock::now();
+  {
+    std::lock_guard lock(mutex_);
+    frames_read_ = frames_read;
+    frames_total_ = frames_total;
+    if (std::chrono::duration<double>(now - last_status_).count() < options_.status_interval_s)
+      return;
+    last_status_ = now;
+  }
+  sendStatus(proto::SessionStatus::RUNNING, "", {});
+}
+
+void StreamPublisher::finalStatus(proto::SessionStatus::State state, const std::string& error,
+                                  const std::vector<std::string>& warnings) {
+  sendStatus(state, error, warnings);
+}
+
+void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::string& error,
+                                 const std::vector<std::string>& warnings) {
+  proto::ServerMessage message;
+  proto::SessionStatus& s = *message.mutable_status();
+  {
+    std::lock_guard lock(mutex_);
+    s.set_state(state);
+    s.set_frames_read(static_cast<uint64_t>(frames_read_));
+    s.set_frames_tracked(static_cast<uint64_t>(frames_read_));
+    s.set_frames_total(frames_total_ > 0 ? static_cast<uint64_t>(frames_total_) : 0);
+    s.set_keyframes(static_cast<uint32_t>(keyframes_));
+    s.set_points(points_);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (seconds > 0) {
+      proto::StageRate& tracking = *s.add_rates();
+      tracking.set_stage("tracking");
+      tracking.set_fps(frames_read_ / seconds);
+      proto::StageRate& segmentation = *s.add_rates();
+      segmentation.set_stage("segmentation");
+      segmentation.set_fps(static_cast<double>(keyframes_) / seconds);
+    }
+  }
+  s.set_error(error);
+  for (const std::string& w : warnings) s.add_warnings(w);
+  sink_(message);
+}
+
+uint64_t StreamPublisher::points() const {
+  std::lock_guard lock(mutex_);
+  return points_;
+}
+
+size_t StreamPublisher::keyframes() const {
+  std::lock_guard lock(mutex_);
+  return keyframes_;
+}
+
+}  // namespace semap::stream

@@ -1,0 +1,86 @@
+// Turns a mapping session's events (pipeline::MapPublisher) into the stream's messages
+// (DESIGN.md §9): a KeyframeChunk per keyframe (Draco, points in the keyframe's own frame),
+// LabelUpdates for the chunks whose labels changed (in each chunk's decoded point order),
+// PoseUpdates, MapReset, a FramePreview per keyframe, and SessionStatus with progress.
+//
+// Thread-safe: the semantic thread calls the MapPublisher side, the reading thread progress().
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/class_set.h"
+#include "map/draco_chunk.h"
+#include "pipeline/mapping_session.h"
+#include "semap.pb.h"
+
+namespace semap::stream {
+
+proto::Sim3 toProto(const Sim3& pose);
+
+struct StreamPublisherOptions {
+  // Where keyframe previews go as files ({k}.jpg, {k}_segmentation.png); empty = nowhere.
+  std::filesystem::path preview_dir;
+  // Longest side of the preview sent over the stream; files keep the full size.
+  int preview_size = 320;
+  // Progress messages at most this often (the last one always goes).
+  double status_interval_s = 0.25;
+  map::ChunkCodecOptions codec;
+};
+
+class StreamPublisher : public pipeline::MapPublisher {
+ public:
+  using Sink = std::function<void(const proto::ServerMessage&)>;
+  explicit StreamPublisher(Sink sink, StreamPublisherOptions options = {});
+
+  void started(const ClassSet& classes) override { classes_ = classes; }
+  void keyframeAdded(const pipeline::KeyframeChunkData& chunk) override;
+  void labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
+                     std::span<const float> confidences) override;
+  void posesUpdated(const std::vector<slam::KeyframePose>& poses) override;
+  void mapReset() override;
+
+  // Frames read so far and in all (-1: unknown). Sends a status now and then.
+  void progress(int frames_read, int frames_total);
+  // Sends the status now, with `state` (and `error` when failed) and `warnings`.
+  void finalStatus(proto::SessionStatus::State state, const std::string& error,
+                   const std::vector<std::string>& warnings);
+
+  uint64_t points() const;
+  size_t keyframes() const;
+
+ private:
+  struct Chunk {
+    uint64_t first = 0;
+    size_t size = 0;
+    std::vector<uint32_t> decoded_order;  // empty until the chunk is sent
+    map::ChunkPoints points;              // until the chunk is sent
+    Sim3 world_from_keyframe;
+    std::string sent_labels[2], sent_confidences[2];  // by layer, decoded order
+  };
+  void sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
+                 std::span<const float> confidences);
+  void sendPreview(const pipeline::KeyframeChunkData& chunk);
+  void sendStatus(proto::SessionStatus::State state, const std::string& error,
+                  const std::vector<std::string>& warnings);
+
+  Sink sink_;
+  ClassSet classes_;
+  StreamPublisherOptions options_;
+  std::map<int, Chunk> chunks_;  // by keyframe id; the semantic thread's
+  bool hello_sent_ = false;
+
+  mutable std::mutex mutex_;  // the status counters below
+  int frames_read_ = 0, frames_total_ = -1;
+  uint64_t points_ = 0;
+  size_t keyframes_ = 0;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_status_{};
+};
+
+}  // namespace semap::stream

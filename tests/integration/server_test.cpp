@@ -1,0 +1,299 @@
+// `semap serve` end to end on loopback, as users and viewers meet it: a synthetic video
+// uploaded over HTTP runs queued -> running -> done in a worker process; the snapshots
+// download and other tools read them; WebSocket subscribers (from the start and late) build
+// the same map from the stream; the catalog survives a restart; a killed worker fails only
+// its own session; bad requests get 4xx JSON errors and leave the server healthy.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "map/draco_chunk.h"
+#include "server_harness.h"
+#include "support/temp_dir.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::test {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr double kSlowdown = 10;  // sanitizers slow the worker that much
+#else
+constexpr double kSlowdown = 1;
+#endif
+
+class ServerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir("server");
+    synth::SequenceOptions o;
+    o.frames = 120;
+    o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+    o.render.supersampling = 1;
+    synth::writeSequence(o, dir_->path() / "room");
+    video_ = readFile(dir_->path() / "room" / "video.mp4");
+    calibration_ = readFile(dir_->path() / "room" / "calib.json");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string encoded(const std::string& text) {
+    std::string out;
+    for (unsigned char c : text) {
+      if (std::isalnum(c)) {
+        out += static_cast<char>(c);
+      } else {
+        char hex[4];
+        std::snprintf(hex, sizeof hex, "%%%02X", c);
+        out += hex;
+      }
+    }
+    return out;
+  }
+  static Reply upload(const Server& server, const std::string& body, const std::string& query = "",
+                      std::map<std::string, std::string> headers = {}) {
+    headers.emplace("Content-Type", "video/mp4");
+    return server.request(http::verb::post, "/api/v1/sessions" + query, body, headers);
+  }
+  static std::string roomQuery() { return "?name=room.mp4&calibration=" + encoded(calibration_); }
+  static bool finished(const nlohmann::json& s) {
+    return s.value("state", "") == "done" || s.value("state", "") == "failed";
+  }
+
+  static TempDir* dir_;
+  static std::string video_, calibration_;
+};
+TempDir* ServerTest::dir_ = nullptr;
+std::string ServerTest::video_, ServerTest::calibration_;
+
+size_t plyVertices(const std::string& ply) {
+  const size_t at = ply.find("element vertex ");
+  return at == std::string::npos ? 0 : std::stoul(ply.substr(at + 15));
+}
+
+uint64_t decodedPoints(const StreamedMap& map) {
+  uint64_t n = 0;
+  for (const auto& [id, chunk] : map.chunks) {
+    const map::ChunkPoints points = map::decodeChunk(chunk.draco());
+    EXPECT_EQ(points.size(), chunk.point_count());
+    for (int layer = 1; layer <= 2; ++layer) {
+      const auto it = map.labels.find({id, layer});
+      if (it != map.labels.end()) {
+        EXPECT_EQ(it->second.size(), points.size());
+      }
+    }
+    n += points.size();
+  }
+  return n;
+}
+
+TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
+  TempDir data("server-data");
+  Server server(data.path() / "data");
+  const Reply created = upload(server, video_, roomQuery());
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::string id = created.json()["id"];
+  EXPECT_EQ(created.json()["state"], "queued");
+  EXPECT_EQ(created.json()["frames_total"], 120);
+  EXPECT_EQ(created.headers.at("Location"), "/api/v1/sessions/" + id);
+
+  Subscriber early(server.port(), "/api/v1/sessions/" + id + "/stream");
+  StreamedMap from_start;
+  std::vector<std::string> states;
+  const nlohmann::json midway = server.waitFor(
+      id, [](const nlohmann::json& s) { return s.value("keyframes", 0) >= 2 || finished(s); },
+      120 * kSlowdown, &states);
+  // A subscriber that comes in the middle of the run.
+  Subscriber middle(server.port(), "/api/v1/sessions/" + id + "/stream");
+  ASSERT_TRUE(early.readUntilFinished(from_start, 300 * kSlowdown));
+  StreamedMap from_middle;
+  ASSERT_TRUE(middle.readUntilFinished(from_middle, 60 * kSlowdown));
+  const nlohmann::json done = server.waitFor(id, finished, 60 * kSlowdown, &states);
+  ASSERT_EQ(done["state"], "done") << done.dump();
+  EXPECT_EQ(states.back(), "done");
+  EXPECT_TRUE(std::find(states.begin(), states.end(), "running") != states.end() ||
+              states.front() == "done");
+  EXPECT_EQ(done["frames_read"], 120);
+  EXPECT_GE(done["keyframes"].get<int>(), 2);
+  EXPECT_TRUE(done["fps"].contains("tracking"));
+
+  // The stream: Hello with the classes, chunks whose points add up to the session's count,
+  // label updates of both layers, and the same map whenever one subscribed.
+  EXPECT_GE(from_start.hellos, 1);
+  EXPECT_EQ(from_start.hello.session_id(), id);
+  EXPECT_EQ(from_start.hello.classes_size(), 19);  // ENet's Cityscapes classes
+  EXPECT_GT(from_start.label_updates, 0);
+  EXPECT_GT(from_start.previews, 0);
+  const uint64_t points = done["points"];
+  ASSERT_GT(points, 1000u);
+  EXPECT_EQ(decodedPoints(from_start), points);
+  EXPECT_EQ(from_start.status.points(), points);
+  ASSERT_EQ(from_middle.chunks.size(), from_start.chunks.size());
+  for (const auto& [kf, chunk] : from_start.chunks) {
+    const proto::KeyframeChunk& other = from_middle.chunks.at(kf);
+    EXPECT_EQ(other.draco(), chunk.draco()) << kf;
+    EXPECT_EQ(other.world_from_keyframe().SerializeAsString(),
+              chunk.world_from_keyframe().SerializeAsString())
+        << kf;
+  }
+  EXPECT_EQ(from_middle.labels, from_start.labels);
+
+  // The snapshots: PLY, Draco (read by Debian's draco_decoder), TUM trajectory.
+  const Reply ply = server.get("/api/v1/sessions/" + id + "/map.ply");
+  ASSERT_EQ(ply.status, 200);
+  EXPECT_EQ(plyVertices(ply.body), points);
+  const Reply drc = server.get("/api/v1/sessions/" + id + "/map.drc");
+  ASSERT_EQ(drc.status, 200);
+  {
+    std::ofstream(data.path() / "map.drc", std::ios::binary) << drc.body;
+    const std::string command = "draco_decoder -i " + (data.path() / "map.drc").string() + " -o " +
+                                (data.path() / "decoded.ply").string() + " > /dev/null";
+    ASSERT_EQ(std::system(command.c_str()), 0);
+    EXPECT_EQ(plyVertices(readFile(data.path() / "decoded.ply")), points);
+  }
+  const Reply trajectory = server.get("/api/v1/sessions/" + id + "/trajectory.txt");
+  ASSERT_EQ(trajectory.status, 200);
+  EXPECT_GT(std::count(trajectory.body.begin(), trajectory.body.end(), '\n'), 100);
+  EXPECT_EQ(server.get("/api/v1/sessions/" + id + "/keyframes/0/image").status, 200);
+  const nlohmann::json list = server.get("/api/v1/sessions").json();
+  ASSERT_EQ(list["sessions"].size(), 1u);
+  EXPECT_EQ(list["sessions"][0]["id"], id);
+
+  // A restart: the finished session and its files are still there.
+  EXPECT_EQ(server.stop(), 0);
+  Server again(data.path() / "data");
+  const nlohmann::json after = again.get("/api/v1/sessions/" + id).json();
+  EXPECT_EQ(after["state"], "done");
+  EXPECT_EQ(after["points"], points);
+  EXPECT_EQ(again.get("/api/v1/sessions/" + id + "/map.ply").body, ply.body);
+
+  // Deleting it removes it and its files.
+  EXPECT_EQ(again.request(http::verb::delete_, "/api/v1/sessions/" + id).status, 200);
+  EXPECT_EQ(again.get("/api/v1/sessions/" + id).status, 404);
+  EXPECT_FALSE(std::filesystem::exists(data.path() / "data" / "sessions" / id));
+}
+
+pid_t workerOf(const std::string& session) {
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string cmdline = readFile(e.path() / "cmdline");
+    if (cmdline.find(std::string("worker") + '\0' + "--job") != std::string::npos &&
+        cmdline.find("/" + session + "/job.json") != std::string::npos)
+      return std::stoi(e.path().filename().string());
+  }
+  return -1;
+}
+
+TEST_F(ServerTest, AKilledWorkerFailsOnlyItsOwnSession) {
+  TempDir data("server-kill");
+  Server server(data.path() / "data", {"--max-running", "2"});
+  const std::string a = upload(server, video_, roomQuery()).json()["id"];
+  const std::string b = upload(server, video_, roomQuery()).json()["id"];
+  ASSERT_FALSE(a.empty());
+  ASSERT_FALSE(b.empty());
+  Subscriber watcher(server.port(), "/api/v1/sessions/" + a + "/stream");
+  server.waitFor(
+      a, [](const nlohmann::json& s) { return s.value("frames_read", 0) >= 10 || finished(s); },
+      120 * kSlowdown);
+  const pid_t pid = workerOf(a);
+  ASSERT_GT(pid, 0) << "no worker process for session " << a;
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  const nlohmann::json failed = server.waitFor(a, finished, 60 * kSlowdown);
+  ASSERT_EQ(failed["state"], "failed");
+  EXPECT_NE(failed["error"].get<std::string>().find("signal 9"), std::string::npos)
+      << failed["error"];
+  StreamedMap seen;
+  watcher.readUntilFinished(seen, 30 * kSlowdown);
+  EXPECT_EQ(seen.status.state(), proto::SessionStatus::FAILED);  // subscribers hear of it
+
+  EXPECT_EQ(server.get("/healthz").status, 200);
+  const nlohmann::json other = server.waitFor(b, finished, 300 * kSlowdown);
+  ASSERT_EQ(other["state"], "done") << other.dump();
+  const Reply ply = server.get("/api/v1/sessions/" + b + "/map.ply");
+  EXPECT_EQ(plyVertices(ply.body), other["points"].get<uint64_t>());
+  EXPECT_GT(other["points"].get<uint64_t>(), 1000u);
+  EXPECT_EQ(server.get("/api/v1/sessions/" + a + "/map.ply").status, 404);  // no half snapshot
+
+  // An interrupted or failed session can run again from its upload.
+  const Reply resumed = server.request(http::verb::post, "/api/v1/sessions/" + a + "/resume");
+  EXPECT_EQ(resumed.status, 202) << resumed.body;
+  EXPECT_EQ(server.waitFor(a, finished, 300 * kSlowdown)["state"], "done");
+}
+
+void expectError(const Reply& r, int status, const std::string& what) {
+  EXPECT_EQ(r.status, status) << what << ": " << r.body;
+  const nlohmann::json j = r.json();
+  EXPECT_TRUE(j.is_object() && j.contains("error") && j["error"].contains("code") &&
+              j["error"].contains("message"))
+      << what << ": " << r.body;
+}
+
+TEST_F(ServerTest, BadRequestsGetJsonErrorsAndTheServerStaysHealthy) {
+  TempDir data("server-bad");
+  Server server(data.path() / "data", {"--max-upload", "2000000"});
+  expectError(upload(server, ""), 400, "empty body");
+  std::mt19937 random(3);
+  std::string noise(100000, '\0');
+  for (char& c : noise) c = static_cast<char>(random());
+  expectError(upload(server, noise), 400, "random bytes");
+  expectError(upload(server, video_.substr(0, video_.size() / 3)), 400, "truncated mp4");
+  expectError(upload(server, std::string(3000000, 'x')), 413, "body over the limit");
+  expectError(upload(server, video_, "?calibration=" + encoded("{\"fx\": ")), 400,
+              "malformed calibration");
+  expectError(upload(server, video_, "?calibration=" + encoded(R"({"width": 10})")), 400,
+              "inconsistent calibration");
+  expectError(upload(server, video_, "?model=..%2F..%2Fetc"), 400, "a model path");
+  expectError(upload(server, video_, "?colour=red"), 400, "unknown parameter");
+  expectError(upload(server, video_, "", {{"Content-Type", "text/html"}}), 415, "not a video type");
+  expectError(server.get("/api/v1/sessions/nope"), 404, "unknown session");
+  expectError(server.get("/api/v1/sessions/nope/map.ply"), 404, "unknown session's file");
+  expectError(server.get("/api/v1/sessions/..%2F..%2Fsemap.db/map.ply"), 404, "encoded slash id");
+  expectError(server.get("/api/v1/sessions/x/..%2F..%2Fsemap.db"), 404, "encoded slash file");
+  expectError(server.get("/../semap.db"), 400, "dot-dot path");
+  expectError(server.request(http::verb::put, "/api/v1/sessions"), 405, "wrong method");
+  // The stream of a session that does not exist is refused at the handshake.
+  EXPECT_THROW(Subscriber(server.port(), "/api/v1/sessions/none/stream"),
+               boost::system::system_error);
+  EXPECT_EQ(server.get("/healthz").status, 200);
+  EXPECT_TRUE(std::filesystem::is_empty(data.path() / "data" / "uploads"));  // nothing left over
+  EXPECT_TRUE(std::filesystem::is_empty(data.path() / "data" / "sessions"));
+}
+
+TEST_F(ServerTest, AStreamOfGarbageIsClosed) {
+  TempDir data("server-ws");
+  Server server(data.path() / "data");
+  const std::string id = upload(server, video_, roomQuery()).json()["id"];
+  Subscriber subscriber(server.port(), "/api/v1/sessions/" + id + "/stream");
+  auto& ws = subscriber.socket();
+  ws.binary(true);
+  ws.write(asio::buffer(std::string("\xff\xfe garbage that is no ClientMessage", 34)));
+  // The server answers with a close frame; reading on sees the close.
+  beast::error_code ec;
+  for (int i = 0; i < 10000 && !ec; ++i) {
+    beast::flat_buffer buffer;
+    ws.read(buffer, ec);
+  }
+  EXPECT_EQ(ec, websocket::error::closed);
+  EXPECT_EQ(ws.reason().code, websocket::close_code::policy_error);
+  EXPECT_EQ(server.get("/healthz").status, 200);
+  EXPECT_EQ(server.waitFor(id, finished, 300 * kSlowdown)["state"], "done");
+}
+
+TEST_F(ServerTest, ATokenGuardsTheApiAndTheStream) {
+  TempDir data("server-token");
+  Server server(data.path() / "data", {"--token", "s3cret"});
+  expectError(server.get("/api/v1/sessions"), 401, "no token");
+  expectError(
+      server.request(http::verb::get, "/api/v1/sessions", "", {{"Authorization", "Bearer wrong"}}),
+      401, "wrong token");
+  EXPECT_EQ(
+      server.request(http::verb::get, "/api/v1/sessions", "", {{"Authorization", "Bearer s3cret"}})
+          .status,
+      200);
+  EXPECT_EQ(server.get("/api/v1/sessions?token=s3cret").status, 200);
+  expectError(upload(server, video_), 401, "upload without a token");
+  EXPECT_THROW(Subscriber(server.port(), "/api/v1/sessions/x/stream"), boost::system::system_error);
+  EXPECT_EQ(server.get("/healthz").status, 200);  // health stays open for load balancers
+}
+
+}  // namespace
+}  // namespace semap::test

@@ -1,0 +1,161 @@
+// The stream a worker sends, replayed as a viewer would: decode every chunk, apply every
+// label update in the chunk's decoded order; the labels shown must be the map's own labels
+// for the same points (found by position), for the fused layer and the CRF's.
+#include "stream/stream_publisher.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <unordered_map>
+
+#include "map/draco_chunk.h"
+#include "support/temp_dir.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::stream {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// Records what the map itself said, then lets the real publisher encode it.
+struct Witness : StreamPublisher {
+  using StreamPublisher::StreamPublisher;
+  struct Keyframe {
+    uint64_t first = 0;
+    std::vector<Eigen::Vector3f> positions;
+  };
+  std::map<int, Keyframe> keyframes;
+  std::vector<uint32_t> last_labels[2];
+  void keyframeAdded(const pipeline::KeyframeChunkData& c) override {
+    Keyframe& k = keyframes[c.keyframe];
+    k.first = c.first;
+    for (const map::MapPoint& p : c.points) k.positions.push_back(p.position);
+    StreamPublisher::keyframeAdded(c);
+  }
+  void labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
+                     std::span<const float> confidences) override {
+    last_labels[layer == pipeline::LabelLayer::Crf].assign(labels.begin(), labels.end());
+    StreamPublisher::labelsUpdated(layer, labels, confidences);
+  }
+};
+
+// The input point nearest to `p` among `positions` (hashed by millimetre cells).
+class NearestPoint {
+ public:
+  explicit NearestPoint(const std::vector<Eigen::Vector3f>& positions) : positions_(positions) {
+    for (size_t i = 0; i < positions.size(); ++i) cells_[key(cell(positions[i]))].push_back(i);
+  }
+  int64_t find(const Eigen::Vector3f& p) const {
+    const Eigen::Vector3i c = cell(p);
+    int64_t best = -1;
+    float best_distance = 1e9f;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (size_t i : it->second) {
+            const float d = (positions_[i] - p).squaredNorm();
+            if (d < best_distance) best = static_cast<int64_t>(i), best_distance = d;
+          }
+        }
+    return best;
+  }
+
+ private:
+  static Eigen::Vector3i cell(const Eigen::Vector3f& p) {
+    return (p / 1e-3f).array().floor().cast<int>();
+  }
+  static int64_t key(const Eigen::Vector3i& c) {
+    return (int64_t{c.x()} * 73856093) ^ (int64_t{c.y()} * 19349663) ^ (int64_t{c.z()} * 83492791);
+  }
+  const std::vector<Eigen::Vector3f>& positions_;
+  std::unordered_map<int64_t, std::vector<size_t>> cells_;
+};
+
+TEST(StreamPublisher, LabelUpdatesFollowTheDecodedPointOrder) {
+  test::TempDir dir("stream");
+  synth::SequenceOptions s;
+  s.frames = kSanitized ? 50 : 100;
+  s.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+  s.write_video = false;
+  if (kSanitized) s.render.supersampling = 1;
+  synth::writeSequence(s, dir.path() / "room");
+
+  std::vector<proto::ServerMessage> messages;
+  Witness witness([&](const proto::ServerMessage& m) { messages.push_back(m); },
+                  {.preview_dir = dir.path() / "previews"});
+  pipeline::MappingOptions o;
+  o.run.input = dir.path() / "room";
+  std::filesystem::create_directories(dir.path() / "previews");
+  const pipeline::MappingResult result = pipeline::runMapping(
+      o, &witness, [&](int read, int total) { witness.progress(read, total); });
+  witness.finalStatus(proto::SessionStatus::DONE, "", {});
+
+  // Replay as a viewer.
+  struct Shown {
+    map::ChunkPoints points;
+    std::string labels[2];
+  };
+  std::map<uint32_t, Shown> shown;
+  int hellos = 0, previews = 0, statuses = 0, poses = 0;
+  for (const proto::ServerMessage& m : messages) {
+    if (m.has_hello()) {
+      ++hellos;
+      EXPECT_EQ(m.hello().class_set(), "nyu13");
+      EXPECT_EQ(m.hello().classes_size(), 13);
+      EXPECT_EQ(m.hello().camera().width(), 320u);
+      EXPECT_EQ(hellos == 1 && shown.empty(), true);  // before any chunk
+    }
+    if (m.has_chunk()) {
+      Shown& s2 = shown[m.chunk().keyframe_id()];
+      s2.points = map::decodeChunk(m.chunk().draco());
+      EXPECT_EQ(s2.points.size(), m.chunk().point_count());
+      s2.labels[0].assign(s2.points.label.begin(), s2.points.label.end());
+    }
+    if (m.has_labels()) {
+      ASSERT_TRUE(shown.contains(m.labels().keyframe_id())) << "labels before their chunk";
+      Shown& s2 = shown[m.labels().keyframe_id()];
+      ASSERT_EQ(m.labels().labels().size(), s2.points.size());
+      ASSERT_EQ(m.labels().confidences().size(), s2.points.size());
+      s2.labels[m.labels().layer() == proto::LabelUpdate::CRF] = m.labels().labels();
+    }
+    previews += m.has_preview();
+    statuses += m.has_status();
+    poses += m.has_poses();
+  }
+  EXPECT_EQ(hellos, 1);
+  EXPECT_EQ(shown.size(), witness.keyframes.size());
+  EXPECT_EQ(previews, static_cast<int>(witness.keyframes.size()));
+  EXPECT_GE(statuses, 1);
+  EXPECT_GE(poses, 1);  // at least the final optimised poses
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir.path() / "previews" / "0.jpg") ||
+              !witness.keyframes.empty());
+
+  for (int layer = 0; layer < 2; ++layer) {
+    size_t agree = 0, total = 0;
+    for (const auto& [id, k] : witness.keyframes) {
+      const Shown& s2 = shown.at(static_cast<uint32_t>(id));
+      ASSERT_EQ(s2.labels[layer].size(), k.positions.size()) << "layer " << layer;
+      const NearestPoint nearest(k.positions);
+      for (size_t d = 0; d < s2.points.size(); ++d) {
+        const int64_t i = nearest.find(s2.points.position[d]);
+        ASSERT_GE(i, 0);
+        agree += static_cast<uint8_t>(s2.labels[layer][d]) ==
+                 witness.last_labels[layer][k.first + static_cast<uint64_t>(i)];
+        ++total;
+      }
+    }
+    ASSERT_GT(total, 1000u);
+    // Points that share a quantisation cell may swap; anything else would be a wrong order.
+    EXPECT_GE(static_cast<double>(agree) / total, 0.999) << "layer " << layer;
+  }
+  EXPECT_GE(result.points.size(), 1000u);
+}
+
+}  // namespace
+}  // namespace semap::stream
