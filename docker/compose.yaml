@@ -10,10 +10,16 @@ services:
       - "8080:8080"
     volumes:
       - semap-data:/var/lib/semap
+      # Model weights (for example ../shared/models with the ENet files) for uploaded videos;
+      # the demo needs none.
+      - ${SEMAP_MODELS:-./models}:/opt/models:ro
+    environment:
+      SEMAP_MODEL_PATH: /opt/models
     restart: unless-stopped
   semap-nvidia:
     extends: semap
     environment:
+      SEMAP_MODEL_PATH: /opt/models
       # Vulkan needs the driver's graphics capability, not only compute.
       NVIDIA_DRIVER_CAPABILITIES: compute,graphics,utility
     deploy:

@@ -31,8 +31,9 @@ Command addSlamCommand(CLI::App& root);
 Command addMapCommand(CLI::App& root);
 Command addWorkerCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
-Command addSlamBench(CLI::App& bench);  // `bench slam`, registered by addBenchCommands
-Command addMapBench(CLI::App& bench);   // `bench map`, likewise
+Command addSlamBench(CLI::App& bench);   // `bench slam`, registered by addBenchCommands
+Command addMapBench(CLI::App& bench);    // `bench map`, likewise
+Command addServeBench(CLI::App& bench);  // `bench serve`, likewise
 std::vector<Command> addEvalCommands(CLI::App& root);
 
 // Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.

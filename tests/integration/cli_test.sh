@@ -8,7 +8,7 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" "eval map" bench "bench segment" "bench map" devices; do
+for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" "eval map" bench "bench segment" "bench map" "bench serve" worker devices; do
   expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
   expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
@@ -235,5 +235,16 @@ expect_exit 0 "bench map" -- "$semap" bench map "$sseq" --max-frames 40 --crf of
 for key in '"end_to_end_fps"' '"slam_alone_fps"' '"fusion_ms_per_keyframe"' '"frames": 40'; do
   expect_contains "$out" "$key" "bench map prints $key"
 done
+
+# The server under subscribers, small: every subscriber must end with the whole map.
+expect_exit 0 "bench serve" -- "$semap" bench serve --subscribers 4 --frames 60
+expect_contains "$out" '"subscribers_with_the_whole_map": 4' "bench serve: every subscriber got the map"
+expect_contains "$out" '"slowdown"' "bench serve prints the slowdown"
+
+# The worker's probe: what the server runs on an upload.
+expect_exit 0 "worker --probe" -- "$semap" worker --probe "$video"
+expect_contains "$out" '"frames":' "worker --probe prints the frame count"
+head -c 5000 /dev/urandom > "$tmp/noise.mp4"
+expect_exit 1 "worker --probe noise" -- "$semap" worker --probe "$tmp/noise.mp4"
 
 finish

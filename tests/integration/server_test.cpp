@@ -295,5 +295,61 @@ TEST_F(ServerTest, ATokenGuardsTheApiAndTheStream) {
   EXPECT_EQ(server.get("/healthz").status, 200);  // health stays open for load balancers
 }
 
+TEST_F(ServerTest, AnswersExpectContinueBeforeTheBody) {
+  TempDir data("server-continue");
+  Server server(data.path() / "data");
+  asio::io_context io;
+  tcp::socket socket(io);
+  socket.connect(
+      tcp::endpoint(asio::ip::make_address("127.0.0.1"), static_cast<uint16_t>(server.port())));
+  const std::string header = "POST /api/v1/sessions" + roomQuery() +
+                             " HTTP/1.1\r\nHost: x\r\nContent-Type: video/mp4\r\n"
+                             "Expect: 100-continue\r\nContent-Length: " +
+                             std::to_string(video_.size()) + "\r\n\r\n";
+  asio::write(socket, asio::buffer(header));
+  // The interim answer comes before any byte of the body is sent.
+  asio::streambuf interim;
+  asio::read_until(socket, interim, "\r\n\r\n");
+  const std::string first(asio::buffers_begin(interim.data()), asio::buffers_end(interim.data()));
+  EXPECT_EQ(first.rfind("HTTP/1.1 100 Continue", 0), 0u) << first;
+  asio::write(socket, asio::buffer(video_));
+  beast::flat_buffer buffer;
+  http::response<http::string_body> response;
+  http::read(socket, buffer, response);
+  EXPECT_EQ(response.result_int(), 201u) << response.body();
+}
+
+TEST_F(ServerTest, MetricsCountSessionsByState) {
+  TempDir data("server-metrics");
+  Server server(data.path() / "data");
+  const std::string id = upload(server, video_, roomQuery()).json()["id"];
+  server.waitFor(id, finished, 300 * kSlowdown);
+  const Reply metrics = server.get("/metrics");
+  EXPECT_EQ(metrics.status, 200);
+  EXPECT_NE(metrics.headers.at("Content-Type").find("text/plain"), std::string::npos);
+  EXPECT_NE(metrics.body.find("semap_sessions{state=\"done\"} 1"), std::string::npos)
+      << metrics.body;
+  EXPECT_NE(metrics.body.find("semap_subscribers 0"), std::string::npos) << metrics.body;
+}
+
+// The README's run command: a new user with no video sees a map within a minute.
+TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
+  TempDir data("server-demo");
+  const auto start = std::chrono::steady_clock::now();
+  Server server(data.path() / "data", {"--demo"});
+  const nlohmann::json demo = server.waitFor("demo", finished, 120 * kSlowdown);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(demo["state"], "done") << demo.dump();
+  EXPECT_GT(demo["points"].get<uint64_t>(), 1000u);
+  std::cout << "demo mapped in " << seconds << " s: " << demo["points"] << " points\n";
+  const Reply eval = server.get("/api/v1/sessions/demo/eval.json");  // it has ground truth
+  EXPECT_EQ(eval.status, 200);
+  // A second start does not make another.
+  server.stop();
+  Server again(data.path() / "data", {"--demo"});
+  EXPECT_EQ(again.get("/api/v1/sessions").json()["sessions"].size(), 1u);
+}
+
 }  // namespace
 }  // namespace semap::test

@@ -1,0 +1,208 @@
+// `semap bench serve`: the server under subscribers (DESIGN.md §9, issue budgets). A real
+// server on loopback maps the same synthetic video three times: with no subscriber, with N
+// WebSocket subscribers reading the stream, and with none again; it reports the session's
+// processing time with subscribers against the mean of the two reference runs, the server's
+// peak memory, and what each subscriber received (every one must decode the whole map).
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "app/command.h"
+#include "core/version.h"
+#include "map/draco_chunk.h"
+#include "net/http_server.h"
+#include "net/router.h"
+#include "semap.pb.h"
+#include "service/session_manager.h"
+#include "synth/sequence_writer.h"
+
+namespace semap::app {
+namespace {
+
+namespace fs = std::filesystem;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+struct ServeBenchOptions {
+  int subscribers = 50;
+  int frames = 200;
+  std::string data_dir;  // empty: a temporary one
+};
+
+// The server's peak resident memory so far (VmHWM), MiB.
+double peakMemoryMib() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.starts_with("VmHWM:")) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+
+std::string upload(uint16_t port, const std::string& video, const std::string& calibration) {
+  asio::io_context io;
+  beast::tcp_stream stream(io);
+  stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  std::string query = "/api/v1/sessions?model=enet-cityscapes&calibration=";
+  for (unsigned char c : calibration) {
+    char hex[4];
+    std::snprintf(hex, sizeof hex, "%%%02X", c);
+    query += hex;
+  }
+  http::request<http::string_body> request(http::verb::post, query, 11);
+  request.set(http::field::host, "127.0.0.1");
+  request.set(http::field::content_type, "video/mp4");
+  request.body() = video;
+  request.prepare_payload();
+  http::write(stream, request);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> response;
+  http::read(stream, buffer, response);
+  if (response.result_int() != 201) throw std::runtime_error("upload refused: " + response.body());
+  return nlohmann::json::parse(response.body())["id"];
+}
+
+struct Received {
+  uint64_t messages = 0, bytes = 0, points = 0;
+  bool finished = false;
+};
+
+// A subscriber that reads as fast as it can and decodes every chunk.
+Received subscribe(uint16_t port, const std::string& id) {
+  Received r;
+  asio::io_context io;
+  websocket::stream<beast::tcp_stream> ws(io);
+  beast::get_lowest_layer(ws).connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  ws.handshake("127.0.0.1", "/api/v1/sessions/" + id + "/stream");
+  ws.read_message_max(64u << 20);
+  std::map<uint32_t, uint32_t> chunk_points;
+  while (!r.finished) {
+    beast::flat_buffer buffer;
+    beast::error_code ec;
+    ws.read(buffer, ec);
+    if (ec) break;
+    ++r.messages;
+    r.bytes += buffer.size();
+    proto::ServerMessage m;
+    if (!m.ParseFromString(beast::buffers_to_string(buffer.data()))) break;
+    if (m.has_chunk())
+      chunk_points[m.chunk().keyframe_id()] =
+          static_cast<uint32_t>(map::decodeChunk(m.chunk().draco()).size());
+    if (m.has_reset()) chunk_points.clear();
+    if (m.has_status() && (m.status().state() == proto::SessionStatus::DONE ||
+                           m.status().state() == proto::SessionStatus::FAILED))
+      r.finished = true;
+  }
+  for (const auto& [k, n] : chunk_points) r.points += n;
+  return r;
+}
+
+double runSession(service::SessionManager& sessions, uint16_t port, const std::string& video,
+                  const std::string& calibration, int subscribers, std::vector<Received>* received,
+                  uint64_t* points) {
+  const Clock::time_point start = Clock::now();
+  const std::string id = upload(port, video, calibration);
+  std::vector<std::thread> threads;
+  received->assign(static_cast<size_t>(subscribers), {});
+  for (int i = 0; i < subscribers; ++i)
+    threads.emplace_back([&, i] { (*received)[static_cast<size_t>(i)] = subscribe(port, id); });
+  nlohmann::json status;
+  while (true) {
+    status = sessions.status(id).value_or(nlohmann::json::object());
+    const std::string state = status.value("state", "");
+    if (state == "done" || state == "failed") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  for (std::thread& t : threads) t.join();
+  if (status["state"] != "done") throw std::runtime_error("session failed: " + status.dump());
+  *points = status.value("points", uint64_t{0});
+  return seconds;
+}
+
+int benchServe(const ServeBenchOptions& o) {
+  const fs::path data = o.data_dir.empty() ? fs::temp_directory_path() /
+                                                 ("semap-bench-serve-" + std::to_string(::getpid()))
+                                           : fs::path(o.data_dir);
+  fs::remove_all(data);
+  synth::SequenceOptions sequence;
+  sequence.frames = o.frames;
+  sequence.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
+  synth::writeSequence(sequence, data / "input");
+  std::ifstream video_in(data / "input" / "video.mp4", std::ios::binary),
+      calib_in(data / "input" / "calib.json");
+  const std::string video((std::istreambuf_iterator<char>(video_in)), {});
+  const std::string calibration((std::istreambuf_iterator<char>(calib_in)), {});
+
+  service::ManagerOptions m;
+  m.data_dir = data / "server";
+  m.executable = fs::read_symlink("/proc/self/exe");
+  service::SessionManager sessions(m, kVersion);
+  net::Router router({.sessions = &sessions}, [] { return nlohmann::json{{"status", "ok"}}; });
+  net::HttpServer server({.host = "127.0.0.1", .port = 0}, router);
+  server.start();
+  const uint16_t port = server.port();
+
+  std::vector<Received> none, loaded;
+  uint64_t points_a = 0, points_b = 0, points_c = 0;
+  const double reference_a = runSession(sessions, port, video, calibration, 0, &none, &points_a);
+  const double with =
+      runSession(sessions, port, video, calibration, o.subscribers, &loaded, &points_b);
+  const double reference_b = runSession(sessions, port, video, calibration, 0, &none, &points_c);
+  const double reference = (reference_a + reference_b) / 2;
+  uint64_t complete = 0, bytes = 0, messages = 0;
+  for (const Received& r : loaded) {
+    complete += r.finished && r.points == points_b;
+    bytes += r.bytes;
+    messages += r.messages;
+  }
+  server.stop();
+  std::cout << nlohmann::json{
+                   {"benchmark", "serve"},
+                   {"frames", o.frames},
+                   {"subscribers", o.subscribers},
+                   {"reference_s", {reference_a, reference_b}},
+                   {"with_subscribers_s", with},
+                   {"slowdown", reference > 0 ? with / reference : 0.0},
+                   {"budget_slowdown", 1.2},
+                   {"map_points", points_b},
+                   {"subscribers_with_the_whole_map", complete},
+                   {"messages_per_subscriber", loaded.empty() ? 0 : messages / loaded.size()},
+                   {"mib_per_subscriber",
+                    loaded.empty() ? 0.0 : static_cast<double>(bytes) / loaded.size() / (1 << 20)},
+                   {"server_peak_rss_mib", peakMemoryMib()},
+               }
+                   .dump(2)
+            << std::endl;
+  if (o.data_dir.empty()) fs::remove_all(data);
+  return complete == loaded.size() ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+Command addServeBench(CLI::App& bench) {
+  auto o = std::make_shared<ServeBenchOptions>();
+  CLI::App* app = bench.add_subcommand(
+      "serve", "A running session with N WebSocket subscribers against none (loopback)");
+  addVersionFlag(*app);
+  app->add_option("--subscribers", o->subscribers, "WebSocket subscribers")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app->add_option("--frames", o->frames, "Frames of the synthetic video (320x240)")
+      ->capture_default_str()
+      ->check(CLI::Range(30, 100000));
+  app->add_option("--data", o->data_dir, "Data directory to use (default: a temporary one)");
+  return {"bench serve", app, [o] { return benchServe(*o); }};
+}
+
+}  // namespace semap::app
