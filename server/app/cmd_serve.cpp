@@ -30,6 +30,7 @@ struct ServeOptions {
   std::string token;  // empty: $SEMAP_TOKEN, else none
   double worker_memory_gib = 0;
   double worker_hours = 0;
+  size_t max_subscribers = 256;
 };
 
 // The viewer build: $SEMAP_WEB_DIR, else an installed share/semap/web beside the binary,
@@ -91,7 +92,10 @@ int runServe(ServeOptions options) {
   m.worker.memory_bytes = static_cast<uint64_t>(options.worker_memory_gib * (1ull << 30));
   m.worker.max_seconds = options.worker_hours * 3600;
   service::SessionManager sessions(m, kVersion);
-  net::Router router({.web_root = web_dir, .sessions = &sessions, .token = options.token},
+  net::Router router({.web_root = web_dir,
+                      .sessions = &sessions,
+                      .token = options.token,
+                      .max_subscribers = options.max_subscribers},
                      [device, device_ok] {
                        return nlohmann::json{
                            {"status", device_ok ? "ok" : "degraded"},
@@ -139,6 +143,14 @@ Command addServeCommand(CLI::App& root) {
                   "none: open to anyone who can reach the port)");
   app->add_option("--max-upload", options->server.max_upload_bytes, "Largest upload, bytes")
       ->capture_default_str();
+  app->add_option("--max-connections", options->server.max_connections,
+                  "Open connections at most (WebSockets included); more get 503")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app->add_option("--max-subscribers", options->max_subscribers,
+                  "WebSocket subscribers per session at most")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app->add_option("--max-running", options->sessions.max_running, "Sessions processed at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));

@@ -7,6 +7,7 @@
 #include "net/router.h"
 #include "net/url.h"
 #include "service/api_error.h"
+#include "service/map_relay.h"
 #include "service/session_manager.h"
 
 namespace semap::net {
@@ -156,7 +157,14 @@ std::shared_ptr<service::MapRelay> Router::streamRelay(const HttpRequest& reques
     return nullptr;
   }
   std::shared_ptr<service::MapRelay> relay = options_.sessions->relay(session->id);
-  if (!relay) *refusal = HttpReply::error(404, "not_found", "no session " + session->id);
+  if (!relay) {
+    *refusal = HttpReply::error(404, "not_found", "no session " + session->id);
+  } else if (relay->subscribers() >= options_.max_subscribers) {
+    *refusal = HttpReply::error(503, "too_many_subscribers",
+                                "session " + session->id + " has " +
+                                    std::to_string(options_.max_subscribers) + " subscribers");
+    relay.reset();
+  }
   return relay;
 }
 

@@ -1,6 +1,7 @@
 #include "net/http_server.h"
 
 #include <array>
+#include <atomic>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/strand.hpp>
@@ -32,6 +33,7 @@ void ServerOptions::validate() const {
   boost::system::error_code ec;
   asio::ip::make_address(host, ec);
   if (ec) throw std::invalid_argument("server: host '" + host + "' is not an IP address");
+  if (max_connections < 1) throw std::invalid_argument("server: max_connections must be positive");
   if (io_threads < 1 || io_threads > 256)
     throw std::invalid_argument("server: io_threads must be in [1, 256]");
   if (max_header_bytes < 1024) throw std::invalid_argument("server: max_header_bytes below 1024");
@@ -46,8 +48,20 @@ const std::string kServerName = std::string("semap/") + kVersion;
 // One HTTP/1.1 connection: read a request, answer it, repeat while keep-alive.
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(tcp::socket socket, const Router& router, const ServerOptions& options)
-      : stream_(std::move(socket)), router_(router), options_(options) {}
+  // `slot` is held for as long as the connection (or the WebSocket it becomes) is open.
+  Connection(tcp::socket socket, const Router& router, const ServerOptions& options,
+             std::shared_ptr<void> slot)
+      : stream_(std::move(socket)), router_(router), options_(options), slot_(std::move(slot)) {}
+
+  // Too many connections: answer 503 and close.
+  void refuse() {
+    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] {
+      HttpReply reply =
+          HttpReply::error(503, "too_many_connections", "the server is at its connection limit");
+      reply.headers.emplace_back("Retry-After", "5");
+      self->answerAndClose(std::move(reply));
+    });
+  }
 
   void start() {
     asio::dispatch(stream_.get_executor(),
@@ -99,7 +113,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       if (!relay) return answerAndClose(std::move(refusal));
       stream_.expires_never();
       return startWebSocket(stream_.release_socket(), header_parser_->release(), std::move(relay),
-                            {});
+                            {}, slot_);
     }
     if (router_.isUpload(request_)) return startUpload();
 
@@ -275,6 +289,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   HttpRequest request_;
   const Router& router_;
   const ServerOptions& options_;
+  std::shared_ptr<void> slot_;
 };
 
 }  // namespace
@@ -285,9 +300,18 @@ struct HttpServer::Impl {
   void accept() {
     acceptor.async_accept(asio::make_strand(io), [this](beast::error_code ec, tcp::socket socket) {
       if (ec == asio::error::operation_aborted) return;
-      if (!ec)
-        std::make_shared<Connection>(std::move(socket), router, options)->start();
-      else
+      if (!ec) {
+        // A slot counts the connection until the last object using its socket is gone.
+        const bool full = connections->load() >= options.max_connections;
+        connections->fetch_add(1);
+        std::shared_ptr<void> slot(nullptr, [c = connections](void*) { c->fetch_sub(1); });
+        auto connection = std::make_shared<Connection>(std::move(socket), router, options, slot);
+        if (full) {
+          connection->refuse();
+        } else {
+          connection->start();
+        }
+      } else
         log::warn("http", "accept failed: " + ec.message());
       accept();
     });
@@ -295,6 +319,7 @@ struct HttpServer::Impl {
 
   ServerOptions options;
   const Router& router;
+  std::shared_ptr<std::atomic<int>> connections = std::make_shared<std::atomic<int>>(0);
   asio::io_context io;
   tcp::acceptor acceptor{io};
   asio::signal_set signals{io};

@@ -23,6 +23,7 @@ struct ServerOptions {
   uint64_t max_body_bytes = 1024 * 1024;   // bodies of non-upload requests
   uint64_t max_upload_bytes = 4ull << 30;  // a video upload (POST /api/v1/sessions)
   double idle_timeout_s = 60;              // a connection silent this long is closed
+  int max_connections = 1024;              // open connections (WebSockets included); more get 503
   bool handle_signals = false;             // stop on SIGINT / SIGTERM (the `serve` command sets it)
 
   void validate() const;  // throws std::invalid_argument naming the bad field

@@ -26,6 +26,8 @@ struct RouterOptions {
   // Required on every API route and the stream when set: "Authorization: Bearer <token>", or
   // "?token=<token>" (browsers cannot set headers on a WebSocket or a download link).
   std::string token;
+  // WebSocket subscribers per session; more are refused with 503.
+  size_t max_subscribers = 256;
 };
 
 class Router {

@@ -21,11 +21,12 @@ class WebSocketSession : public service::Subscriber,
                          public std::enable_shared_from_this<WebSocketSession> {
  public:
   WebSocketSession(tcp::socket socket, std::shared_ptr<service::MapRelay> relay,
-                   WebSocketOptions options)
+                   WebSocketOptions options, std::shared_ptr<void> slot)
       : ws_(std::move(socket)),
         relay_(std::move(relay)),
         options_(options),
-        queue_(options.max_queue_bytes) {}
+        queue_(options.max_queue_bytes),
+        slot_(std::move(slot)) {}
 
   void start(http::request<http::empty_body> upgrade) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
@@ -119,13 +120,16 @@ class WebSocketSession : public service::Subscriber,
   bool writing_ = false;
   bool closing_ = false;
   websocket::close_reason close_reason_;
+  std::shared_ptr<void> slot_;  // counts this connection against the server's limit
 };
 
 }  // namespace
 
 void startWebSocket(tcp::socket socket, http::request<http::empty_body> upgrade,
-                    std::shared_ptr<service::MapRelay> relay, WebSocketOptions options) {
-  std::make_shared<WebSocketSession>(std::move(socket), std::move(relay), options)
+                    std::shared_ptr<service::MapRelay> relay, WebSocketOptions options,
+                    std::shared_ptr<void> connection_slot) {
+  std::make_shared<WebSocketSession>(std::move(socket), std::move(relay), options,
+                                     std::move(connection_slot))
       ->start(std::move(upgrade));
 }
 

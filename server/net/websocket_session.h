@@ -21,6 +21,7 @@ struct WebSocketOptions {
 // Takes over an upgraded connection; keeps itself alive while it has work.
 void startWebSocket(boost::asio::ip::tcp::socket socket,
                     boost::beast::http::request<boost::beast::http::empty_body> upgrade,
-                    std::shared_ptr<service::MapRelay> relay, WebSocketOptions options);
+                    std::shared_ptr<service::MapRelay> relay, WebSocketOptions options,
+                    std::shared_ptr<void> connection_slot = nullptr);
 
 }  // namespace semap::net

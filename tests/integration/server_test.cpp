@@ -173,6 +173,14 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
   EXPECT_FALSE(std::filesystem::exists(data.path() / "data" / "sessions" / id));
 }
 
+void expectError(const Reply& r, int status, const std::string& what) {
+  EXPECT_EQ(r.status, status) << what << ": " << r.body;
+  const nlohmann::json j = r.json();
+  EXPECT_TRUE(j.is_object() && j.contains("error") && j["error"].contains("code") &&
+              j["error"].contains("message"))
+      << what << ": " << r.body;
+}
+
 pid_t workerOf(const std::string& session) {
   for (const auto& e : std::filesystem::directory_iterator("/proc")) {
     const std::string cmdline = readFile(e.path() / "cmdline");
@@ -217,14 +225,6 @@ TEST_F(ServerTest, AKilledWorkerFailsOnlyItsOwnSession) {
   const Reply resumed = server.request(http::verb::post, "/api/v1/sessions/" + a + "/resume");
   EXPECT_EQ(resumed.status, 202) << resumed.body;
   EXPECT_EQ(server.waitFor(a, finished, 300 * kSlowdown)["state"], "done");
-}
-
-void expectError(const Reply& r, int status, const std::string& what) {
-  EXPECT_EQ(r.status, status) << what << ": " << r.body;
-  const nlohmann::json j = r.json();
-  EXPECT_TRUE(j.is_object() && j.contains("error") && j["error"].contains("code") &&
-              j["error"].contains("message"))
-      << what << ": " << r.body;
 }
 
 TEST_F(ServerTest, BadRequestsGetJsonErrorsAndTheServerStaysHealthy) {
@@ -330,6 +330,31 @@ TEST_F(ServerTest, MetricsCountSessionsByState) {
   EXPECT_NE(metrics.body.find("semap_sessions{state=\"done\"} 1"), std::string::npos)
       << metrics.body;
   EXPECT_NE(metrics.body.find("semap_subscribers 0"), std::string::npos) << metrics.body;
+}
+
+TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
+  TempDir data("server-limits");
+  Server server(data.path() / "data", {"--max-connections", "3", "--max-subscribers", "1"});
+  const std::string id = upload(server, video_, roomQuery()).json()["id"];
+  Subscriber first(server.port(), "/api/v1/sessions/" + id + "/stream");
+  try {
+    Subscriber second(server.port(), "/api/v1/sessions/" + id + "/stream");
+    ADD_FAILURE() << "a second subscriber was let in";
+  } catch (const boost::system::system_error&) {
+  }
+  {
+    asio::io_context io;
+    std::vector<tcp::socket> idle;
+    for (int i = 0; i < 2; ++i) {  // with the subscriber: three open connections
+      idle.emplace_back(io);
+      idle.back().connect(
+          tcp::endpoint(asio::ip::make_address("127.0.0.1"), static_cast<uint16_t>(server.port())));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    expectError(server.get("/api/v1/sessions"), 503, "over the connection limit");
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(server.get("/healthz").status, 200);  // the idle ones closed: room again
 }
 
 // The README's run command: a new user with no video sees a map within a minute.
