@@ -68,6 +68,14 @@ add_test(NAME serve.healthz_and_static
 set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
+# The viewer in headless Chromium (Playwright) against a real server: upload through the page,
+# point counts, colour modes, class toggles, reconnection.
+add_test(NAME web.viewer_in_chromium
+  COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/viewer_test.mjs" "$<TARGET_FILE:semap>"
+          "${PROJECT_SOURCE_DIR}/web/dist")
+set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
 add_test(NAME web.unit COMMAND npm test --silent
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}/web")

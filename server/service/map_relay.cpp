@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "stream/frame_channel.h"
+
 namespace semap::service {
 namespace {
 
@@ -106,31 +108,39 @@ void MapRelay::publish(const proto::ServerMessage& m) {
   sendAllLocked(m);
 }
 
+std::vector<proto::ServerMessage> MapRelay::stateLocked() const {
+  std::vector<proto::ServerMessage> out{helloLocked()};
+  for (const auto& [id, chunk] : chunks_) *out.emplace_back().mutable_chunk() = chunk;
+  for (const auto& [key, labels] : labels_) *out.emplace_back().mutable_labels() = labels;
+  if (has_preview_) *out.emplace_back().mutable_preview() = preview_;
+  // The status last: a subscriber that reads "done" has the whole map.
+  *out.emplace_back().mutable_status() = status_;
+  return out;
+}
+
 void MapRelay::subscribe(const std::shared_ptr<Subscriber>& subscriber) {
   std::lock_guard lock(mutex_);
-  const auto send = [&](const proto::ServerMessage& m) {
-    subscriber->send(serialise(m), keyOf(m));
-  };
-  send(helloLocked());
-  proto::ServerMessage status;
-  *status.mutable_status() = status_;
-  send(status);
-  for (const auto& [id, chunk] : chunks_) {
-    proto::ServerMessage m;
-    *m.mutable_chunk() = chunk;
-    send(m);
-  }
-  for (const auto& [key, labels] : labels_) {
-    proto::ServerMessage m;
-    *m.mutable_labels() = labels;
-    send(m);
-  }
-  if (has_preview_) {
-    proto::ServerMessage m;
-    *m.mutable_preview() = preview_;
-    send(m);
-  }
+  for (const proto::ServerMessage& m : stateLocked()) subscriber->send(serialise(m), keyOf(m));
   subscribers_.push_back(subscriber);
+}
+
+std::string MapRelay::snapshot() const {
+  std::lock_guard lock(mutex_);
+  std::string out;
+  for (const proto::ServerMessage& m : stateLocked()) out += stream::frame(m.SerializeAsString());
+  return out;
+}
+
+void MapRelay::restore(std::string_view bytes) {
+  stream::FrameReader reader;
+  reader.feed(bytes);
+  std::vector<proto::ServerMessage> messages;
+  while (std::optional<std::string> payload = reader.next()) {
+    if (!messages.emplace_back().ParseFromString(*payload))
+      throw std::runtime_error("map snapshot: a message that does not parse");
+  }
+  if (reader.buffered() != 0) throw std::runtime_error("map snapshot: truncated");
+  for (const proto::ServerMessage& m : messages) publish(m);
 }
 
 void MapRelay::unsubscribe(const Subscriber* subscriber) {

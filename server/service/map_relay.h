@@ -1,6 +1,6 @@
 // One session's live map on the server side (DESIGN.md §9): it keeps the latest state the
-// worker streamed — Hello, status, every keyframe chunk (moved by the latest poses), every
-// chunk's latest fused and CRF labels, the newest preview — so that a late subscriber starts
+// worker streamed — Hello, every keyframe chunk (moved by the latest poses), every chunk's
+// latest fused and CRF labels, the newest preview, the status — so that a late subscriber starts
 // from the current map, and forwards each new message to the subscribers. Thread-safe.
 #pragma once
 
@@ -34,6 +34,12 @@ class MapRelay {
   void subscribe(const std::shared_ptr<Subscriber>& subscriber);
   void unsubscribe(const Subscriber* subscriber);
 
+  // The current map (chunks, labels, preview, status, Hello) as framed messages
+  // (stream/frame_channel.h), to be restored with restore() by a later server.
+  std::string snapshot() const;
+  // Takes the state of a snapshot(); throws std::runtime_error for bytes that are not one.
+  void restore(std::string_view bytes);
+
   size_t subscribers() const;
   uint64_t points() const;  // in the chunks held
   proto::SessionStatus status() const;
@@ -42,6 +48,7 @@ class MapRelay {
   static std::string keyOf(const proto::ServerMessage& message);
   proto::ServerMessage helloLocked() const;
   proto::ServerMessage posesLocked() const;
+  std::vector<proto::ServerMessage> stateLocked() const;  // what a new subscriber gets
   void sendAllLocked(const proto::ServerMessage& message);
 
   std::string session_id_, server_version_;

@@ -329,6 +329,11 @@ void SessionManager::setState(store::SessionRecord& record, const std::string& s
 }
 
 void SessionManager::publishStatus(const store::SessionRecord& record) {
+  publishStatus(record, relayLocked(record.id));
+}
+
+void SessionManager::publishStatus(const store::SessionRecord& record,
+                                   const std::shared_ptr<MapRelay>& relay) {
   proto::ServerMessage m;
   proto::SessionStatus& s = *m.mutable_status();
   s.set_state(stateFromName(record.state));
@@ -347,7 +352,7 @@ void SessionManager::publishStatus(const store::SessionRecord& record) {
   if (p.contains("warnings"))
     for (const auto& w : p["warnings"]) s.add_warnings(w.get<std::string>());
   s.set_error(record.error);
-  relayLocked(record.id)->publish(m);
+  relay->publish(m);
 }
 
 void SessionManager::onMessage(const std::string& id, const proto::ServerMessage& m) {
@@ -398,6 +403,12 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
         if (record->stats.is_discarded()) record->stats = nlohmann::json::object();
       }
       setState(*record, "done", "");
+      // The live map, for viewers of this session after a server restart.
+      try {
+        writeFileAtomically(sessionDir(id) / "stream.bin", relayLocked(id)->snapshot());
+      } catch (const std::exception& e) {
+        log::warn("sessions", "session " + id + ": the map stream was not saved: " + e.what());
+      }
     } else if (stopping_ || last.state() == proto::SessionStatus::INTERRUPTED) {
       setState(*record, "interrupted", "the server stopped while it ran");
     } else {
@@ -424,7 +435,21 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
 
 std::shared_ptr<MapRelay> SessionManager::relayLocked(const std::string& id) {
   auto& relay = relays_[id];
-  if (!relay) relay = std::make_shared<MapRelay>(id, server_version_);
+  if (relay) return relay;
+  relay = std::make_shared<MapRelay>(id, server_version_);
+  // A session from before this server: its saved map, then its state from the catalog.
+  const fs::path saved = sessionDir(id) / "stream.bin";
+  std::error_code ec;
+  if (fs::is_regular_file(saved, ec)) {
+    try {
+      std::ifstream in(saved, std::ios::binary);
+      relay->restore(std::string(std::istreambuf_iterator<char>(in), {}));
+    } catch (const std::exception& e) {
+      log::warn("sessions", "session " + id + ": saved map stream unreadable: " + e.what());
+    }
+  }
+  if (const std::optional<store::SessionRecord> record = catalog_.get(id))
+    publishStatus(*record, relay);
   return relay;
 }
 
@@ -522,6 +547,11 @@ nlohmann::json SessionManager::resume(const std::string& id) {
   catalog_.update(*record);
   std::error_code ec;
   fs::remove_all(sessionDir(id) / "map", ec);
+  fs::remove(sessionDir(id) / "stream.bin", ec);
+  // Its viewers start from an empty map again.
+  proto::ServerMessage reset;
+  reset.mutable_reset()->set_reason("the session runs again");
+  relayLocked(id)->publish(reset);
   queueLocked(id);
   return describe(*record);
 }

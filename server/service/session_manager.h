@@ -83,6 +83,7 @@ class SessionManager {
   void onExit(const std::string& id, const WorkerExit& exit);
   void setState(store::SessionRecord& record, const std::string& state, const std::string& error);
   void publishStatus(const store::SessionRecord& record);
+  void publishStatus(const store::SessionRecord& record, const std::shared_ptr<MapRelay>& relay);
   nlohmann::json describe(const store::SessionRecord& record) const;
   std::shared_ptr<MapRelay> relayLocked(const std::string& id);
 

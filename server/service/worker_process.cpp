@@ -34,7 +34,7 @@ std::vector<char*> argv(std::vector<std::string>& strings) {
 
 // In the child between fork and exec: only async-signal-safe calls.
 [[noreturn]] void execChild(char* const* args, int socket_fd, int log_fd,
-                            const WorkerLimits& limits) {
+                            [[maybe_unused]] const WorkerLimits& limits) {
   ::setpgid(0, 0);  // the terminal's Ctrl-C is for the server, which stops its workers itself
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   const int null_fd = ::open("/dev/null", O_RDONLY);

@@ -136,7 +136,7 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
               chunk.world_from_keyframe().SerializeAsString())
         << kf;
   }
-  EXPECT_EQ(from_middle.labels, from_start.labels);
+  EXPECT_TRUE(from_middle.labels == from_start.labels);
 
   // The snapshots: PLY, Draco (read by Debian's draco_decoder), TUM trajectory.
   const Reply ply = server.get("/api/v1/sessions/" + id + "/map.ply");
@@ -166,6 +166,15 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
   EXPECT_EQ(after["state"], "done");
   EXPECT_EQ(after["points"], points);
   EXPECT_EQ(again.get("/api/v1/sessions/" + id + "/map.ply").body, ply.body);
+  {
+    // Viewers of the finished session still get its whole map from the stream.
+    Subscriber after_restart(again.port(), "/api/v1/sessions/" + id + "/stream");
+    StreamedMap restored;
+    ASSERT_TRUE(after_restart.readUntilFinished(restored, 30));
+    EXPECT_EQ(decodedPoints(restored), points);
+    EXPECT_TRUE(restored.labels == from_start.labels);
+    EXPECT_EQ(restored.hello.classes_size(), 19);
+  }
 
   // Deleting it removes it and its files.
   EXPECT_EQ(again.request(http::verb::delete_, "/api/v1/sessions/" + id).status, 200);

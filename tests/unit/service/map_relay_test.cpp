@@ -59,10 +59,10 @@ TEST(MapRelay, ALateSubscriberStartsFromTheCurrentMap) {
   relay.subscribe(late);
   using K = proto::ServerMessage::BodyCase;
   EXPECT_EQ(late->kinds(),
-            (std::vector<K>{K::kHello, K::kStatus, K::kChunk, K::kChunk, K::kLabels}));
+            (std::vector<K>{K::kHello, K::kChunk, K::kChunk, K::kLabels, K::kStatus}));
   EXPECT_EQ(late->got[0].hello().session_id(), "s1");
-  EXPECT_EQ(late->got[2].chunk().world_from_keyframe().tx(), 5.0);  // moved by the pose update
-  EXPECT_EQ(late->got[4].labels().labels(), "bbb");                 // the latest labels only
+  EXPECT_EQ(late->got[1].chunk().world_from_keyframe().tx(), 5.0);  // moved by the pose update
+  EXPECT_EQ(late->got[3].labels().labels(), "bbb");                 // the latest labels only
   // The early one saw every delta; the pose update it got lists every chunk's pose.
   ASSERT_EQ(early->got.back().body_case(), K::kPoses);
   EXPECT_EQ(early->got.back().poses().keyframes_size(), 2);
@@ -71,9 +71,15 @@ TEST(MapRelay, ALateSubscriberStartsFromTheCurrentMap) {
   reset.mutable_reset()->set_reason("lost");
   relay.publish(reset);
   EXPECT_EQ(relay.points(), 0u);
+  // A snapshot restores the same state in a new relay.
+  MapRelay copy("s1", "1.0");
+  relay.publish(chunk(7, 70));
+  copy.restore(relay.snapshot());
+  EXPECT_EQ(copy.points(), 70u);
+  EXPECT_THROW(copy.restore("\x05\0\0\0ab"), std::runtime_error);
   auto after_reset = std::make_shared<Recorder>();
   relay.subscribe(after_reset);
-  EXPECT_EQ(after_reset->kinds(), (std::vector<K>{K::kHello, K::kStatus}));
+  EXPECT_EQ(after_reset->kinds(), (std::vector<K>{K::kHello, K::kChunk, K::kStatus}));
 }
 
 TEST(MapRelay, ForgetsSubscribersThatLeave) {

@@ -1,0 +1,141 @@
+// The viewer in real headless Chromium (Playwright) against a real `semap serve` started here:
+// upload a synthetic video through the page with intrinsics typed into the form, watch the
+// session reach done, and check that the page shows the server's point count, that the canvas
+// is not blank in each colour mode, and that hiding a class removes exactly its points. Then
+// drop the stream (the server restarts) and check that the map is still there and whole.
+// Usage: node viewer_test.mjs PATH/TO/semap PATH/TO/web/dist
+import { execFileSync, spawn } from 'node:child_process';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+import { chromium } from 'playwright-core';
+
+const [semap, web] = process.argv.slice(2);
+if (!semap || !web) throw new Error('usage: viewer_test.mjs SEMAP WEB_DIST');
+const tmp = mkdtempSync(join(tmpdir(), 'semap-viewer-'));
+let failures = 0;
+const check = (ok, what) => {
+  console.log(`${ok ? 'PASS' : 'FAIL'}: ${what}`);
+  if (!ok) failures += 1;
+};
+
+function startServer(port = 0) {
+  const server = spawn(semap, ['serve', '--port', String(port), '--data', join(tmp, 'data'), '--web', web, '--no-demo'], {
+    stdio: ['ignore', 'pipe', 'inherit'],
+  });
+  return new Promise((resolve, reject) => {
+    let out = '';
+    server.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/listening on http:\/\/127\.0\.0\.1:(\d+)\//);
+      if (m) resolve({ server, port: Number(m[1]) });
+    });
+    server.on('exit', (code) => reject(new Error(`server exited with ${code}`)));
+  });
+}
+
+async function stopServer(server) {
+  const exited = new Promise((r) => server.once('exit', r));
+  server.kill('SIGTERM');
+  await exited;
+}
+
+// Pixels of the canvas that differ from the background colour.
+async function paintedPixels(page) {
+  return page.evaluate(() => {
+    const canvas = document.querySelector('[data-testid="map-canvas"]');
+    const copy = document.createElement('canvas');
+    copy.width = canvas.width;
+    copy.height = canvas.height;
+    const ctx = copy.getContext('2d');
+    ctx.drawImage(canvas, 0, 0);
+    const data = ctx.getImageData(0, 0, copy.width, copy.height).data;
+    let painted = 0;
+    for (let i = 0; i < data.length; i += 4)
+      if (Math.abs(data[i] - 0x14) + Math.abs(data[i + 1] - 0x18) + Math.abs(data[i + 2] - 0x1d) > 24) painted += 1;
+    return painted;
+  });
+}
+
+const pointCount = async (page) => Number(await page.textContent('[data-testid="point-count"]'));
+
+let browser, server;
+try {
+  execFileSync(semap, ['synth', '-o', join(tmp, 'room'), '--frames', '120', '--width', '320', '--height', '240',
+    '--fov', '62.7', '-q'], { stdio: 'ignore' });
+  const calib = JSON.parse(readFileSync(join(tmp, 'room', 'calib.json'), 'utf8'));
+  let port;
+  ({ server, port } = await startServer());
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const errors = [];
+  let outage = false; // while the server is away, failed requests are expected
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => m.type() === 'error' && !outage && errors.push(m.text()));
+  page.on('response', (r) => r.status() >= 400 && errors.push(`${r.status()} ${r.url()}`));
+  await page.goto(`http://127.0.0.1:${port}/`);
+
+  await page.selectOption('[data-testid="calib-preset"]', 'manual');
+  for (const k of ['width', 'height', 'fx', 'fy', 'cx', 'cy']) await page.fill(`[data-testid="calib-${k}"]`, String(calib[k]));
+  await page.setInputFiles('[data-testid="upload-input"]', join(tmp, 'room', 'video.mp4'));
+  await page.waitForFunction(() => document.querySelector('[data-testid="session-state"]')?.textContent === 'done', null, {
+    timeout: 240000,
+  });
+  check(true, 'the session reached done in the page');
+  const sessions = await (await fetch(`http://127.0.0.1:${port}/api/v1/sessions`)).json();
+  const session = sessions.sessions[0];
+  check(session.parameters.calibration === 'json', 'the form sent the intrinsics as calib.json');
+  check(session.warnings.every((w) => !/field of view/.test(w)), 'no assumed field of view');
+  const shown = await pointCount(page);
+  check(shown === session.points && shown > 1000, `point count shown ${shown} = server's ${session.points}`);
+
+  for (const mode of ['rgb', 'label', 'crf', 'confidence']) {
+    await page.selectOption('[data-testid="color-mode"]', mode);
+    await page.waitForTimeout(300);
+    const painted = await paintedPixels(page);
+    check(painted > 2000, `canvas painted in mode ${mode} (${painted} pixels)`);
+  }
+
+  await page.selectOption('[data-testid="color-mode"]', 'label');
+  const legend = await page.$$eval('[data-testid="legend-class"]', (items) =>
+    items.map((li) => ({ cls: li.dataset.class, count: Number(li.dataset.count) })),
+  );
+  const sum = legend.reduce((a, c) => a + c.count, 0);
+  check(sum === shown, `legend counts add up to the points (${sum})`);
+  const biggest = legend.reduce((a, c) => (c.count > a.count ? c : a));
+  await page.click(`[data-testid="legend-class"][data-class="${biggest.cls}"]`);
+  const after = await pointCount(page);
+  check(after === shown - biggest.count, `hiding class ${biggest.cls} removes its ${biggest.count} points (${after})`);
+  await page.click(`[data-testid="legend-class"][data-class="${biggest.cls}"]`);
+  check((await pointCount(page)) === shown, 'showing it again brings them back');
+
+  const href = await page.getAttribute('[data-testid="download-ply"]', 'href');
+  check(href && href.endsWith('/map.ply'), `download link for map.ply (${href})`);
+
+  // A dropped connection: the server goes away and comes back on the same port.
+  outage = true;
+  await stopServer(server);
+  await page.waitForFunction(() => /closed|connecting/.test(document.querySelector('[data-testid="stream-state"]')?.textContent ?? ''));
+  check((await pointCount(page)) === shown, 'the map stays while the stream is down');
+  ({ server } = await startServer(port));
+  await page.waitForFunction(() => document.querySelector('[data-testid="stream-state"]')?.textContent === '', null, {
+    timeout: 30000,
+  });
+  await page.waitForTimeout(1000);
+  outage = false;
+  check((await pointCount(page)) === shown, 'after reconnecting the map is whole');
+  if (process.env.SCREENSHOT) await page.screenshot({ path: process.env.SCREENSHOT });
+  check(errors.length === 0, `no errors on the page${errors.length ? ': ' + errors.join(' | ') : ''}`);
+} catch (error) {
+  check(false, String(error?.stack ?? error));
+} finally {
+  await browser?.close();
+  if (server) await stopServer(server).catch(() => {});
+  rmSync(tmp, { recursive: true, force: true });
+}
+console.log(failures ? `${failures} failed` : 'all passed');
+process.exit(failures ? 1 : 0);
