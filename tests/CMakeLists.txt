@@ -72,7 +72,7 @@ set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
 # point counts, colour modes, class toggles, reconnection.
 add_test(NAME web.viewer_in_chromium
   COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/viewer_test.mjs" "$<TARGET_FILE:semap>"
-          "${PROJECT_SOURCE_DIR}/web/dist")
+          "${PROJECT_SOURCE_DIR}/web/dist" "${CMAKE_BINARY_DIR}/test-artifacts")
 set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 

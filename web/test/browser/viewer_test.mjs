@@ -3,15 +3,17 @@
 // session reach done, and check that the page shows the server's point count, that the canvas
 // is not blank in each colour mode, and that hiding a class removes exactly its points. Then
 // drop the stream (the server restarts) and check that the map is still there and whole.
-// Usage: node viewer_test.mjs PATH/TO/semap PATH/TO/web/dist
+// The page is also reloaded mid-run (the map must come back and continue), downloads are
+// compared with the server's files, and a screenshot in label mode is kept as an artefact.
+// Usage: node viewer_test.mjs PATH/TO/semap PATH/TO/web/dist [ARTEFACT_DIR]
 import { execFileSync, spawn } from 'node:child_process';
-import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 
 import { chromium } from 'playwright-core';
 
-const [semap, web] = process.argv.slice(2);
+const [semap, web, artefacts = join(process.cwd(), 'test-artifacts')] = process.argv.slice(2);
 if (!semap || !web) throw new Error('usage: viewer_test.mjs SEMAP WEB_DIST');
 const tmp = mkdtempSync(join(tmpdir(), 'semap-viewer-'));
 let failures = 0;
@@ -62,7 +64,8 @@ const pointCount = async (page) => Number(await page.textContent('[data-testid="
 
 let browser, server;
 try {
-  execFileSync(semap, ['synth', '-o', join(tmp, 'room'), '--frames', '120', '--width', '320', '--height', '240',
+  // Long enough (some 6 s of mapping here) to reload the page while it runs.
+  execFileSync(semap, ['synth', '-o', join(tmp, 'room'), '--frames', '300', '--width', '320', '--height', '240',
     '--fov', '62.7', '-q'], { stdio: 'ignore' });
   const calib = JSON.parse(readFileSync(join(tmp, 'room', 'calib.json'), 'utf8'));
   let port;
@@ -82,6 +85,20 @@ try {
   await page.selectOption('[data-testid="calib-preset"]', 'manual');
   for (const k of ['width', 'height', 'fx', 'fy', 'cx', 'cy']) await page.fill(`[data-testid="calib-${k}"]`, String(calib[k]));
   await page.setInputFiles('[data-testid="upload-input"]', join(tmp, 'room', 'video.mp4'));
+  // Reload while it runs: the page picks the newest session again and the map comes back.
+  await page.waitForFunction(
+    () => Number(document.querySelector('[data-testid="point-count"]')?.textContent) > 0 &&
+      document.querySelector('[data-testid="session-state"]')?.textContent === 'running',
+    null,
+    { timeout: 240000 },
+  );
+  const before = await pointCount(page);
+  await page.reload();
+  await page.waitForFunction((n) => Number(document.querySelector('[data-testid="point-count"]')?.textContent) >= n, before, {
+    timeout: 60000,
+  });
+  const midState = await page.textContent('[data-testid="session-state"]');
+  check(true, `after a reload mid-run the map came back (${before}+ points, state ${midState})`);
   await page.waitForFunction(() => document.querySelector('[data-testid="session-state"]')?.textContent === 'done', null, {
     timeout: 240000,
   });
@@ -113,8 +130,23 @@ try {
   await page.click(`[data-testid="legend-class"][data-class="${biggest.cls}"]`);
   check((await pointCount(page)) === shown, 'showing it again brings them back');
 
-  const href = await page.getAttribute('[data-testid="download-ply"]', 'href');
-  check(href && href.endsWith('/map.ply'), `download link for map.ply (${href})`);
+  for (const [id, file] of [['download-ply', 'map.ply'], ['download-drc', 'map.drc'], ['download-trajectory', 'trajectory.txt']]) {
+    const href = await page.getAttribute(`[data-testid="${id}"]`, 'href');
+    const fromPage = await page.evaluate(async (url) => {
+      const r = await fetch(url);
+      return r.ok ? Array.from(new Uint8Array(await r.arrayBuffer())) : null;
+    }, href);
+    const direct = new Uint8Array(await (await fetch(`http://127.0.0.1:${port}/api/v1/sessions/${session.id}/${file}`)).arrayBuffer());
+    check(
+      href?.endsWith(`/${file}`) && fromPage && fromPage.length === direct.length && fromPage.every((b, i) => b === direct[i]),
+      `the ${file} button gives the server's file (${direct.length} bytes)`,
+    );
+  }
+  await page.selectOption('[data-testid="color-mode"]', 'label');
+  await page.waitForTimeout(300);
+  mkdirSync(artefacts, { recursive: true });
+  await page.screenshot({ path: join(artefacts, 'viewer-label.png') });
+  check(true, `screenshot saved to ${join(artefacts, 'viewer-label.png')}`);
 
   // A dropped connection: the server goes away and comes back on the same port.
   outage = true;
@@ -128,7 +160,6 @@ try {
   await page.waitForTimeout(1000);
   outage = false;
   check((await pointCount(page)) === shown, 'after reconnecting the map is whole');
-  if (process.env.SCREENSHOT) await page.screenshot({ path: process.env.SCREENSHOT });
   check(errors.length === 0, `no errors on the page${errors.length ? ': ' + errors.join(' | ') : ''}`);
 } catch (error) {
   check(false, String(error?.stack ?? error));
