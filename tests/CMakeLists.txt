@@ -73,8 +73,13 @@ set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
 add_test(NAME web.viewer_in_chromium
   COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/viewer_test.mjs" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist" "${CMAKE_BINARY_DIR}/test-artifacts")
+# A sanitizer build maps some ten times slower: the browser test then uploads a shorter video.
+set(SEMAP_VIEWER_FRAMES 300)
+if(SEMAP_SANITIZE)
+  set(SEMAP_VIEWER_FRAMES 150)
+endif()
 set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600
-  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR};SEMAP_VIEWER_FRAMES=${SEMAP_VIEWER_FRAMES}")
 
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
 add_test(NAME web.unit COMMAND npm test --silent

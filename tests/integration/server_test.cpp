@@ -346,6 +346,11 @@ TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
   Server server(data.path() / "data", {"--max-connections", "3", "--max-subscribers", "1"});
   const std::string id = upload(server, video_, roomQuery()).json()["id"];
   Subscriber first(server.port(), "/api/v1/sessions/" + id + "/stream");
+  {
+    // Its first message (Hello) comes once the server has counted it.
+    beast::flat_buffer hello;
+    first.socket().read(hello);
+  }
   try {
     Subscriber second(server.port(), "/api/v1/sessions/" + id + "/stream");
     ADD_FAILURE() << "a second subscriber was let in";
@@ -368,6 +373,8 @@ TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
 
 // The README's run command: a new user with no video sees a map within a minute.
 TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
+  // Rendering the demo room takes minutes under the sanitizers; the release suite covers it.
+  if (kSlowdown > 1) GTEST_SKIP() << "sanitizer build";
   TempDir data("server-demo");
   const auto start = std::chrono::steady_clock::now();
   Server server(data.path() / "data", {"--demo"});

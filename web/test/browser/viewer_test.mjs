@@ -65,7 +65,7 @@ const pointCount = async (page) => Number(await page.textContent('[data-testid="
 let browser, server;
 try {
   // Long enough (some 6 s of mapping here) to reload the page while it runs.
-  execFileSync(semap, ['synth', '-o', join(tmp, 'room'), '--frames', '300', '--width', '320', '--height', '240',
+  execFileSync(semap, ['synth', '-o', join(tmp, 'room'), '--frames', process.env.SEMAP_VIEWER_FRAMES ?? '300', '--width', '320', '--height', '240',
     '--fov', '62.7', '-q'], { stdio: 'ignore' });
   const calib = JSON.parse(readFileSync(join(tmp, 'room', 'calib.json'), 'utf8'));
   let port;
