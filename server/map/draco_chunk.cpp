@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "map/draco_attributes.h"
+
 namespace semap::map {
 namespace {
 
@@ -44,20 +46,6 @@ Grid gridFor(const ChunkPoints& points, int bits) {
   const float extent = (hi - lo).maxCoeff();
   grid.range = extent > 0 ? extent : 1.0f;  // one point, or all at one place
   return grid;
-}
-
-void nameAttribute(draco::PointCloudBuilder& builder, int id, const std::string& name) {
-  auto metadata = std::make_unique<draco::AttributeMetadata>();
-  metadata->AddEntryString("name", name);
-  builder.AddAttributeMetadata(id, std::move(metadata));
-}
-
-const draco::PointAttribute* namedAttribute(const draco::PointCloud& cloud,
-                                            const std::string& name) {
-  const draco::GeometryMetadata* metadata = cloud.GetMetadata();
-  if (metadata == nullptr) return nullptr;
-  const draco::AttributeMetadata* a = metadata->GetAttributeMetadataByStringEntry("name", name);
-  return a == nullptr ? nullptr : cloud.GetAttributeByUniqueId(a->att_unique_id());
 }
 
 // Matches decoded points to input points: same cell (or a neighbouring one, for a value that
@@ -119,8 +107,8 @@ EncodedChunk encodeChunk(const ChunkPoints& p, const ChunkCodecOptions& o) {
     builder.SetAttributeValuesForAllPoints(label, p.label.data(), 1);
     builder.SetAttributeValuesForAllPoints(confidence, p.confidence.data(), 1);
   }
-  nameAttribute(builder, label, "label");
-  nameAttribute(builder, confidence, "confidence");
+  draco_attributes::name(builder, label, "label");
+  draco_attributes::name(builder, confidence, "confidence");
   std::unique_ptr<draco::PointCloud> cloud = builder.Finalize(false);
   if (!cloud) throw std::runtime_error("draco chunk: could not build the point cloud");
 
@@ -154,8 +142,8 @@ ChunkPoints decodeChunk(std::string_view bytes) {
   const draco::PointAttribute* position =
       cloud.GetNamedAttribute(draco::GeometryAttribute::POSITION);
   const draco::PointAttribute* colour = cloud.GetNamedAttribute(draco::GeometryAttribute::COLOR);
-  const draco::PointAttribute* label = namedAttribute(cloud, "label");
-  const draco::PointAttribute* confidence = namedAttribute(cloud, "confidence");
+  const draco::PointAttribute* label = draco_attributes::find(cloud, "label");
+  const draco::PointAttribute* confidence = draco_attributes::find(cloud, "confidence");
   if (position == nullptr || colour == nullptr || label == nullptr || confidence == nullptr)
     throw std::runtime_error("draco chunk: position, colour, label or confidence missing");
   ChunkPoints out;

@@ -7,17 +7,9 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "map/draco_attributes.h"
 
 namespace semap::map {
-namespace {
-
-void nameAttribute(draco::PointCloudBuilder& builder, int id, const std::string& name) {
-  auto metadata = std::make_unique<draco::AttributeMetadata>();
-  metadata->AddEntryString("name", name);
-  builder.AddAttributeMetadata(id, std::move(metadata));
-}
-
-}  // namespace
 
 std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
                               const DracoOptions& o) {
@@ -46,10 +38,10 @@ std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
     builder.SetAttributeValuesForAllPoints(crf_label, c.crf_label.data(), 1);
     builder.SetAttributeValuesForAllPoints(crf_confidence, c.crf_confidence.data(), 4);
   }
-  nameAttribute(builder, label, "label");
-  nameAttribute(builder, confidence, "confidence");
-  nameAttribute(builder, crf_label, "crf_label");
-  nameAttribute(builder, crf_confidence, "crf_confidence");
+  draco_attributes::name(builder, label, "label");
+  draco_attributes::name(builder, confidence, "confidence");
+  draco_attributes::name(builder, crf_label, "crf_label");
+  draco_attributes::name(builder, crf_confidence, "crf_confidence");
   std::unique_ptr<draco::PointCloud> cloud = builder.Finalize(false);
   if (!cloud) throw std::runtime_error("draco: could not build the point cloud");
   // Into the metadata object the attribute metadata created: replacing it would drop them.

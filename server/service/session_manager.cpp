@@ -101,6 +101,17 @@ std::string uploadExtension(const std::string& name) {
   return ext;
 }
 
+// The catalog entry of a job that has just been queued.
+store::SessionRecord queuedRecord(const stream::Job& job) {
+  store::SessionRecord record;
+  record.id = job.id;
+  record.name = job.name;
+  record.state = "queued";
+  record.created_at = record.updated_at = store::unixNow();
+  record.job = job.toJson();
+  return record;
+}
+
 }  // namespace
 
 void ManagerOptions::validate() const {
@@ -173,13 +184,7 @@ void SessionManager::startDemo() {
   job.device = options_.device;
   fs::create_directories(sessionDir(job.id));
   writeFileAtomically(sessionDir(job.id) / "job.json", job.toJson().dump(2));
-  store::SessionRecord record;
-  record.id = job.id;
-  record.name = job.name;
-  record.state = "queued";
-  record.created_at = record.updated_at = store::unixNow();
-  record.job = job.toJson();
-  catalog_.insert(record);
+  catalog_.insert(queuedRecord(job));
   queue_.push_back(job.id);
 }
 
@@ -260,12 +265,7 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   job.validate();
   writeFileAtomically(dir / "job.json", job.toJson().dump(2));
 
-  store::SessionRecord record;
-  record.id = job.id;
-  record.name = job.name;
-  record.state = "queued";
-  record.created_at = record.updated_at = store::unixNow();
-  record.job = job.toJson();
+  store::SessionRecord record = queuedRecord(job);
   record.progress = {{"frames_read", 0}, {"frames_total", probe.value("frames", 0)}};
   std::lock_guard lock(mutex_);
   if (stopping_) throw ApiError(503, "stopping", "the server is stopping");

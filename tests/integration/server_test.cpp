@@ -9,17 +9,15 @@
 
 #include "map/draco_chunk.h"
 #include "server_harness.h"
+#include "support/sanitizers.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
 namespace semap::test {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr double kSlowdown = 10;  // sanitizers slow the worker that much
-#else
-constexpr double kSlowdown = 1;
-#endif
+// Sanitizers slow the worker about that much.
+constexpr double kSlowdown = kSanitized ? 10 : 1;
 
 class ServerTest : public ::testing::Test {
  protected:
@@ -374,7 +372,7 @@ TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
 // The README's run command: a new user with no video sees a map within a minute.
 TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
   // Rendering the demo room takes minutes under the sanitizers; the release suite covers it.
-  if (kSlowdown > 1) GTEST_SKIP() << "sanitizer build";
+  if (kSanitized) GTEST_SKIP() << "sanitizer build";
   TempDir data("server-demo");
   const auto start = std::chrono::steady_clock::now();
   Server server(data.path() / "data", {"--demo"});

@@ -288,6 +288,9 @@ function setUpControls(): void {
   byId('fit').onclick = () => view.fit();
 }
 
+// For tests and the console: the map and its view.
+(window as unknown as { semapViewer: unknown }).semapViewer = { model, view };
+
 setUpControls();
 void showHealth();
 void refreshSessions();

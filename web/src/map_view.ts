@@ -105,8 +105,8 @@ export class MapView {
     this.render();
   }
 
-  /** A new or changed chunk (points or labels). */
-  updateChunk(chunk: Chunk): void {
+  /** A new or changed chunk (points or labels); `draw` false leaves the drawing for later. */
+  updateChunk(chunk: Chunk, draw = true): void {
     let points = this.objects.get(chunk.keyframe);
     if (!points || points.geometry.getAttribute('position').count !== chunk.size) {
       if (points) {
@@ -126,11 +126,11 @@ export class MapView {
     this.place(chunk);
     this.recolor(chunk);
     this.updateTrajectory();
-    if (!this.fitted) {
+    if (!this.fitted && draw) {
       this.fit();
       this.fitted = true;
     }
-    this.render();
+    if (draw) this.render();
   }
 
   moveChunks(chunks: Chunk[]): void {
@@ -173,6 +173,20 @@ export class MapView {
 
   render(): void {
     this.renderer.render(this.scene, this.camera);
+  }
+
+  /** Milliseconds per frame over `frames` renders, waiting for each (for benchmarks). */
+  timeFrames(frames: number): number {
+    const gl = this.renderer.getContext();
+    const pixel = new Uint8Array(4);
+    const start = performance.now();
+    for (let i = 0; i < frames; ++i) {
+      this.controls.object.position.applyAxisAngle(this.camera.up, 0.01);
+      this.controls.update();
+      this.render();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);  // waits for the frame
+    }
+    return (performance.now() - start) / frames;
   }
 
   private place(chunk: Chunk): void {

@@ -11,17 +11,14 @@
 #include <iostream>
 
 #include "pipeline/map_evaluation.h"
+#include "support/sanitizers.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
 namespace semap::pipeline {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using test::kSanitized;
 
 class MappingSessionTest : public ::testing::Test {
  protected:

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "slam/frame.h"
+#include "support/sanitizers.h"
 #include "synth/renderer.h"
 #include "synth/scene.h"
 #include "synth/trajectory.h"
@@ -18,11 +19,7 @@ namespace semap::slam::synthetic {
 // whole-sequence tests keep their checks for memory and undefined behaviour but on a
 // shorter stretch of half-size frames rendered without supersampling, and leave accuracy
 // bounds to the release build.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-inline constexpr bool kSanitized = true;
-#else
-inline constexpr bool kSanitized = false;
-#endif
+using test::kSanitized;
 inline int sequenceLength(int frames) { return kSanitized ? std::min(frames, 40) : frames; }
 
 struct RenderedView {

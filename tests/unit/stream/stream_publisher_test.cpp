@@ -9,17 +9,14 @@
 #include <unordered_map>
 
 #include "map/draco_chunk.h"
+#include "support/sanitizers.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
 namespace semap::stream {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using test::kSanitized;
 
 // Records what the map itself said, then lets the real publisher encode it.
 struct Witness : StreamPublisher {

@@ -160,6 +160,22 @@ try {
   await page.waitForTimeout(1000);
   outage = false;
   check((await pointCount(page)) === shown, 'after reconnecting the map is whole');
+  // 2 M points: frame time with this browser's WebGL (software here, so a floor, not a GPU figure).
+  const ms = await page.evaluate(() => {
+    const { model, view } = window.semapViewer;
+    const chunks = 100, n = 20000;
+    for (let k = 0; k < chunks; ++k) {
+      const positions = new Float32Array(3 * n);
+      for (let i = 0; i < 3 * n; ++i) positions[i] = Math.random() * 4 - 2 + (i % 3 === 2 ? 4 : 0);
+      const label = new Uint8Array(n).map(() => Math.floor(Math.random() * 5));
+      const c = model.addChunk(100000 + k, { positions, rgb: new Uint8Array(3 * n).fill(200), label,
+        confidence: new Uint8Array(n).fill(128) }, [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+      view.updateChunk(c, false);
+    }
+    view.timeFrames(1);
+    return view.timeFrames(3);
+  });
+  console.log(`2 M points (plus the map): ${ms.toFixed(1)} ms per frame, ${(1000 / ms).toFixed(1)} frames/s (software WebGL)`);
   check(errors.length === 0, `no errors on the page${errors.length ? ': ' + errors.join(' | ') : ''}`);
 } catch (error) {
   check(false, String(error?.stack ?? error));
