@@ -169,6 +169,10 @@ Command addServeCommand(CLI::App& root) {
   app->add_flag("--demo,!--no-demo", options->sessions.demo,
                 "Render and map a synthetic demo room on first start")
       ->capture_default_str();
+  app->add_option("--demo-frames", options->sessions.demo_frames,
+                  "Frames of the demo sequence (320 x 240)")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 100000));
   return {"serve", app, [options] { return runServe(*options); }};
 }
 

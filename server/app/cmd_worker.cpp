@@ -57,14 +57,14 @@ int runProbe(const std::string& file) {
 }
 
 // The demo's sequence: small enough to map within a minute here, with every indoor class.
-void synthesizeDemo(const fs::path& directory) {
+void synthesizeDemo(const fs::path& directory, int frames) {
   if (fs::is_regular_file(directory / "sequence.json")) return;
   const fs::path partial = directory.string() + ".partial";
   fs::remove_all(partial);
   synth::SequenceOptions o;
   o.scene = "indoor";
   o.trajectory = "handheld";
-  o.frames = 200;
+  o.frames = frames;
   o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
   synth::writeSequence(o, partial, [](int, int) {
     // A stop request during the rendering ends it: there is nothing to keep yet.
@@ -87,7 +87,7 @@ int runWorker(const WorkerArgs& args) {
   stream::FrameWriter writer(args.fd);
   std::unique_ptr<stream::StreamPublisher> publisher;
   try {
-    if (job.synthesize) synthesizeDemo(job.input);
+    if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames);
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
     publisher = std::make_unique<stream::StreamPublisher>(

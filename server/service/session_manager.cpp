@@ -120,6 +120,7 @@ void ManagerOptions::validate() const {
     throw std::invalid_argument("sessions: max_running must be in [1, 64]");
   if (max_queued < 0) throw std::invalid_argument("sessions: max_queued must not be negative");
   if (worker.max_seconds < 0) throw std::invalid_argument("sessions: negative worker time limit");
+  if (demo_frames < 10) throw std::invalid_argument("sessions: demo_frames below 10");
 }
 
 SessionManager::SessionManager(ManagerOptions options, std::string server_version)
@@ -181,6 +182,7 @@ void SessionManager::startDemo() {
   job.name = "demo: a synthetic room";
   job.input = options_.data_dir / "demo";
   job.synthesize = true;
+  job.synthesize_frames = options_.demo_frames;
   job.device = options_.device;
   fs::create_directories(sessionDir(job.id));
   writeFileAtomically(sessionDir(job.id) / "job.json", job.toJson().dump(2));

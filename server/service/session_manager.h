@@ -36,6 +36,7 @@ struct ManagerOptions {
   WorkerLimits worker;
   std::string device;           // Vulkan device for the workers
   bool demo = false;            // render and map a synthetic demo sequence when there is none yet
+  int demo_frames = 200;        // its length
   double probe_timeout_s = 60;  // checking an upload with OpenCV (in a helper process)
 
   void validate() const;

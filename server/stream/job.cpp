@@ -16,7 +16,8 @@ nlohmann::json Job::toJson() const {
           {"crf_every", crf_every},
           {"max_frames", max_frames},
           {"device", device},
-          {"synthesize", synthesize}};
+          {"synthesize", synthesize},
+          {"synthesize_frames", synthesize_frames}};
 }
 
 Job Job::fromJson(const nlohmann::json& j) {
@@ -35,6 +36,7 @@ Job Job::fromJson(const nlohmann::json& j) {
     job.max_frames = j.value("max_frames", 0);
     job.device = j.value("device", "");
     job.synthesize = j.value("synthesize", false);
+    job.synthesize_frames = j.value("synthesize_frames", 200);
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("job: ") + e.what());
   }
@@ -48,6 +50,7 @@ void Job::validate() const {
   pipeline::crfScheduleFromName(crf);
   if (crf_every < 1) throw std::invalid_argument("job: crf_every must be at least 1");
   if (max_frames < 0) throw std::invalid_argument("job: max_frames must not be negative");
+  if (synthesize_frames < 10) throw std::invalid_argument("job: synthesize_frames below 10");
   if (simulated && !model.empty())
     throw std::invalid_argument("job: a model and the simulated CNN exclude each other");
 }

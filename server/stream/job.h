@@ -25,6 +25,7 @@ struct Job {
   std::string device;  // Vulkan device selector for the worker
   // Render a synthetic indoor sequence into `input` first, unless one is there (the demo).
   bool synthesize = false;
+  int synthesize_frames = 200;  // the demo's length: mapped within a minute on two cores
 
   nlohmann::json toJson() const;
   // Throws std::invalid_argument naming the bad field.

@@ -371,11 +371,11 @@ TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
 
 // The README's run command: a new user with no video sees a map within a minute.
 TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
-  // Rendering the demo room takes minutes under the sanitizers; the release suite covers it.
-  if (kSanitized) GTEST_SKIP() << "sanitizer build";
   TempDir data("server-demo");
   const auto start = std::chrono::steady_clock::now();
-  Server server(data.path() / "data", {"--demo"});
+  // Under the sanitizers the renderer is some thirty times slower: a shorter demo there.
+  const std::string frames = kSanitized ? "40" : "200";
+  Server server(data.path() / "data", {"--demo", "--demo-frames", frames});
   const nlohmann::json demo = server.waitFor("demo", finished, 120 * kSlowdown);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -386,7 +386,7 @@ TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
   EXPECT_EQ(eval.status, 200);
   // A second start does not make another.
   server.stop();
-  Server again(data.path() / "data", {"--demo"});
+  Server again(data.path() / "data", {"--demo", "--demo-frames", frames});
   EXPECT_EQ(again.get("/api/v1/sessions").json()["sessions"].size(), 1u);
 }
 
