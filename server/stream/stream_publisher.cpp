@@ -243,14 +243,4 @@ void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::s
   sink_(message);
 }
 
-uint64_t StreamPublisher::points() const {
-  std::lock_guard lock(mutex_);
-  return points_;
-}
-
-size_t StreamPublisher::keyframes() const {
-  std::lock_guard lock(mutex_);
-  return keyframes_;
-}
-
 }  // namespace semap::stream

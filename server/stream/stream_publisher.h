@@ -51,9 +51,6 @@ class StreamPublisher : public pipeline::MapPublisher {
   void finalStatus(proto::SessionStatus::State state, const std::string& error,
                    const std::vector<std::string>& warnings);
 
-  uint64_t points() const;
-  size_t keyframes() const;
-
  private:
   struct Chunk {
     uint64_t first = 0;
