@@ -20,14 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
-// written as usual, with a warning. A second signal kills the process as usual.
-std::atomic<bool> stop_requested{false};
-extern "C" void requestStop(int signal_number) {
-  stop_requested = true;
-  std::signal(signal_number, SIG_DFL);
-}
-
 struct MapArgs {
   pipeline::MappingOptions mapping;
   std::string crf = "final";
@@ -43,9 +35,9 @@ int runMapCommand(MapArgs args) {
     o.crf_options = gpu::crf::CrfOptions::fromFile(args.crf_options_file);
   o.run.slam.validate();
   fs::create_directories(args.output);
-  o.run.stop = &stop_requested;
-  std::signal(SIGINT, requestStop);
-  std::signal(SIGTERM, requestStop);
+  // Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
+  // written as usual, with a warning.
+  o.run.stop = &stopOnSignals();
   const pipeline::MappingResult result =
       pipeline::runMapping(o, nullptr, frameProgress("semap map", args.quiet));
   if (!args.quiet) std::cerr << "\n";

@@ -30,12 +30,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::atomic<bool> stop_requested{false};
-extern "C" void requestWorkerStop(int signal_number) {
-  stop_requested = true;
-  std::signal(signal_number, SIG_DFL);
-}
-
 struct WorkerArgs {
   std::string job;
   std::string probe;
@@ -57,7 +51,7 @@ int runProbe(const std::string& file) {
 }
 
 // The demo's sequence: small enough to map within a minute here, with every indoor class.
-void synthesizeDemo(const fs::path& directory, int frames) {
+void synthesizeDemo(const fs::path& directory, int frames, const std::atomic<bool>& stop) {
   if (fs::is_regular_file(directory / "sequence.json")) return;
   const fs::path partial = directory.string() + ".partial";
   fs::remove_all(partial);
@@ -66,9 +60,9 @@ void synthesizeDemo(const fs::path& directory, int frames) {
   o.trajectory = "handheld";
   o.frames = frames;
   o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
-  synth::writeSequence(o, partial, [](int, int) {
+  synth::writeSequence(o, partial, [&stop](int, int) {
     // A stop request during the rendering ends it: there is nothing to keep yet.
-    if (stop_requested) throw std::runtime_error("stopped while rendering the demo sequence");
+    if (stop) throw std::runtime_error("stopped while rendering the demo sequence");
   });
   fs::remove_all(directory);
   fs::rename(partial, directory);
@@ -81,17 +75,16 @@ int runWorker(const WorkerArgs& args) {
   if (!in) throw std::runtime_error("worker: cannot read " + args.job);
   const stream::Job job = stream::Job::fromJson(nlohmann::json::parse(in));
   const fs::path dir = fs::path(args.job).parent_path();
-  std::signal(SIGTERM, requestWorkerStop);
-  std::signal(SIGINT, requestWorkerStop);
+  std::atomic<bool>& stop_requested = stopOnSignals();
 
   stream::FrameWriter writer(args.fd);
   std::unique_ptr<stream::StreamPublisher> publisher;
   try {
-    if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames);
+    if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames, stop_requested);
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
     publisher = std::make_unique<stream::StreamPublisher>(
-        [&writer](const proto::ServerMessage& m) {
+        [&writer, &stop_requested](const proto::ServerMessage& m) {
           // The server has gone: stop, there is no one to map for.
           if (!writer.write(m)) stop_requested = true;
         },

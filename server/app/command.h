@@ -5,6 +5,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <functional>
 #include <string>
 #include <vector>
@@ -42,5 +43,9 @@ void addVersionFlag(CLI::App& app);
 // A progress(done, total) callback that shows "<prefix>: done/total frames" on stderr every
 // 50 frames and at the end (nothing when `quiet`); total < 0 means unknown.
 std::function<void(int, int)> frameProgress(std::string prefix, bool quiet);
+
+// Makes the first SIGINT or SIGTERM set the returned flag (a long job then ends its input
+// early and keeps what it has); a second signal kills the process as usual.
+std::atomic<bool>& stopOnSignals();
 
 }  // namespace semap::app

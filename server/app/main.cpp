@@ -1,5 +1,6 @@
 // semap — semi-dense 3D semantic mapping from monocular SLAM. The command-line front door:
 // `semap serve | map | slam | synth | segment | crf | eval | bench | devices`.
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -10,6 +11,20 @@
 namespace semap::app {
 
 void addVersionFlag(CLI::App& app) { app.set_version_flag("--version", std::string(kVersion)); }
+
+namespace {
+std::atomic<bool> stop_requested{false};
+extern "C" void requestStop(int signal_number) {
+  stop_requested = true;
+  std::signal(signal_number, SIG_DFL);
+}
+}  // namespace
+
+std::atomic<bool>& stopOnSignals() {
+  std::signal(SIGINT, requestStop);
+  std::signal(SIGTERM, requestStop);
+  return stop_requested;
+}
 
 std::function<void(int, int)> frameProgress(std::string prefix, bool quiet) {
   return [prefix = std::move(prefix), quiet](int done, int total) {
