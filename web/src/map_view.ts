@@ -1,16 +1,20 @@
 // The 3-D view: one THREE.Points per keyframe chunk, placed by its pose (a pose update moves
 // the object, never the points), coloured by the chosen mode; round, sized points with hidden
 // classes discarded in the shader; the keyframe trajectory as a line and the newest keyframe's
-// camera as a frustum; orbit, pan, zoom, fit-to-map and follow-camera.
+// camera as a frustum; orbit, pan, zoom, fit-to-map and follow-camera. Frames are drawn on
+// demand; while the view keeps changing they draw within a point budget (point_budget.ts).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
 import { type ColorMode, fillColors } from './colors';
 import type { Chunk, MapModel } from './map_model';
+import { PointBudget, shuffledIndices } from './point_budget';
 
 export const BACKGROUND = 0x14181d;
 // Classes the shader can hide; class sets have at most 64 classes (the CRF's limit).
 const MAX_CLASSES = 64;
+// A request this soon after a frame's end came from input that was waiting: one 60 Hz frame.
+const FRAME_SLACK_MS = 17;
 
 const vertexShader = /* glsl */ `
   attribute float cls;
@@ -49,6 +53,14 @@ export class MapView {
   mode: ColorMode = 'rgb';
   follow = false;
   private fitted = false;
+  readonly budget = new PointBudget();
+  /** Points the last frame drew. */
+  drawnPoints = 0;
+  private frameRequested = false;
+  private requestedAt = 0;
+  private lastFrameTime = -Infinity;
+  private lastFrameEnd = -Infinity;
+  private settleTimer: ReturnType<typeof setTimeout> | undefined;
 
   constructor(private readonly canvas: HTMLCanvasElement, private readonly model: MapModel) {
     // preserveDrawingBuffer: screenshots and the tests' pixel checks read the canvas.
@@ -117,6 +129,8 @@ export class MapView {
       geometry.setAttribute('position', new THREE.BufferAttribute(chunk.positions, 3));
       geometry.setAttribute('color', new THREE.BufferAttribute(new Uint8Array(3 * chunk.size), 3, true));
       geometry.setAttribute('cls', new THREE.BufferAttribute(new Float32Array(chunk.size), 1));
+      // Drawn through a shuffled index so that any prefix (the point budget) is an even sample.
+      geometry.setIndex(new THREE.BufferAttribute(shuffledIndices(chunk.size, chunk.keyframe), 1));
       geometry.computeBoundingSphere();
       points = new THREE.Points(geometry, this.material);
       points.matrixAutoUpdate = false;
@@ -171,22 +185,71 @@ export class MapView {
     this.render();
   }
 
+  /** Asks for a frame: within the point budget while the view keeps changing, whole once still. */
   render(): void {
-    this.renderer.render(this.scene, this.camera);
+    clearTimeout(this.settleTimer);
+    this.settleTimer = setTimeout(() => this.settle(), this.budget.options.settleMs);
+    if (this.frameRequested) return;
+    this.frameRequested = true;
+    this.requestedAt = performance.now();
+    requestAnimationFrame((time) => this.frame(time));
   }
 
-  /** Milliseconds per frame over `frames` renders, waiting for each (for benchmarks). */
+  /** Points in the map's chunks. */
+  totalPoints(): number {
+    let total = 0;
+    for (const p of this.objects.values()) total += p.geometry.getAttribute('position').count;
+    return total;
+  }
+
+  /** Milliseconds per frame over `frames` whole-map frames, waiting for each (benchmarks). */
   timeFrames(frames: number): number {
-    const gl = this.renderer.getContext();
-    const pixel = new Uint8Array(4);
     const start = performance.now();
     for (let i = 0; i < frames; ++i) {
       this.controls.object.position.applyAxisAngle(this.camera.up, 0.01);
       this.controls.update();
-      this.render();
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);  // waits for the frame
+      this.drawFinished(1);
     }
     return (performance.now() - start) / frames;
+  }
+
+  private frame(time: number): void {
+    this.frameRequested = false;
+    // A frame asked for right after the last one (a drag, a zoom) waited for it: the spacing
+    // of the two is what the last one cost. Requests after a pause say nothing about cost.
+    if (this.requestedAt - this.lastFrameEnd < FRAME_SLACK_MS) this.budget.update(time - this.lastFrameTime, this.drawnPoints);
+    this.lastFrameTime = time;
+    this.draw(this.budget.fraction(this.totalPoints()));
+    this.lastFrameEnd = performance.now();
+  }
+
+  // The view has been still: draw the whole map if the last frame did not, and learn the
+  // cost of a point from that frame.
+  private settle(): void {
+    const total = this.totalPoints();
+    if (this.drawnPoints >= total) return;
+    const start = performance.now();
+    this.drawFinished(1);
+    this.budget.update(performance.now() - start, total);
+  }
+
+  private draw(fraction: number): void {
+    let drawn = 0;
+    for (const p of this.objects.values()) {
+      const size = p.geometry.getAttribute('position').count;
+      const count = fraction >= 1 ? size : Math.ceil(size * fraction);
+      p.geometry.setDrawRange(0, count);
+      drawn += count;
+    }
+    this.drawnPoints = drawn;
+    this.renderer.render(this.scene, this.camera);
+  }
+
+  // Draws and waits until the frame is done (reading one pixel waits for it).
+  private drawFinished(fraction: number): void {
+    this.draw(fraction);
+    const gl = this.renderer.getContext();
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
   }
 
   private place(chunk: Chunk): void {

@@ -16,6 +16,9 @@ import { chromium } from 'playwright-core';
 const [semap, web, artefacts = join(process.cwd(), 'test-artifacts')] = process.argv.slice(2);
 if (!semap || !web) throw new Error('usage: viewer_test.mjs SEMAP WEB_DIST');
 const tmp = mkdtempSync(join(tmpdir(), 'semap-viewer-'));
+// Long enough after a change for the still view's whole-map frame (the point budget settles after
+// 250 ms; a software renderer then needs a few hundred ms for the frame itself).
+const SETTLED_MS = 800;
 let failures = 0;
 const check = (ok, what) => {
   console.log(`${ok ? 'PASS' : 'FAIL'}: ${what}`);
@@ -112,7 +115,7 @@ try {
 
   for (const mode of ['rgb', 'label', 'crf', 'confidence']) {
     await page.selectOption('[data-testid="color-mode"]', mode);
-    await page.waitForTimeout(300);
+    await page.waitForTimeout(SETTLED_MS);
     const painted = await paintedPixels(page);
     check(painted > 2000, `canvas painted in mode ${mode} (${painted} pixels)`);
   }
@@ -143,7 +146,7 @@ try {
     );
   }
   await page.selectOption('[data-testid="color-mode"]', 'label');
-  await page.waitForTimeout(300);
+  await page.waitForTimeout(SETTLED_MS);
   mkdirSync(artefacts, { recursive: true });
   await page.screenshot({ path: join(artefacts, 'viewer-label.png') });
   check(true, `screenshot saved to ${join(artefacts, 'viewer-label.png')}`);
@@ -160,8 +163,10 @@ try {
   await page.waitForTimeout(1000);
   outage = false;
   check((await pointCount(page)) === shown, 'after reconnecting the map is whole');
-  // 2 M points: frame time with this browser's WebGL (software here, so a floor, not a GPU figure).
-  const ms = await page.evaluate(() => {
+  // 2 M points: a whole-map frame with this browser's WebGL (software here, so a floor, not a
+  // GPU figure), then a drag with the real mouse, drawn within the point budget, then stillness,
+  // which draws the whole map again.
+  const fullMs = await page.evaluate(() => {
     const { model, view } = window.semapViewer;
     const chunks = 100, n = 20000;
     for (let k = 0; k < chunks; ++k) {
@@ -175,7 +180,38 @@ try {
     view.timeFrames(1);
     return view.timeFrames(3);
   });
-  console.log(`2 M points (plus the map): ${ms.toFixed(1)} ms per frame, ${(1000 / ms).toFixed(1)} frames/s (software WebGL)`);
+  const total = await page.evaluate(() => window.semapViewer.view.totalPoints());
+  await page.evaluate(() => {
+    window.frameLog = [];
+    const tick = (t) => {
+      window.frameLog.push([t, window.semapViewer.view.drawnPoints]);
+      if (!window.stopFrameLog) requestAnimationFrame(tick);
+    };
+    requestAnimationFrame(tick);
+  });
+  const box = await page.locator('[data-testid="map-canvas"]').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  const dragStart = Date.now();
+  for (let i = 0; Date.now() - dragStart < 4000; ++i) {
+    await page.mouse.move(box.x + box.width / 2 + 3 * (i % 100), box.y + box.height / 2);
+    await page.waitForTimeout(16);
+  }
+  const moving = await page.evaluate(() => {
+    window.stopFrameLog = true;
+    const log = window.frameLog.filter(([t]) => t > window.frameLog[0][0] + 1000); // after a second
+    const intervals = log.slice(1).map(([t], i) => t - log[i][0]);
+    return { ms: intervals.reduce((a, b) => a + b, 0) / Math.max(intervals.length, 1),
+             drawn: Math.max(...log.map(([, d]) => d)) };
+  });
+  await page.mouse.up();
+  await page.waitForTimeout(1000);
+  const settled = await page.evaluate(() => window.semapViewer.view.drawnPoints);
+  console.log(`${total} points: whole map ${fullMs.toFixed(1)} ms per frame; while dragging ` +
+    `${moving.ms.toFixed(1)} ms per frame (${(1000 / moving.ms).toFixed(1)} frames/s) drawing at most ` +
+    `${moving.drawn} points (software WebGL)`);
+  if (fullMs > 66) check(moving.drawn < total, `the point budget thins a slow map while it moves (${moving.drawn} of ${total})`);
+  check(settled === total, `the whole map is drawn once the view is still (${settled} of ${total})`);
   check(errors.length === 0, `no errors on the page${errors.length ? ': ' + errors.join(' | ') : ''}`);
 } catch (error) {
   check(false, String(error?.stack ?? error));
