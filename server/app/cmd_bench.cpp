@@ -230,7 +230,7 @@ int benchSynth(const SynthBenchOptions& o) {
 }
 
 struct SegmentBenchOptions {
-  std::string model = "enet-cityscapes";
+  std::string model = semantics::kDefaultModel;
   std::string classes;
   int frames = 20;
   int width = 480;  // CamVid's frame size

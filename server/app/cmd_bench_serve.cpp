@@ -53,7 +53,7 @@ std::string upload(uint16_t port, const std::string& video, const std::string& c
   asio::io_context io;
   beast::tcp_stream stream(io);
   stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  std::string query = "/api/v1/sessions?model=enet-cityscapes&calibration=";
+  std::string query = "/api/v1/sessions?calibration=";
   for (unsigned char c : calibration) {
     char hex[4];
     std::snprintf(hex, sizeof hex, "%%%02X", c);

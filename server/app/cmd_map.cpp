@@ -14,6 +14,7 @@
 #include "app/command.h"
 #include "app/map_outputs.h"
 #include "pipeline/mapping_session.h"
+#include "semantics/model_manifest.h"
 
 namespace semap::app {
 namespace {
@@ -68,7 +69,7 @@ Command addMapCommand(CLI::App& root) {
   auto* model = app->add_option("--model", args->mapping.model,
                                 "Segmentation model (name or manifest); default: the simulated "
                                 "CNN for a synthetic sequence, else " +
-                                    std::string(pipeline::kDefaultModel));
+                                    std::string(semantics::kDefaultModel));
   app->add_flag("--simulated", args->mapping.simulated, "The simulated CNN (needs INPUT/labels)")
       ->excludes(model);
   app->add_option("--classes", args->mapping.classes, "Class set (name or JSON file)");

@@ -14,7 +14,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct SegmentArgs {
-  std::string model = "enet-cityscapes";
+  std::string model = semantics::kDefaultModel;
   std::string classes;  // empty: the model's own set
   std::vector<std::string> inputs;
   std::string output;

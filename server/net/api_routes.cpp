@@ -14,6 +14,7 @@ namespace semap::net {
 namespace {
 
 constexpr std::string_view kSessions = "/api/v1/sessions";
+constexpr std::string_view kModels = "/api/v1/models";
 
 HttpReply methodNotAllowed(std::string_view allow) {
   HttpReply reply = HttpReply::error(405, "method_not_allowed", "allowed: " + std::string(allow));
@@ -176,6 +177,10 @@ HttpReply Router::handleApi(const HttpRequest& request, std::string_view path,
   service::SessionManager& sessions = *options_.sessions;
   const bool get = request.method == "GET" || request.method == "HEAD";
   try {
+    if (path == kModels) {
+      if (!get) return methodNotAllowed("GET, HEAD");
+      return HttpReply::json(200, sessions.models());
+    }
     if (path == kSessions) {
       if (!get) return methodNotAllowed("GET, HEAD, POST");
       nlohmann::json list = nlohmann::json::array();

@@ -45,7 +45,7 @@ Segmentation makeSegmenter(const MappingOptions& o) {
     return {std::move(segmenter), std::move(classes)};
   }
   const semantics::ModelManifest manifest =
-      semantics::findModel(o.model.empty() ? kDefaultModel : o.model);
+      semantics::findModel(o.model.empty() ? semantics::kDefaultModel : o.model);
   ClassSet classes = o.classes.empty() ? manifest.class_set : loadClassSet(o.classes);
   auto segmenter = semantics::makeDnnSegmenter(manifest, classes);
   return {std::move(segmenter), std::move(classes)};

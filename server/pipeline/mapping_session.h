@@ -37,7 +37,7 @@ CrfSchedule crfScheduleFromName(const std::string& name);
 struct MappingOptions {
   slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit
   // The segmenter: a model name or manifest; empty = the simulated CNN where the input is a
-  // synthetic sequence (INPUT/labels and INPUT/classes.json), else kDefaultModel.
+  // synthetic sequence (INPUT/labels and INPUT/classes.json), else semantics::kDefaultModel.
   std::string model;
   bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
   std::string classes;     // class set name or file; empty = the model's or the sequence's
@@ -48,9 +48,6 @@ struct MappingOptions {
   map::NormalOptions normals;
   std::string device;  // Vulkan device: index or part of its name
 };
-
-// The model for real inputs when none is named.
-inline constexpr const char* kDefaultModel = "enet-cityscapes";
 
 enum class LabelLayer { Fused, Crf };
 

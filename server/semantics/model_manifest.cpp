@@ -159,4 +159,26 @@ ModelManifest findModel(const std::string& name_or_path) {
   throw std::runtime_error("no model '" + name_or_path + "'; looked for:" + looked);
 }
 
+std::vector<ModelListing> listModels() {
+  std::map<std::string, ModelListing> found;
+  for (const fs::path& dir : modelSearchPath()) {
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+      const fs::path manifest = entry.path() / "manifest.json";
+      const std::string name = entry.path().filename().string();
+      if (found.contains(name) || !fs::is_regular_file(manifest)) continue;
+      ModelListing listing{name, std::nullopt, ""};
+      try {
+        listing.manifest = loadManifest(manifest);
+      } catch (const std::exception& e) {
+        listing.error = e.what();
+      }
+      found.emplace(name, std::move(listing));
+    }
+  }
+  std::vector<ModelListing> out;
+  for (auto& [name, listing] : found) out.push_back(std::move(listing));
+  return out;
+}
+
 }  // namespace semap::semantics

@@ -24,6 +24,7 @@
 #include <array>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,10 @@
 #include "semantics/class_remap.h"
 
 namespace semap::semantics {
+
+// The model for real inputs when none is named: semap's own DeepLab-style network trained on
+// CamVid (models/semap-deeplab-camvid, recipe in tools/train/), 11 road-scene classes.
+inline constexpr const char* kDefaultModel = "semap-deeplab-camvid";
 
 struct ModelManifest {
   std::filesystem::path manifest_file;
@@ -65,5 +70,17 @@ ModelManifest loadManifest(const std::filesystem::path& file);
 // A manifest by model name (a directory <dir>/<name>/manifest.json on the search path) or a
 // path to a manifest file. Throws listing the places looked in.
 ModelManifest findModel(const std::string& name_or_path);
+
+// A model found on the search path: its manifest, or why it cannot be used (a manifest whose
+// weights are missing, for example).
+struct ModelListing {
+  std::string name;  // the directory name, which --model and the API's `model` take
+  std::optional<ModelManifest> manifest;
+  std::string error;  // set when manifest is empty
+};
+
+// Every <dir>/<name>/manifest.json on the model search path, by name; a name found in two
+// directories is listed once, as findModel would resolve it.
+std::vector<ModelListing> listModels();
 
 }  // namespace semap::semantics

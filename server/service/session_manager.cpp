@@ -222,7 +222,7 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
     if (!builtinClassSet(job.classes))
       throw ApiError(400, "bad_parameter", "unknown class set '" + job.classes + "'");
   }
-  job.model = p.contains("model") ? p.at("model") : pipeline::kDefaultModel;
+  job.model = p.contains("model") ? p.at("model") : semantics::kDefaultModel;
   if (!isPlainName(job.model)) throw ApiError(400, "bad_parameter", "model must be a model's name");
   try {
     semantics::findModel(job.model);
@@ -498,6 +498,25 @@ std::vector<nlohmann::json> SessionManager::list() const {
   std::vector<nlohmann::json> out;
   for (const store::SessionRecord& r : catalog_.list()) out.push_back(describe(r));
   return out;
+}
+
+nlohmann::json SessionManager::models() const {
+  nlohmann::json list = nlohmann::json::array();
+  for (const semantics::ModelListing& m : semantics::listModels()) {
+    if (!m.manifest) {
+      list.push_back({{"name", m.name}, {"usable", false}, {"error", m.error}});
+      continue;
+    }
+    const semantics::ModelManifest& manifest = *m.manifest;
+    const std::string height =
+        manifest.keep_aspect ? "auto" : std::to_string(manifest.input_height);
+    list.push_back({{"name", m.name},
+                    {"usable", true},
+                    {"class_set", manifest.class_set.name},
+                    {"format", manifest.format},
+                    {"input", std::to_string(manifest.input_width) + "x" + height}});
+  }
+  return {{"default", semantics::kDefaultModel}, {"models", list}};
 }
 
 std::optional<nlohmann::json> SessionManager::status(const std::string& id) const {

@@ -58,6 +58,10 @@ class SessionManager {
                                   const std::map<std::string, std::string>& parameters);
 
   std::vector<nlohmann::json> list() const;
+  // The segmentation models on the model search path: {"default": name, "models": [{"name",
+  // "usable": true, "class_set", "format", "input": "480xauto"} or {"name", "usable": false,
+  // "error"}]}.
+  nlohmann::json models() const;
   std::optional<nlohmann::json> status(const std::string& id) const;
   // Stops the session's worker if it runs and deletes its files. False if unknown.
   bool remove(const std::string& id);

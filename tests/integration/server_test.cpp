@@ -119,7 +119,7 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
   // label updates of both layers, and the same map whenever one subscribed.
   EXPECT_GE(from_start.hellos, 1);
   EXPECT_EQ(from_start.hello.session_id(), id);
-  EXPECT_EQ(from_start.hello.classes_size(), 19);  // ENet's Cityscapes classes
+  EXPECT_EQ(from_start.hello.classes_size(), 11);  // the default model's CamVid classes
   EXPECT_GT(from_start.label_updates, 0);
   EXPECT_GT(from_start.previews, 0);
   const uint64_t points = done["points"];
@@ -171,7 +171,7 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
     ASSERT_TRUE(after_restart.readUntilFinished(restored, 30));
     EXPECT_EQ(decodedPoints(restored), points);
     EXPECT_TRUE(restored.labels == from_start.labels);
-    EXPECT_EQ(restored.hello.classes_size(), 19);
+    EXPECT_EQ(restored.hello.classes_size(), 11);
   }
 
   // Deleting it removes it and its files.
@@ -257,6 +257,16 @@ TEST_F(ServerTest, BadRequestsGetJsonErrorsAndTheServerStaysHealthy) {
   expectError(server.get("/api/v1/sessions/x/..%2F..%2Fsemap.db"), 404, "encoded slash file");
   expectError(server.get("/../semap.db"), 400, "dot-dot path");
   expectError(server.request(http::verb::put, "/api/v1/sessions"), 405, "wrong method");
+  // The models an upload may name, with the shipped default among them.
+  const nlohmann::json models = server.get("/api/v1/models").json();
+  const std::string default_model = models["default"];
+  EXPECT_EQ(default_model, "semap-deeplab-camvid");
+  const auto shipped = std::find_if(models["models"].begin(), models["models"].end(),
+                                    [&](const auto& m) { return m["name"] == default_model; });
+  ASSERT_NE(shipped, models["models"].end()) << models.dump();
+  EXPECT_TRUE((*shipped)["usable"].get<bool>());
+  EXPECT_EQ((*shipped)["class_set"], "camvid11");
+  expectError(server.request(http::verb::post, "/api/v1/models"), 405, "models are read-only");
   // The stream of a session that does not exist is refused at the handshake.
   EXPECT_THROW(Subscriber(server.port(), "/api/v1/sessions/none/stream"),
                boost::system::system_error);

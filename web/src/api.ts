@@ -39,6 +39,19 @@ export async function sessionStatus(id: string): Promise<SessionSummary> {
   return json<SessionSummary>(await fetch(withToken(`/api/v1/sessions/${encodeURIComponent(id)}`)));
 }
 
+export interface ModelSummary {
+  name: string;
+  usable: boolean;
+  class_set?: string;
+  format?: string;
+  input?: string;
+  error?: string;
+}
+
+export async function listModels(): Promise<{ default: string; models: ModelSummary[] }> {
+  return json(await fetch(withToken('/api/v1/models')));
+}
+
 export interface UploadParameters {
   name: string;
   calibration?: string;

@@ -1,5 +1,5 @@
 // The viewer: sessions, uploads, and the live map of the selected session.
-import { listSessions, sessionStatus, type SessionSummary, uploadVideo, withToken } from './api';
+import { listModels, listSessions, sessionStatus, type SessionSummary, uploadVideo, withToken } from './api';
 import { calibrationParameter } from './calibration';
 import { type ColorMode, unpackRgb } from './colors';
 import { DracoClient } from './draco_client';
@@ -239,7 +239,7 @@ async function upload(file: File): Promise<void> {
         name: file.name,
         calibration,
         classes: byId<HTMLSelectElement>('classes').value,
-        model: byId<HTMLInputElement>('model').value.trim(),
+        model: byId<HTMLSelectElement>('model').value,
       },
       (f) => {
         bar.value = f;
@@ -291,7 +291,25 @@ function setUpControls(): void {
 // For tests and the console: the map and its view.
 (window as unknown as { semapViewer: unknown }).semapViewer = { model, view };
 
+// The model choice: what the server has, its default first; unusable ones say why.
+async function showModels(): Promise<void> {
+  const select = byId<HTMLSelectElement>('model');
+  try {
+    const { default: fallback, models } = await listModels();
+    select.options[0].textContent = `default (${fallback})`;
+    for (const m of models) {
+      const option = new Option(m.usable ? `${m.name} (${m.class_set}, ${m.input})` : `${m.name}: unusable`, m.name);
+      option.disabled = !m.usable;
+      if (m.error) option.title = m.error;
+      select.add(option);
+    }
+  } catch {
+    /* an old server or no token yet: the default stays the only choice */
+  }
+}
+
 setUpControls();
+void showModels();
 void showHealth();
 void refreshSessions();
 window.setInterval(() => void refreshSessions(), 3000);

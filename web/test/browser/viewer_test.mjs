@@ -84,6 +84,11 @@ try {
   page.on('console', (m) => m.type() === 'error' && !outage && errors.push(m.text()));
   page.on('response', (r) => r.status() >= 400 && errors.push(`${r.status()} ${r.url()}`));
   await page.goto(`http://127.0.0.1:${port}/`);
+  // The model choice comes from the server: its default first, then every model it has.
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid="model"] option').length > 1);
+  const models = await page.$$eval('[data-testid="model"] option', (o) => o.map((e) => e.textContent));
+  check(models[0].includes('semap-deeplab-camvid') && models.some((m) => m.startsWith('semap-deeplab-camvid (camvid11')),
+    `the model list names the default model (${models.join(' | ')})`);
 
   await page.selectOption('[data-testid="calib-preset"]', 'manual');
   for (const k of ['width', 'height', 'fx', 'fy', 'cx', 'cy']) await page.fill(`[data-testid="calib-${k}"]`, String(calib[k]));
