@@ -41,7 +41,10 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
            {{"ran", result.crf_ran},
             {"runs", result.crf_runs},
             {"schedule", crf_schedule},
-            {"options", options.crf_options.resolved(result.median_depth).toJson()},
+            // Bandwidths relative to the map's median depth need a map to resolve against.
+            {"options", result.points.empty()
+                            ? options.crf_options.toJson()
+                            : options.crf_options.resolved(result.median_depth).toJson()},
             {"graph_ms", result.crf.graph_ms},
             {"iterations_ms", result.crf.iterations_ms},
             {"total_ms", result.crf.total_ms}}}};
@@ -57,10 +60,13 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   out.report = writeSlamOutputs(result.slam, options.run.slam, directory);
   pipeline::writeMapPly(result, directory / "map.ply");
   pipeline::writeKeyframeFiles(result, directory);
-  map::writeDraco(directory / "map.drc", labelledCloud(result), result.classes);
-
   nlohmann::json warnings = out.report["warnings"];
   for (const std::string& w : result.warnings) warnings.push_back(w);
+  // Draco has no empty point cloud (it encodes one it cannot decode): no file then.
+  if (result.points.empty())
+    warnings.push_back("the map is empty, so there is no map.drc");
+  else
+    map::writeDraco(directory / "map.drc", labelledCloud(result), result.classes);
   out.report["warnings"] = warnings;
   out.report["mapping"] = mappingReport(result, options, crf_schedule);
   out.summary = {{"output", directory.string()},         {"frames", out.report["frames"]},

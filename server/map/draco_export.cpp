@@ -17,6 +17,8 @@ std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
   if (c.rgb.size() != n || c.label.size() != n || c.crf_label.size() != n ||
       c.confidence.size() != n || c.crf_confidence.size() != n)
     throw std::invalid_argument("draco: the cloud's attributes differ in length");
+  // Draco 1.5 crashes quantising an empty cloud, and cannot decode one encoded unquantised.
+  if (n == 0) throw std::invalid_argument("draco: an empty point cloud has no Draco encoding");
   if (o.position_bits < 1 || o.position_bits > 30 || o.speed < 0 || o.speed > 10)
     throw std::invalid_argument("draco: position_bits must be in [1, 30] and speed in [0, 10]");
   draco::PointCloudBuilder builder;

@@ -200,6 +200,10 @@ ply_points=$(head -c 600 "$tmp/map/map.ply" | tr -d "\\000" | sed -n 's/^element
 drc_points=$(head -c 600 "$tmp/map/decoded.ply" | tr -d "\\000" | sed -n 's/^element vertex //p')
 [ -n "$ply_points" ] && [ "$ply_points" = "$drc_points" ] && pass ||
   fail "map.drc decodes to $drc_points points, map.ply has $ply_points"
+# A clip too short for a first keyframe: an empty map, said in the report, and no crash.
+expect_exit 0 "map of a clip too short for a keyframe" -- "$semap" map "$seq" --max-frames 3 -q -o "$tmp/short"
+expect_contains "$(cat "$tmp/short/report.json" 2>/dev/null)" "the map is empty" "an empty map is reported"
+[ -f "$tmp/short/map.ply" ] && [ ! -f "$tmp/short/map.drc" ] && pass || fail "an empty map has map.ply and no map.drc"
 # meshio (another project's PLY reader) loads map.ply with its labels.
 expect_exit 0 "meshio reads map.ply" -- /usr/bin/python3 -c "
 import meshio, sys

@@ -75,6 +75,8 @@ TEST(DracoExport, RefusesRaggedClouds) {
   LabelledCloud c;
   c.position.resize(3);
   EXPECT_THROW(encodeDraco(c, loadClassSet("nyu13")), std::invalid_argument);
+  // An empty map (a session stopped before its first keyframe): an error, not a crash.
+  EXPECT_THROW(encodeDraco(LabelledCloud{}, loadClassSet("nyu13")), std::invalid_argument);
 }
 
 }  // namespace
