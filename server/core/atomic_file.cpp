@@ -1,5 +1,6 @@
 #include "core/atomic_file.h"
 
+#include <cerrno>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -12,10 +13,13 @@ void writeFileAtomically(const std::filesystem::path& file, std::string_view byt
   {
     std::ofstream out(partial, std::ios::binary);
     if (out) out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (out) out.close();  // the last bytes are written here: a full disk may show only now
     if (!out) {
+      const int error = errno;  // the failed write(2) or open(2): "No space left on device"
       std::error_code ignored;
       std::filesystem::remove(partial, ignored);
-      throw std::runtime_error("cannot write " + file.string());
+      throw std::runtime_error("cannot write " + file.string() + ": " +
+                               std::generic_category().message(error));
     }
   }
   std::error_code ec;
