@@ -20,6 +20,7 @@ semap_add_gtest(gpu_tests
   LIBS semap_gpu semap_shaders semap_synth)
 semap_add_gtest(net_tests
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
+          unit/net/client_limits_test.cpp
   LIBS semap_net Boost::headers)
 
 semap_add_gtest(core_tests
@@ -53,7 +54,7 @@ semap_add_gtest(pipeline_tests SOURCES unit/pipeline/mapping_session_test.cpp
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
-semap_add_gtest(server_integration_tests SOURCES integration/server_test.cpp
+semap_add_gtest(server_integration_tests SOURCES integration/server_test.cpp integration/server_limits_test.cpp
   LIBS semap_map semap_synth semap_proto Boost::headers)
 target_include_directories(server_integration_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/integration")
 target_compile_definitions(server_integration_tests PRIVATE SEMAP_BINARY="$<TARGET_FILE:semap>")
@@ -66,6 +67,13 @@ add_test(NAME serve.healthz_and_static
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist")
 set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+
+# The shipped default model's accuracy on the CamVid test split (`semap segment` + `semap eval
+# labels`), the figures models/semap-deeplab-camvid/README.md publishes.
+add_test(NAME model.default_on_camvid
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/model_test.sh" "$<TARGET_FILE:semap>")
+set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer in headless Chromium (Playwright) against a real server: upload through the page,

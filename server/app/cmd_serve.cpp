@@ -8,6 +8,8 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "app/command.h"
 #include "core/log.h"
@@ -31,6 +33,7 @@ struct ServeOptions {
   double worker_memory_gib = 0;
   double worker_hours = 0;
   size_t max_subscribers = 256;
+  std::vector<std::string> allowed_origins;
 };
 
 // The viewer build: $SEMAP_WEB_DIR, else an installed share/semap/web beside the binary,
@@ -95,7 +98,8 @@ int runServe(ServeOptions options) {
   net::Router router({.web_root = web_dir,
                       .sessions = &sessions,
                       .token = options.token,
-                      .max_subscribers = options.max_subscribers},
+                      .max_subscribers = options.max_subscribers,
+                      .allowed_origins = options.allowed_origins},
                      [device, device_ok] {
                        return nlohmann::json{
                            {"status", device_ok ? "ok" : "degraded"},
@@ -147,6 +151,32 @@ Command addServeCommand(CLI::App& root) {
                   "Open connections at most (WebSockets included); more get 503")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app->add_option("--max-client-connections",
+                  options->server.client_limits.max_connections_per_client,
+                  "Open connections per client address at most (0 = no limit); more get 429")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--max-request-rate", options->server.client_limits.requests_per_second,
+                  "API requests per second per client address (0 = no limit); more get 429 "
+                  "with Retry-After")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--request-burst", options->server.client_limits.request_burst,
+                  "API requests a client may make at once above the rate")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1e9));
+  app->add_option("--idle-timeout", options->server.idle_timeout_s,
+                  "Seconds a silent HTTP connection stays open")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 86400.0));
+  app->add_option("--allow-origin", options->allowed_origins,
+                  "Without --token, web pages of this origin may open the stream too "
+                  "(repeatable; '*' for any); pages of this server always may")
+      ->take_all();
+  app->add_option("--disk-quota", options->sessions.disk_quota_bytes,
+                  "Size of the data directory at most, bytes (0 = none); failed sessions are "
+                  "removed oldest first to make room, then uploads get 507")
+      ->capture_default_str();
   app->add_option("--max-subscribers", options->max_subscribers,
                   "WebSocket subscribers per session at most")
       ->capture_default_str()

@@ -90,6 +90,22 @@ std::optional<HttpReply> Router::checkToken(const HttpRequest& request) const {
   return reply;
 }
 
+bool Router::originAllowed(const HttpRequest& request) const {
+  const auto origin = request.header("Origin");
+  if (!options_.token.empty() || !origin) return true;
+  for (const std::string& allowed : options_.allowed_origins)
+    if (allowed == "*" || allowed == *origin) return true;
+  // A page of this server: the origin's host[:port] is the Host the browser connected to.
+  std::string_view host = *origin;
+  for (std::string_view scheme : {"http://", "https://"})
+    if (host.starts_with(scheme)) host.remove_prefix(scheme.size());
+  const auto expected = request.header("Host");
+  if (!expected || host.size() != expected->size()) return false;
+  return std::equal(
+      host.begin(), host.end(), expected->begin(),
+      [](unsigned char a, unsigned char b) { return std::tolower(a) == std::tolower(b); });
+}
+
 bool Router::isUpload(const HttpRequest& request) const {
   return options_.sessions != nullptr && request.method == "POST" &&
          splitTarget(request.target).path == kSessions;
@@ -105,13 +121,20 @@ std::optional<HttpReply> Router::checkUpload(const HttpRequest& request, uint64_
         "not " +
             type);
   if (const auto length = request.header("Content-Length")) {
+    uint64_t bytes = 0;
     try {
-      if (std::stoull(std::string(*length)) > max_bytes)
-        return HttpReply::error(
-            413, "body_too_large",
-            "the upload is larger than the limit of " + std::to_string(max_bytes) + " bytes");
+      bytes = std::stoull(std::string(*length));
     } catch (const std::exception&) {
       return HttpReply::error(400, "bad_request", "Content-Length is not a number");
+    }
+    if (bytes > max_bytes)
+      return HttpReply::error(
+          413, "body_too_large",
+          "the upload is larger than the limit of " + std::to_string(max_bytes) + " bytes");
+    try {
+      options_.sessions->makeRoom(bytes);
+    } catch (const service::ApiError& e) {
+      return HttpReply::error(e.status(), e.code(), e.what());
     }
   }
   if (!parseQuery(splitTarget(request.target).query))
@@ -155,6 +178,13 @@ std::shared_ptr<service::MapRelay> Router::streamRelay(const HttpRequest& reques
   }
   if (auto r = checkToken(request)) {
     *refusal = *r;
+    return nullptr;
+  }
+  if (!originAllowed(request)) {
+    *refusal = HttpReply::error(
+        403, "forbidden_origin",
+        "a page from " + std::string(request.header("Origin").value_or("")) +
+            " may not open this stream (serve with --token, or --allow-origin for that site)");
     return nullptr;
   }
   std::shared_ptr<service::MapRelay> relay = options_.sessions->relay(session->id);

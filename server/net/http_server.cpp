@@ -1,5 +1,6 @@
 #include "net/http_server.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <boost/asio/ip/tcp.hpp>
@@ -11,6 +12,7 @@
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <mutex>
 #include <stdexcept>
@@ -39,6 +41,7 @@ void ServerOptions::validate() const {
   if (max_header_bytes < 1024) throw std::invalid_argument("server: max_header_bytes below 1024");
   if (!(idle_timeout_s > 0) || !std::isfinite(idle_timeout_s))
     throw std::invalid_argument("server: idle_timeout_s must be positive");
+  client_limits.validate();
 }
 
 namespace {
@@ -50,15 +53,17 @@ class Connection : public std::enable_shared_from_this<Connection> {
  public:
   // `slot` is held for as long as the connection (or the WebSocket it becomes) is open.
   Connection(tcp::socket socket, const Router& router, const ServerOptions& options,
-             std::shared_ptr<void> slot)
-      : stream_(std::move(socket)), router_(router), options_(options), slot_(std::move(slot)) {}
+             std::shared_ptr<ClientLimits> limits, std::string client, std::shared_ptr<void> slot)
+      : stream_(std::move(socket)),
+        router_(router),
+        options_(options),
+        limits_(std::move(limits)),
+        client_(std::move(client)),
+        slot_(std::move(slot)) {}
 
-  // Too many connections: answer 503 and close.
-  void refuse() {
-    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] {
-      HttpReply reply =
-          HttpReply::error(503, "too_many_connections", "the server is at its connection limit");
-      reply.headers.emplace_back("Retry-After", "5");
+  // Over a connection limit: answer and close.
+  void refuse(HttpReply reply) {
+    asio::dispatch(stream_.get_executor(), [self = shared_from_this(), reply]() mutable {
       self->answerAndClose(std::move(reply));
     });
   }
@@ -72,6 +77,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void read() {
     header_parser_.emplace();
     header_parser_->header_limit(options_.max_header_bytes);
+    // The header parser already compares Content-Length with its body limit (1 MiB unless
+    // set): allow the largest body any route takes; each route checks its own below.
+    header_parser_->body_limit(std::max(options_.max_upload_bytes, options_.max_body_bytes));
     expire();
     http::async_read_header(stream_, buffer_, *header_parser_,
                             beast::bind_front_handler(&Connection::onHeader, shared_from_this()));
@@ -106,6 +114,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     request_.target = std::string(message.target());
     for (const auto& field : message)
       request_.headers.emplace(std::string(field.name_string()), std::string(field.value()));
+    if (request_.target.starts_with("/api/"))
+      if (const double wait = limits_->admitRequest(client_); wait > 0) return refuseRate(wait);
 
     if (websocket::is_upgrade(message)) {
       HttpReply refusal;
@@ -117,6 +127,10 @@ class Connection : public std::enable_shared_from_this<Connection> {
     }
     if (router_.isUpload(request_)) return startUpload();
 
+    // A body limit set after the header is not compared with its Content-Length again.
+    if (const auto length = header_parser_->content_length();
+        length && *length > options_.max_body_bytes)
+      return answerAndClose(HttpReply::error(413, "body_too_large", "request body too large"));
     body_parser_.emplace(std::move(*header_parser_));
     body_parser_->body_limit(options_.max_body_bytes);
     http::async_read(stream_, buffer_, *body_parser_,
@@ -171,6 +185,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
         [self = shared_from_this()](beast::error_code ec, size_t) {
           if (ec) {
             self->abandonUpload();
+            log::warn("http", "upload from " + self->client_ + " ended: " + ec.message() + " (" +
+                                  ec.category().name() + " " + std::to_string(ec.value()) + ")");
+            if (ec == beast::errc::no_space_on_device)
+              return self->answerAndClose(
+                  HttpReply::error(507, "insufficient_storage",
+                                   "the server's disk is full; the upload was dropped"));
             self->readFailed(ec == http::error::end_of_stream ? http::error::partial_message : ec);
             return;
           }
@@ -201,6 +221,17 @@ class Connection : public std::enable_shared_from_this<Connection> {
   }
 
   void answerAndClose(HttpReply reply) { send(std::move(reply), false, false, 11); }
+
+  void refuseRate(double wait_s) {
+    char rate[32];
+    std::snprintf(rate, sizeof rate, "%g", options_.client_limits.requests_per_second);
+    HttpReply reply =
+        HttpReply::error(429, "rate_limited",
+                         std::string("more than ") + rate + " API requests per second from " +
+                             client_ + "; retry later");
+    reply.headers.emplace_back("Retry-After", std::to_string(static_cast<int>(std::ceil(wait_s))));
+    answerAndClose(std::move(reply));
+  }
 
   template <typename Body>
   void fill(http::response<Body>& response, const HttpReply& reply, bool keep_alive) {
@@ -289,8 +320,18 @@ class Connection : public std::enable_shared_from_this<Connection> {
   HttpRequest request_;
   const Router& router_;
   const ServerOptions& options_;
+  std::shared_ptr<ClientLimits> limits_;
+  std::string client_;  // the peer's address, for per-client limits
   std::shared_ptr<void> slot_;
 };
+
+// A reply that refuses a connection over a limit, with when to try again.
+HttpReply connectionRefusal(int status, const std::string& code, const std::string& message) {
+  HttpReply reply = HttpReply::error(status, code, message);
+  // Connections are short-lived (a request, a page load): a few seconds frees slots.
+  reply.headers.emplace_back("Retry-After", "5");
+  return reply;
+}
 
 }  // namespace
 
@@ -301,16 +342,28 @@ struct HttpServer::Impl {
     acceptor.async_accept(asio::make_strand(io), [this](beast::error_code ec, tcp::socket socket) {
       if (ec == asio::error::operation_aborted) return;
       if (!ec) {
-        // A slot counts the connection until the last object using its socket is gone.
+        beast::error_code peer_error;
+        const std::string client = socket.remote_endpoint(peer_error).address().to_string();
+        // Slots count the connection until the last object using its socket is gone.
         const bool full = connections->load() >= options.max_connections;
         connections->fetch_add(1);
-        std::shared_ptr<void> slot(nullptr, [c = connections](void*) { c->fetch_sub(1); });
-        auto connection = std::make_shared<Connection>(std::move(socket), router, options, slot);
-        if (full) {
-          connection->refuse();
-        } else {
+        std::shared_ptr<void> server_slot(nullptr, [c = connections](void*) { c->fetch_sub(1); });
+        std::shared_ptr<void> client_slot = limits->openConnection(client);
+        const bool client_full = client_slot == nullptr;
+        auto slot = std::make_shared<std::pair<std::shared_ptr<void>, std::shared_ptr<void>>>(
+            std::move(server_slot), std::move(client_slot));
+        auto connection =
+            std::make_shared<Connection>(std::move(socket), router, options, limits, client, slot);
+        if (full)
+          connection->refuse(connectionRefusal(503, "too_many_connections",
+                                               "the server is at its connection limit"));
+        else if (client_full)
+          connection->refuse(connectionRefusal(
+              429, "too_many_connections_from_client",
+              client + " has " + std::to_string(options.client_limits.max_connections_per_client) +
+                  " connections open, the most one client may"));
+        else
           connection->start();
-        }
       } else
         log::warn("http", "accept failed: " + ec.message());
       accept();
@@ -320,6 +373,7 @@ struct HttpServer::Impl {
   ServerOptions options;
   const Router& router;
   std::shared_ptr<std::atomic<int>> connections = std::make_shared<std::atomic<int>>(0);
+  std::shared_ptr<ClientLimits> limits = ClientLimits::create(options.client_limits);
   asio::io_context io;
   tcp::acceptor acceptor{io};
   asio::signal_set signals{io};

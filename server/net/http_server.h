@@ -11,6 +11,8 @@
 #include <memory>
 #include <string>
 
+#include "net/client_limits.h"
+
 namespace semap::net {
 
 class Router;
@@ -24,6 +26,7 @@ struct ServerOptions {
   uint64_t max_upload_bytes = 4ull << 30;  // a video upload (POST /api/v1/sessions)
   double idle_timeout_s = 60;              // a connection silent this long is closed
   int max_connections = 1024;              // open connections (WebSockets included); more get 503
+  ClientLimitOptions client_limits;        // per client address: connections, API request rate
   bool handle_signals = false;             // stop on SIGINT / SIGTERM (the `serve` command sets it)
 
   void validate() const;  // throws std::invalid_argument naming the bad field

@@ -7,6 +7,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "net/http_types.h"
 
@@ -28,6 +30,10 @@ struct RouterOptions {
   std::string token;
   // WebSocket subscribers per session; more are refused with 503.
   size_t max_subscribers = 256;
+  // Without a token, a browser's WebSocket is accepted only from a page of this server (its
+  // Origin names the Host it connects to) or from these origins ("https://example.org"; "*"
+  // for any). Clients that send no Origin (scripts, not browsers) are not affected.
+  std::vector<std::string> allowed_origins;
 };
 
 class Router {
@@ -59,6 +65,7 @@ class Router {
                       std::string_view query) const;
   HttpReply metrics() const;
   std::optional<HttpReply> checkToken(const HttpRequest& request) const;
+  bool originAllowed(const HttpRequest& request) const;
   HttpReply serveStatic(const HttpRequest& request, std::string_view path) const;
 
   RouterOptions options_;

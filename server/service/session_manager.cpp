@@ -93,6 +93,22 @@ bool isPlainName(const std::string& name) {
 
 // The upload's extension from the name the user gave ("clip.mp4" -> ".mp4"), so that tools
 // looking at the file see what it is; ".video" when there is none or it looks odd.
+// Bytes in the regular files under `dir` (what a disk quota counts); unreadable entries count 0.
+uint64_t directorySize(const fs::path& dir) {
+  uint64_t total = 0;
+  std::error_code ec;
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    std::error_code size_error;
+    if (it->is_regular_file(size_error)) {
+      const uint64_t size = it->file_size(size_error);
+      if (!size_error) total += size;
+    }
+  }
+  return total;
+}
+
 std::string uploadExtension(const std::string& name) {
   const std::string ext = fs::path(name).extension().string();
   if (ext.size() < 2 || ext.size() > 6) return ".video";
@@ -205,6 +221,7 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   std::error_code ec;
   if (fs::file_size(file, ec) == 0 || ec)
     throw ApiError(400, "empty_body", "the request body is empty: send the video as the body");
+  makeRoom(0);  // the upload is in the data directory already (its size may not have been known)
 
   stream::Job job;
   job.id = newId();
@@ -389,15 +406,16 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
   if (it == running_.end()) return;
   std::unique_ptr<Running> running = std::move(it->second);
   running_.erase(it);
+  std::error_code ec;
   if (running->deleted) {
-    std::error_code ec;
     fs::remove_all(sessionDir(id), ec);
   } else if (std::optional<store::SessionRecord> record = catalog_.get(id)) {
     const proto::SessionStatus& last = running->last_status;
     record->progress = progressJson(last);
     const bool done = exit.exit_code == 0 && last.state() == proto::SessionStatus::DONE;
+    // A snapshot the worker did not finish (killed, out of disk) is never shown.
+    fs::remove_all(sessionDir(id) / "map.partial", ec);
     if (done) {
-      std::error_code ec;
       const fs::path report = sessionDir(id) / "map" / "report.json";
       if (fs::is_regular_file(report, ec)) {
         std::ifstream in(report);
@@ -537,6 +555,11 @@ std::optional<nlohmann::json> SessionManager::status(const std::string& id) cons
 bool SessionManager::remove(const std::string& id) {
   std::lock_guard lock(mutex_);
   if (!catalog_.get(id)) return false;
+  removeLocked(id);
+  return true;
+}
+
+void SessionManager::removeLocked(const std::string& id) {
   std::erase(queue_, id);
   relays_.erase(id);
   catalog_.remove(id);
@@ -549,7 +572,34 @@ bool SessionManager::remove(const std::string& id) {
     fs::remove_all(sessionDir(id), ec);
   }
   log::info("sessions", "session " + id + " deleted");
-  return true;
+}
+
+void SessionManager::makeRoom(uint64_t bytes) {
+  if (options_.disk_quota_bytes == 0) return;
+  std::lock_guard lock(mutex_);
+  const uint64_t quota = options_.disk_quota_bytes;
+  uint64_t used = directorySize(options_.data_dir);
+  if (used + bytes <= quota) return;
+  // Failed sessions, oldest first, are what may go; nothing goes unless that makes room.
+  std::vector<std::pair<std::string, uint64_t>> failed;
+  uint64_t freeable = 0;
+  for (const store::SessionRecord& record : catalog_.list())
+    if (record.state == "failed") {
+      failed.emplace_back(record.id, directorySize(sessionDir(record.id)));
+      freeable += failed.back().second;
+    }
+  if (used - std::min(used, freeable) + bytes > quota)
+    throw ApiError(507, "insufficient_storage",
+                   "the data directory holds " + std::to_string(used) + " bytes of its " +
+                       std::to_string(quota) + "-byte quota, too little for " +
+                       std::to_string(bytes) + " more; delete sessions to make room");
+  for (const auto& [id, size] : failed) {
+    if (used + bytes <= quota) break;
+    log::info("sessions", "disk quota: removing failed session " + id + " (" +
+                              std::to_string(size) + " bytes)");
+    removeLocked(id);
+    used -= std::min(used, size);
+  }
 }
 
 nlohmann::json SessionManager::resume(const std::string& id) {

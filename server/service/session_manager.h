@@ -38,6 +38,9 @@ struct ManagerOptions {
   bool demo = false;            // render and map a synthetic demo sequence when there is none yet
   int demo_frames = 200;        // its length
   double probe_timeout_s = 60;  // checking an upload with OpenCV (in a helper process)
+  // The data directory's size at most, bytes (0 = no quota). An upload that would pass it
+  // first removes failed sessions, oldest first, and is refused with 507 if that is not enough.
+  uint64_t disk_quota_bytes = 0;
 
   void validate() const;
 };
@@ -51,6 +54,9 @@ class SessionManager {
 
   // Where an upload's body is written while it arrives (a fresh name under uploads/).
   std::filesystem::path newUploadFile();
+  // Makes room for `bytes` more under the disk quota (removing failed sessions, oldest
+  // first); throws ApiError 507 when the quota cannot be kept. No-op without a quota.
+  void makeRoom(uint64_t bytes);
   // Checks the received file and the parameters (name, calibration, classes, model, crf,
   // crf_every, max_frames) and queues a session; returns its status. Throws ApiError (4xx)
   // for bad input; the file is removed then.
@@ -81,6 +87,7 @@ class SessionManager {
   struct Running;
   std::filesystem::path sessionDir(const std::string& id) const;
   void startDemo();
+  void removeLocked(const std::string& id);
   void queueLocked(const std::string& id);
   void scheduleLocked();
   void startLocked(const std::string& id);

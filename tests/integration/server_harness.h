@@ -177,10 +177,15 @@ struct StreamedMap {
 
 class Subscriber {
  public:
-  Subscriber(int port, const std::string& target) : ws_(io_) {
+  // `origin`: sent as a browser would (the page's origin); empty: none, as scripts do.
+  Subscriber(int port, const std::string& target, const std::string& origin = "") : ws_(io_) {
     beast::get_lowest_layer(ws_).connect(
         tcp::endpoint(asio::ip::make_address("127.0.0.1"), static_cast<uint16_t>(port)));
-    ws_.handshake("127.0.0.1", target);
+    if (!origin.empty())
+      ws_.set_option(websocket::stream_base::decorator([origin](websocket::request_type& request) {
+        request.set(http::field::origin, origin);
+      }));
+    ws_.handshake("127.0.0.1:" + std::to_string(port), target);
     ws_.read_message_max(64u << 20);
   }
   // Reads until the session has finished; false on timeout or a closed stream.

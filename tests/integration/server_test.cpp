@@ -8,61 +8,10 @@
 #include <random>
 
 #include "map/draco_chunk.h"
-#include "server_harness.h"
-#include "support/sanitizers.h"
-#include "support/temp_dir.h"
-#include "synth/sequence_writer.h"
+#include "server_fixture.h"
 
 namespace semap::test {
 namespace {
-
-// Sanitizers slow the worker about that much.
-constexpr double kSlowdown = kSanitized ? 10 : 1;
-
-class ServerTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new TempDir("server");
-    synth::SequenceOptions o;
-    o.frames = 120;
-    o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
-    o.render.supersampling = 1;
-    synth::writeSequence(o, dir_->path() / "room");
-    video_ = readFile(dir_->path() / "room" / "video.mp4");
-    calibration_ = readFile(dir_->path() / "room" / "calib.json");
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
-  }
-  static std::string encoded(const std::string& text) {
-    std::string out;
-    for (unsigned char c : text) {
-      if (std::isalnum(c)) {
-        out += static_cast<char>(c);
-      } else {
-        char hex[4];
-        std::snprintf(hex, sizeof hex, "%%%02X", c);
-        out += hex;
-      }
-    }
-    return out;
-  }
-  static Reply upload(const Server& server, const std::string& body, const std::string& query = "",
-                      std::map<std::string, std::string> headers = {}) {
-    headers.emplace("Content-Type", "video/mp4");
-    return server.request(http::verb::post, "/api/v1/sessions" + query, body, headers);
-  }
-  static std::string roomQuery() { return "?name=room.mp4&calibration=" + encoded(calibration_); }
-  static bool finished(const nlohmann::json& s) {
-    return s.value("state", "") == "done" || s.value("state", "") == "failed";
-  }
-
-  static TempDir* dir_;
-  static std::string video_, calibration_;
-};
-TempDir* ServerTest::dir_ = nullptr;
-std::string ServerTest::video_, ServerTest::calibration_;
 
 size_t plyVertices(const std::string& ply) {
   const size_t at = ply.find("element vertex ");
@@ -178,24 +127,6 @@ TEST_F(ServerTest, UploadRunsToDoneAndTheStreamBuildsTheSameMap) {
   EXPECT_EQ(again.request(http::verb::delete_, "/api/v1/sessions/" + id).status, 200);
   EXPECT_EQ(again.get("/api/v1/sessions/" + id).status, 404);
   EXPECT_FALSE(std::filesystem::exists(data.path() / "data" / "sessions" / id));
-}
-
-void expectError(const Reply& r, int status, const std::string& what) {
-  EXPECT_EQ(r.status, status) << what << ": " << r.body;
-  const nlohmann::json j = r.json();
-  EXPECT_TRUE(j.is_object() && j.contains("error") && j["error"].contains("code") &&
-              j["error"].contains("message"))
-      << what << ": " << r.body;
-}
-
-pid_t workerOf(const std::string& session) {
-  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
-    const std::string cmdline = readFile(e.path() / "cmdline");
-    if (cmdline.find(std::string("worker") + '\0' + "--job") != std::string::npos &&
-        cmdline.find("/" + session + "/job.json") != std::string::npos)
-      return std::stoi(e.path().filename().string());
-  }
-  return -1;
 }
 
 TEST_F(ServerTest, AKilledWorkerFailsOnlyItsOwnSession) {
