@@ -55,6 +55,7 @@ semap_add_gtest(pipeline_tests SOURCES unit/pipeline/mapping_session_test.cpp
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
 semap_add_gtest(server_integration_tests SOURCES integration/server_test.cpp integration/server_limits_test.cpp
+  integration/server_faults_test.cpp
   LIBS semap_map semap_synth semap_proto Boost::headers)
 target_include_directories(server_integration_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/integration")
 target_compile_definitions(server_integration_tests PRIVATE SEMAP_BINARY="$<TARGET_FILE:semap>")

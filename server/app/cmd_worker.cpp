@@ -15,6 +15,8 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
 
 #include "app/command.h"
 #include "app/map_outputs.h"
@@ -29,6 +31,18 @@ namespace semap::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Fault injection for the server's fault tests: SEMAP_WORKER_FAULT=<point> makes the worker
+// kill itself with SIGKILL (as the kernel's out-of-memory killer would) at that point:
+//   decoding  after the 10th frame is read
+//   crf       when the CRF's labels are sent (the CRF has run, nothing is written yet)
+//   snapshot  when map.partial is complete, before it is renamed to map
+struct FaultPoint {
+  std::string at = std::getenv("SEMAP_WORKER_FAULT") ? std::getenv("SEMAP_WORKER_FAULT") : "";
+  void reached(std::string_view point) const {
+    if (at == point) ::raise(SIGKILL);
+  }
+};
 
 struct WorkerArgs {
   std::string job;
@@ -78,23 +92,29 @@ int runWorker(const WorkerArgs& args) {
   std::atomic<bool>& stop_requested = stopOnSignals();
 
   stream::FrameWriter writer(args.fd);
+  const FaultPoint fault;
   std::unique_ptr<stream::StreamPublisher> publisher;
   try {
     if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames, stop_requested);
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
     publisher = std::make_unique<stream::StreamPublisher>(
-        [&writer, &stop_requested](const proto::ServerMessage& m) {
+        [&writer, &stop_requested, &fault](const proto::ServerMessage& m) {
+          if (m.has_labels() && m.labels().layer() == proto::LabelUpdate::CRF) fault.reached("crf");
           // The server has gone: stop, there is no one to map for.
           if (!writer.write(m)) stop_requested = true;
         },
         stream::StreamPublisherOptions{.preview_dir = dir / "previews"});
     fs::create_directories(dir / "previews");
-    const pipeline::MappingResult result = pipeline::runMapping(
-        o, publisher.get(), [&](int read, int total) { publisher->progress(read, total); });
+    const pipeline::MappingResult result =
+        pipeline::runMapping(o, publisher.get(), [&](int read, int total) {
+          publisher->progress(read, total);
+          if (read >= 10) fault.reached("decoding");
+        });
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);
     const MapOutputs out = writeMapOutputs(result, o, job.crf, partial);
+    fault.reached("snapshot");
     fs::remove_all(dir / "map");
     fs::rename(partial, dir / "map");
     std::vector<std::string> warnings;

@@ -51,7 +51,9 @@ struct Reply {
 
 class Server {
  public:
-  Server(const std::filesystem::path& data, std::vector<std::string> extra = {}) {
+  // `environment`: variables set for the server (and so its workers) only.
+  Server(const std::filesystem::path& data, std::vector<std::string> extra = {},
+         const std::map<std::string, std::string>& environment = {}) {
     const std::filesystem::path out = data.string() + ".serve.out";
     std::filesystem::create_directories(data.parent_path());
     std::vector<std::string> args{SEMAP_BINARY, "serve",       "--port",   "0",
@@ -59,6 +61,7 @@ class Server {
     args.insert(args.end(), extra.begin(), extra.end());
     pid_ = ::fork();
     if (pid_ == 0) {
+      for (const auto& [name, value] : environment) ::setenv(name.c_str(), value.c_str(), 1);
       const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       ::dup2(fd, 1);
       std::vector<char*> argv;

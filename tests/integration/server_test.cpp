@@ -159,10 +159,14 @@ TEST_F(ServerTest, AKilledWorkerFailsOnlyItsOwnSession) {
   EXPECT_GT(other["points"].get<uint64_t>(), 1000u);
   EXPECT_EQ(server.get("/api/v1/sessions/" + a + "/map.ply").status, 404);  // no half snapshot
 
-  // An interrupted or failed session can run again from its upload.
+  // An interrupted or failed session can run again from its upload, and then gives the map of
+  // an uninterrupted run of the same file (b), byte for byte: the pipeline is deterministic.
   const Reply resumed = server.request(http::verb::post, "/api/v1/sessions/" + a + "/resume");
   EXPECT_EQ(resumed.status, 202) << resumed.body;
   EXPECT_EQ(server.waitFor(a, finished, 300 * kSlowdown)["state"], "done");
+  const Reply resumed_ply = server.get("/api/v1/sessions/" + a + "/map.ply");
+  ASSERT_EQ(resumed_ply.status, 200);
+  EXPECT_TRUE(resumed_ply.body == ply.body) << "the resumed session's map differs";
 }
 
 TEST_F(ServerTest, BadRequestsGetJsonErrorsAndTheServerStaysHealthy) {
