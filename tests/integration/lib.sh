@@ -17,8 +17,10 @@ expect_exit() {
 }
 
 # expect_contains HAYSTACK NEEDLE DESCRIPTION
+# (A here-string, not a pipe: grep -q stops at the first match, and under pipefail the
+# writer's SIGPIPE on a long haystack would turn a match into a failure.)
 expect_contains() {
-  if printf '%s' "$1" | grep -qF -- "$2"; then pass; else fail "$3: '${2}' not in: ${1:0:400}"; fi
+  if grep -qF -- "$2" <<< "$1"; then pass; else fail "$3: '${2}' not in: ${1:0:400}"; fi
 }
 
 finish() {
