@@ -20,6 +20,7 @@
 #include "map/draco_chunk.h"
 #include "net/http_server.h"
 #include "net/router.h"
+#include "net/websocket_session.h"
 #include "semap.pb.h"
 #include "service/session_manager.h"
 #include "synth/sequence_writer.h"
@@ -38,14 +39,15 @@ using Clock = std::chrono::steady_clock;
 struct ServeBenchOptions {
   int subscribers = 50;
   int frames = 200;
-  std::string data_dir;  // empty: a temporary one
+  double soak_minutes = 0;  // > 0: sessions one after another for this long (see benchSoak)
+  std::string data_dir;     // empty: a temporary one
 };
 
-// The server's peak resident memory so far (VmHWM), MiB.
-double peakMemoryMib() {
+// A line of /proc/self/status in MiB: "VmHWM" (peak resident memory) or "VmRSS" (now).
+double memoryMib(const std::string& field) {
   std::ifstream status("/proc/self/status");
   for (std::string line; std::getline(status, line);)
-    if (line.starts_with("VmHWM:")) return std::stod(line.substr(6)) / 1024.0;
+    if (line.starts_with(field + ":")) return std::stod(line.substr(field.size() + 1)) / 1024.0;
   return 0;
 }
 
@@ -130,6 +132,62 @@ double runSession(service::SessionManager& sessions, uint16_t port, const std::s
   return seconds;
 }
 
+// The soak: one session without subscribers (the reference speed), then sessions with
+// `subscribers` each, one after another, for `soak_minutes`, then the reference again. The
+// server's resident memory after each session (this process: server and subscribers; the
+// workers are processes of their own) shows whether it grows; the stream counters show what
+// the send queues coalesced and whom they dropped.
+int benchSoak(const ServeBenchOptions& o, service::SessionManager& sessions, uint16_t port,
+              const std::string& video, const std::string& calibration) {
+  std::vector<Received> none, loaded;
+  uint64_t points = 0;
+  const Clock::time_point start = Clock::now();
+  const auto minutes = [&] {
+    return std::chrono::duration<double>(Clock::now() - start).count() / 60;
+  };
+  const double reference_a = runSession(sessions, port, video, calibration, 0, &none, &points);
+  const double rss_first = memoryMib("VmRSS");
+  nlohmann::json samples = nlohmann::json::array();
+  std::vector<double> loaded_s;
+  uint64_t complete = 0, expected = 0;
+  while (minutes() < o.soak_minutes) {
+    loaded_s.push_back(
+        runSession(sessions, port, video, calibration, o.subscribers, &loaded, &points));
+    for (const Received& r : loaded) complete += r.finished && r.points == points;
+    expected += loaded.size();
+    samples.push_back({{"minute", minutes()}, {"rss_mib", memoryMib("VmRSS")}});
+  }
+  const double reference_b = runSession(sessions, port, video, calibration, 0, &none, &points);
+  const double rss_last = memoryMib("VmRSS");
+  double loaded_mean = 0;
+  for (double t : loaded_s) loaded_mean += t / static_cast<double>(loaded_s.size());
+  const double reference = (reference_a + reference_b) / 2;
+  const net::StreamCounters& c = net::streamCounters();
+  std::cout << nlohmann::json{{"benchmark", "serve soak"},
+                              {"frames", o.frames},
+                              {"subscribers", o.subscribers},
+                              {"minutes", minutes()},
+                              {"sessions_with_subscribers", loaded_s.size()},
+                              {"reference_s", {reference_a, reference_b}},
+                              {"with_subscribers_mean_s", loaded_mean},
+                              {"slowdown", reference > 0 ? loaded_mean / reference : 0.0},
+                              {"budget_slowdown", 1.2},
+                              {"rss_after_first_session_mib", rss_first},
+                              {"rss_at_end_mib", rss_last},
+                              {"rss_growth", rss_first > 0 ? rss_last / rss_first : 0.0},
+                              {"budget_rss_growth", 1.1},
+                              {"rss_over_time", samples},
+                              {"streams_in_memory_at_end", sessions.relaysInMemory()},
+                              {"subscribers_with_the_whole_map", complete},
+                              {"subscriptions", expected},
+                              {"messages_sent", c.messages.load()},
+                              {"messages_coalesced", c.coalesced.load()},
+                              {"subscribers_dropped_for_slowness", c.dropped_slow.load()}}
+                   .dump(2)
+            << std::endl;
+  return complete == expected ? kExitOk : kExitFailure;
+}
+
 int benchServe(const ServeBenchOptions& o) {
   const fs::path data = o.data_dir.empty() ? fs::temp_directory_path() /
                                                  ("semap-bench-serve-" + std::to_string(::getpid()))
@@ -149,9 +207,20 @@ int benchServe(const ServeBenchOptions& o) {
   m.executable = fs::read_symlink("/proc/self/exe");
   service::SessionManager sessions(m, kVersion);
   net::Router router({.sessions = &sessions}, [] { return nlohmann::json{{"status", "ok"}}; });
-  net::HttpServer server({.host = "127.0.0.1", .port = 0}, router);
+  // The benchmark's own subscribers all come from loopback: no per-client limits.
+  net::HttpServer server(
+      {.host = "127.0.0.1",
+       .port = 0,
+       .client_limits = {.max_connections_per_client = 0, .requests_per_second = 0}},
+      router);
   server.start();
   const uint16_t port = server.port();
+  if (o.soak_minutes > 0) {
+    const int rc = benchSoak(o, sessions, port, video, calibration);
+    server.stop();
+    if (o.data_dir.empty()) fs::remove_all(data);
+    return rc;
+  }
 
   std::vector<Received> none, loaded;
   uint64_t points_a = 0, points_b = 0, points_c = 0;
@@ -180,7 +249,7 @@ int benchServe(const ServeBenchOptions& o) {
                    {"messages_per_subscriber", loaded.empty() ? 0 : messages / loaded.size()},
                    {"mib_per_subscriber",
                     loaded.empty() ? 0.0 : static_cast<double>(bytes) / loaded.size() / (1 << 20)},
-                   {"server_peak_rss_mib", peakMemoryMib()},
+                   {"server_peak_rss_mib", memoryMib("VmHWM")},
                }
                    .dump(2)
             << std::endl;
@@ -201,6 +270,11 @@ Command addServeBench(CLI::App& bench) {
   app->add_option("--frames", o->frames, "Frames of the synthetic video (320x240)")
       ->capture_default_str()
       ->check(CLI::Range(30, 100000));
+  app->add_option("--soak-minutes", o->soak_minutes,
+                  "Run sessions with subscribers one after another for this long and report "
+                  "memory over time (0: the single comparison)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 24 * 60.0));
   app->add_option("--data", o->data_dir, "Data directory to use (default: a temporary one)");
   return {"bench serve", app, [o] { return benchServe(*o); }};
 }

@@ -6,6 +6,7 @@
 
 #include "net/router.h"
 #include "net/url.h"
+#include "net/websocket_session.h"
 #include "service/api_error.h"
 #include "service/map_relay.h"
 #include "service/session_manager.h"
@@ -269,7 +270,19 @@ HttpReply Router::metrics() const {
         "# HELP semap_subscribers WebSocket subscribers of all sessions.\n"
         "# TYPE semap_subscribers gauge\n";
     out += "semap_subscribers " + std::to_string(options_.sessions->subscribers()) + "\n";
+    out +=
+        "# HELP semap_streams_in_memory Session streams held in memory (running or watched).\n"
+        "# TYPE semap_streams_in_memory gauge\n";
+    out += "semap_streams_in_memory " + std::to_string(options_.sessions->relaysInMemory()) + "\n";
   }
+  const StreamCounters& stream = streamCounters();
+  const std::pair<const char*, uint64_t> counters[] = {
+      {"semap_stream_subscribers_total", stream.subscribers},
+      {"semap_stream_messages_total", stream.messages},
+      {"semap_stream_messages_coalesced_total", stream.coalesced},
+      {"semap_stream_subscribers_dropped_total", stream.dropped_slow}};
+  for (const auto& [name, value] : counters)
+    out += std::string("# TYPE ") + name + " counter\n" + name + " " + std::to_string(value) + "\n";
   HttpReply reply;
   reply.content_type = "text/plain; version=0.0.4; charset=utf-8";
   reply.body = out;

@@ -27,6 +27,7 @@ class WebSocketSession : public service::Subscriber,
         options_(options),
         queue_(options.max_queue_bytes),
         slot_(std::move(slot)) {}
+  ~WebSocketSession() override { streamCounters().coalesced += queue_.coalesced(); }
 
   void start(http::request<http::empty_body> upgrade) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
@@ -49,6 +50,7 @@ class WebSocketSession : public service::Subscriber,
  private:
   void onAccept(beast::error_code ec) {
     if (ec) return;
+    ++streamCounters().subscribers;
     relay_->subscribe(shared_from_this());
     read();
   }
@@ -72,10 +74,12 @@ class WebSocketSession : public service::Subscriber,
 
   void enqueue(service::Bytes message, const std::string& key) {
     if (closing_) return;
-    if (!queue_.push(std::move(message), key))
+    if (!queue_.push(std::move(message), key)) {
+      ++streamCounters().dropped_slow;
       return closeWith(
           websocket::close_code::policy_error,
           "too slow: more than " + std::to_string(options_.max_queue_bytes >> 20) + " MiB waiting");
+    }
     if (!writing_) writeNext();
   }
 
@@ -90,6 +94,7 @@ class WebSocketSession : public service::Subscriber,
     ws_.async_write(asio::buffer(*current_),
                     [self = shared_from_this()](beast::error_code ec, size_t) {
                       if (ec) return self->finish();
+                      ++streamCounters().messages;
                       self->writeNext();
                     });
   }
@@ -124,6 +129,11 @@ class WebSocketSession : public service::Subscriber,
 };
 
 }  // namespace
+
+StreamCounters& streamCounters() {
+  static StreamCounters counters;
+  return counters;
+}
 
 void startWebSocket(tcp::socket socket, http::request<http::empty_body> upgrade,
                     std::shared_ptr<service::MapRelay> relay, WebSocketOptions options,

@@ -5,8 +5,10 @@
 // anything but a ClientMessage.
 #pragma once
 
+#include <atomic>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/http.hpp>
+#include <cstdint>
 #include <memory>
 
 #include "service/map_relay.h"
@@ -17,6 +19,15 @@ struct WebSocketOptions {
   size_t max_queue_bytes = 64u << 20;     // per subscriber; a few seconds of a busy map
   size_t max_client_message = 64u << 10;  // clients send only small control messages
 };
+
+// Totals over every subscriber since the server started (for /metrics and benchmarks).
+struct StreamCounters {
+  std::atomic<uint64_t> subscribers{0};   // accepted
+  std::atomic<uint64_t> messages{0};      // written to subscribers
+  std::atomic<uint64_t> coalesced{0};     // superseded while waiting, so never sent
+  std::atomic<uint64_t> dropped_slow{0};  // subscribers closed for falling too far behind
+};
+StreamCounters& streamCounters();
 
 // Takes over an upgraded connection; keeps itself alive while it has work.
 void startWebSocket(boost::asio::ip::tcp::socket socket,

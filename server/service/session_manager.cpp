@@ -442,6 +442,7 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
                               (record->error.empty() ? "" : " (" + record->error + ")"));
   }
   finished_.push_back(std::move(running->worker));
+  evictIdleRelaysLocked("");
   if (!stopping_) {
     // scheduleLocked() clears finished_, which holds the worker whose thread runs this.
     while (!queue_.empty() && static_cast<int>(running_.size()) < options_.max_running) {
@@ -476,7 +477,21 @@ std::shared_ptr<MapRelay> SessionManager::relayLocked(const std::string& id) {
 std::shared_ptr<MapRelay> SessionManager::relay(const std::string& id) const {
   std::lock_guard lock(mutex_);
   if (!catalog_.get(id)) return nullptr;
-  return const_cast<SessionManager*>(this)->relayLocked(id);
+  auto* self = const_cast<SessionManager*>(this);
+  self->evictIdleRelaysLocked(id);
+  return self->relayLocked(id);
+}
+
+void SessionManager::evictIdleRelaysLocked(const std::string& keep) {
+  std::erase_if(relays_, [&](const auto& entry) {
+    const auto& [id, relay] = entry;
+    return id != keep && !running_.contains(id) && relay->subscribers() == 0;
+  });
+}
+
+size_t SessionManager::relaysInMemory() const {
+  std::lock_guard lock(mutex_);
+  return relays_.size();
 }
 
 nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {

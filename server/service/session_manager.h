@@ -82,6 +82,9 @@ class SessionManager {
   // For /metrics.
   std::map<std::string, int> countByState() const;
   size_t subscribers() const;
+  // Sessions whose stream is held in memory: running ones and those being watched. A
+  // finished map lives in its stream.bin and is read back for its next viewer.
+  size_t relaysInMemory() const;
 
  private:
   struct Running;
@@ -98,6 +101,8 @@ class SessionManager {
   void publishStatus(const store::SessionRecord& record, const std::shared_ptr<MapRelay>& relay);
   nlohmann::json describe(const store::SessionRecord& record) const;
   std::shared_ptr<MapRelay> relayLocked(const std::string& id);
+  // Drops the relays of sessions that do not run and have no subscriber, except `keep`.
+  void evictIdleRelaysLocked(const std::string& keep);
 
   ManagerOptions options_;
   std::string server_version_;

@@ -282,6 +282,13 @@ TEST_F(ServerTest, MetricsCountSessionsByState) {
   EXPECT_NE(metrics.body.find("semap_sessions{state=\"done\"} 1"), std::string::npos)
       << metrics.body;
   EXPECT_NE(metrics.body.find("semap_subscribers 0"), std::string::npos) << metrics.body;
+  // A finished map nobody watches is not kept in memory; its next viewer gets it from disk.
+  EXPECT_NE(metrics.body.find("semap_streams_in_memory 0"), std::string::npos) << metrics.body;
+  Subscriber late(server.port(), "/api/v1/sessions/" + id + "/stream");
+  StreamedMap seen;
+  ASSERT_TRUE(late.readUntilFinished(seen, 30 * kSlowdown));
+  EXPECT_EQ(decodedPoints(seen), server.get("/api/v1/sessions/" + id).json()["points"]);
+  EXPECT_NE(server.get("/metrics").body.find("semap_streams_in_memory 1"), std::string::npos);
 }
 
 TEST_F(ServerTest, ConnectionAndSubscriberLimitsAnswer503) {
