@@ -9,13 +9,31 @@ if(SEMAP_WERROR)
   list(APPEND SEMAP_WARNING_FLAGS -Werror)
 endif()
 
+# The fuzzing build (fuzz/) instruments all project code for libFuzzer's coverage and runs
+# it under AddressSanitizer + UndefinedBehaviorSanitizer, so a harness finds memory errors
+# as well as exceptions and broken invariants. Needs clang.
+if(SEMAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SEMAP_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), "
+                        "not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(NOT SEMAP_SANITIZE)
+    set(SEMAP_SANITIZE "address,undefined")
+  endif()
+endif()
+
 set(SEMAP_SANITIZER_FLAGS "")
 if(SEMAP_SANITIZE)
   set(SEMAP_SANITIZER_FLAGS -fsanitize=${SEMAP_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)
-  # GCC's instrumentation makes -Wmaybe-uninitialized fire falsely inside Boost.Beast's
-  # parser (boost::optional); the normal build keeps the warning.
-  list(APPEND SEMAP_WARNING_FLAGS -Wno-maybe-uninitialized)
+  if(SEMAP_FUZZ)
+    list(APPEND SEMAP_SANITIZER_FLAGS -fsanitize=fuzzer-no-link)
+  endif()
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC's instrumentation makes -Wmaybe-uninitialized fire falsely inside Boost.Beast's
+    # parser (boost::optional); the normal build keeps the warning.
+    list(APPEND SEMAP_WARNING_FLAGS -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 function(semap_target_defaults target)

@@ -14,6 +14,7 @@
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_reference.h"
 #include "gpu/crf/dense_crf.h"
+#include "map/crf_cloud.h"
 #include "map/ply.h"
 
 namespace semap::app {
@@ -24,76 +25,13 @@ struct CrfArgs {
   bool reference = false;
 };
 
-// Rows of probabilities must sum to 1 within this (8-bit quantised inputs are off by ~M/255).
-constexpr double kRowSumTolerance = 0.05;
-
-gpu::crf::CrfInput readCloud(const map::PlyTable& t, const std::string& file) {
-  auto need = [&](const std::string& name) {
-    const auto c = t.column(name);
-    if (!c) throw std::runtime_error(file + ": no property '" + name + "'");
-    return *c;
-  };
-  const size_t x = need("x"), y = need("y"), z = need("z");
-  const auto nx = t.column("nx"), ny = t.column("ny"), nz = t.column("nz");
-  const bool normals = nx && ny && nz;
-  if (!normals && (nx || ny || nz))
-    throw std::runtime_error(file + ": nx, ny, nz must come together");
-  std::vector<size_t> prob;
-  while (const auto c = t.column("prob_" + std::to_string(prob.size()))) prob.push_back(*c);
-  if (prob.size() < 2) throw std::runtime_error(file + ": needs prob_0 .. prob_{M-1} with M >= 2");
-  if (prob.size() > 64)
-    throw std::runtime_error(file + ": " + std::to_string(prob.size()) + " classes; at most 64");
-  if (t.rows() == 0) throw std::runtime_error(file + ": no points");
-  gpu::crf::CrfInput in;
-  in.classes = static_cast<int>(prob.size());
-  for (size_t r = 0; r < t.rows(); ++r) {
-    const Eigen::Vector3d p(t.at(r, x), t.at(r, y), t.at(r, z));
-    if (!p.allFinite())
-      throw std::runtime_error(file + ": point " + std::to_string(r) +
-                               " has a NaN or infinite coordinate");
-    in.position.push_back(p.cast<float>());
-    Eigen::Vector3f n = Eigen::Vector3f::Zero();
-    if (normals) {
-      n = Eigen::Vector3f(float(t.at(r, *nx)), float(t.at(r, *ny)), float(t.at(r, *nz)));
-      if (!n.allFinite())
-        throw std::runtime_error(file + ": point " + std::to_string(r) + " has a NaN normal");
-      if (n.norm() > 0) n.normalize();
-    }
-    in.normal.push_back(n);
-    double sum = 0;
-    for (size_t c : prob) {
-      const double v = t.at(r, c);
-      if (!std::isfinite(v) || v < 0 || v > 1)
-        throw std::runtime_error(file + ": point " + std::to_string(r) +
-                                 " has a probability outside [0, 1]");
-      sum += v;
-    }
-    if (std::abs(sum - 1) > kRowSumTolerance)
-      throw std::runtime_error(file + ": probabilities of point " + std::to_string(r) + " sum to " +
-                               std::to_string(sum));
-    for (size_t c : prob) in.probability.push_back(static_cast<float>(t.at(r, c) / sum));
-  }
-  return in;
-}
-
-// A PLY has no camera: its reference scale is the median distance of points from their centroid.
-double referenceScale(const gpu::crf::CrfInput& in) {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : in.position) centroid += p.cast<double>();
-  centroid /= static_cast<double>(in.size());
-  std::vector<double> d;
-  for (const auto& p : in.position) d.push_back((p.cast<double>() - centroid).norm());
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return std::max(d[d.size() / 2], 1e-9);
-}
-
 int runCrf(const CrfArgs& a) {
   map::PlyTable table = map::readPly(a.input);
-  const gpu::crf::CrfInput in = readCloud(table, a.input);
+  const gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
   gpu::crf::CrfOptions options;
   if (!a.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(a.options_file);
   options.validate(in.classes);
-  const double scale = referenceScale(in);
+  const double scale = map::referenceScale(in);
   options = options.resolved(scale);
 
   std::vector<float> q;

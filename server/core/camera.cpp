@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/json_number.h"
+
 namespace semap {
 
 PinholeCamera PinholeCamera::fromFieldOfView(int width, int height, double horizontal_fov_deg) {
@@ -56,8 +58,8 @@ PinholeCamera PinholeCamera::fromJson(const nlohmann::json& json) {
   if (!json.is_object()) throw std::invalid_argument("camera JSON: expected an object");
   PinholeCamera c;
   try {
-    c.width = json.at("width").get<int>();
-    c.height = json.at("height").get<int>();
+    c.width = jsonInt(json.at("width"), "camera JSON: width");
+    c.height = jsonInt(json.at("height"), "camera JSON: height");
     c.fx = json.at("fx").get<double>();
     c.fy = json.at("fy").get<double>();
     c.cx = json.at("cx").get<double>();

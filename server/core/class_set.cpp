@@ -1,10 +1,13 @@
 #include "core/class_set.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+
+#include "core/json_number.h"
 
 namespace semap {
 namespace {
@@ -116,15 +119,17 @@ ClassSet ClassSet::fromJson(const nlohmann::json& json) {
       fail(where + ".name must be a string");
     ClassInfo info{entry["name"], {}};
     if (info.name.empty()) fail(where + ".name is empty");
+    // Names go into one-line places: PLY header comments, CSV-like tables, log lines.
+    if (std::any_of(info.name.begin(), info.name.end(),
+                    [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+      fail(where + ".name holds a control character");
     if (!seen.insert(info.name).second) fail("duplicate class '" + info.name + "'");
     if (entry.contains("color")) {
       const auto& colour = entry["color"];
       if (!colour.is_array() || colour.size() != 3) fail(where + ".color must be [r, g, b]");
-      for (int k = 0; k < 3; ++k) {
-        if (!colour[k].is_number_integer() || colour[k] < 0 || colour[k] > 255)
-          fail(where + ".color values must be integers in 0..255");
-        info.rgb[k] = static_cast<uint8_t>(colour[k].get<int>());
-      }
+      for (int k = 0; k < 3; ++k)
+        info.rgb[k] =
+            static_cast<uint8_t>(jsonInt(colour[k], "class set JSON: " + where + ".color", 0, 255));
     }
     set.classes.push_back(std::move(info));
   }

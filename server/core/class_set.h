@@ -36,7 +36,8 @@ struct ClassSet {
   // {"name": ..., "classes": [{"name": ..., "color": [r, g, b]}, ...]}
   nlohmann::json toJson() const;
   // Throws std::invalid_argument with the offending field for malformed input, an empty set,
-  // more than 254 classes, duplicate names or colours outside 0..255.
+  // more than 254 classes, duplicate names, names with control characters or colours outside
+  // 0..255.
   static ClassSet fromJson(const nlohmann::json& json);
 };
 

@@ -1,8 +1,11 @@
 #include "map/ply.h"
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -52,6 +55,31 @@ void put(std::string& out, T v) {
   out.append(bytes, sizeof(T));
 }
 
+template <typename T>
+std::optional<double> fitInteger(double v) {
+  if (!(v >= std::numeric_limits<T>::min() && v <= std::numeric_limits<T>::max())) return {};
+  if (v != std::floor(v)) return {};
+  return v;
+}
+
+// `v` as a value of `type` holds it: exactly for the integer types (NaN, fractions and
+// values out of range do not fit), rounded to the nearest float for "float". Keeps what is
+// read equal to what is written back.
+std::optional<double> fitType(const std::string& type, double v) {
+  if (type == "char") return fitInteger<int8_t>(v);
+  if (type == "uchar") return fitInteger<uint8_t>(v);
+  if (type == "short") return fitInteger<int16_t>(v);
+  if (type == "ushort") return fitInteger<uint16_t>(v);
+  if (type == "int") return fitInteger<int32_t>(v);
+  if (type == "uint") return fitInteger<uint32_t>(v);
+  if (type == "float") {
+    if (std::isfinite(v) && std::abs(v) > std::numeric_limits<float>::max()) return {};
+    return static_cast<double>(static_cast<float>(v));
+  }
+  return v;
+}
+
+// Appends `v` as `type`; `v` must fit (see fitType).
 void encode(std::string& out, const std::string& type, double v) {
   if (type == "char")
     put(out, static_cast<int8_t>(v));
@@ -70,6 +98,10 @@ void encode(std::string& out, const std::string& type, double v) {
   else
     put(out, v);
 }
+
+// Vertices are read into a table grown as they arrive, so a header that claims billions of
+// vertices in a short file fails on the missing data instead of allocating for them first.
+constexpr size_t kMaxReservedValues = size_t{1} << 20;
 
 }  // namespace
 
@@ -96,9 +128,11 @@ void PlyTable::addColumn(PlyProperty property, const std::vector<double>& column
 PlyTable readPly(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read " + file.string());
-  auto fail = [&](const std::string& what) {
-    throw std::runtime_error(file.string() + ": " + what);
-  };
+  return readPly(in, file.string());
+}
+
+PlyTable readPly(std::istream& in, const std::string& source) {
+  auto fail = [&](const std::string& what) { throw std::runtime_error(source + ": " + what); };
   std::string line;
   std::getline(in, line);
   if (line != "ply" && line != "ply\r") fail("not a PLY file");
@@ -107,7 +141,7 @@ PlyTable readPly(const std::filesystem::path& file) {
   size_t vertices = 0;
   bool in_vertex = false, seen_vertex = false;
   while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    while (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream words(line);
     std::string word;
     words >> word;
@@ -115,11 +149,12 @@ PlyTable readPly(const std::filesystem::path& file) {
     if (word == "format") {
       words >> format;
     } else if (word == "comment" || word == "obj_info") {
-      table.comments.push_back(line.size() > 8 ? line.substr(8) : "");
+      const size_t text = line.find_first_not_of(' ', line.find(word) + word.size());
+      table.comments.push_back(text == std::string::npos ? "" : line.substr(text));
     } else if (word == "element") {
       std::string name;
       size_t count = 0;
-      words >> name >> count;
+      if (!(words >> name >> count)) fail("bad element line '" + line + "'");
       if (name == "vertex") {
         if (seen_vertex) fail("two vertex elements");
         seen_vertex = in_vertex = true;
@@ -132,10 +167,11 @@ PlyTable readPly(const std::filesystem::path& file) {
     } else if (word == "property") {
       std::string type, name;
       words >> type >> name;
+      if (!in_vertex) continue;  // another element's (faces after the vertices): not read
       if (type == "list") fail("list properties are not supported (point clouds only)");
-      if (!in_vertex) continue;
       const auto t = types().find(type);
       if (t == types().end()) fail("unknown property type '" + type + "'");
+      if (name.empty()) fail("a property without a name");
       table.properties.push_back({name, t->second.first});
     } else if (!word.empty()) {
       fail("unexpected header line '" + line + "'");
@@ -145,12 +181,21 @@ PlyTable readPly(const std::filesystem::path& file) {
   if (!seen_vertex || table.properties.empty()) fail("no vertex element with properties");
   const size_t width = table.properties.size();
   if (vertices > (size_t{1} << 31) / width) fail("implausibly many vertices");
-  table.values.resize(vertices * width);
+  const size_t total = vertices * width;
+  table.values.reserve(std::min(total, kMaxReservedValues));
   if (format == "ascii") {
-    for (size_t i = 0; i < table.values.size(); ++i)
-      if (!(in >> table.values[i]))
+    for (size_t i = 0; i < total; ++i) {
+      double v;
+      if (!(in >> v))
         fail("ASCII data ends after " + std::to_string(i / width) + " of " +
              std::to_string(vertices) + " vertices");
+      const PlyProperty& p = table.properties[i % width];
+      const std::optional<double> fitted = fitType(p.type, v);
+      if (!fitted)
+        fail("vertex " + std::to_string(i / width) + ": " + p.name + " = " + std::to_string(v) +
+             " is not a " + p.type);
+      table.values.push_back(*fitted);
+    }
   } else if (format == "binary_little_endian") {
     size_t row_bytes = 0;
     for (const PlyProperty& p : table.properties) row_bytes += types().at(p.type).second;
@@ -160,9 +205,9 @@ PlyTable readPly(const std::filesystem::path& file) {
         fail("binary data ends after " + std::to_string(r) + " of " + std::to_string(vertices) +
              " vertices");
       const char* p = row.data();
-      for (size_t c = 0; c < width; ++c) {
-        table.values[r * width + c] = decode(table.properties[c].type, p);
-        p += types().at(table.properties[c].type).second;
+      for (const PlyProperty& property : table.properties) {
+        table.values.push_back(decode(property.type, p));
+        p += types().at(property.type).second;
       }
     }
   } else {
@@ -171,15 +216,29 @@ PlyTable readPly(const std::filesystem::path& file) {
   return table;
 }
 
-void writePly(const std::filesystem::path& file, const PlyTable& table) {
+std::string encodePly(const PlyTable& table) {
   std::string out = "ply\nformat binary_little_endian 1.0\n";
-  for (const std::string& c : table.comments) out += "comment " + c + "\n";
+  for (const std::string& c : table.comments) {
+    // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
+    if (c.find('\n') != std::string::npos || c.ends_with('\r'))
+      throw std::invalid_argument("ply: a comment with a line break");
+    out += "comment " + c + "\n";
+  }
   out += "element vertex " + std::to_string(table.rows()) + "\n";
   for (const PlyProperty& p : table.properties) out += "property " + p.type + " " + p.name + "\n";
   out += "end_header\n";
-  for (size_t i = 0; i < table.values.size(); ++i)
-    encode(out, table.properties[i % table.properties.size()].type, table.values[i]);
-  writeFileAtomically(file, out);
+  for (size_t i = 0; i < table.values.size(); ++i) {
+    const PlyProperty& p = table.properties[i % table.properties.size()];
+    if (!fitType(p.type, table.values[i]))
+      throw std::invalid_argument("ply: " + p.name + " = " + std::to_string(table.values[i]) +
+                                  " is not a " + p.type);
+    encode(out, p.type, table.values[i]);
+  }
+  return out;
+}
+
+void writePly(const std::filesystem::path& file, const PlyTable& table) {
+  writeFileAtomically(file, encodePly(table));
 }
 
 }  // namespace semap::map

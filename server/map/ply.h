@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <iosfwd>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,9 +30,15 @@ struct PlyTable {
 };
 
 // Throws std::runtime_error naming the file and what is wrong (not PLY, unsupported format
-// or type, list properties, a second element with rows, truncated data).
+// or type, list properties, a second element with rows, truncated data, an ASCII value that
+// its type cannot hold).
 PlyTable readPly(const std::filesystem::path& file);
-// Binary little endian, written to a temporary name and renamed.
+// The same from a stream; `source` names it in errors.
+PlyTable readPly(std::istream& in, const std::string& source);
+// Binary little endian. Throws std::invalid_argument for a value that its property's type
+// cannot hold or a comment with a line break ('\n', or '\r' at its end).
+std::string encodePly(const PlyTable& table);
+// encodePly() written to a temporary name and renamed.
 void writePly(const std::filesystem::path& file, const PlyTable& table);
 
 }  // namespace semap::map

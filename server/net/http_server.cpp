@@ -21,6 +21,7 @@
 
 #include "core/log.h"
 #include "core/version.h"
+#include "net/beast_request.h"
 #include "net/router.h"
 #include "net/websocket_session.h"
 
@@ -109,11 +110,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void onHeader(beast::error_code ec, size_t /*bytes*/) {
     if (readFailed(ec)) return;
     const auto& message = header_parser_->get();
-    request_ = HttpRequest{};
-    request_.method = std::string(message.method_string());
-    request_.target = std::string(message.target());
-    for (const auto& field : message)
-      request_.headers.emplace(std::string(field.name_string()), std::string(field.value()));
+    request_ = toHttpRequest(message);
     if (request_.target.starts_with("/api/"))
       if (const double wait = limits_->admitRequest(client_); wait > 0) return refuseRate(wait);
 

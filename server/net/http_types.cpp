@@ -22,7 +22,9 @@ std::optional<std::string_view> HttpRequest::header(std::string_view name) const
 HttpReply HttpReply::json(int status, const nlohmann::json& value) {
   HttpReply reply;
   reply.status = status;
-  reply.body = value.dump() + "\n";
+  // Replies echo parts of requests (a header, a name); bytes that are not UTF-8 become
+  // U+FFFD rather than an exception.
+  reply.body = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
   return reply;
 }
 

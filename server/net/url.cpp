@@ -1,5 +1,7 @@
 #include "net/url.h"
 
+#include <cstdint>
+
 namespace semap::net {
 namespace {
 
@@ -11,6 +13,38 @@ int hexValue(char c) {
 }
 
 }  // namespace
+
+bool isUtf8(std::string_view text) {
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(text[i]); };
+  for (size_t i = 0; i < text.size();) {
+    const unsigned char c = byte(i);
+    size_t length;
+    uint32_t code;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      length = 2, code = c & 0x1Fu;
+    } else if ((c & 0xF0) == 0xE0) {
+      length = 3, code = c & 0x0Fu;
+    } else if ((c & 0xF8) == 0xF0) {
+      length = 4, code = c & 0x07u;
+    } else {
+      return false;  // a continuation byte first, or 0xF8 and above
+    }
+    if (i + length > text.size()) return false;
+    for (size_t k = 1; k < length; ++k) {
+      if ((byte(i + k) & 0xC0) != 0x80) return false;
+      code = (code << 6) | (byte(i + k) & 0x3Fu);
+    }
+    // The shortest form only, no UTF-16 surrogates, nothing beyond U+10FFFF.
+    static constexpr uint32_t kSmallest[] = {0, 0, 0x80, 0x800, 0x10000};
+    if (code < kSmallest[length] || (code >= 0xD800 && code <= 0xDFFF) || code > 0x10FFFF)
+      return false;
+    i += length;
+  }
+  return true;
+}
 
 SplitTarget splitTarget(std::string_view target) {
   const size_t q = target.find('?');
@@ -34,6 +68,7 @@ std::optional<std::string> percentDecode(std::string_view text) {
     if (c == '\0') return std::nullopt;
     out.push_back(c);
   }
+  if (!isUtf8(out)) return std::nullopt;
   return out;
 }
 

@@ -13,8 +13,11 @@ struct SplitTarget {
 };
 SplitTarget splitTarget(std::string_view target);
 
-// Percent-decodes `text`; '+' stays '+'. nullopt for a malformed escape ("%G1", "%2") or a
-// decoded NUL byte.
+// Whether `text` is well-formed UTF-8 (shortest forms, no surrogates).
+bool isUtf8(std::string_view text);
+
+// Percent-decodes `text`; '+' stays '+'. nullopt for a malformed escape ("%G1", "%2"), a
+// decoded NUL byte, or a result that is not UTF-8 (names and paths go into JSON and SQLite).
 std::optional<std::string> percentDecode(std::string_view text);
 
 // A request path turned into a relative file path under a document root, or nullopt when it

@@ -64,10 +64,9 @@ class WebSocketSession : public service::Subscriber,
     if (ec) return finish();
     // The only message a client may send is a ClientMessage (a subscription is implied by
     // the URL, so it changes nothing yet); anything else ends the connection.
-    proto::ClientMessage message;
     const std::string bytes = beast::buffers_to_string(incoming_.data());
     incoming_.consume(incoming_.size());
-    if (!ws_.got_binary() || !message.ParseFromString(bytes))
+    if (!parseClientMessage(ws_.got_binary(), bytes))
       return closeWith(websocket::close_code::policy_error, "not a semap ClientMessage");
     read();
   }
@@ -129,6 +128,13 @@ class WebSocketSession : public service::Subscriber,
 };
 
 }  // namespace
+
+std::optional<proto::ClientMessage> parseClientMessage(bool binary, std::string_view bytes) {
+  proto::ClientMessage message;
+  if (!binary || !message.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
+    return std::nullopt;
+  return message;
+}
 
 StreamCounters& streamCounters() {
   static StreamCounters counters;

@@ -10,6 +10,8 @@
 #include <boost/beast/http.hpp>
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <string_view>
 
 #include "service/map_relay.h"
 
@@ -28,6 +30,9 @@ struct StreamCounters {
   std::atomic<uint64_t> dropped_slow{0};  // subscribers closed for falling too far behind
 };
 StreamCounters& streamCounters();
+
+// A message a subscriber sent, if it is a ClientMessage: a binary frame that parses as one.
+std::optional<proto::ClientMessage> parseClientMessage(bool binary, std::string_view bytes);
 
 // Takes over an upgraded connection; keeps itself alive while it has work.
 void startWebSocket(boost::asio::ip::tcp::socket socket,

@@ -1,10 +1,13 @@
 #include "semantics/model_manifest.h"
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 
+#include "core/json_number.h"
 #include "core/paths.h"
 
 namespace semap::semantics {
@@ -78,11 +81,17 @@ ClassRemap ModelManifest::remapTo(const ClassSet& target) const {
 }
 
 ModelManifest loadManifest(const fs::path& file) {
-  std::ifstream in(file);
+  std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read model manifest " + file.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parseManifest(text.str(), file);
+}
+
+ModelManifest parseManifest(std::string_view text, const fs::path& file) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     fail(file, std::string("not valid JSON: ") + e.what());
   }
@@ -103,20 +112,21 @@ ModelManifest loadManifest(const fs::path& file) {
       m.config_file = resolveFile(file, m.name, files["config"].get<std::string>());
 
     const auto& input = j.at("input");
-    m.input_width = input.at("width").get<int>();
-    m.input_height = input.value("height", 0);
+    // Network input sizes: 8 pixels is the smallest a stride-8 network takes.
+    m.input_width = jsonInt(input.at("width"), "input.width", 8, 8192);
     m.keep_aspect = input.value("keep_aspect", false);
-    m.size_multiple = input.value("size_multiple", 8);
-    if (m.input_width < 8 || m.input_width > 8192) fail(file, "input.width must be in [8, 8192]");
-    if (!m.keep_aspect && (m.input_height < 8 || m.input_height > 8192))
-      fail(file, "input.height must be in [8, 8192] (or set keep_aspect)");
-    if (m.size_multiple < 1 || m.size_multiple > 256)
-      fail(file, "input.size_multiple must be in [1, 256]");
+    m.input_height =
+        m.keep_aspect ? jsonIntOr(input, "height", 0, 0, 8192)
+                      : jsonInt(input.at("height"), "input.height (or set keep_aspect)", 8, 8192);
+    m.size_multiple = jsonIntOr(input, "size_multiple", 8, 1, 256);
     m.scale = input.value("scale", 1.0);
+    if (!std::isfinite(m.scale) || m.scale == 0) fail(file, "input.scale must be finite, not 0");
     m.mean = triple(input, "mean", 0.0, file);
     m.stddev = triple(input, "std", 1.0, file);
+    for (double mean : m.mean)
+      if (!std::isfinite(mean)) fail(file, "input.mean must be finite");
     for (double s : m.stddev)
-      if (!(s > 0)) fail(file, "input.std must be positive");
+      if (!(s > 0) || !std::isfinite(s)) fail(file, "input.std must be positive and finite");
     const std::string order = input.value("channel_order", "RGB");
     if (order != "RGB" && order != "BGR") fail(file, "input.channel_order must be RGB or BGR");
     m.rgb = order == "RGB";

@@ -26,6 +26,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/class_set.h"
@@ -66,6 +67,9 @@ struct ModelManifest {
 // Reads and validates a manifest; throws std::runtime_error naming the file and the problem
 // (unknown format, missing field, weights not found, unknown class set, bad remap).
 ModelManifest loadManifest(const std::filesystem::path& file);
+// The same from the manifest's text; `file` is where it lives (model files are relative to
+// its folder).
+ModelManifest parseManifest(std::string_view text, const std::filesystem::path& file);
 
 // A manifest by model name (a directory <dir>/<name>/manifest.json on the search path) or a
 // path to a manifest file. Throws listing the places looked in.

@@ -6,6 +6,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "core/json_number.h"
+
 namespace semap::gpu::crf {
 namespace {
 
@@ -51,10 +53,11 @@ void CrfOptions::validate(int classes) const {
     if (static_cast<int>(compat.size()) != classes)
       throw std::invalid_argument("crf options: compat must be " + std::to_string(classes) + " x " +
                                   std::to_string(classes));
-    for (size_t a = 0; a < compat.size(); ++a) {
+    for (size_t a = 0; a < compat.size(); ++a)
       if (static_cast<int>(compat[a].size()) != classes)
         throw std::invalid_argument("crf options: compat row " + std::to_string(a) + " has " +
                                     std::to_string(compat[a].size()) + " entries");
+    for (size_t a = 0; a < compat.size(); ++a) {
       for (size_t b = 0; b < compat.size(); ++b)
         if (!std::isfinite(compat[a][b]) || compat[a][b] != compat[b][a])
           throw std::invalid_argument("crf options: compat must be finite and symmetric");
@@ -107,7 +110,10 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
     if (!known.contains(key)) throw std::invalid_argument("crf options: unknown key '" + key + "'");
   CrfOptions o;
   try {
-    o.iterations = j.value("iterations", o.iterations);
+    auto integer = [&](const std::string& key, int fallback) {
+      return j.contains(key) ? jsonInt(j[key], "crf options: " + key) : fallback;
+    };
+    o.iterations = integer("iterations", o.iterations);
     o.w1 = j.value("w1", o.w1);
     o.theta_pn = j.value("theta_pn", o.theta_pn);
     o.theta_n = j.value("theta_n", o.theta_n);
@@ -115,7 +121,7 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
     o.theta_ps = j.value("theta_ps", o.theta_ps);
     o.theta_s = j.value("theta_s", o.theta_s);
     o.radius_sigmas = j.value("radius_sigmas", o.radius_sigmas);
-    o.max_neighbors = j.value("max_neighbors", o.max_neighbors);
+    o.max_neighbors = integer("max_neighbors", o.max_neighbors);
     if (j.contains("compat") && !j["compat"].is_null())
       o.compat = j["compat"].get<std::vector<std::vector<double>>>();
     const std::string sampling = j.value("neighbor_sampling", std::string("stratified"));

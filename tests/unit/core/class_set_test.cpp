@@ -56,7 +56,14 @@ TEST(ClassSet, MalformedJsonIsRejectedWithTheField) {
       message({{"name", "x"}, {"classes", {{{"name", "a"}}, {{"name", "a"}}}}}).find("duplicate"),
       std::string::npos);
   EXPECT_NE(message({{"name", "x"}, {"classes", {{{"name", "a"}, {"color", {1, 2, 300}}}}}})
-                .find("0..255"),
+                .find("[0, 255]"),
+            std::string::npos);
+  // Fuzzing: a colour beyond int's range was converted with undefined behaviour; a name with
+  // a line break broke the PLY header it is written into.
+  EXPECT_NE(message({{"name", "x"}, {"classes", {{{"name", "a"}, {"color", {1, 2, 1e40}}}}}})
+                .find("[0, 255]"),
+            std::string::npos);
+  EXPECT_NE(message({{"name", "x"}, {"classes", {{{"name", "a\nb"}}}}}).find("control character"),
             std::string::npos);
   EXPECT_THROW(loadClassSet("/no/such/classes.json"), std::invalid_argument);
 }
@@ -77,6 +84,15 @@ TEST(PinholeCamera, FieldOfViewAndJson) {
   bad = c.toJson();
   bad.erase("cy");
   EXPECT_THROW(PinholeCamera::fromJson(bad), std::invalid_argument);
+  // Fuzzing (fuzz/regressions/calibration/): a width beyond int's range was converted with
+  // undefined behaviour; an integral float is a width.
+  bad = c.toJson();
+  bad["width"] = 3.2e48;
+  EXPECT_THROW(PinholeCamera::fromJson(bad), std::invalid_argument);
+  bad["width"] = 640.5;
+  EXPECT_THROW(PinholeCamera::fromJson(bad), std::invalid_argument);
+  bad["width"] = 640.0;
+  EXPECT_EQ(PinholeCamera::fromJson(bad).width, 640);
 }
 
 }  // namespace

@@ -310,6 +310,13 @@ TEST(CrfOptions, JsonIsStrict) {
   CrfOptions asym;
   asym.compat = {{0, 1}, {2, 0}};
   EXPECT_THROW(asym.validate(2), std::invalid_argument);
+  // Fuzzing (fuzz/regressions/crf_options/): a short last row was read past its end while
+  // checking symmetry; an iteration count beyond int's range was converted undefinedly.
+  CrfOptions jagged;
+  jagged.compat = {{2, 1, 2}, {1, 0, 1}, {2}};
+  EXPECT_THROW(jagged.validate(3), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"iterations", 1e40}}), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"max_neighbors", 2.5}}), std::invalid_argument);
   const CrfOptions resolved = CrfOptions{}.resolved(3.0);
   EXPECT_NEAR(resolved.theta_pn, 0.21, 1e-12);
   EXPECT_EQ(CrfOptions::fromJson(resolved.toJson()).theta_ps, resolved.theta_ps);

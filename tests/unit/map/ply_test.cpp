@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
 
 #include "support/temp_dir.h"
 
@@ -76,6 +77,55 @@ TEST_F(PlyTest, MalformedFilesAreNamed) {
   EXPECT_NE(errorOf(write("6.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"))
                 .find("end_header"),
             std::string::npos);
+}
+
+// Regressions from fuzzing (fuzz/regressions/ply/).
+TEST_F(PlyTest, AHeaderClaimingBillionsOfVerticesFailsOnTheMissingData) {
+  // Used to allocate 16 GB for the values before reading the first one.
+  EXPECT_NE(errorOf(write("big.ply",
+                          "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\n"
+                          "property double x\nend_header\n12345678"))
+                .find("ends after 1 of 2000000000"),
+            std::string::npos);
+}
+
+TEST_F(PlyTest, AsciiValuesMustFitTheirType) {
+  const auto bad = [&](const std::string& type, const std::string& value) {
+    return errorOf(write("v.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty " + type +
+                                      " v\nend_header\n" + value + "\n"));
+  };
+  EXPECT_NE(bad("uchar", "256").find("is not a uchar"), std::string::npos);
+  EXPECT_NE(bad("char", "1.5").find("is not a char"), std::string::npos);
+  EXPECT_NE(bad("int", "3e9").find("is not a int"), std::string::npos);
+  EXPECT_NE(bad("float", "1e39").find("is not a float"), std::string::npos);
+  EXPECT_EQ(bad("ushort", "65535"), "no error");
+  // A float column holds what a float holds: 0.1 is read as the float nearest to it.
+  std::istringstream in(
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float v\nend_header\n0.1\n");
+  EXPECT_EQ(readPly(in, "stream").values.at(0), static_cast<double>(0.1f));
+}
+
+TEST_F(PlyTest, WritingRefusesWhatCannotBeReadBack) {
+  PlyTable t;
+  t.properties = {{"label", "uchar"}};
+  t.values = {300};
+  EXPECT_THROW(encodePly(t), std::invalid_argument);
+  t.values = {3};
+  t.comments = {"two\nlines"};
+  EXPECT_THROW(encodePly(t), std::invalid_argument);
+  t.comments = {"a carriage\rreturn inside"};
+  std::istringstream in(encodePly(t));
+  EXPECT_EQ(readPly(in, "stream").comments, t.comments);
+}
+
+TEST_F(PlyTest, CommentsAndOtherElementsAreKeptOrSkipped) {
+  const PlyTable t = readPly(write("c.ply",
+                                   "ply\r\nformat ascii 1.0\r\ncomment  two spaces\r\r\n"
+                                   "obj_info by hand\nelement vertex 1\nproperty float x\n"
+                                   "element face 0\nproperty list uchar int vertex_indices\n"
+                                   "end_header\n2\n"));
+  EXPECT_EQ(t.comments, (std::vector<std::string>{"two spaces", "by hand"}));
+  EXPECT_EQ(t.values, std::vector<double>{2});
 }
 
 }  // namespace

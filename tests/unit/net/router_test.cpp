@@ -87,6 +87,14 @@ TEST_F(RouterTest, PlaceholderWithoutViewerBuild) {
   EXPECT_EQ(bare.handle(get("/app.js")).status, 404);
 }
 
+TEST(HttpReply, BytesThatAreNotUtf8BecomeReplacementCharacters) {
+  // Fuzzing (fuzz/regressions/router/): an error echoing a Content-Type with bytes 0xFF threw
+  // while writing the reply, out of the connection's handler.
+  const HttpReply reply = HttpReply::error(415, "bad_type", "not a video: application/\xFF\xFF");
+  EXPECT_EQ(nlohmann::json::parse(reply.body)["error"]["message"],
+            "not a video: application/\xEF\xBF\xBD\xEF\xBF\xBD");
+}
+
 TEST(MimeType, KnownAndUnknownExtensions) {
   EXPECT_EQ(mimeType("a/b.wasm"), "application/wasm");
   EXPECT_EQ(mimeType("x.css"), "text/css; charset=utf-8");

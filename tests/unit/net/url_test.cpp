@@ -14,6 +14,22 @@ TEST(PercentDecode, DecodesAndRejectsMalformedEscapes) {
   EXPECT_FALSE(percentDecode("%4"));
   EXPECT_FALSE(percentDecode("%G1"));
   EXPECT_FALSE(percentDecode("a%00b"));
+  // Names and paths go into JSON replies and SQLite: the result must be UTF-8 (fuzzing
+  // found a reply that could not be written).
+  EXPECT_EQ(percentDecode("caf%C3%A9"), "caf\xC3\xA9");
+  EXPECT_FALSE(percentDecode("%FF"));
+  EXPECT_FALSE(percentDecode("%C3"));
+}
+
+TEST(IsUtf8, AcceptsShortestFormsOnly) {
+  EXPECT_TRUE(isUtf8(""));
+  EXPECT_TRUE(isUtf8("plain ascii"));
+  EXPECT_TRUE(isUtf8("\xC3\xA9 \xE2\x82\xAC \xF0\x9F\x99\x82"));  // é € 🙂
+  EXPECT_FALSE(isUtf8("\x80"));                                   // a continuation byte first
+  EXPECT_FALSE(isUtf8("\xC0\xAF"));                               // an overlong '/'
+  EXPECT_FALSE(isUtf8("\xED\xA0\x80"));                           // a UTF-16 surrogate
+  EXPECT_FALSE(isUtf8("\xF4\x90\x80\x80"));                       // beyond U+10FFFF
+  EXPECT_FALSE(isUtf8("\xE2\x82"));                               // cut short
 }
 
 TEST(SplitTarget, SeparatesQuery) {

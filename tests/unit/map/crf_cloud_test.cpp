@@ -1,0 +1,54 @@
+// The CRF's input from a PLY table: checks, and positions made relative to the centroid.
+#include "map/crf_cloud.h"
+
+#include <gtest/gtest.h>
+
+namespace semap::map {
+namespace {
+
+PlyTable cloud(const Eigen::Vector3d& offset) {
+  PlyTable t;
+  t.properties = {
+      {"x", "double"}, {"y", "double"}, {"z", "double"}, {"prob_0", "float"}, {"prob_1", "float"}};
+  for (int i = 0; i < 40; ++i) {
+    const double p = i < 20 ? 0.8 : 0.3;
+    t.values.insert(t.values.end(), {offset.x() + 0.05 * (i % 7), offset.y() + 0.03 * (i / 7),
+                                     offset.z() + 0.01 * i, p, 1 - p});
+  }
+  return t;
+}
+
+TEST(CrfCloud, AGeoreferencedCloudIsTheSameCloudAsAtTheOrigin) {
+  // UTM-like coordinates: in float they keep 0.25 m, and the CRF's cell grid used to refuse
+  // them (fuzzing found the single-point case first).
+  const gpu::crf::CrfInput here = crfInputFromPly(cloud({0, 0, 0}), "here");
+  const gpu::crf::CrfInput there = crfInputFromPly(cloud({512345.0, 4123456.0, 200.0}), "there");
+  ASSERT_EQ(here.size(), there.size());
+  for (size_t i = 0; i < here.size(); ++i)
+    EXPECT_LT((here.position[i] - there.position[i]).norm(), 1e-6f) << i;
+  gpu::crf::CrfOptions options;
+  options = options.resolved(referenceScale(there));
+  EXPECT_EQ(gpu::crf::meanField(there, options), gpu::crf::meanField(here, options));
+}
+
+TEST(CrfCloud, BadTablesAreRefusedWithTheReason) {
+  auto error = [](PlyTable t) {
+    try {
+      crfInputFromPly(t, "in.ply");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  PlyTable t = cloud({0, 0, 0});
+  t.values[0] = 1e39;  // beyond float
+  EXPECT_NE(error(t).find("point 0 has a coordinate"), std::string::npos);
+  t = cloud({0, 0, 0});
+  t.values[3] = 0.9;  // row sums to 1.1
+  EXPECT_NE(error(t).find("sum to"), std::string::npos);
+  t.properties[4].name = "p1";
+  EXPECT_NE(error(t).find("M >= 2"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace semap::map
