@@ -36,9 +36,12 @@ if(SEMAP_SANITIZE)
   endif()
 endif()
 
+# SEMAP_SANITIZED tells code that it runs under a sanitizer (GCC and clang do not agree on
+# the predefined macros for it).
 function(semap_target_defaults target)
   target_compile_options(${target} PRIVATE ${SEMAP_WARNING_FLAGS} ${SEMAP_SANITIZER_FLAGS})
   if(SEMAP_SANITIZER_FLAGS)
+    target_compile_definitions(${target} PRIVATE SEMAP_SANITIZED=1)
     target_link_options(${target} PUBLIC ${SEMAP_SANITIZER_FLAGS})
   endif()
 endfunction()

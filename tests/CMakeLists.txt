@@ -1,15 +1,33 @@
 # Tests: GoogleTest suites (unit/), tests that drive the real executable and a real server
 # (integration/), and the style check. Every test is registered with CTest.
+#
+# The ThreadSanitizer build (SEMAP_SANITIZE=thread) holds only the suites marked THREADED,
+# the code that runs on several threads: the pipeline's stages, the stream relay, send queues
+# and frame channel, the HTTP server, and of the real server the cases in TSAN_FILTER (the
+# WebSocket fan-out, worker kills and resume). scripts/test.sh runs them with TSAN_OPTIONS
+# that stop a process at its first report and apply tests/tsan.supp.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+set(SEMAP_TSAN_ONLY OFF)
+if(SEMAP_SANITIZE STREQUAL "thread")
+  set(SEMAP_TSAN_ONLY ON)
+endif()
+
 function(semap_add_gtest name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "THREADED" "TSAN_FILTER" "SOURCES;LIBS" ${ARGN})
+  if(SEMAP_TSAN_ONLY AND NOT ARG_THREADED)
+    return()
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   semap_target_defaults(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+  set(filter "*")
+  if(SEMAP_TSAN_ONLY AND ARG_TSAN_FILTER)
+    set(filter "${ARG_TSAN_FILTER}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${filter}"
     PROPERTIES ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 endfunction()
 
@@ -18,7 +36,7 @@ semap_add_gtest(gpu_tests
           unit/gpu/scan_test.cpp unit/gpu/reduce_test.cpp unit/gpu/validation_test.cpp
           unit/gpu/fusion_test.cpp unit/gpu/crf_reference_test.cpp unit/gpu/crf_cell_grid_test.cpp
   LIBS semap_gpu semap_shaders semap_synth)
-semap_add_gtest(net_tests
+semap_add_gtest(net_tests THREADED
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
           unit/net/client_limits_test.cpp
   LIBS semap_net Boost::headers)
@@ -46,21 +64,27 @@ semap_add_gtest(slam_tests
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
-semap_add_gtest(service_tests
+semap_add_gtest(service_tests THREADED
   SOURCES unit/stream/frame_channel_test.cpp unit/stream/stream_publisher_test.cpp
           unit/service/send_queue_test.cpp unit/service/map_relay_test.cpp
           unit/store/catalog_test.cpp
   LIBS semap_stream semap_service semap_store semap_synth)
-semap_add_gtest(pipeline_tests SOURCES unit/pipeline/mapping_session_test.cpp
+semap_add_gtest(pipeline_tests THREADED SOURCES unit/pipeline/mapping_session_test.cpp
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
-semap_add_gtest(server_integration_tests SOURCES integration/server_test.cpp integration/server_limits_test.cpp
+semap_add_gtest(server_integration_tests THREADED
+  TSAN_FILTER "ServerTest.UploadRunsToDoneAndTheStreamBuildsTheSameMap:ServerTest.ConnectionAndSubscriberLimitsAnswer503:ServerTest.AWorkerKilledAnywhereLeavesNoSnapshotAndResumesToTheSameMap:ServerTest.AKilledWorkerFailsOnlyItsOwnSession"
+  SOURCES integration/server_test.cpp integration/server_limits_test.cpp
   integration/server_faults_test.cpp
   LIBS semap_map semap_synth semap_proto Boost::headers)
 target_include_directories(server_integration_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/integration")
 target_compile_definitions(server_integration_tests PRIVATE SEMAP_BINARY="$<TARGET_FILE:semap>")
 add_dependencies(server_integration_tests semap)
+
+if(SEMAP_TSAN_ONLY)
+  return()
+endif()
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
 add_test(NAME cli.semap

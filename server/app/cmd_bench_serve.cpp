@@ -2,17 +2,24 @@
 // server on loopback maps the same synthetic video three times: with no subscriber, with N
 // WebSocket subscribers reading the stream, and with none again; it reports the session's
 // processing time with subscribers against the mean of the two reference runs, the server's
-// peak memory, and what each subscriber received (every one must decode the whole map).
+// peak memory, and what each subscriber received (every one must hold the whole map).
+//
+// The subscribers run in a process of their own (this command again, with --subscribe-to),
+// so that the memory measured is the server's alone, and they do what a viewer's network
+// side does: parse every message and keep the latest chunk per keyframe. One of them decodes
+// every chunk's Draco bytes; the others compare digests with it.
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "app/command.h"
@@ -41,6 +48,9 @@ struct ServeBenchOptions {
   int frames = 200;
   double soak_minutes = 0;  // > 0: sessions one after another for this long (see benchSoak)
   std::string data_dir;     // empty: a temporary one
+  // Internal: be the subscriber process of session `subscribe_to` on `port`.
+  std::string subscribe_to;
+  int port = 0;
 };
 
 // A line of /proc/self/status in MiB: "VmHWM" (peak resident memory) or "VmRSS" (now).
@@ -76,18 +86,20 @@ std::string upload(uint16_t port, const std::string& video, const std::string& c
 
 struct Received {
   uint64_t messages = 0, bytes = 0, points = 0;
-  bool finished = false;
+  size_t digest = 0;      // of the latest chunk per keyframe, in keyframe order
+  bool finished = false;  // saw the session end
+  bool decoded = true;    // every chunk decoded to its point count (the decoding subscriber)
 };
 
-// A subscriber that reads as fast as it can and decodes every chunk.
-Received subscribe(uint16_t port, const std::string& id) {
+// A subscriber that reads as fast as it can; `decode`: also decodes every chunk.
+Received subscribe(uint16_t port, const std::string& id, bool decode) {
   Received r;
   asio::io_context io;
   websocket::stream<beast::tcp_stream> ws(io);
   beast::get_lowest_layer(ws).connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
   ws.handshake("127.0.0.1", "/api/v1/sessions/" + id + "/stream");
   ws.read_message_max(64u << 20);
-  std::map<uint32_t, uint32_t> chunk_points;
+  std::map<uint32_t, proto::KeyframeChunk> chunks;
   while (!r.finished) {
     beast::flat_buffer buffer;
     beast::error_code ec;
@@ -97,16 +109,86 @@ Received subscribe(uint16_t port, const std::string& id) {
     r.bytes += buffer.size();
     proto::ServerMessage m;
     if (!m.ParseFromString(beast::buffers_to_string(buffer.data()))) break;
-    if (m.has_chunk())
-      chunk_points[m.chunk().keyframe_id()] =
-          static_cast<uint32_t>(map::decodeChunk(m.chunk().draco()).size());
-    if (m.has_reset()) chunk_points.clear();
+    if (m.has_chunk()) {
+      if (decode && map::decodeChunk(m.chunk().draco()).size() != m.chunk().point_count())
+        r.decoded = false;
+      chunks[m.chunk().keyframe_id()] = m.chunk();
+    }
+    if (m.has_reset()) chunks.clear();
     if (m.has_status() && (m.status().state() == proto::SessionStatus::DONE ||
                            m.status().state() == proto::SessionStatus::FAILED))
       r.finished = true;
   }
-  for (const auto& [k, n] : chunk_points) r.points += n;
+  for (const auto& [k, chunk] : chunks) {
+    r.points += chunk.point_count();
+    r.digest = r.digest * 31 + std::hash<std::string>{}(chunk.draco());
+  }
   return r;
+}
+
+// The subscriber process: `count` subscribers of session `id`, the first decoding; prints
+// one JSON array of what each received.
+int subscriberProcess(uint16_t port, const std::string& id, int count) {
+  std::vector<Received> received(static_cast<size_t>(count));
+  std::vector<std::thread> threads;
+  for (int i = 0; i < count; ++i)
+    threads.emplace_back(
+        [&, i] { received[static_cast<size_t>(i)] = subscribe(port, id, i == 0); });
+  for (std::thread& t : threads) t.join();
+  nlohmann::json out = nlohmann::json::array();
+  for (const Received& r : received)
+    out.push_back({{"messages", r.messages},
+                   {"bytes", r.bytes},
+                   {"points", r.points},
+                   {"digest", r.digest},
+                   {"finished", r.finished},
+                   {"decoded", r.decoded}});
+  std::cout << out.dump() << std::endl;
+  return kExitOk;
+}
+
+// Starts the subscriber process for session `id`; collect() waits for it and reads its report.
+class SubscriberProcess {
+ public:
+  SubscriberProcess(uint16_t port, const std::string& id, int count) {
+    const std::string command = fs::read_symlink("/proc/self/exe").string() +
+                                " bench serve --subscribe-to " + id + " --port " +
+                                std::to_string(port) + " --subscribers " + std::to_string(count);
+    pipe_ = ::popen(command.c_str(), "r");
+    if (!pipe_) throw std::runtime_error("cannot start the subscriber process");
+  }
+  ~SubscriberProcess() {
+    if (pipe_) ::pclose(pipe_);
+  }
+  SubscriberProcess(const SubscriberProcess&) = delete;
+  SubscriberProcess& operator=(const SubscriberProcess&) = delete;
+
+  std::vector<Received> collect() {
+    std::string text;
+    char buffer[4096];
+    while (const size_t n = std::fread(buffer, 1, sizeof buffer, pipe_)) text.append(buffer, n);
+    const int status = ::pclose(pipe_);
+    pipe_ = nullptr;
+    if (status != 0) throw std::runtime_error("the subscriber process failed");
+    std::vector<Received> received;
+    for (const nlohmann::json& j : nlohmann::json::parse(text))
+      received.push_back(
+          {j["messages"], j["bytes"], j["points"], j["digest"], j["finished"], j["decoded"]});
+    return received;
+  }
+
+ private:
+  FILE* pipe_ = nullptr;
+};
+
+// Subscribers that hold the session's whole map: finished, with its point count, and the
+// same chunks as the decoding subscriber, whose every chunk decoded.
+uint64_t wholeMaps(const std::vector<Received>& received, uint64_t points) {
+  if (received.empty() || !received[0].decoded) return 0;
+  uint64_t n = 0;
+  for (const Received& r : received)
+    n += r.finished && r.points == points && r.digest == received[0].digest;
+  return n;
 }
 
 double runSession(service::SessionManager& sessions, uint16_t port, const std::string& video,
@@ -114,10 +196,8 @@ double runSession(service::SessionManager& sessions, uint16_t port, const std::s
                   uint64_t* points) {
   const Clock::time_point start = Clock::now();
   const std::string id = upload(port, video, calibration);
-  std::vector<std::thread> threads;
-  received->assign(static_cast<size_t>(subscribers), {});
-  for (int i = 0; i < subscribers; ++i)
-    threads.emplace_back([&, i] { (*received)[static_cast<size_t>(i)] = subscribe(port, id); });
+  std::optional<SubscriberProcess> process;
+  if (subscribers > 0) process.emplace(port, id, subscribers);
   nlohmann::json status;
   while (true) {
     status = sessions.status(id).value_or(nlohmann::json::object());
@@ -126,7 +206,8 @@ double runSession(service::SessionManager& sessions, uint16_t port, const std::s
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  for (std::thread& t : threads) t.join();
+  received->clear();
+  if (process) *received = process->collect();
   if (status["state"] != "done") throw std::runtime_error("session failed: " + status.dump());
   *points = status.value("points", uint64_t{0});
   return seconds;
@@ -134,8 +215,8 @@ double runSession(service::SessionManager& sessions, uint16_t port, const std::s
 
 // The soak: one session without subscribers (the reference speed), then sessions with
 // `subscribers` each, one after another, for `soak_minutes`, then the reference again. The
-// server's resident memory after each session (this process: server and subscribers; the
-// workers are processes of their own) shows whether it grows; the stream counters show what
+// server's resident memory after each session (this process; subscribers and workers are
+// processes of their own) shows whether it grows; the stream counters show what
 // the send queues coalesced and whom they dropped.
 int benchSoak(const ServeBenchOptions& o, service::SessionManager& sessions, uint16_t port,
               const std::string& video, const std::string& calibration) {
@@ -153,7 +234,7 @@ int benchSoak(const ServeBenchOptions& o, service::SessionManager& sessions, uin
   while (minutes() < o.soak_minutes) {
     loaded_s.push_back(
         runSession(sessions, port, video, calibration, o.subscribers, &loaded, &points));
-    for (const Received& r : loaded) complete += r.finished && r.points == points;
+    complete += wholeMaps(loaded, points);
     expected += loaded.size();
     samples.push_back({{"minute", minutes()}, {"rss_mib", memoryMib("VmRSS")}});
   }
@@ -189,6 +270,8 @@ int benchSoak(const ServeBenchOptions& o, service::SessionManager& sessions, uin
 }
 
 int benchServe(const ServeBenchOptions& o) {
+  if (!o.subscribe_to.empty())
+    return subscriberProcess(static_cast<uint16_t>(o.port), o.subscribe_to, o.subscribers);
   const fs::path data = o.data_dir.empty() ? fs::temp_directory_path() /
                                                  ("semap-bench-serve-" + std::to_string(::getpid()))
                                            : fs::path(o.data_dir);
@@ -229,9 +312,9 @@ int benchServe(const ServeBenchOptions& o) {
       runSession(sessions, port, video, calibration, o.subscribers, &loaded, &points_b);
   const double reference_b = runSession(sessions, port, video, calibration, 0, &none, &points_c);
   const double reference = (reference_a + reference_b) / 2;
-  uint64_t complete = 0, bytes = 0, messages = 0;
+  const uint64_t complete = wholeMaps(loaded, points_b);
+  uint64_t bytes = 0, messages = 0;
   for (const Received& r : loaded) {
-    complete += r.finished && r.points == points_b;
     bytes += r.bytes;
     messages += r.messages;
   }
@@ -276,6 +359,9 @@ Command addServeBench(CLI::App& bench) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 24 * 60.0));
   app->add_option("--data", o->data_dir, "Data directory to use (default: a temporary one)");
+  // The subscriber process (see SubscriberProcess): not for users.
+  app->add_option("--subscribe-to", o->subscribe_to)->group("");
+  app->add_option("--port", o->port)->group("")->check(CLI::Range(1, 65535));
   return {"bench serve", app, [o] { return benchServe(*o); }};
 }
 

@@ -44,7 +44,7 @@ std::vector<char*> argv(std::vector<std::string>& strings) {
   ::close_range(kWorkerFd + 1, ~0u, 0);
   // AddressSanitizer reserves terabytes of address space for its shadow memory: a sanitizer
   // build cannot have an address-space limit.
-#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#ifndef SEMAP_SANITIZED
   if (limits.memory_bytes > 0) {
     const rlimit limit{limits.memory_bytes, limits.memory_bytes};
     ::setrlimit(RLIMIT_AS, &limit);

@@ -4,7 +4,9 @@
 // directory on a full file system (a small tmpfs).
 #include <sys/mount.h>
 
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <random>
 
 #include "server_fixture.h"
@@ -169,11 +171,28 @@ TEST_F(ServerTest, TheDiskQuotaRemovesFailedSessionsOldestFirstThenRefuses) {
   EXPECT_TRUE(std::filesystem::is_empty(data.path() / "data" / "uploads"));
 }
 
+// Runs this test again as root of a new user namespace with mounts of its own, where it may
+// mount a tmpfs without privileges: exits true when that ran and passed.
+bool passesInAUserNamespace(const std::string& test) {
+  // unshare(1) from util-linux; kernels may forbid unprivileged user namespaces.
+  if (std::system("unshare --user --map-root-user --mount true 2>/dev/null") != 0) return false;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  const int rc = std::system(
+      ("unshare --user --map-root-user --mount " + self + " --gtest_filter=ServerTest." + test)
+          .c_str());
+  EXPECT_EQ(rc, 0) << test << " failed in a user namespace";
+  return true;
+}
+
 // A data directory on a file system that fills up: the upload that does not fit is refused
 // with 507 and leaves nothing behind; a session whose outputs do not fit fails with the
 // reason and leaves no partial snapshot.
 TEST_F(ServerTest, AFullDiskFailsUploadsAndSessionsCleanly) {
-  if (::geteuid() != 0) GTEST_SKIP() << "mounting a small tmpfs needs root";
+  if (::geteuid() != 0) {
+    if (!passesInAUserNamespace("AFullDiskFailsUploadsAndSessionsCleanly"))
+      GTEST_SKIP() << "mounting a small tmpfs needs root or unprivileged user namespaces";
+    return;
+  }
   TempDir data("server-full");
   const std::filesystem::path mount_point = data.path() / "small";
   std::filesystem::create_directories(mount_point);

@@ -5,7 +5,7 @@
 
 namespace semap::test {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#ifdef SEMAP_SANITIZED  // set by cmake/warnings.cmake
 inline constexpr bool kSanitized = true;
 #else
 inline constexpr bool kSanitized = false;
