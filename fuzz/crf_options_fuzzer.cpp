@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "crf_check.h"
 #include "fuzz_check.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
@@ -57,20 +58,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 
   const gpu::crf::CrfInput cloud = smallCloud(classes);
   options = options.resolved(1.0);  // the cloud spans about one unit
-  std::vector<float> q;
-  try {
-    q = gpu::crf::meanField(cloud, options);
-  } catch (const std::invalid_argument&) {  // the cell grid cannot span the cloud: said so
-    return 0;
-  }
-  const size_t m = static_cast<size_t>(classes);
-  for (size_t i = 0; i < cloud.size(); ++i) {
-    double sum = 0;
-    for (size_t l = 0; l < m; ++l) {
-      fuzz::check(std::isfinite(q[i * m + l]) && q[i * m + l] >= 0, "CRF marginal not finite");
-      sum += q[i * m + l];
-    }
-    fuzz::check(std::abs(sum - 1) < 1e-3, "CRF marginals do not sum to 1");
-  }
+  fuzz::checkReferenceCrf(cloud, options);
   return 0;
 }

@@ -1,9 +1,9 @@
 // PLY files (`semap crf IN.ply`, and any PLY semap reads back): what is read is written back
 // unchanged; a table that is a CRF cloud gives the CRF finite marginals that sum to 1.
-#include <cmath>
 #include <cstring>
 #include <sstream>
 
+#include "crf_check.h"
 #include "fuzz_check.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
@@ -44,22 +44,7 @@ void checkCrf(const map::PlyTable& table) {
   gpu::crf::CrfOptions options;
   options.validate(input.classes);
   options = options.resolved(map::referenceScale(input));
-  std::vector<float> q;
-  try {
-    q = gpu::crf::meanField(input, options);
-  } catch (const std::invalid_argument&) {  // the cell grid cannot span the cloud: said so
-    return;
-  }
-  const size_t m = static_cast<size_t>(input.classes);
-  fuzz::check(q.size() == input.size() * m, "CRF output has the wrong size");
-  for (size_t i = 0; i < input.size(); ++i) {
-    double sum = 0;
-    for (size_t l = 0; l < m; ++l) {
-      fuzz::check(std::isfinite(q[i * m + l]) && q[i * m + l] >= 0, "CRF marginal not finite");
-      sum += q[i * m + l];
-    }
-    fuzz::check(std::abs(sum - 1) < 1e-3, "CRF marginals do not sum to 1");
-  }
+  fuzz::checkReferenceCrf(input, options);
 }
 
 }  // namespace
