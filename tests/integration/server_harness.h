@@ -92,6 +92,14 @@ class Server {
     exit_status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     return exit_status_;
   }
+  // SIGKILL, as the out-of-memory killer or a power cut would end it.
+  void kill() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+    exit_status_ = 128 + SIGKILL;
+  }
   int port() const { return port_; }
 
   Reply request(http::verb method, const std::string& target, const std::string& body = "",
