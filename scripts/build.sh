@@ -31,9 +31,10 @@ fi
 { [ -n "$sanitize" ] || $fuzz; } && build_type=RelWithDebInfo
 configure=(-DCMAKE_BUILD_TYPE="$build_type" -DSEMAP_SANITIZE="$sanitize")
 # libFuzzer comes with clang; the fuzzing build instruments everything with it. The
-# ThreadSanitizer build uses clang too: it builds in half GCC's time here.
-$fuzz && configure+=(-DSEMAP_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++)
-[ "$sanitize" = thread ] && configure+=(-DCMAKE_CXX_COMPILER=clang++)
+# sanitizer builds use clang too: they build in half GCC's time here, and clang's
+# UndefinedBehaviorSanitizer checks more (vptr, function).
+$fuzz && configure+=(-DSEMAP_FUZZ=ON)
+{ [ -n "$sanitize" ] || $fuzz; } && configure+=(-DCMAKE_CXX_COMPILER=clang++)
 
 cmake -S "$here" -B "$build_dir" -G Ninja "${configure[@]}" > "$build_dir.configure.log" 2>&1 \
   || { cat "$build_dir.configure.log"; exit 1; }

@@ -32,6 +32,7 @@ layout(std430, binding = 8) readonly buffer Scores { uint score_words[]; };  // 
 layout(std430, binding = 9) readonly buffer LogTable { float log_of_score[]; };  // 256 entries
 
 layout(push_constant) uniform Push {
+  uint first;        // the first point of this block to fuse (those before it are left alone)
   uint count;        // points in this block
   uint classes;      // M, as CLASSES (checked on the host)
   uint width;        // of the observing keyframe, pixels
@@ -57,7 +58,7 @@ int exactFloorDiv(float numerator, float z) {
 const uint SCORE_WORDS = (CLASSES + 3) / 4 + 1;
 
 void main() {
-  const uint p = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+  const uint p = pc.first + linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
   if (p >= pc.count) return;
   const uint kf = keyframe_of_point[p];
   if (kf >= pc.keyframes) return;

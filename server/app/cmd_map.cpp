@@ -81,6 +81,9 @@ Command addMapCommand(CLI::App& root) {
   app->add_option("--crf-every", args->mapping.crf_every, "Keyframes between periodic CRF runs")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app->add_option("--fusion-history", args->mapping.fusion_history,
+                  "Earlier keyframes whose scores are fused into a new keyframe's points")
+      ->check(CLI::NonNegativeNumber);
   app->add_option("--crf-options", args->crf_options_file, "CRF options as JSON (see README)");
   app->add_option("--max-frames", args->mapping.run.max_frames,
                   "Stop after this many frames (0 = all)")

@@ -71,13 +71,13 @@ int exactFloorDiv(float numerator, float z) {
 
 }  // namespace
 
-size_t fuseLabels(FusionState& state, const FusionView& view) {
+size_t fuseLabels(FusionState& state, const FusionView& view, size_t first) {
   const size_t points = state.keyframe.size();
   const uint32_t m = view.classes;
   const uint32_t keyframes = static_cast<uint32_t>(view.transforms.size() / 12);
   const float cx_half = view.cx + 0.5f, cy_half = view.cy + 0.5f;
   size_t observed = 0;
-  for (size_t p = 0; p < points; ++p) {
+  for (size_t p = first; p < points; ++p) {
     const uint32_t kf = state.keyframe[p];
     if (kf >= keyframes) continue;
     const float* x = &state.position[4 * p];

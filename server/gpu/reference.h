@@ -39,7 +39,7 @@ struct FusionState {
   std::vector<uint32_t> label;
   std::vector<float> confidence;
 };
-// Returns how many points the view observed (and so updated).
-size_t fuseLabels(FusionState& state, const FusionView& view);
+// Fuses into points [first, end); returns how many the view observed (and so updated).
+size_t fuseLabels(FusionState& state, const FusionView& view, size_t first = 0);
 
 }  // namespace semap::gpu::reference

@@ -126,11 +126,9 @@ std::vector<float> GpuSemanticMap::transformTable(const Sim3* observer_from_worl
   return table;
 }
 
-void GpuSemanticMap::fuse(const KeyframeObservation& o) {
+GpuObservation GpuSemanticMap::upload(const KeyframeObservation& o) const {
   const PinholeCamera& c = o.camera;
   c.validate();
-  if (o.keyframe >= has_pose_.size() || !has_pose_[o.keyframe])
-    throw std::invalid_argument("fuse: keyframe " + std::to_string(o.keyframe) + " has no pose");
   if (o.scores.width != c.width || o.scores.height != c.height ||
       o.scores.classes != static_cast<int>(options_.classes))
     throw std::invalid_argument("fuse: scores do not match the camera size or the map's classes");
@@ -138,25 +136,32 @@ void GpuSemanticMap::fuse(const KeyframeObservation& o) {
   if (o.inverse_depth.size() != size || o.inverse_depth.type() != CV_32F ||
       o.inverse_depth_sigma.size() != size || o.inverse_depth_sigma.type() != CV_32F)
     throw std::invalid_argument("fuse: inverse depth maps must be CV_32F of the camera size");
-  if (size_ == 0) return;
-  crf_current_ = false;
-
-  const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
-  const std::vector<float> transforms = transformTable(&observer_from_world);
   const cv::Mat depth = o.inverse_depth.isContinuous() ? o.inverse_depth : o.inverse_depth.clone();
   const cv::Mat sigma =
       o.inverse_depth_sigma.isContinuous() ? o.inverse_depth_sigma : o.inverse_depth_sigma.clone();
-  const gpu::Buffer transform_buffer = gpu::uploadBuffer(context_, transforms, "fuse.transforms");
-  const gpu::Buffer depth_buffer = gpu::uploadBuffer(
-      context_, std::span<const float>(depth.ptr<float>(), depth.total()), "fuse.idepth");
-  const gpu::Buffer sigma_buffer = gpu::uploadBuffer(
-      context_, std::span<const float>(sigma.ptr<float>(), sigma.total()), "fuse.sigma");
-  const gpu::Buffer score_buffer = gpu::uploadBuffer(context_, o.scores.data, "fuse.scores");
-  const gpu::FusionObservation view{&transform_buffer,
+  return {o.keyframe, c,
+          gpu::uploadBuffer(context_, std::span<const float>(depth.ptr<float>(), depth.total()),
+                            "fuse.idepth"),
+          gpu::uploadBuffer(context_, std::span<const float>(sigma.ptr<float>(), sigma.total()),
+                            "fuse.sigma"),
+          gpu::uploadBuffer(context_, o.scores.data, "fuse.scores")};
+}
+
+void GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) {
+  if (o.keyframe >= has_pose_.size() || !has_pose_[o.keyframe])
+    throw std::invalid_argument("fuse: keyframe " + std::to_string(o.keyframe) + " has no pose");
+  if (first_point >= size_) return;
+  crf_current_ = false;
+
+  const PinholeCamera& c = o.camera;
+  const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
+  const gpu::Buffer transforms =
+      gpu::uploadBuffer(context_, transformTable(&observer_from_world), "fuse.transforms");
+  const gpu::FusionObservation view{&transforms,
                                     static_cast<uint32_t>(world_from_keyframe_.size()),
-                                    &depth_buffer,
-                                    &sigma_buffer,
-                                    &score_buffer,
+                                    &o.inverse_depth,
+                                    &o.inverse_depth_sigma,
+                                    &o.scores,
                                     &log_table_,
                                     static_cast<uint32_t>(c.width),
                                     static_cast<uint32_t>(c.height),
@@ -168,10 +173,16 @@ void GpuSemanticMap::fuse(const KeyframeObservation& o) {
                                     1e-3f,
                                     options_.occlusion_sigmas};
   gpu::Recorder recorder(context_);
-  for (const Block& b : blocks_)
+  uint64_t block_start = 0;
+  for (const Block& b : blocks_) {
+    const uint64_t first = std::max(first_point, block_start) - block_start;
+    block_start += block_points_;
+    if (first >= b.count) continue;
     fuse_.record(recorder,
-                 {&b.keyframe, &b.position, &b.log_probability, &b.label, &b.confidence, b.count},
+                 {&b.keyframe, &b.position, &b.log_probability, &b.label, &b.confidence, b.count,
+                  static_cast<uint32_t>(first)},
                  view);
+  }
   recorder.submitAndWait();
 }
 

@@ -47,6 +47,13 @@ struct KeyframeObservation {
   ScoreMap scores;              // camera size, the map's class count
 };
 
+// A keyframe observation on the GPU: uploaded once, fused as often as needed.
+struct GpuObservation {
+  uint32_t keyframe = 0;
+  PinholeCamera camera;
+  gpu::Buffer inverse_depth, inverse_depth_sigma, scores;
+};
+
 struct SemanticMapOptions {
   uint32_t classes = 13;
   float score_eps = 1e-3f;        // floor of a class probability: one confident wrong CNN
@@ -70,9 +77,12 @@ class GpuSemanticMap {
   uint64_t addPoints(std::span<const MapPoint> points);
   // Sets (or moves) a keyframe's pose; the table grows to hold `keyframe`.
   void setKeyframePose(uint32_t keyframe, const Sim3& world_from_keyframe);
-  // Fuses one keyframe's scores into every point it sees (one GPU submission). The observing
-  // keyframe and every point's keyframe must have poses.
-  void fuse(const KeyframeObservation& observation);
+  // Checks an observation against the map and uploads it.
+  GpuObservation upload(const KeyframeObservation& observation) const;
+  // Fuses one keyframe's scores into every point from `first_point` on that it sees (one GPU
+  // submission). The observing keyframe and every point's keyframe must have poses.
+  void fuse(const GpuObservation& observation, uint64_t first_point = 0);
+  void fuse(const KeyframeObservation& observation) { fuse(upload(observation)); }
   // Recomputes world positions and normals of all points from the pose table.
   void updateWorldPoints();
   // The 3-D dense CRF over the whole map (gpu/crf/dense_crf.h) from the fused probabilities,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -211,7 +212,7 @@ class Session : public slam::SlamListener {
     }
     if (task.generation != generation_in_map_) {
       map_ = makeMap();
-      colour_.clear(), keyframe_of_.clear(), depths_.clear();
+      colour_.clear(), keyframe_of_.clear(), depths_.clear(), history_.clear();
       result_.keyframe_labels.clear();
       generation_in_map_ = task.generation;
       ++result_.map_resets;
@@ -245,7 +246,14 @@ class Session : public slam::SlamListener {
     const Sim3 world_from_keyframe(kf.raw_world_from_keyframe);
     map_->setKeyframePose(static_cast<uint32_t>(kf.id), world_from_keyframe);
     const uint64_t first = map_->addPoints(points);
-    map_->fuse({static_cast<uint32_t>(kf.id), camera, inverse_depth, sigma, task.scores});
+    map::GpuObservation observation =
+        map_->upload({static_cast<uint32_t>(kf.id), camera, inverse_depth, sigma, task.scores});
+    map_->fuse(observation);
+    for (const map::GpuObservation& earlier : history_) map_->fuse(earlier, first);
+    if (options_.fusion_history > 0) {
+      history_.push_back(std::move(observation));
+      if (history_.size() > static_cast<size_t>(options_.fusion_history)) history_.pop_front();
+    }
     result_.fusion_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     const cv::Mat labels = semantics::argmaxLabels(task.scores);
@@ -288,6 +296,7 @@ class Session : public slam::SlamListener {
   std::vector<std::array<uint8_t, 3>> colour_;
   std::vector<int> keyframe_of_;
   std::vector<float> depths_;
+  std::deque<map::GpuObservation> history_;  // the last fusion_history observations
 };
 
 }  // namespace

@@ -42,7 +42,11 @@ struct MappingOptions {
   bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
   std::string classes;     // class set name or file; empty = the model's or the sequence's
   CrfSchedule crf = CrfSchedule::Final;
-  int crf_every = 10;                // keyframes between two CRF runs for Periodic
+  int crf_every = 10;  // keyframes between two CRF runs for Periodic
+  // Earlier keyframes whose scores are fused into a new keyframe's points too. A keyframe's
+  // scores go into every point already in the map that it sees, so without this a point
+  // hears only its own keyframe and the later ones.
+  int fusion_history = 4;
   gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
   slam::PointFilter points;
   map::NormalOptions normals;

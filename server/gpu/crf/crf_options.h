@@ -4,15 +4,18 @@
 // left at 0 they default to a fraction of the map's reference scale (its median scene
 // depth: a monocular map has no metric scale). JSON keys are the field names.
 //
-// The defaults were chosen on semap maps of three synthetic sequences (two rooms, one street;
-// 320 x 240, 150 frames, simulated CNN at 70 %): the CRF raises the fused labels' pixel
-// average by 10.4, 10.6 and 7.5 points and their class average by 5.1, 1.7 and 0.7, where
-// "after" normalisation with w = 5 gains as much on pixels but loses 11-24 points of class
-// average: it divides by each point's own kernel sum, so a sparse point (a small class, an
-// edge) is pulled by its few neighbours as hard as a dense one by many. On the noisy room
-// cloud (synth/noisy_cloud.h, 35 % of the points wrong in spatially correlated blobs) the
-// defaults give 93.5 % right from 67.1 %, "after" with w = 5 96.7 %, the paper-style
-// setting (strongest neighbours, no normalisation, w = 1) 80-91 %.
+// The defaults were chosen on semap maps of five synthetic sequences (two rooms, three
+// streets; 320 x 240, 150 frames, simulated CNN at 70 %, fusion history 4): the CRF raises
+// the fused labels' pixel average by 4.8, 5.1, 1.2, 0.9 and 0.6 points and their class
+// average by 3.6, 2.4, 0.3, 0.2 and 0.3. With w1 = 4 the streets lose 0.2-0.6 points of class
+// average instead (the smoothness kernel wipes out poles, signs and pedestrians, whose
+// points are few and mostly on silhouettes). "after" normalisation with w = 5 gains as much on
+// pixels but loses 11-24 points of class average: it divides by each point's own kernel sum,
+// so a sparse point (a small class, an edge) is pulled by its few neighbours as hard as a
+// dense one by many. On the noisy room cloud (synth/noisy_cloud.h, 35 % of the points wrong
+// in spatially correlated blobs; 200 k points) the defaults give 92.9 % right from 66.4 %
+// (w1 = 4: 94.5 %), "after" with w = 5 96.7 %, the paper-style setting (strongest
+// neighbours, no normalisation, w = 1) 80-91 %.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
@@ -40,7 +43,7 @@ enum class Normalization {
 
 struct CrfOptions {
   int iterations = 5;    // mean-field updates (densecrf's default)
-  double w1 = 4.0;       // weight of the smoothness kernel
+  double w1 = 2.0;       // weight of the smoothness kernel
   double theta_pn = 0;   // its spatial bandwidth, map units (0: 0.07 x reference scale)
   double theta_n = 0.3;  // its normal bandwidth (difference of unit normals)
   double w2 = 4.0;       // weight of the semantic kernel

@@ -13,7 +13,7 @@ namespace {
 
 // Must match `Push` in shaders/fuse_labels.comp.
 struct FusionPush {
-  uint32_t count, classes, width, height;
+  uint32_t first, count, classes, width, height;
   float fx, fy, cx_half, cy_half, near, occlusion_sigmas;
   uint32_t keyframes;
 };
@@ -48,7 +48,7 @@ const Pipeline& FuseLabelsOp::pipeline(uint32_t classes) {
 
 void FuseLabelsOp::record(Recorder& recorder, const FusionPoints& points,
                           const FusionObservation& v) {
-  if (points.count == 0) return;
+  if (points.first >= points.count) return;
   if (v.classes == 0 || v.width == 0 || v.height == 0 || v.keyframes == 0)
     throw std::invalid_argument("fusion: empty observation");
   const uint64_t pixels = uint64_t{v.width} * v.height;
@@ -58,9 +58,10 @@ void FuseLabelsOp::record(Recorder& recorder, const FusionPoints& points,
     throw std::invalid_argument("fusion: an observation buffer is smaller than its dimensions say");
   if (points.log_probability->size() < uint64_t{points.count} * v.classes * 4)
     throw std::invalid_argument("fusion: log-probability buffer too small for the points");
-  const FusionPush push{points.count, v.classes,   v.width, v.height,           v.fx,       v.fy,
-                        v.cx + 0.5f,  v.cy + 0.5f, v.near,  v.occlusion_sigmas, v.keyframes};
-  const uint64_t groups = (points.count + workgroup_size_ - 1) / workgroup_size_;
+  const FusionPush push{
+      points.first, points.count, v.classes,   v.width, v.height,           v.fx,
+      v.fy,         v.cx + 0.5f,  v.cy + 0.5f, v.near,  v.occlusion_sigmas, v.keyframes};
+  const uint64_t groups = (points.count - points.first + workgroup_size_ - 1) / workgroup_size_;
   recorder.dispatch(
       pipeline(v.classes),
       {read(*points.keyframe), read(*points.position), readWrite(*points.log_probability),

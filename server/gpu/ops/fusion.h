@@ -23,6 +23,7 @@ struct FusionPoints {
   const Buffer* label = nullptr;            // uint32 per point
   const Buffer* confidence = nullptr;       // float per point
   uint32_t count = 0;
+  uint32_t first = 0;  // points [first, count) are fused; those before it are left as they are
 };
 
 // The observing keyframe.

@@ -25,10 +25,12 @@ std::vector<T> contents(const Buffer& b, size_t count) {
   return out;
 }
 
-// Runs `views` one after another through the GPU op and the reference, and compares.
+// Runs `views` one after another through the GPU op and the reference (into points from
+// `first` on), and compares.
 class FusionTest : public test::GpuTest {
  protected:
-  void fuseBoth(reference::FusionState& state, const std::vector<reference::FusionView>& views) {
+  void fuseBoth(reference::FusionState& state, const std::vector<reference::FusionView>& views,
+                uint32_t first = 0) {
     const size_t n = state.keyframe.size();
     const uint32_t m = views.front().classes;
     Buffer keyframe = uploadBuffer(context(), state.keyframe, "kf");
@@ -36,8 +38,8 @@ class FusionTest : public test::GpuTest {
     Buffer logp = uploadBuffer(context(), state.log_probability, "logp");
     Buffer label = uploadBuffer(context(), state.label, "label");
     Buffer confidence = uploadBuffer(context(), state.confidence, "conf");
-    const FusionPoints points{&keyframe, &position,   &logp,
-                              &label,    &confidence, static_cast<uint32_t>(n)};
+    const FusionPoints points{
+        &keyframe, &position, &logp, &label, &confidence, static_cast<uint32_t>(n), first};
     FuseLabelsOp op(context());
     for (const reference::FusionView& v : views) {
       Buffer transforms = uploadBuffer(context(), v.transforms, "transforms");
@@ -63,7 +65,7 @@ class FusionTest : public test::GpuTest {
       Recorder recorder(context());
       op.record(recorder, points, o);
       recorder.submitAndWait();
-      observed_ += reference::fuseLabels(state, v);
+      observed_ += reference::fuseLabels(state, v, first);
     }
     const auto gpu_logp = contents<float>(logp, n * m);
     const auto gpu_label = contents<uint32_t>(label, n);
@@ -82,11 +84,12 @@ class FusionTest : public test::GpuTest {
   size_t observed_ = 0;
 };
 
-TEST_F(FusionTest, RandomPointsAndViewsBitIdentical) {
+// Random points (some of keyframes without a pose) seen by four random views.
+void randomScene(uint32_t n, uint32_t m, reference::FusionState& state,
+                 std::vector<reference::FusionView>& views) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> unit(-1.f, 1.f);
-  const uint32_t m = 14, n = 20'000, w = 64, h = 48, keyframes = 5;
-  reference::FusionState state;
+  const uint32_t w = 64, h = 48, keyframes = 5;
   for (uint32_t i = 0; i < n; ++i) {
     state.keyframe.push_back(i % (keyframes + 1));  // some points name a keyframe not in the table
     state.position.insert(state.position.end(), {unit(rng), unit(rng), 2.f + unit(rng), 1.f});
@@ -94,7 +97,6 @@ TEST_F(FusionTest, RandomPointsAndViewsBitIdentical) {
   state.log_probability.assign(n * m, 0.f);
   state.label.assign(n, 0);
   state.confidence.assign(n, 1.f / m);
-  std::vector<reference::FusionView> views;
   for (int k = 0; k < 4; ++k) {
     reference::FusionView v;
     v.width = w, v.height = h, v.classes = m, v.fx = 40, v.fy = 40, v.cx = 31.5f, v.cy = 23.5f;
@@ -117,8 +119,33 @@ TEST_F(FusionTest, RandomPointsAndViewsBitIdentical) {
     v.log_table = logScoreTable(1e-4f);
     views.push_back(std::move(v));
   }
+}
+
+TEST_F(FusionTest, RandomPointsAndViewsBitIdentical) {
+  const uint32_t m = 14, n = 20'000;
+  reference::FusionState state;
+  std::vector<reference::FusionView> views;
+  randomScene(n, m, state, views);
   fuseBoth(state, views);
   EXPECT_GT(observed_, n);  // most points are seen, over the four views
+}
+
+// A keyframe's scores also go into the points of the keyframes after it: fusion from a
+// first point on, leaving the points before it as they were.
+TEST_F(FusionTest, FusionFromAFirstPointLeavesTheOthersAlone) {
+  const uint32_t m = 14, n = 20'000, first = 12'345;
+  reference::FusionState state;
+  std::vector<reference::FusionView> views;
+  randomScene(n, m, state, views);
+  const reference::FusionState before = state;
+  fuseBoth(state, views, first);
+  EXPECT_GT(observed_, (n - first) / 2);
+  EXPECT_TRUE(std::equal(state.log_probability.begin(), state.log_probability.begin() + first * m,
+                         before.log_probability.begin()));
+  size_t changed = 0;
+  for (size_t i = first * m; i < n * m; ++i)
+    changed += state.log_probability[i] != before.log_probability[i];
+  EXPECT_GT(changed, 0u);
 }
 
 TEST_F(FusionTest, RenderedRoomFusionBeatsOneView) {

@@ -1,7 +1,8 @@
 // The mapping session end to end on a rendered sequence written to disk, as `semap map`
 // runs it: SLAM, the simulated CNN on keyframes, fusion, the CRF, and the paper's Table 1
-// evaluation. Fusion must beat a single view by a wide margin and the CRF must improve the
-// fused labels on both averages; the same input must give the same map.
+// evaluation, on a room (nyu13) and a street (camvid11). As the issue asks: fused labels at
+// least 10 points above the single frame's pixel average, the CRF at least as good as fusion
+// and better on class average; the same input must give the same map.
 #include "pipeline/mapping_session.h"
 
 #include <gtest/gtest.h>
@@ -24,23 +25,42 @@ class MappingSessionTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir("mapping");
+    writeSequence("indoor", "handheld", kSanitized ? 60 : 150);
+  }
+  // Sanitizers slow the renderer and SLAM some thirty-fold: a shorter, plainer sequence
+  // checks the plumbing there; the full one checks the numbers.
+  static void writeSequence(const std::string& scene, const std::string& trajectory, int frames) {
     synth::SequenceOptions o;
-    // Sanitizers slow the renderer and SLAM some thirty-fold: a shorter, plainer sequence
-    // checks the plumbing there; the full one checks the numbers.
-    o.frames = kSanitized ? 60 : 150;
+    o.scene = scene;
+    o.trajectory = trajectory;
+    o.frames = frames;
     o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
     o.write_video = false;
     if (kSanitized) o.render.supersampling = 1;
-    synth::writeSequence(o, dir_->path() / "room");
+    synth::writeSequence(o, dir_->path() / scene);
   }
   static void TearDownTestSuite() {
     delete dir_;
     dir_ = nullptr;
   }
-  static MappingOptions options() {
+  static MappingOptions options(const std::string& scene = "indoor") {
     MappingOptions o;
-    o.run.input = dir_->path() / "room";
+    o.run.input = dir_->path() / scene;
     return o;
+  }
+  // The paper's Table 1 for a mapped scene, printed.
+  static MapEvaluation evaluate(const MappingResult& r, const std::string& scene = "indoor") {
+    const MapEvaluation e = evaluateMap(r.points, evaluatedKeyframes(r), r.slam.camera,
+                                        r.classes.size(), dir_->path() / scene / "labels");
+    std::cout << e.table(r.classes);
+    EXPECT_EQ(e.frames, r.keyframes_segmented);
+    EXPECT_GT(e.pixels, 1000u);
+    return e;
+  }
+  static void expectTheIssuesGains(const MapEvaluation& e) {
+    EXPECT_GE(e.fused.pixel_avg, e.single.pixel_avg + 0.10);
+    EXPECT_GE(e.crf.pixel_avg, e.fused.pixel_avg);
+    EXPECT_GT(e.crf.class_avg, e.fused.class_avg);
   }
   static test::TempDir* dir_;
 };
@@ -79,17 +99,19 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
     ASSERT_LT(p.crf_label, r.classes.size());
     ASSERT_TRUE(p.confidence > 0 && p.confidence <= 1.0f + 1e-6f);
   }
-  const MapEvaluation e = evaluateMap(r.points, evaluatedKeyframes(r), r.slam.camera,
-                                      r.classes.size(), dir_->path() / "room" / "labels");
-  std::cout << e.table(r.classes);
-  EXPECT_EQ(e.frames, r.keyframes_segmented);
-  EXPECT_GT(e.pixels, 1000u);
+  const MapEvaluation e = evaluate(r);
   if (kSanitized) return;
-  // Measured on this sequence: single 71.6 %, fused 83.2 %, CRF 93.6 % pixel average; class
-  // average 68.3 %, 72.4 %, 77.5 %.
-  EXPECT_GE(e.fused.pixel_avg, e.single.pixel_avg + 0.08);
-  EXPECT_GE(e.crf.pixel_avg, e.fused.pixel_avg + 0.03);
-  EXPECT_GT(e.crf.class_avg, e.fused.class_avg);
+  expectTheIssuesGains(e);
+}
+
+TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreet) {
+  writeSequence("outdoor", "driving", kSanitized ? 30 : 150);
+  const MappingResult r = runMapping(options("outdoor"));
+  EXPECT_EQ(r.classes.name, "camvid11");
+  EXPECT_GE(r.keyframes_segmented, 2);
+  const MapEvaluation e = evaluate(r, "outdoor");
+  if (kSanitized) return;
+  expectTheIssuesGains(e);
 }
 
 TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
@@ -145,7 +167,7 @@ TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
 TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
   // The simulated CNN reads each frame's labels: without them a keyframe cannot be segmented.
   const std::filesystem::path copy = dir_->path() / "holes";
-  std::filesystem::copy(dir_->path() / "room", copy, std::filesystem::copy_options::recursive);
+  std::filesystem::copy(dir_->path() / "indoor", copy, std::filesystem::copy_options::recursive);
   for (int i = 15; i < 45; ++i)
     std::filesystem::remove(copy / "labels" / (synth::frameName(i) + ".png"));
   MappingOptions o = options();
