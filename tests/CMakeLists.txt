@@ -43,7 +43,7 @@ semap_add_gtest(net_tests THREADED
 
 semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
-          unit/core/json_number_test.cpp
+          unit/core/json_number_test.cpp unit/core/latency_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
@@ -57,6 +57,7 @@ semap_add_gtest(semantics_tests
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
+          unit/map/crf_region_test.cpp
   LIBS semap_map semap_synth draco::draco)
 semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp

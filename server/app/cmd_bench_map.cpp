@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/command.h"
+#include "app/map_outputs.h"
 #include "pipeline/mapping_session.h"
 
 namespace semap::app {
@@ -49,8 +50,9 @@ int benchMap(MapBenchOptions o) {
                    {"end_to_end_s", map_s},
                    {"slam_alone_fps", slam_fps},
                    {"ratio_to_slam_alone", slam_fps > 0 ? map_fps / slam_fps : 0.0},
-                   {"segmentation_ms_per_keyframe", keyframes ? r.segmentation_ms / keyframes : 0.0},
-                   {"fusion_ms_per_keyframe", keyframes ? r.fusion_ms / keyframes : 0.0},
+                   {"segmentation_ms_per_keyframe", r.segmentation.mean()},
+                   {"fusion_ms_per_keyframe", r.fusion.mean()},
+                   {"latency", stageLatencies(r)},
                    {"crf_ms", r.crf.total_ms},
                    {"crf_graph_ms", r.crf.graph_ms},
                    {"crf_iterations_ms", r.crf.iterations_ms},

@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 struct MapArgs {
   pipeline::MappingOptions mapping;
   std::string crf = "final";
+  std::string crf_region = "changed";
   std::string crf_options_file;
   std::string output;
   bool quiet = false;
@@ -32,6 +33,8 @@ struct MapArgs {
 int runMapCommand(MapArgs args) {
   pipeline::MappingOptions& o = args.mapping;
   o.crf = pipeline::crfScheduleFromName(args.crf);
+  o.periodic_crf_scope = args.crf_region == "whole" ? map::GpuSemanticMap::CrfScope::WholeMap
+                                                    : map::GpuSemanticMap::CrfScope::NewRegion;
   if (!args.crf_options_file.empty())
     o.crf_options = gpu::crf::CrfOptions::fromFile(args.crf_options_file);
   o.run.slam.validate();
@@ -81,6 +84,10 @@ Command addMapCommand(CLI::App& root) {
   app->add_option("--crf-every", args->mapping.crf_every, "Keyframes between periodic CRF runs")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app->add_option("--crf-region", args->crf_region,
+                  "What a periodic CRF run covers: the region of the new points, or the whole map")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"changed", "whole"}));
   app->add_option("--fusion-history", args->mapping.fusion_history,
                   "Earlier keyframes whose scores are fused into a new keyframe's points")
       ->check(CLI::NonNegativeNumber);

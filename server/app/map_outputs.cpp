@@ -34,13 +34,15 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
           {"keyframes_segmented", segmented},
           {"keyframes_failed", result.keyframes_failed},
           {"map_resets", result.map_resets},
-          {"segmentation_ms_per_keyframe", segmented ? result.segmentation_ms / segmented : 0.0},
-          {"fusion_ms_per_keyframe", segmented ? result.fusion_ms / segmented : 0.0},
+          {"segmentation_ms_per_keyframe", result.segmentation.mean()},
+          {"fusion_ms_per_keyframe", result.fusion.mean()},
+          {"latency", stageLatencies(result)},
           {"median_depth", result.median_depth},
           {"crf",
            {{"ran", result.crf_ran},
             {"runs", result.crf_runs},
             {"schedule", crf_schedule},
+            {"points_per_run", result.crf_run_points},
             // Bandwidths relative to the map's median depth need a map to resolve against.
             {"options", result.points.empty()
                             ? options.crf_options.toJson()
@@ -51,6 +53,13 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
 }
 
 }  // namespace
+
+nlohmann::json stageLatencies(const pipeline::MappingResult& result) {
+  return {{"segmentation", result.segmentation.toJson()},
+          {"fusion", result.fusion.toJson()},
+          {"keyframe_to_map", result.keyframe_to_map.toJson()},
+          {"crf", result.crf_latency.toJson()}};
+}
 
 MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
                            const pipeline::MappingOptions& options, const std::string& crf_schedule,

@@ -17,6 +17,10 @@ struct MapOutputs {
   std::string table;       // the evaluation table; empty without ground truth
 };
 
+// Each stage's latency (count, mean, percentiles): segmentation, fusion and keyframe-to-map
+// per keyframe, the CRF per run.
+nlohmann::json stageLatencies(const pipeline::MappingResult& result);
+
 MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
                            const pipeline::MappingOptions& options, const std::string& crf_schedule,
                            const std::filesystem::path& directory);

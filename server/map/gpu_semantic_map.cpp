@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "gpu/recorder.h"
+#include "map/crf_region.h"
 
 namespace semap::map {
 namespace {
@@ -199,21 +200,38 @@ void GpuSemanticMap::updateWorldPoints() {
 }
 
 void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
-                                gpu::crf::DenseCrfReport* report) {
+                                gpu::crf::DenseCrfReport* report, CrfScope scope) {
   if (size_ == 0) return;
   updateWorldPoints();
   const std::vector<Eigen::Vector4f> world = worldPositions(), normals = worldNormals();
   const std::vector<float> logp = logProbabilities();
+  // Which points the CRF runs over, and which of them get its labels: the whole map where
+  // some point has no CRF label yet from an earlier run or the kernels are not truncated.
+  const double reach = options.radius_sigmas * std::max(options.theta_pn, options.theta_ps);
+  const bool regional = scope == CrfScope::NewRegion && crf_covered_ > 0 && reach > 0;
+  CrfRegion region;
+  if (regional) {
+    region = changedRegion(world, crf_covered_, reach);
+  } else {
+    for (size_t i = 0; i < size_; ++i)
+      if (world[i].w() != 0.0f) region.points.push_back(static_cast<uint32_t>(i));
+    region.replace.assign(region.points.size(), true);
+  }
+  // Labels of the points not replaced: the fused ones, but in a regional run the last run's
+  // for the points it covered.
   std::vector<uint32_t> label = labels();
   std::vector<float> confidence = confidences();
-  // The CRF's input: points with a pose, their fused probabilities (logp's largest is 0).
+  if (regional) {
+    const std::vector<uint32_t> crf = gather<uint32_t>(&Block::crf_label, 1);
+    const std::vector<float> crf_confidence = gather<float>(&Block::crf_confidence, 1);
+    std::copy(crf.begin(), crf.begin() + crf_covered_, label.begin());
+    std::copy(crf_confidence.begin(), crf_confidence.begin() + crf_covered_, confidence.begin());
+  }
+  // The CRF's input: the region's points, their fused probabilities (logp's largest is 0).
   const size_t m = options_.classes;
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(m);
-  std::vector<size_t> member;
-  for (size_t i = 0; i < size_; ++i) {
-    if (world[i].w() == 0.0f) continue;
-    member.push_back(i);
+  for (const uint32_t i : region.points) {
     in.position.push_back(world[i].head<3>());
     in.normal.push_back(normals[i].head<3>());
     double sum = 0;
@@ -222,12 +240,15 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
       in.probability.push_back(static_cast<float>(std::exp(double(logp[i * m + c])) / sum));
   }
   const std::vector<float> q =
-      gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
-  for (size_t k = 0; k < member.size(); ++k) {
+      in.position.empty()
+          ? std::vector<float>()
+          : gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
+  for (size_t k = 0; k < region.points.size(); ++k) {
+    if (!region.replace[k]) continue;
     const float* row = &q[k * m];
     const auto best = static_cast<uint32_t>(std::max_element(row, row + m) - row);
-    label[member[k]] = best;
-    confidence[member[k]] = row[best];
+    label[region.points[k]] = best;
+    confidence[region.points[k]] = row[best];
   }
   size_t at = 0;
   for (Block& b : blocks_) {
@@ -236,6 +257,8 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
     at += b.count;
   }
   crf_current_ = true;
+  crf_covered_ = size_;
+  last_crf_points_ = region.points.size();
 }
 
 template <typename T>

@@ -85,11 +85,16 @@ class GpuSemanticMap {
   void fuse(const KeyframeObservation& observation) { fuse(upload(observation)); }
   // Recomputes world positions and normals of all points from the pose table.
   void updateWorldPoints();
-  // The 3-D dense CRF over the whole map (gpu/crf/dense_crf.h) from the fused probabilities,
-  // in world coordinates (world points are updated first): sets every point's CRF label and
-  // confidence. `options` with bandwidths resolved for the map's scale. Points of keyframes
-  // without a pose keep their fused label.
-  void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr);
+  // The 3-D dense CRF (gpu/crf/dense_crf.h) from the fused probabilities, in world
+  // coordinates (world points are updated first), over the whole map or over the region of
+  // the points added since the last run (map/crf_region.h; the whole map on the first run):
+  // sets the CRF label and confidence of every point it covers. `options` with bandwidths
+  // resolved for the map's scale. Points of keyframes without a pose keep their fused label.
+  enum class CrfScope { WholeMap, NewRegion };
+  void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr,
+                  CrfScope scope = CrfScope::WholeMap);
+  // Points the last regularise() ran over (context included).
+  uint64_t lastCrfPoints() const { return last_crf_points_; }
 
   // Host copies, in point order (for exports, tests and the CRF's reference).
   std::vector<float> logProbabilities() const;  // classes per point
@@ -119,6 +124,8 @@ class GpuSemanticMap {
   std::vector<Block> blocks_;
   uint64_t size_ = 0;
   bool crf_current_ = false;  // the CRF buffers hold regularise()'s result for every point
+  uint64_t crf_covered_ = 0;  // points [0, crf_covered_) have CRF labels from some run
+  uint64_t last_crf_points_ = 0;
   std::vector<Sim3> world_from_keyframe_;
   std::vector<bool> has_pose_;
   gpu::Buffer log_table_;

@@ -25,6 +25,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+double millisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
 bool isSyntheticSequence(const fs::path& input) {
   return fs::is_directory(input / "labels") && fs::is_regular_file(input / "classes.json");
 }
@@ -59,6 +64,7 @@ struct SemanticTask {
   ScoreMap scores;
   int generation = 0;  // the SLAM map it belongs to (a reset starts a new one)
   std::vector<slam::KeyframePose> poses;
+  std::chrono::steady_clock::time_point finalised;  // when SLAM finalised the keyframe
 };
 
 // Joins the stages: it is the SLAM listener (mapping thread), the segmentation worker's
@@ -88,7 +94,7 @@ class Session : public slam::SlamListener {
     const int index = keyframe->frame->index;
     {
       std::lock_guard lock(mutex_);
-      pending_[index] = {keyframe, generation_.load()};
+      pending_[index] = {keyframe, generation_.load(), std::chrono::steady_clock::now()};
     }
     worker_->submit({keyframe->frame->colour, index, synth::frameName(index)});
   }
@@ -117,7 +123,8 @@ class Session : public slam::SlamListener {
     if (publisher_ != nullptr) publisher_->posesUpdated(poses);
     map_->updateWorldPoints();
     updateMedianDepth();
-    if (options_.crf != CrfSchedule::Off && map_->size() > 0) regularise();
+    if (options_.crf != CrfSchedule::Off && map_->size() > 0)
+      regularise(map::GpuSemanticMap::CrfScope::WholeMap);
     const std::vector<Eigen::Vector4f> world = map_->worldPositions();
     const std::vector<uint32_t> label = map_->labels(), crf_label = map_->crfLabels();
     const std::vector<float> confidence = map_->confidences(),
@@ -129,9 +136,7 @@ class Session : public slam::SlamListener {
                                 static_cast<uint8_t>(crf_label[i]), confidence[i],
                                 crf_confidence[i], keyframe_of_[i]});
     }
-    const auto stats = worker_->stats();
-    result_.keyframes_segmented = static_cast<int>(stats.segmented);
-    result_.segmentation_ms = stats.total_ms;
+    result_.keyframes_segmented = static_cast<int>(worker_->stats().segmented);
   }
 
  private:
@@ -168,7 +173,15 @@ class Session : public slam::SlamListener {
                                  " not segmented, skipped: " + r.error);
       return;
     }
-    tasks_.push({pending.keyframe, std::move(r.segmentation->scores), pending.generation});
+    {
+      std::lock_guard lock(mutex_);
+      result_.segmentation.add(r.segmentation->milliseconds);
+    }
+    tasks_.push({pending.keyframe,
+                 std::move(r.segmentation->scores),
+                 pending.generation,
+                 {},
+                 pending.finalised});
   }
 
   // The semantic thread: owns the GPU map until finish().
@@ -190,8 +203,11 @@ class Session : public slam::SlamListener {
     result_.median_depth = depths_[depths_.size() / 2];
   }
 
-  void regularise() {
-    map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf);
+  void regularise(map::GpuSemanticMap::CrfScope scope) {
+    const auto start = std::chrono::steady_clock::now();
+    map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf, scope);
+    result_.crf_latency.add(millisecondsSince(start));
+    result_.crf_run_points.push_back(map_->lastCrfPoints());
     result_.crf_ran = true;
     ++result_.crf_runs;
     publishLabels(LabelLayer::Crf);
@@ -254,8 +270,8 @@ class Session : public slam::SlamListener {
       history_.push_back(std::move(observation));
       if (history_.size() > static_cast<size_t>(options_.fusion_history)) history_.pop_front();
     }
-    result_.fusion_ms +=
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    result_.fusion.add(millisecondsSince(start));
+    result_.keyframe_to_map.add(millisecondsSince(task.finalised));
     const cv::Mat labels = semantics::argmaxLabels(task.scores);
     result_.keyframe_labels.push_back(
         {kf.id, kf.frame->index, synth::frameName(kf.frame->index), labels});
@@ -266,7 +282,7 @@ class Session : public slam::SlamListener {
     }
     if (options_.crf == CrfSchedule::Periodic && ++keyframes_since_crf_ >= options_.crf_every) {
       updateMedianDepth();
-      regularise();
+      regularise(options_.periodic_crf_scope);
       keyframes_since_crf_ = 0;
     }
   }
@@ -274,6 +290,7 @@ class Session : public slam::SlamListener {
   struct Pending {
     slam::KeyframePtr keyframe;
     int generation = 0;
+    std::chrono::steady_clock::time_point finalised;
   };
 
   const MappingOptions& options_;

@@ -3,9 +3,10 @@
 // semantic thread, which owns the GPU queue, adds the keyframe's points with their normals
 // to the GPU semantic map and fuses the keyframe's class scores into every point it sees.
 // When the source ends, the optimised keyframe poses place the map and the CRF regularises
-// it (schedule `final`, the paper's; `periodic` also runs it over the whole map every
-// crf_every keyframes, so a viewer sees regularised labels while the map grows; `off` skips
-// it). Pose-graph updates reach the publisher as they happen.
+// it (schedule `final`, the paper's; `periodic` also runs it every crf_every keyframes, over
+// the region of the points added since the last run or over the whole map, so a viewer sees
+// regularised labels while the map grows; `off` skips it). Pose-graph updates reach the
+// publisher as they happen.
 //
 // Fusion uses the keyframes' tracking-chained poses: they are what the keyframes were
 // aligned with, accurate between neighbours, and — unlike pose-graph updates, which arrive
@@ -22,6 +23,7 @@
 #include <vector>
 
 #include "core/class_set.h"
+#include "core/latency.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/dense_crf.h"
 #include "map/gpu_semantic_map.h"
@@ -43,6 +45,8 @@ struct MappingOptions {
   std::string classes;     // class set name or file; empty = the model's or the sequence's
   CrfSchedule crf = CrfSchedule::Final;
   int crf_every = 10;  // keyframes between two CRF runs for Periodic
+  // What a periodic run covers (map/crf_region.h); the final run covers the whole map.
+  map::GpuSemanticMap::CrfScope periodic_crf_scope = map::GpuSemanticMap::CrfScope::NewRegion;
   // Earlier keyframes whose scores are fused into a new keyframe's points too. A keyframe's
   // scores go into every point already in the map that it sees, so without this a point
   // hears only its own keyframe and the later ones.
@@ -108,11 +112,15 @@ struct MappingResult {
   std::vector<MappedPoint> points;
   std::vector<KeyframeLabels> keyframe_labels;
   int keyframes_segmented = 0, keyframes_failed = 0, map_resets = 0;
-  double segmentation_ms = 0, fusion_ms = 0;  // totals
-  double median_depth = 0;                    // of the points in their keyframes: the CRF's scale
+  // Per keyframe: the segmenter's time; fusion's (normals, upload, kernels); and from SLAM
+  // finalising the keyframe to its points and labels being in the map (queues included).
+  LatencySamples segmentation, fusion, keyframe_to_map;
+  LatencySamples crf_latency;  // per CRF run, wall
+  double median_depth = 0;     // of the points in their keyframes: the CRF's scale
   bool crf_ran = false;
-  int crf_runs = 0;  // periodic runs and the final one
-  gpu::crf::DenseCrfReport crf;
+  int crf_runs = 0;                      // periodic runs and the final one
+  std::vector<uint64_t> crf_run_points;  // points each run covered, context included
+  gpu::crf::DenseCrfReport crf;          // the last run's
   std::vector<std::string> warnings;
 };
 

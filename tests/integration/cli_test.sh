@@ -216,6 +216,12 @@ cmp -s "$tmp/map/map.ply" "$tmp/map-again/map.ply" && cmp -s "$tmp/map/map.drc" 
   pass || fail "the same input gives the same map.ply and map.drc"
 expect_exit 0 "map with a periodic CRF" -- "$semap" map "$sseq" -q --crf periodic --crf-every 1 -o "$tmp/map-periodic"
 expect_contains "$(cat "$tmp/map-periodic/report.json")" '"schedule": "periodic"' "map reports the CRF schedule"
+expect_contains "$(cat "$tmp/map-periodic/report.json")" '"points_per_run"' "map reports the points of each CRF run"
+for stage in segmentation fusion keyframe_to_map crf; do
+  expect_contains "$(cat "$tmp/map-periodic/report.json")" "\"$stage\": {" "map reports the latency of $stage"
+done
+expect_contains "$(cat "$tmp/map-periodic/report.json")" '"p90_ms"' "map reports latency percentiles"
+expect_exit 2 "map with an unknown CRF region" -- "$semap" map "$sseq" --crf periodic --crf-region some -o "$tmp/x"
 expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
 expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
 expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"

@@ -164,6 +164,65 @@ TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
   for (float c : confidence) ASSERT_TRUE(c > 1.0f / m - 1e-6f && c <= 1.0f + 1e-6f);
 }
 
+TEST_F(SemanticMapTest, ARegionalCrfRunCoversOnlyTheNewPointsRegion) {
+  // Three keyframes of the room, fused and regularised; then the same room seen again by two
+  // keyframes placed 100 m away. A regional run covers exactly the new points, leaves the
+  // first labels as they were, and labels the new points as a whole-map run does.
+  const synth::Scene scene = synth::indoorRoom(4);
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
+  const std::vector<SE3> poses = synth::makeTrajectory(scene, "handheld", 200, 4);
+  const auto m = static_cast<uint32_t>(scene.classes.size());
+  std::vector<cv::Mat> labels;
+  std::vector<synth::RenderedFrame> frames;
+  for (int v = 0; v < 5; ++v) {
+    frames.push_back(synth::render(scene, camera, poses[40 * v], {.supersampling = 1}));
+    labels.push_back(frames.back().label);
+  }
+  const synth::SimulatedCnn cnn(scene.classes, {.accuracy = 0.65, .seed = 4}, labels);
+  GpuSemanticMap map(context(), {.classes = m});
+  const Sim3 far_away(Eigen::Quaterniond::Identity(), Eigen::Vector3d(100, 0, 0), 1.0);
+  auto addKeyframe = [&](int v) {
+    const auto kf = static_cast<uint32_t>(v);
+    map.setKeyframePose(kf, v < 3 ? Sim3(poses[40 * v]) : far_away * Sim3(poses[40 * v]));
+    KeyframeObservation o{kf, camera, cv::Mat(120, 160, CV_32F, cv::Scalar(0)),
+                          cv::Mat(120, 160, CV_32F, cv::Scalar(0)), cnn.predict(labels[v], v)};
+    std::vector<MapPoint> points;
+    for (int y = 0; y < 120; ++y)
+      for (int x = 0; x < 160; ++x) {
+        const float z = frames[v].depth.at<float>(y, x);
+        if (!(z > 0)) continue;
+        o.inverse_depth.at<float>(y, x) = 1 / z;
+        o.inverse_depth_sigma.at<float>(y, x) = 0.02f / z;
+        if ((x + y) % 2 == 0)
+          points.push_back(
+              {kf, camera.unproject(x, y, z).cast<float>(), Eigen::Vector3f::Zero(), {}});
+      }
+    const uint64_t first = map.addPoints(points);
+    map.fuse(o);
+    return first;
+  };
+  for (int v = 0; v < 3; ++v) addKeyframe(v);
+  const gpu::crf::CrfOptions options = gpu::crf::CrfOptions{}.resolved(2.0);
+  map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion);  // first run: all
+  EXPECT_EQ(map.lastCrfPoints(), map.size());
+  const std::vector<uint32_t> before = map.crfLabels();
+  const uint64_t first_new = addKeyframe(3);
+  addKeyframe(4);
+  map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion);
+  EXPECT_EQ(map.lastCrfPoints(), map.size() - first_new);
+  const std::vector<uint32_t> regional = map.crfLabels();
+  EXPECT_TRUE(std::equal(before.begin(), before.end(), regional.begin()));
+  map.regularise(options);
+  EXPECT_EQ(map.lastCrfPoints(), map.size());
+  const std::vector<uint32_t> whole = map.crfLabels();
+  // Not all: the K sampled neighbours of a point follow the candidates' order in the cell
+  // grid, which shifts with the point set, so points near a decision boundary may flip
+  // (measured: 98.1 % the same).
+  size_t same = 0;
+  for (size_t i = first_new; i < whole.size(); ++i) same += whole[i] == regional[i];
+  EXPECT_GE(static_cast<double>(same), 0.97 * static_cast<double>(whole.size() - first_new));
+}
+
 TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
   std::mt19937 rng(6);
   GpuSemanticMap map(context(), {.classes = 4, .block_points = 1024});

@@ -126,13 +126,16 @@ TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
   }
 }
 
+// Periodic runs cover the region of the new points (map/crf_region.h), the final one the
+// whole map; they do not change the final map, which is the final-only schedule's.
 TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   struct Counter : MapPublisher {
     int keyframes = 0, crfs = 0;
+    std::vector<size_t> map_size_at_crf;
     void keyframeAdded(const KeyframeChunkData&) override { ++keyframes; }
-    void labelsUpdated(LabelLayer layer, std::span<const uint32_t>,
+    void labelsUpdated(LabelLayer layer, std::span<const uint32_t> labels,
                        std::span<const float>) override {
-      crfs += layer == LabelLayer::Crf;
+      if (layer == LabelLayer::Crf) ++crfs, map_size_at_crf.push_back(labels.size());
     }
   } counter;
   MappingOptions o = options();
@@ -141,9 +144,28 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   const MappingResult r = runMapping(o, &counter);
   EXPECT_EQ(r.crf_runs, counter.keyframes / 2 + 1);
   EXPECT_EQ(counter.crfs, r.crf_runs);
+  ASSERT_EQ(r.crf_run_points.size(), static_cast<size_t>(r.crf_runs));
+  EXPECT_EQ(r.crf_latency.count(), r.crf_run_points.size());
+  EXPECT_EQ(r.crf_run_points.front(), counter.map_size_at_crf.front());  // the first: all
+  EXPECT_EQ(r.crf_run_points.back(), r.points.size());                   // the final: all
+  size_t regional = 0;
+  for (size_t k = 1; k + 1 < r.crf_run_points.size(); ++k) {
+    EXPECT_LE(r.crf_run_points[k], counter.map_size_at_crf[k]);
+    regional += r.crf_run_points[k] < counter.map_size_at_crf[k];
+  }
+  std::cout << "CRF runs over";
+  for (size_t k = 0; k < r.crf_run_points.size(); ++k)
+    std::cout << " " << r.crf_run_points[k] << "/" << counter.map_size_at_crf[k];
+  std::cout << " points\n";
+  EXPECT_GT(regional, 0u);
   size_t changed = 0;
   for (const MappedPoint& p : r.points) changed += p.crf_label != p.label;
   EXPECT_GT(changed, 0u);  // the final run's labels, not the fused ones
+
+  const MappingResult final_only = runMapping(options());
+  ASSERT_EQ(final_only.points.size(), r.points.size());
+  for (size_t i = 0; i < r.points.size(); ++i)
+    ASSERT_EQ(final_only.points[i].crf_label, r.points[i].crf_label) << i;
 }
 
 TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
