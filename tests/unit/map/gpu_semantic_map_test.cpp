@@ -95,56 +95,83 @@ TEST_F(SemanticMapTest, BlocksFuseLikeTheReference) {
   EXPECT_EQ(map.labels(), state.label);
 }
 
+// Five keyframes of a rendered room (160 x 120, 40 frames apart) with their simulated CNN
+// scores (65 % right, errors spatially correlated) and true inverse depth, and the points of
+// every other pixel with their normals in the keyframe's frame.
+struct RenderedRoom {
+  struct View {
+    SE3 pose;  // world_from_keyframe
+    KeyframeObservation observation;
+    std::vector<MapPoint> points;
+    std::vector<uint8_t> truth;    // per point
+    std::vector<uint32_t> single;  // per point: its own keyframe's argmax
+    std::vector<float> depth;      // per point
+  };
+  synth::Scene scene = synth::indoorRoom(4);
+  uint32_t classes = static_cast<uint32_t>(scene.classes.size());
+  std::vector<View> views;
+
+  RenderedRoom() {
+    const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
+    const std::vector<SE3> poses = synth::makeTrajectory(scene, "handheld", 200, 4);
+    std::vector<synth::RenderedFrame> frames;
+    std::vector<cv::Mat> labels;
+    for (int v = 0; v < 5; ++v) {
+      frames.push_back(synth::render(scene, camera, poses[40 * v], {.supersampling = 1}));
+      labels.push_back(frames.back().label);
+    }
+    const synth::SimulatedCnn cnn(scene.classes, {.accuracy = 0.65, .seed = 4}, labels);
+    for (int v = 0; v < 5; ++v) {
+      const auto kf = static_cast<uint32_t>(v);
+      View view{poses[40 * v],
+                {kf, camera, cv::Mat(120, 160, CV_32F, cv::Scalar(0)),
+                 cv::Mat(120, 160, CV_32F, cv::Scalar(0)), cnn.predict(labels[v], v)},
+                {},
+                {},
+                {},
+                {}};
+      KeyframeObservation& o = view.observation;
+      const Eigen::Matrix3f camera_from_world =
+          view.pose.rotation().toRotationMatrix().transpose().cast<float>();
+      for (int y = 0; y < 120; ++y)
+        for (int x = 0; x < 160; ++x) {
+          const float z = frames[v].depth.at<float>(y, x);
+          if (!(z > 0)) continue;
+          o.inverse_depth.at<float>(y, x) = 1 / z;
+          o.inverse_depth_sigma.at<float>(y, x) = 0.02f / z;
+          if ((x + y) % 2 != 0) continue;
+          const cv::Vec3f n = frames[v].normal.at<cv::Vec3f>(y, x);
+          view.points.push_back({kf,
+                                 camera.unproject(x, y, z).cast<float>(),
+                                 camera_from_world * Eigen::Vector3f(n[0], n[1], n[2]),
+                                 {0, 0, 0}});
+          view.truth.push_back(labels[v].at<uint8_t>(y, x));
+          const uint8_t* s = o.scores.pixel(x, y);
+          view.single.push_back(static_cast<uint32_t>(std::max_element(s, s + classes) - s));
+          view.depth.push_back(z);
+        }
+      views.push_back(std::move(view));
+    }
+  }
+};
+
 TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
   // The paper's chain in small: five keyframes of the room add their points, then each
-  // fuses its simulated CNN scores (65 % right, errors spatially correlated) into every map
-  // point it sees; then the CRF over the whole map.
-  const synth::Scene scene = synth::indoorRoom(4);
-  const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
-  const int views = 5;
-  const std::vector<SE3> poses = synth::makeTrajectory(scene, "handheld", 40 * views, 4);
-  std::vector<synth::RenderedFrame> frames;
-  std::vector<cv::Mat> labels;
-  for (int v = 0; v < views; ++v) {
-    frames.push_back(synth::render(scene, camera, poses[40 * v], {.supersampling = 1}));
-    labels.push_back(frames.back().label);
-  }
-  const auto m = static_cast<uint32_t>(scene.classes.size());
-  const synth::SimulatedCnn cnn(scene.classes, {.accuracy = 0.65, .seed = 4}, labels);
+  // fuses its scores into every map point it sees; then the CRF over the whole map.
+  const RenderedRoom room;
+  const uint32_t m = room.classes;
   GpuSemanticMap map(context(), {.classes = m});
-  std::vector<KeyframeObservation> observations;
   std::vector<uint8_t> truth;
-  std::vector<uint32_t> single;  // each point's label from its own keyframe's scores alone
+  std::vector<uint32_t> single;
   std::vector<float> depths;
-  for (int v = 0; v < views; ++v) {
-    const auto kf = static_cast<uint32_t>(v);
-    map.setKeyframePose(kf, Sim3(poses[40 * v]));
-    KeyframeObservation o{kf, camera, cv::Mat(120, 160, CV_32F, cv::Scalar(0)),
-                          cv::Mat(120, 160, CV_32F, cv::Scalar(0)), cnn.predict(labels[v], v)};
-    const Eigen::Matrix3f camera_from_world =
-        poses[40 * v].rotation().toRotationMatrix().transpose().cast<float>();
-    std::vector<MapPoint> points;
-    for (int y = 0; y < 120; ++y)
-      for (int x = 0; x < 160; ++x) {
-        const float z = frames[v].depth.at<float>(y, x);
-        if (!(z > 0)) continue;
-        o.inverse_depth.at<float>(y, x) = 1 / z;
-        o.inverse_depth_sigma.at<float>(y, x) = 0.02f / z;
-        if ((x + y) % 2 != 0) continue;
-        const cv::Vec3f n = frames[v].normal.at<cv::Vec3f>(y, x);
-        points.push_back({kf,
-                          camera.unproject(x, y, z).cast<float>(),
-                          camera_from_world * Eigen::Vector3f(n[0], n[1], n[2]),
-                          {0, 0, 0}});
-        truth.push_back(labels[v].at<uint8_t>(y, x));
-        const uint8_t* s = o.scores.pixel(x, y);
-        single.push_back(static_cast<uint32_t>(std::max_element(s, s + m) - s));
-        depths.push_back(z);
-      }
-    map.addPoints(points);
-    observations.push_back(std::move(o));
+  for (const RenderedRoom::View& view : room.views) {
+    map.setKeyframePose(view.observation.keyframe, Sim3(view.pose));
+    map.addPoints(view.points);
+    truth.insert(truth.end(), view.truth.begin(), view.truth.end());
+    single.insert(single.end(), view.single.begin(), view.single.end());
+    depths.insert(depths.end(), view.depth.begin(), view.depth.end());
   }
-  for (const KeyframeObservation& o : observations) map.fuse(o);
+  for (const RenderedRoom::View& view : room.views) map.fuse(view.observation);
   std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
   gpu::crf::DenseCrfReport report;
   map.regularise(gpu::crf::CrfOptions{}.resolved(depths[depths.size() / 2]), &report);
@@ -168,37 +195,15 @@ TEST_F(SemanticMapTest, ARegionalCrfRunCoversOnlyTheNewPointsRegion) {
   // Three keyframes of the room, fused and regularised; then the same room seen again by two
   // keyframes placed 100 m away. A regional run covers exactly the new points, leaves the
   // first labels as they were, and labels the new points as a whole-map run does.
-  const synth::Scene scene = synth::indoorRoom(4);
-  const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
-  const std::vector<SE3> poses = synth::makeTrajectory(scene, "handheld", 200, 4);
-  const auto m = static_cast<uint32_t>(scene.classes.size());
-  std::vector<cv::Mat> labels;
-  std::vector<synth::RenderedFrame> frames;
-  for (int v = 0; v < 5; ++v) {
-    frames.push_back(synth::render(scene, camera, poses[40 * v], {.supersampling = 1}));
-    labels.push_back(frames.back().label);
-  }
-  const synth::SimulatedCnn cnn(scene.classes, {.accuracy = 0.65, .seed = 4}, labels);
-  GpuSemanticMap map(context(), {.classes = m});
+  const RenderedRoom room;
+  GpuSemanticMap map(context(), {.classes = room.classes});
   const Sim3 far_away(Eigen::Quaterniond::Identity(), Eigen::Vector3d(100, 0, 0), 1.0);
   auto addKeyframe = [&](int v) {
-    const auto kf = static_cast<uint32_t>(v);
-    map.setKeyframePose(kf, v < 3 ? Sim3(poses[40 * v]) : far_away * Sim3(poses[40 * v]));
-    KeyframeObservation o{kf, camera, cv::Mat(120, 160, CV_32F, cv::Scalar(0)),
-                          cv::Mat(120, 160, CV_32F, cv::Scalar(0)), cnn.predict(labels[v], v)};
-    std::vector<MapPoint> points;
-    for (int y = 0; y < 120; ++y)
-      for (int x = 0; x < 160; ++x) {
-        const float z = frames[v].depth.at<float>(y, x);
-        if (!(z > 0)) continue;
-        o.inverse_depth.at<float>(y, x) = 1 / z;
-        o.inverse_depth_sigma.at<float>(y, x) = 0.02f / z;
-        if ((x + y) % 2 == 0)
-          points.push_back(
-              {kf, camera.unproject(x, y, z).cast<float>(), Eigen::Vector3f::Zero(), {}});
-      }
-    const uint64_t first = map.addPoints(points);
-    map.fuse(o);
+    const RenderedRoom::View& view = room.views[static_cast<size_t>(v)];
+    map.setKeyframePose(view.observation.keyframe,
+                        v < 3 ? Sim3(view.pose) : far_away * Sim3(view.pose));
+    const uint64_t first = map.addPoints(view.points);
+    map.fuse(view.observation);
     return first;
   };
   for (int v = 0; v < 3; ++v) addKeyframe(v);
