@@ -63,8 +63,11 @@ double rotationCompensatedParallax(const std::vector<Eigen::Vector3d>& from,
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   auto angles = [&](const Eigen::Matrix3d& r) {
     std::vector<double> a(from.size());
-    for (size_t i = 0; i < from.size(); ++i)
-      a[i] = std::acos(std::clamp((r * from[i]).dot(to[i]), -1.0, 1.0));
+    // atan2 of sine and cosine: acos loses small angles to rounding (acos(1 - 1e-16) = 1e-8).
+    for (size_t i = 0; i < from.size(); ++i) {
+      const Eigen::Vector3d rotated = r * from[i];
+      a[i] = std::atan2(rotated.cross(to[i]).norm(), rotated.dot(to[i]));
+    }
     return a;
   };
   // Refit on the better half so that mismatches do not bend the rotation.

@@ -157,7 +157,9 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   for (size_t k = 0; k < r.crf_run_points.size(); ++k)
     std::cout << " " << r.crf_run_points[k] << "/" << counter.map_size_at_crf[k];
   std::cout << " points\n";
-  EXPECT_GT(regional, 0u);
+  if (!kSanitized) {  // the short sanitizer sequence has two runs, over the whole map
+    EXPECT_GT(regional, 0u);
+  }
   size_t changed = 0;
   for (const MappedPoint& p : r.points) changed += p.crf_label != p.label;
   EXPECT_GT(changed, 0u);  // the final run's labels, not the fused ones
