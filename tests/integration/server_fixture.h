@@ -1,5 +1,5 @@
 // The fixture of the server's integration tests: a synthetic room video (and its calibration)
-// rendered once per test program, uploads, and error checks.
+// rendered once per build (support/sequence_cache.h), uploads, and error checks.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -9,8 +9,8 @@
 
 #include "server_harness.h"
 #include "support/sanitizers.h"
+#include "support/sequence_cache.h"
 #include "support/temp_dir.h"
-#include "synth/sequence_writer.h"
 
 namespace semap::test {
 
@@ -20,18 +20,13 @@ inline constexpr double kSlowdown = kSanitized ? 10 : 1;
 class ServerTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new TempDir("server");
     synth::SequenceOptions o;
     o.frames = 120;
     o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
     o.render.supersampling = 1;
-    synth::writeSequence(o, dir_->path() / "room");
-    video_ = readFile(dir_->path() / "room" / "video.mp4");
-    calibration_ = readFile(dir_->path() / "room" / "calib.json");
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
+    const std::filesystem::path room = cachedSequence(o);
+    video_ = readFile(room / "video.mp4");
+    calibration_ = readFile(room / "calib.json");
   }
   static std::string encoded(const std::string& text) {
     std::string out;
@@ -56,7 +51,6 @@ class ServerTest : public ::testing::Test {
     return s.value("state", "") == "done" || s.value("state", "") == "failed";
   }
 
-  static inline TempDir* dir_ = nullptr;
   static inline std::string video_, calibration_;
 };
 

@@ -10,9 +10,11 @@
 #include <atomic>
 #include <filesystem>
 #include <iostream>
+#include <map>
 
 #include "pipeline/map_evaluation.h"
 #include "support/sanitizers.h"
+#include "support/sequence_cache.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
@@ -37,7 +39,7 @@ class MappingSessionTest : public ::testing::Test {
     o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
     o.write_video = false;
     if (kSanitized) o.render.supersampling = 1;
-    synth::writeSequence(o, dir_->path() / scene);
+    sequences_[scene] = test::cachedSequence(o);
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -45,13 +47,13 @@ class MappingSessionTest : public ::testing::Test {
   }
   static MappingOptions options(const std::string& scene = "indoor") {
     MappingOptions o;
-    o.run.input = dir_->path() / scene;
+    o.run.input = sequences_.at(scene);
     return o;
   }
   // The paper's Table 1 for a mapped scene, printed.
   static MapEvaluation evaluate(const MappingResult& r, const std::string& scene = "indoor") {
     const MapEvaluation e = evaluateMap(r.points, evaluatedKeyframes(r), r.slam.camera,
-                                        r.classes.size(), dir_->path() / scene / "labels");
+                                        r.classes.size(), sequences_.at(scene) / "labels");
     std::cout << e.table(r.classes);
     EXPECT_EQ(e.frames, r.keyframes_segmented);
     EXPECT_GT(e.pixels, 1000u);
@@ -62,7 +64,8 @@ class MappingSessionTest : public ::testing::Test {
     EXPECT_GE(e.crf.pixel_avg, e.fused.pixel_avg);
     EXPECT_GT(e.crf.class_avg, e.fused.class_avg);
   }
-  static test::TempDir* dir_;
+  static test::TempDir* dir_;                                             // scratch
+  static inline std::map<std::string, std::filesystem::path> sequences_;  // by scene
 };
 test::TempDir* MappingSessionTest::dir_ = nullptr;
 
@@ -191,7 +194,7 @@ TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
 TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
   // The simulated CNN reads each frame's labels: without them a keyframe cannot be segmented.
   const std::filesystem::path copy = dir_->path() / "holes";
-  std::filesystem::copy(dir_->path() / "indoor", copy, std::filesystem::copy_options::recursive);
+  std::filesystem::copy(sequences_.at("indoor"), copy, std::filesystem::copy_options::recursive);
   for (int i = 15; i < 45; ++i)
     std::filesystem::remove(copy / "labels" / (synth::frameName(i) + ".png"));
   MappingOptions o = options();
