@@ -206,16 +206,21 @@ try {
     window.stopFrameLog = true;
     const log = window.frameLog.filter(([t]) => t > window.frameLog[0][0] + 1000); // after a second
     const intervals = log.slice(1).map(([t], i) => t - log[i][0]);
+    const drawn = log.map(([, d]) => d).sort((a, b) => a - b);
+    // The median frame: on a loaded machine a gap between two mouse moves can outlast the
+    // settle time, and the view then rightly draws the whole map once.
     return { ms: intervals.reduce((a, b) => a + b, 0) / Math.max(intervals.length, 1),
-             drawn: Math.max(...log.map(([, d]) => d)) };
+             drawn: drawn[drawn.length - 1] ?? 0, median: drawn[Math.floor(drawn.length / 2)] ?? 0,
+             frames: drawn.length };
   });
   await page.mouse.up();
   await page.waitForTimeout(1000);
   const settled = await page.evaluate(() => window.semapViewer.view.drawnPoints);
   console.log(`${total} points: whole map ${fullMs.toFixed(1)} ms per frame; while dragging ` +
     `${moving.ms.toFixed(1)} ms per frame (${(1000 / moving.ms).toFixed(1)} frames/s) drawing at most ` +
-    `${moving.drawn} points (software WebGL)`);
-  if (fullMs > 66) check(moving.drawn < total, `the point budget thins a slow map while it moves (${moving.drawn} of ${total})`);
+    `${moving.drawn} points, ${moving.median} in the median of ${moving.frames} frames (software WebGL)`);
+  if (fullMs > 66)
+    check(moving.median < total, `the point budget thins a slow map while it moves (median frame ${moving.median} of ${total})`);
   check(settled === total, `the whole map is drawn once the view is still (${settled} of ${total})`);
   check(errors.length === 0, `no errors on the page${errors.length ? ': ' + errors.join(' | ') : ''}`);
 } catch (error) {
