@@ -46,6 +46,11 @@ proto::Sim3 toProto(const Sim3& pose) {
   return out;
 }
 
+void StreamPublisher::send(const proto::ServerMessage& message) {
+  std::lock_guard lock(sink_mutex_);
+  sink_(message);
+}
+
 StreamPublisher::StreamPublisher(Sink sink, StreamPublisherOptions options)
     : sink_(std::move(sink)), options_(std::move(options)) {}
 
@@ -66,7 +71,7 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
     camera.set_height(static_cast<uint32_t>(c.camera.height));
     camera.set_fx(c.camera.fx), camera.set_fy(c.camera.fy);
     camera.set_cx(c.camera.cx), camera.set_cy(c.camera.cy);
-    sink_(message);
+    send(message);
     hello_sent_ = true;
   }
   // The chunk goes out with its fused labels, from the labelsUpdated(Fused) that follows.
@@ -113,7 +118,7 @@ void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint
   *out.mutable_world_from_keyframe() = toProto(chunk.world_from_keyframe);
   out.set_draco(std::move(encoded.bytes));
   out.set_point_count(static_cast<uint32_t>(chunk.size));
-  sink_(message);
+  send(message);
 }
 
 void StreamPublisher::labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
@@ -143,7 +148,7 @@ void StreamPublisher::labelsUpdated(pipeline::LabelLayer layer, std::span<const 
     out.set_layer(index == 1 ? proto::LabelUpdate::CRF : proto::LabelUpdate::FUSED);
     out.set_labels(new_labels);
     out.set_confidences(new_confidences);
-    sink_(message);
+    send(message);
   }
 }
 
@@ -156,7 +161,7 @@ void StreamPublisher::posesUpdated(const std::vector<slam::KeyframePose>& poses)
     p.set_keyframe_id(static_cast<uint32_t>(pose.id));
     *p.mutable_world_from_keyframe() = toProto(pose.world_from_keyframe);
   }
-  if (out.keyframes_size() > 0) sink_(message);
+  if (out.keyframes_size() > 0) send(message);
 }
 
 void StreamPublisher::mapReset() {
@@ -168,7 +173,7 @@ void StreamPublisher::mapReset() {
   }
   proto::ServerMessage message;
   message.mutable_reset()->set_reason("tracking was lost; mapping starts again");
-  sink_(message);
+  send(message);
 }
 
 void StreamPublisher::sendPreview(const pipeline::KeyframeChunkData& c) {
@@ -194,7 +199,7 @@ void StreamPublisher::sendPreview(const pipeline::KeyframeChunkData& c) {
   out.set_mime_type("image/jpeg");
   out.set_image(encodeImage(".jpg", image));
   out.set_segmentation(encodeImage(".jpg", labels));
-  sink_(message);
+  send(message);
 }
 
 void StreamPublisher::progress(int frames_read, int frames_total) {
@@ -240,7 +245,7 @@ void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::s
   }
   s.set_error(error);
   for (const std::string& w : warnings) s.add_warnings(w);
-  sink_(message);
+  send(message);
 }
 
 }  // namespace semap::stream

@@ -3,7 +3,8 @@
 // LabelUpdates for the chunks whose labels changed (in each chunk's decoded point order),
 // PoseUpdates, MapReset, a FramePreview per keyframe, and SessionStatus with progress.
 //
-// Thread-safe: the semantic thread calls the MapPublisher side, the reading thread progress().
+// Thread-safe: the semantic thread calls the MapPublisher side, the reading thread progress();
+// the sink is called by one thread at a time.
 #pragma once
 
 #include <chrono>
@@ -65,8 +66,10 @@ class StreamPublisher : public pipeline::MapPublisher {
   void sendPreview(const pipeline::KeyframeChunkData& chunk);
   void sendStatus(proto::SessionStatus::State state, const std::string& error,
                   const std::vector<std::string>& warnings);
+  void send(const proto::ServerMessage& message);  // the sink, one call at a time
 
   Sink sink_;
+  std::mutex sink_mutex_;  // held only around a sink call
   ClassSet classes_;
   StreamPublisherOptions options_;
   std::map<int, Chunk> chunks_;  // by keyframe id; the semantic thread's
