@@ -1,57 +1,57 @@
 #version 450
 // The CRF's neighbour graph, one point per thread (gpu::crf::buildNeighborGraph is the
 // reference and keeps exactly the same neighbours, in the same order):
-//   MODE 0: count the neighbours point i keeps;
+//   MODE 0: count the neighbours point i keeps (no cap: rows of any length);
 //   MODE 1: write them at offset[i] (a scan of the counts), with their kernel values, and
 //           the row's sum of kernel values;
-//   MODE 3: as MODE 1 but into `keep` slots per row and writing the row's length — with a
-//           cap on the row, one pass over the candidates instead of two;
-//   MODE 4: compact the slots into the rows at offset[i] (a scan of the lengths);
+//   MODE 3: with a cap `keep`, as MODE 1 but into row i's `keep` slots at i * keep, writing
+//           the row's length: one pass over the candidates, and the rows stay where they are
+//           (gpu/crf/device_graph.h: a slotted slice);
 //   MODE 2: normalise: "after" row scale 1 / sum, or "symmetric" k / sqrt(d_i d_j).
 // Candidates (gpu/crf/cell_grid.h): the points of the cells that i's radius sphere touches,
-// at most 25 ranges of the cell-sorted order found by column lookups in a host-built hash
-// table and binary searches over the column's cells. Stratified: with more than `keep` of
-// them, `keep` spread evenly are tested (each standing for total / keep), otherwise all are.
-// Either way a candidate is kept when it is not i and lies within the radius. Strongest: of
-// all candidates within the radius, the `keep` largest kernel values. Gaps and distances are
+// at most 25 ranges of the cell-sorted order, read from the table of i's cell — once to
+// count them, once to walk them. Stratified: with more than `keep` of them, `keep` spread
+// evenly are tested (each standing for total / keep), otherwise all are. Either way a
+// candidate is kept when it is not i and lies within the radius. Strongest: of all
+// candidates within the radius, the `keep` largest kernel values. Gaps and distances are
 // `precise` float, as in the reference.
+//
+// Written for lavapipe as much as for GPUs: it runs 8 points in the lanes of one vector and
+// executes both sides of every branch, so the walk has no per-point arrays indexed by a
+// per-point variable and no division per sample.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 
 layout(local_size_x_id = 0) in;
-// 0 count, 1 fill, 2 normalise, 3 fill slots, 4 compact slots (see the passes above)
+// 0 count, 1 fill, 2 normalise, 3 fill slots (see the passes above)
 layout(constant_id = 1) const uint MODE = 0;
 const bool FILLING = MODE == 1 || MODE == 3;
 layout(constant_id = 2) const uint FEATURES = 3;  // length of the kernel's feature vector
 layout(constant_id = 3) const int REACH = 2;      // cells searched either side (kCellReach)
+// 1: keep the `keep` strongest within the radius; 0: stratified (NeighborSampling)
+layout(constant_id = 4) const uint STRONGEST = 0;
 
 layout(std430, binding = 0) readonly buffer Positions { vec4 position[]; };
+// The point's cell (x, y, z) and, in w, its index in the cell table.
 layout(std430, binding = 1) readonly buffer Cells { ivec4 cell_of[]; };
 layout(std430, binding = 2) readonly buffer Order { uint order[]; };
-// Column table entries: (x word, y word, first cell, end cell); x word 0xffffffff = empty.
-layout(std430, binding = 3) readonly buffer Columns { uvec4 column[]; };
-layout(std430, binding = 4) readonly buffer CellZ { int cell_z[]; };
-layout(std430, binding = 5) readonly buffer CellBegin { uint cell_begin[]; };  // cells + 1
+// CellGrid::bounds: per cell, 25 columns of Z_BOUNDS positions in `order`.
+layout(std430, binding = 3) readonly buffer Bounds { uint bound[]; };
 // Features in vec4 groups, padded with zeros: a neighbour's are read with few vector loads.
-layout(std430, binding = 6) readonly buffer Features { vec4 feature[]; };  // N x FEATURE_GROUPS
-// The slice's rows: MODE 0 writes counts, a scan makes them offsets from the slice's first edge.
-layout(std430, binding = 7) buffer Rows { uint row[]; };
-layout(std430, binding = 8) buffer Index { uint neighbor[]; };
-layout(std430, binding = 9) buffer Weight { float weight[]; };
-layout(std430, binding = 10) buffer Degree { float degree[]; };
-layout(std430, binding = 11) writeonly buffer RowScale { float row_scale[]; };
-// MODE 3 writes a row's neighbours into `keep` slots at r * keep (bindings 8 and 9), MODE 4
-// reads them from here.
-layout(std430, binding = 12) readonly buffer SlotIndex { uint slot_neighbor[]; };
-layout(std430, binding = 13) readonly buffer SlotWeight { float slot_weight[]; };
+layout(std430, binding = 4) readonly buffer Features { vec4 feature[]; };  // N x FEATURE_GROUPS
+// The slice's rows: MODE 0 writes counts, a scan makes them offsets from the slice's first
+// edge; MODE 3 writes lengths (the row itself is at r * keep).
+layout(std430, binding = 5) buffer Rows { uint row[]; };
+layout(std430, binding = 6) buffer Index { uint neighbor[]; };
+layout(std430, binding = 7) buffer Weight { float weight[]; };
+layout(std430, binding = 8) buffer Degree { float degree[]; };
+layout(std430, binding = 9) writeonly buffer RowScale { float row_scale[]; };
 
 layout(push_constant) uniform Push {
   uint first;            // the slice's first point (gpu/crf/device_graph.h)
   uint count;            // its points
-  uint table_mask;       // column table size - 1 (a power of two)
   uint keep;             // max_neighbors; 0 = all
   uint normalization;    // 0 none, 1 symmetric, 2 after, 3 mean (gpu::crf::Normalization)
-  uint strongest;        // 1: keep the `keep` strongest within the radius; 0: stratified
   float radius2;         // squared radius, map units
   float cell;            // cell edge, map units
   float inv_2_theta_p2;  // 1 / (2 theta_p^2)
@@ -59,34 +59,9 @@ layout(push_constant) uniform Push {
   float mean_scale;      // "mean": points / sum of every row's kernel sum
 } pc;
 
-const int kMaxRanges = (2 * REACH + 1) * (2 * REACH + 1);
+const int Z_BOUNDS = 2 * REACH + 2;                        // kZBounds
+const uint COLUMN_BOUNDS = (2 * REACH + 1) * (2 * REACH + 1) * Z_BOUNDS;  // kBoundsPerCell
 const uint FEATURE_GROUPS = (FEATURES + 3) / 4;
-
-// Must match CellGrid::columnWords and the host's table hash (gpu/crf/crf_graph_gpu.cpp).
-uint tableSlot(uvec2 key) { return (key.y * 0x9E3779B1u ^ key.x * 0x85EBCA77u) & pc.table_mask; }
-
-// The column's cells [first, end), or an empty range.
-uvec2 findColumn(int x, int y) {
-  const uvec2 key = uvec2(uint(x + (1 << 20)), uint(y + (1 << 20)));
-  uint slot = tableSlot(key);
-  for (uint probe = 0; probe <= pc.table_mask; ++probe) {
-    const uvec4 e = column[slot];
-    if (e.x == 0xffffffffu) return uvec2(0, 0);
-    if (e.x == key.x && e.y == key.y) return e.zw;
-    slot = (slot + 1) & pc.table_mask;
-  }
-  return uvec2(0, 0);
-}
-
-// First cell in [first, end) whose z is >= z (lower bound) or > z (upper bound).
-uint searchZ(uint first, uint end, int z, bool upper) {
-  while (first < end) {
-    const uint middle = first + (end - first) / 2;
-    const int v = cell_z[middle];
-    if (v < z || (upper && v == z)) first = middle + 1; else end = middle;
-  }
-  return first;
-}
 
 // As axisGap in gpu/crf/cell_grid.cpp.
 float axisGap(float p, int c, int own) {
@@ -96,52 +71,42 @@ float axisGap(float p, int c, int own) {
   return gap;
 }
 
-uint range_begin[kMaxRanges], range_end[kMaxRanges];
-int ranges = 0;
-uint total = 0;
-
-// As candidateRanges in gpu/crf/cell_grid.cpp.
-void findCandidates(vec3 p, ivec3 c) {
-  for (int dx = -REACH; dx <= REACH; ++dx) {
-    precise float gx = axisGap(p.x, c.x + dx, c.x);
-    for (int dy = -REACH; dy <= REACH; ++dy) {
-      precise float gy = axisGap(p.y, c.y + dy, c.y);
-      precise float gxy = gx * gx + gy * gy;
-      if (gxy > pc.radius2) continue;
-      int z_low = c.z, z_high = c.z;
-      for (int dz = 1; dz <= REACH; ++dz) {
-        precise float gz = axisGap(p.z, c.z - dz, c.z);
-        precise float d2 = gxy + gz * gz;
-        if (d2 <= pc.radius2) z_low = c.z - dz;
-      }
-      for (int dz = 1; dz <= REACH; ++dz) {
-        precise float gz = axisGap(p.z, c.z + dz, c.z);
-        precise float d2 = gxy + gz * gz;
-        if (d2 <= pc.radius2) z_high = c.z + dz;
-      }
-      const uvec2 cells = findColumn(c.x + dx, c.y + dy);
-      if (cells.x == cells.y) continue;
-      const uint lo = searchZ(cells.x, cells.y, z_low, false);
-      const uint hi = searchZ(lo, cells.y, z_high, true);
-      if (lo == hi) continue;
-      range_begin[ranges] = cell_begin[lo];
-      range_end[ranges] = cell_begin[hi];
-      total += range_end[ranges] - range_begin[ranges];
-      ++ranges;
-    }
+// The candidates of column (c.x + dx, c.y + dy): a range [x, y) of `order`, empty where the
+// sphere misses the column. `column` is where the column's bounds start in the cell table.
+// As one step of candidateRanges in gpu/crf/cell_grid.cpp.
+uvec2 columnRange(vec3 p, ivec3 c, int dx, int dy, uint column) {
+  precise float gx = axisGap(p.x, c.x + dx, c.x);
+  precise float gy = axisGap(p.y, c.y + dy, c.y);
+  precise float gxy = gx * gx + gy * gy;
+  if (gxy > pc.radius2) return uvec2(0, 0);
+  int low = REACH, high = REACH;  // the z cells reached, as offsets into the bounds
+  for (int dz = 1; dz <= REACH; ++dz) {
+    precise float gz = axisGap(p.z, c.z - dz, c.z);
+    precise float d2 = gxy + gz * gz;
+    if (d2 <= pc.radius2) low = REACH - dz;
   }
+  for (int dz = 1; dz <= REACH; ++dz) {
+    precise float gz = axisGap(p.z, c.z + dz, c.z);
+    precise float d2 = gxy + gz * gz;
+    if (d2 <= pc.radius2) high = REACH + dz;
+  }
+  return uvec2(bound[column + uint(low)], bound[column + uint(high + 1)]);
 }
 
-// As sampleIndex in gpu/crf/cell_grid.h.
-uint sampleIndex(uint t, uint samples) {
-  const uint twice = 2u * samples, whole = total / twice, rest = total % twice;
-  return (2u * t + 1u) * whole + ((2u * t + 1u) * rest) / twice;
+uint candidateTotal(vec3 p, ivec4 cell) {
+  uint total = 0, column = uint(cell.w) * COLUMN_BOUNDS;
+  for (int dx = -REACH; dx <= REACH; ++dx)
+    for (int dy = -REACH; dy <= REACH; ++dy, column += uint(Z_BOUNDS)) {
+      const uvec2 range = columnRange(p, cell.xyz, dx, dy, column);
+      total += range.y - range.x;
+    }
+  return total;
 }
 
 vec4 own_feature[FEATURE_GROUPS];  // point i's, loaded once
 
-float kernelValue(vec3 p, uint j) {
-  precise vec3 d = p - position[j].xyz;
+float kernelValue(vec3 p, vec3 q, uint j) {
+  precise vec3 d = p - q;
   precise float dp = d.x * d.x + d.y * d.y + d.z * d.z;
   precise float dg = 0.0;
   for (uint g = 0; g < FEATURE_GROUPS; ++g) {
@@ -151,8 +116,7 @@ float kernelValue(vec3 p, uint j) {
   return exp(-dp * pc.inv_2_theta_p2 - dg * pc.inv_2_theta_g2);
 }
 
-bool withinRadius(vec3 p, uint j) {
-  const vec3 q = position[j].xyz;
+bool withinRadius(vec3 p, vec3 q) {
   precise float ex = q.x - p.x;
   precise float ey = q.y - p.y;
   precise float ez = q.z - p.z;
@@ -160,7 +124,10 @@ bool withinRadius(vec3 p, uint j) {
   return d2 <= pc.radius2;
 }
 
-uint out_row = 0;  // filling: the row's first edge
+uint out_row = 0;    // filling: the row's first edge
+uint capacity = 0;   // strongest, filling: the row's slots
+uint kept = 0;       // neighbours kept so far
+float kept_sum = 0.0;
 
 void swapSlots(uint a, uint b) {
   const uint j = neighbor[out_row + a];
@@ -183,78 +150,97 @@ void siftByIndex(uint at, uint size) {
   }
 }
 
-uint kept = 0;
-float kept_sum = 0.0;
-
-void offer(uint i, vec3 p, uint j, float scale) {
-  if (j == i || !withinRadius(p, j)) return;
-  if (FILLING) {
-    const float w = kernelValue(p, j) * scale;
-    neighbor[out_row + kept] = j;
-    weight[out_row + kept] = w;
-    kept_sum += w;
-  }
-  ++kept;
-}
-
-// "Strongest": the row's `size` slots hold a binary heap whose root is the weakest kept
+// "Strongest": the row's `capacity` slots hold a binary heap whose root is the weakest kept
 // neighbour (smallest kernel value; on a tie the larger index), so every candidate costs
 // O(log K); the row is then heap-sorted into ascending index order, as the reference keeps it.
 bool weaker(float wa, uint ja, float wb, uint jb) { return wa < wb || (wa == wb && ja > jb); }
 
-// Returns how many it keeps: min(candidates within the radius, capacity).
-uint keepStrongest(uint i, vec3 p, uint capacity) {
-  uint held = 0;
-  for (int k = 0; k < ranges; ++k)
-    for (uint e = range_begin[k]; e < range_end[k]; ++e) {
-      const uint j = order[e];
-      if (j == i || !withinRadius(p, j)) continue;
-      const float w = kernelValue(p, j);
-      uint at;
-      if (held < capacity) {
-        at = held++;
-        while (at > 0) {  // sift up past stronger parents
-          const uint parent = (at - 1) / 2;
-          if (!weaker(w, j, weight[out_row + parent], neighbor[out_row + parent])) break;
-          weight[out_row + at] = weight[out_row + parent];
-          neighbor[out_row + at] = neighbor[out_row + parent];
-          at = parent;
-        }
-      } else if (capacity > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
-        at = 0;  // replace the weakest, sift down past weaker children
-        for (;;) {
-          uint child = 2 * at + 1;
-          if (child >= capacity) break;
-          if (child + 1 < capacity && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
-                                         weight[out_row + child], neighbor[out_row + child]))
-            ++child;
-          if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
-          weight[out_row + at] = weight[out_row + child];
-          neighbor[out_row + at] = neighbor[out_row + child];
-          at = child;
-        }
-      } else {
-        continue;
-      }
-      weight[out_row + at] = w;
-      neighbor[out_row + at] = j;
+void offerStrongest(uint j, float w) {
+  uint at;
+  if (kept < capacity) {
+    at = kept++;
+    while (at > 0) {  // sift up past stronger parents
+      const uint parent = (at - 1) / 2;
+      if (!weaker(w, j, weight[out_row + parent], neighbor[out_row + parent])) break;
+      weight[out_row + at] = weight[out_row + parent];
+      neighbor[out_row + at] = neighbor[out_row + parent];
+      at = parent;
     }
-  // Heap sort by index: a max-heap on the index, its root swapped to the end each round.
-  for (uint start = held / 2; start-- > 0;) siftByIndex(start, held);
-  for (uint end = held; end > 1; --end) {
+  } else if (capacity > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
+    at = 0;  // replace the weakest, sift down past weaker children
+    for (;;) {
+      uint child = 2 * at + 1;
+      if (child >= capacity) break;
+      if (child + 1 < capacity && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
+                                         weight[out_row + child], neighbor[out_row + child]))
+        ++child;
+      if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
+      weight[out_row + at] = weight[out_row + child];
+      neighbor[out_row + at] = neighbor[out_row + child];
+      at = child;
+    }
+  } else {
+    return;
+  }
+  weight[out_row + at] = w;
+  neighbor[out_row + at] = j;
+}
+
+// Heap sort by index (a max-heap on the index, its root swapped to the end each round) and
+// the row's kernel sum.
+void finishStrongest() {
+  for (uint start = kept / 2; start-- > 0;) siftByIndex(start, kept);
+  for (uint end = kept; end > 1; --end) {
     swapSlots(0, end - 1);
     siftByIndex(0, end - 1);
   }
-  for (uint k = 0; k < held; ++k) kept_sum += weight[out_row + k];
-  return held;
+  for (uint k = 0; k < kept; ++k) kept_sum += weight[out_row + k];
 }
 
-void compact(uint r) {
-  const uint from = r * pc.keep;
-  for (uint e = row[r]; e < row[r + 1]; ++e) {
-    neighbor[e] = slot_neighbor[from + e - row[r]];
-    weight[e] = slot_weight[from + e - row[r]];
+// Candidate j of point i (at p): kept when it is another point within the radius.
+void offer(uint i, vec3 p, uint j, float scale) {
+  if (j == i) return;
+  const vec3 q = position[j].xyz;
+  if (!withinRadius(p, q)) return;
+  if (STRONGEST == 1 && FILLING && pc.keep > 0) {
+    offerStrongest(j, kernelValue(p, q, j));
+  } else if (FILLING) {
+    const float w = kernelValue(p, q, j) * scale;
+    neighbor[out_row + kept] = j;
+    weight[out_row + kept] = w;
+    kept_sum += w;
+    ++kept;
+  } else {
+    ++kept;
   }
+}
+
+// Offers the `samples` candidates that sampleIndex picks out of `total` (all of them when
+// samples = total), column by column, as forEachSampledCandidate in gpu/crf/cell_grid.h: the
+// position of the next sample is stepped on in integers, without a division per sample.
+void walkCandidates(uint i, vec3 p, ivec4 cell, uint total, uint samples, float scale) {
+  if (samples == 0) return;
+  const uint twice = 2u * samples;
+  uint at = total / twice, rest = total % twice;  // sample 0's position, and its remainder
+  const uint step = total / samples, step_rest = 2u * (total % samples);
+  uint left = samples;
+  uint start = 0;  // candidates in the columns before this one
+  uint column = uint(cell.w) * COLUMN_BOUNDS;
+  for (int dx = -REACH; dx <= REACH; ++dx)
+    for (int dy = -REACH; dy <= REACH; ++dy, column += uint(Z_BOUNDS)) {
+      const uvec2 range = columnRange(p, cell.xyz, dx, dy, column);
+      const uint end = start + (range.y - range.x);
+      for (; left > 0 && at < end; --left) {
+        offer(i, p, order[range.x + (at - start)], scale);
+        at += step;
+        rest += step_rest;
+        if (rest >= twice) {
+          ++at;
+          rest -= twice;
+        }
+      }
+      start = end;
+    }
 }
 
 void normalise(uint i, uint r) {
@@ -266,7 +252,9 @@ void normalise(uint i, uint r) {
   row_scale[i] = pc.normalization == 3u ? pc.mean_scale : 1.0;
   if (pc.normalization != 1u) return;
   const float di = degree[i];
-  for (uint e = row[r]; e < row[r + 1]; ++e) {
+  const uint begin = pc.keep > 0 ? r * pc.keep : row[r];
+  const uint end = pc.keep > 0 ? begin + row[r] : row[r + 1];
+  for (uint e = begin; e < end; ++e) {
     // Reads only neighbours' degrees and writes only this row: no race.
     const float d = di * degree[neighbor[e]];
     weight[e] = d > 0.0 ? weight[e] / sqrt(d) : 0.0;
@@ -281,42 +269,20 @@ void main() {
     normalise(i, r);
     return;
   }
-  if (MODE == 4) {
-    compact(r);
-    return;
-  }
   const vec3 p = position[i].xyz;
-  findCandidates(p, cell_of[i].xyz);
+  const ivec4 cell = cell_of[i];
+  const uint total = candidateTotal(p, cell);
   if (FILLING) {
     out_row = MODE == 1 ? row[r] : r * pc.keep;
+    capacity = MODE == 1 ? row[r + 1] - row[r] : pc.keep;
     for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
   }
-  if (pc.strongest == 1u && pc.keep > 0) {
-    if (MODE == 0) {
-      for (int k = 0; k < ranges; ++k)
-        for (uint e = range_begin[k]; e < range_end[k]; ++e) {
-          const uint j = order[e];
-          if (j != i && withinRadius(p, j)) ++kept;
-        }
-      kept = min(kept, pc.keep);
-    } else {
-      kept = keepStrongest(i, p, MODE == 1 ? row[r + 1] - row[r] : pc.keep);
-    }
-  } else if (pc.keep > 0 && total > pc.keep) {
-    const float scale = float(total) / float(pc.keep);
-    int range = 0;
-    uint range_start = 0;  // candidates in the ranges before `range`
-    for (uint t = 0; t < pc.keep; ++t) {
-      const uint s = sampleIndex(t, pc.keep);
-      while (s - range_start >= range_end[range] - range_begin[range]) {
-        range_start += range_end[range] - range_begin[range];
-        ++range;
-      }
-      offer(i, p, order[range_begin[range] + (s - range_start)], scale);
-    }
-  } else {
-    for (int k = 0; k < ranges; ++k)
-      for (uint e = range_begin[k]; e < range_end[k]; ++e) offer(i, p, order[e], 1.0);
+  const bool sampled = STRONGEST == 0 && pc.keep > 0 && total > pc.keep;
+  walkCandidates(i, p, cell, total, sampled ? pc.keep : total,
+                 sampled ? float(total) / float(pc.keep) : 1.0);
+  if (STRONGEST == 1 && pc.keep > 0) {
+    if (FILLING) finishStrongest();
+    else kept = min(kept, pc.keep);
   }
   if (MODE == 0 || MODE == 3) row[r] = kept;
   if (FILLING) degree[i] = kept_sum;

@@ -16,16 +16,20 @@
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint CLASSES = 2;  // M
 layout(constant_id = 2) const uint POTTS = 1;    // 1: kernel 2 uses Potts; 0: `compat`
+// Row layout of each kernel's graph slice (gpu/crf/device_graph.h): 0 = compact rows
+// [rows[r], rows[r + 1]); K = slotted, row r the first rows[r] of the K slots at r * K.
+layout(constant_id = 3) const uint STRIDE1 = 0;
+layout(constant_id = 4) const uint STRIDE2 = 0;
 const uint GROUPS = (CLASSES + 3) / 4;
 
 layout(std430, binding = 0) readonly buffer LogP { vec4 log_p[]; };  // N x GROUPS
 layout(std430, binding = 1) readonly buffer Q { vec4 q[]; };          // N x GROUPS
 layout(std430, binding = 2) writeonly buffer QNext { vec4 q_next[]; };
-layout(std430, binding = 3) readonly buffer Offsets1 { uint offset1[]; };  // slice points + 1
+layout(std430, binding = 3) readonly buffer Rows1 { uint rows1[]; };  // slice points + 1
 layout(std430, binding = 4) readonly buffer Index1 { uint index1[]; };
 layout(std430, binding = 5) readonly buffer Weight1 { float weight1[]; };
 layout(std430, binding = 6) readonly buffer RowScale1 { float row_scale1[]; };
-layout(std430, binding = 7) readonly buffer Offsets2 { uint offset2[]; };
+layout(std430, binding = 7) readonly buffer Rows2 { uint rows2[]; };
 layout(std430, binding = 8) readonly buffer Index2 { uint index2[]; };
 layout(std430, binding = 9) readonly buffer Weight2 { float weight2[]; };
 layout(std430, binding = 10) readonly buffer RowScale2 { float row_scale2[]; };
@@ -45,13 +49,17 @@ void main() {
   vec4 f1[GROUPS], f2[GROUPS];
   for (uint g = 0; g < GROUPS; ++g) f1[g] = f2[g] = vec4(0.0);
   float s1 = 0.0, s2 = 0.0;
-  for (uint e = offset1[r]; e < offset1[r + 1]; ++e) {
+  const uint begin1 = STRIDE1 > 0 ? r * STRIDE1 : rows1[r];
+  const uint end1 = STRIDE1 > 0 ? begin1 + rows1[r] : rows1[r + 1];
+  for (uint e = begin1; e < end1; ++e) {
     const float w = weight1[e];
     const uint j = index1[e] * GROUPS;
     for (uint g = 0; g < GROUPS; ++g) f1[g] += w * q[j + g];
     s1 += w;
   }
-  for (uint e = offset2[r]; e < offset2[r + 1]; ++e) {
+  const uint begin2 = STRIDE2 > 0 ? r * STRIDE2 : rows2[r];
+  const uint end2 = STRIDE2 > 0 ? begin2 + rows2[r] : rows2[r + 1];
+  for (uint e = begin2; e < end2; ++e) {
     const float w = weight2[e];
     const uint j = index2[e] * GROUPS;
     for (uint g = 0; g < GROUPS; ++g) f2[g] += w * q[j + g];

@@ -19,16 +19,6 @@ float axisGap(float p, int c, int own, float cell) {
 
 }  // namespace
 
-std::array<uint32_t, 2> CellGrid::columnWords(int x, int y) {
-  return {static_cast<uint32_t>(x + kCoordinateOffset),
-          static_cast<uint32_t>(y + kCoordinateOffset)};
-}
-
-uint64_t CellGrid::columnKey(int x, int y) {
-  const auto w = columnWords(x, y);
-  return (uint64_t{w[0]} << 32) | w[1];
-}
-
 CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radius) {
   if (!(radius > 0)) throw std::invalid_argument("crf cell grid: radius must be positive");
   CellGrid g;
@@ -47,66 +37,81 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
     g.cell_of[i] = c.cast<int>();
   }
   // One sort of (cell key, index): 21 bits per axis, x most significant.
+  auto key = [](int x, int y, int z) {
+    return (uint64_t(x + kCoordinateOffset) << 42) | (uint64_t(y + kCoordinateOffset) << 21) |
+           uint64_t(z + kCoordinateOffset);
+  };
   std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Array3i& c = g.cell_of[i];
-    keyed[i] = {(uint64_t(c.x() + kCoordinateOffset) << 42) |
-                    (uint64_t(c.y() + kCoordinateOffset) << 21) |
-                    uint64_t(c.z() + kCoordinateOffset),
-                static_cast<uint32_t>(i)};
+    keyed[i] = {key(c.x(), c.y(), c.z()), static_cast<uint32_t>(i)};
   }
   std::sort(keyed.begin(), keyed.end());
   g.order.resize(n);
   for (size_t i = 0; i < n; ++i) g.order[i] = keyed[i].second;
-  for (size_t e = 0; e < n;) {
-    const Eigen::Array3i column = g.cell_of[g.order[e]];
-    const auto first_cell = static_cast<uint32_t>(g.cell_z.size());
-    while (e < n && g.cell_of[g.order[e]].x() == column.x() &&
-           g.cell_of[g.order[e]].y() == column.y()) {
-      const int z = g.cell_of[g.order[e]].z();
-      g.cell_z.push_back(z);
-      g.cell_begin.push_back(static_cast<uint32_t>(e));
-      while (e < n && g.cell_of[g.order[e]].x() == column.x() &&
-             g.cell_of[g.order[e]].y() == column.y() && g.cell_of[g.order[e]].z() == z)
-        ++e;
+
+  // The non-empty cells in sorted order (their keys and where they begin in `order`), then
+  // the table: every cell's bounds are lower bounds among those keys.
+  std::vector<uint64_t> cell_key;
+  std::vector<uint32_t> cell_begin;
+  g.cell_index.resize(n);
+  for (size_t e = 0; e < n; ++e) {
+    if (e == 0 || keyed[e].first != keyed[e - 1].first) {
+      cell_key.push_back(keyed[e].first);
+      cell_begin.push_back(static_cast<uint32_t>(e));
     }
-    g.columns[CellGrid::columnKey(column.x(), column.y())] = {
-        first_cell, static_cast<uint32_t>(g.cell_z.size())};
+    g.cell_index[keyed[e].second] = static_cast<uint32_t>(cell_key.size() - 1);
   }
-  g.cell_begin.push_back(static_cast<uint32_t>(n));
+  const size_t cells = cell_key.size();
+  g.bounds.assign(cells * kBoundsPerCell, 0);
+  for (size_t k = 0; k < cells; ++k) {
+    const Eigen::Array3i c = g.cell_of[g.order[cell_begin[k]]];
+    uint32_t* out = &g.bounds[k * kBoundsPerCell];
+    for (int dx = -kCellReach; dx <= kCellReach; ++dx)
+      for (int dy = -kCellReach; dy <= kCellReach; ++dy, out += kZBounds) {
+        // The column's cells, then the first one at or above each z.
+        const auto first = std::lower_bound(cell_key.begin(), cell_key.end(),
+                                            key(c.x() + dx, c.y() + dy, -kCoordinateOffset));
+        const auto last = std::lower_bound(first, cell_key.end(),
+                                           key(c.x() + dx, c.y() + dy + 1, -kCoordinateOffset));
+        if (first == last) continue;  // no points: every bound 0, every range empty
+        for (int t = 0; t < kZBounds; ++t) {
+          const auto at =
+              std::lower_bound(first, last, key(c.x() + dx, c.y() + dy, c.z() - kCellReach + t));
+          out[t] =
+              at == cell_key.end() ? static_cast<uint32_t>(n) : cell_begin[at - cell_key.begin()];
+        }
+      }
+  }
   return g;
 }
 
-CandidateRanges candidateRanges(const CellGrid& g, const Eigen::Vector3f& p,
-                                const Eigen::Array3i& c) {
+CandidateRanges candidateRanges(const CellGrid& g, const Eigen::Vector3f& p, size_t i) {
   CandidateRanges r;
+  const Eigen::Array3i& c = g.cell_of[i];
+  const uint32_t* bound = &g.bounds[size_t{g.cell_index[i]} * kBoundsPerCell];
   const float r2 = g.radius * g.radius;
   for (int dx = -kCellReach; dx <= kCellReach; ++dx) {
     const float gx = axisGap(p.x(), c.x() + dx, c.x(), g.cell);
-    for (int dy = -kCellReach; dy <= kCellReach; ++dy) {
+    for (int dy = -kCellReach; dy <= kCellReach; ++dy, bound += kZBounds) {
       const float gy = axisGap(p.y(), c.y() + dy, c.y(), g.cell);
       const float gxy = gx * gx + gy * gy;
       if (gxy > r2) continue;
       // The z cells of this column that the sphere reaches: contiguous, around c.z().
-      int z_low = c.z(), z_high = c.z();
+      int low = kCellReach, high = kCellReach;  // as offsets t of bound[t]
       for (int dz = 1; dz <= kCellReach; ++dz) {
         const float gz = axisGap(p.z(), c.z() - dz, c.z(), g.cell);
-        if (gxy + gz * gz <= r2) z_low = c.z() - dz;
+        if (gxy + gz * gz <= r2) low = kCellReach - dz;
       }
       for (int dz = 1; dz <= kCellReach; ++dz) {
         const float gz = axisGap(p.z(), c.z() + dz, c.z(), g.cell);
-        if (gxy + gz * gz <= r2) z_high = c.z() + dz;
+        if (gxy + gz * gz <= r2) high = kCellReach + dz;
       }
-      const auto column = g.columns.find(CellGrid::columnKey(c.x() + dx, c.y() + dy));
-      if (column == g.columns.end()) continue;
-      const auto first = g.cell_z.begin() + column->second.first;
-      const auto last = g.cell_z.begin() + column->second.second;
-      const auto lo = std::lower_bound(first, last, z_low) - g.cell_z.begin();
-      const auto hi = std::upper_bound(first, last, z_high) - g.cell_z.begin();
-      if (lo == hi) continue;
-      r.begin[r.count] = g.cell_begin[lo];
-      r.end[r.count] = g.cell_begin[hi];
-      r.total += r.end[r.count] - r.begin[r.count];
+      const uint32_t begin = bound[low], end = bound[high + 1];
+      if (begin == end) continue;
+      r.begin[r.count] = begin;
+      r.end[r.count] = end;
+      r.total += end - begin;
       ++r.count;
     }
   }

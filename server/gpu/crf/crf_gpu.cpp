@@ -39,13 +39,19 @@ CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_
       workgroup_size_(std::min(kWorkgroupSize, context.info().max_workgroup_invocations)) {
   options_.validate(classes);
   if (classes < 1 || classes > 64) throw std::invalid_argument("crf: classes must be in [1, 64]");
-  pipeline_ = std::make_unique<Pipeline>(
-      context, PipelineDesc{"crf_iterate",
-                            crf_iterate,
-                            12,
-                            sizeof(IteratePush),
-                            {workgroup_size_, static_cast<uint32_t>(classes),
-                             options_.compat.empty() ? 1u : 0u}});
+}
+
+const Pipeline& CrfGpu::pipeline(uint32_t stride1, uint32_t stride2) {
+  std::unique_ptr<Pipeline>& slot = pipelines_[{stride1, stride2}];
+  if (!slot)
+    slot = std::make_unique<Pipeline>(
+        context_, PipelineDesc{"crf_iterate",
+                               crf_iterate,
+                               12,
+                               sizeof(IteratePush),
+                               {workgroup_size_, static_cast<uint32_t>(classes_),
+                                options_.compat.empty() ? 1u : 0u, stride1, stride2}});
+  return *slot;
 }
 
 std::vector<float> CrfGpu::run(const CrfInput& in, const NeighborGraph& smoothness,
@@ -88,7 +94,9 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
     throw std::invalid_argument("crf: neighbour graphs do not match the input");
   for (size_t k = 0; k < smoothness.slices.size(); ++k)
     if (smoothness.slices[k].begin != semantic.slices[k].begin ||
-        smoothness.slices[k].count != semantic.slices[k].count)
+        smoothness.slices[k].count != semantic.slices[k].count ||
+        smoothness.slices[k].stride != smoothness.slices[0].stride ||
+        semantic.slices[k].stride != semantic.slices[0].stride)
       throw std::invalid_argument("crf: the two kernels' graphs are sliced differently");
   if (n == 0) return {};
   checkSize(in);
@@ -112,6 +120,9 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
   const Buffer compat_buffer = uploadBuffer(context_, compat, "crf.compat");
   const auto uploaded = std::chrono::steady_clock::now();
 
+  const Pipeline& iterate = smoothness.slices.empty()
+                                ? pipeline(0, 0)
+                                : pipeline(smoothness.slices[0].stride, semantic.slices[0].stride);
   Recorder recorder(context_);
   recorder.timestamp("start");
   for (int it = 0; it < options_.iterations; ++it) {
@@ -123,7 +134,7 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
       const IteratePush push{s1.begin, s1.count, static_cast<float>(options_.w1),
                              static_cast<float>(options_.w2)};
       recorder.dispatch(
-          *pipeline_,
+          iterate,
           {read(log_p_buffer), read(from), write(to), read(s1.offset.chunk(0)), read(s1.index),
            read(s1.weight), read(smoothness.row_scale), read(s2.offset.chunk(0)), read(s2.index),
            read(s2.weight), read(semantic.row_scale), read(compat_buffer)},

@@ -4,7 +4,9 @@
 // from CrfGraphBuilderGpu (crf_graph_gpu.h) or buildNeighborGraph (crf_reference.h).
 #pragma once
 
+#include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "gpu/buffer.h"
@@ -39,13 +41,15 @@ class CrfGpu {
   // Throws when the input's classes differ from the op's or its per-point arrays exceed one
   // binding.
   void checkSize(const CrfInput& input) const;
+  // The update for the graphs' row layouts (GraphSlice::stride), built on first use.
+  const Pipeline& pipeline(uint32_t stride1, uint32_t stride2);
 
   Context& context_;
   int classes_;
   CrfOptions options_;
   uint64_t edge_array_bytes_;
   uint32_t workgroup_size_;
-  std::unique_ptr<Pipeline> pipeline_;
+  std::map<std::pair<uint32_t, uint32_t>, std::unique_ptr<Pipeline>> pipelines_;
 };
 
 }  // namespace semap::gpu::crf

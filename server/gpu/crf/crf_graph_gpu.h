@@ -1,18 +1,20 @@
 // The CRF's neighbour graphs built on the GPU (shaders/crf_graph.comp), left in device memory
-// for the iterations, in slices (device_graph.h): per slice a count pass over every point's
-// candidates, ScanOp for the row offsets, a fill pass that writes the kept neighbours, a pass that
-// normalises. The cell grid is sorted on the host (one sort). The graph equals
+// for the iterations, in slices (device_graph.h). With a cap of K neighbours, one pass writes
+// every row into its K slots (ReduceOp counts the edges); without, a count pass over every
+// point's candidates, ScanOp for the row offsets, and a fill pass. Then a pass that
+// normalises. The cell grid and its table are made on the host (one sort). The graph equals
 // buildNeighborGraph's: the same neighbours in the same order, weights to float rounding of exp
 // (so with "strongest" a near-tie at the K-th place may fall the other way).
 #pragma once
 
 #include <map>
 #include <memory>
-#include <utility>
+#include <tuple>
 
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
+#include "gpu/ops/reduce.h"
 #include "gpu/ops/scan.h"
 #include "gpu/pipeline.h"
 
@@ -32,14 +34,16 @@ class CrfGraphBuilderGpu {
                     double* gpu_ms = nullptr);
 
  private:
-  // A pass's pipeline for a feature length, built on first use: pipeline creation is a
+  // A pass's pipeline for a feature length and a sampling, built on first use: pipeline
+  // creation is a
   // shader compile (tenths of a second on lavapipe).
-  const Pipeline& pipeline(uint32_t mode, uint32_t features);
+  const Pipeline& pipeline(uint32_t mode, uint32_t features, bool strongest);
 
   Context& context_;
   uint64_t edge_array_bytes_;
   ScanOp scan_;
-  std::map<std::pair<uint32_t, uint32_t>, std::unique_ptr<Pipeline>> pipelines_;
+  ReduceOp sum_;
+  std::map<std::tuple<uint32_t, uint32_t, bool>, std::unique_ptr<Pipeline>> pipelines_;
 };
 
 }  // namespace semap::gpu::crf

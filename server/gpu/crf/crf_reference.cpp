@@ -55,7 +55,7 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
     parallelFor(n, [&](size_t begin, size_t end) {
       for (size_t i = begin; i < end; ++i) {
         const Eigen::Vector3f& p = in.position[i];
-        const CandidateRanges ranges = candidateRanges(grid, p, grid.cell_of[i]);
+        const CandidateRanges ranges = candidateRanges(grid, p, i);
         // Distances in float, written out, so the GPU graph (shaders/crf_graph.comp) keeps
         // exactly the same candidates.
         auto offer = [&](uint32_t j, double scale) {
@@ -65,22 +65,10 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
           if (ex * ex + ey * ey + ez * ez <= grid.radius * grid.radius)
             lists[i].emplace_back(static_cast<float>(kernelValue(in, k, i, j) * scale), j);
         };
-        if (stratified && ranges.total > keep) {
-          const double scale = static_cast<double>(ranges.total) / keep;
-          int range = 0;
-          uint32_t range_start = 0;  // candidates in the ranges before `range`
-          for (uint32_t t = 0; t < keep; ++t) {
-            const uint32_t s = sampleIndex(t, ranges.total, keep);
-            while (s - range_start >= ranges.end[range] - ranges.begin[range]) {
-              range_start += ranges.end[range] - ranges.begin[range];
-              ++range;
-            }
-            offer(grid.order[ranges.begin[range] + (s - range_start)], scale);
-          }
-        } else {
-          for (int r = 0; r < ranges.count; ++r)
-            for (uint32_t e = ranges.begin[r]; e < ranges.end[r]; ++e) offer(grid.order[e], 1.0);
-        }
+        const bool sampled = stratified && ranges.total > keep;
+        const double scale = sampled ? static_cast<double>(ranges.total) / keep : 1.0;
+        forEachSampledCandidate(ranges, sampled ? keep : ranges.total,
+                                [&](uint32_t e) { offer(grid.order[e], scale); });
       }
     });
   } else {

@@ -58,12 +58,28 @@ NeighborGraph DeviceGraph::download() const {
   for (const GraphSlice& s : slices) {
     std::vector<uint32_t> offset(s.count + 1);
     s.offset.downloadSpan(std::span<uint32_t>(offset));
-    for (uint32_t k = 0; k <= s.count; ++k) g.offset[s.begin + k] = at + offset[k];
-    if (s.edges > 0) {
-      s.index.downloadSpan(std::span<uint32_t>(g.index).subspan(at, s.edges));
-      s.weight.downloadSpan(std::span<float>(g.weight).subspan(at, s.edges));
+    if (s.stride == 0) {
+      for (uint32_t k = 0; k <= s.count; ++k) g.offset[s.begin + k] = at + offset[k];
+      if (s.edges > 0) {
+        s.index.downloadSpan(std::span<uint32_t>(g.index).subspan(at, s.edges));
+        s.weight.downloadSpan(std::span<float>(g.weight).subspan(at, s.edges));
+      }
+      at += s.edges;
+      continue;
     }
-    at += s.edges;
+    std::vector<uint32_t> index(size_t{s.count} * s.stride);
+    std::vector<float> weight(index.size());
+    s.index.downloadSpan(std::span<uint32_t>(index));
+    s.weight.downloadSpan(std::span<float>(weight));
+    for (uint32_t k = 0; k < s.count; ++k) {
+      if (offset[k] > s.stride || at + offset[k] > edges)
+        throw std::runtime_error("crf: a slotted graph row is longer than its slots");
+      g.offset[s.begin + k] = at;
+      std::copy_n(&index[size_t{k} * s.stride], offset[k], &g.index[at]);
+      std::copy_n(&weight[size_t{k} * s.stride], offset[k], &g.weight[at]);
+      at += offset[k];
+    }
+    g.offset[s.begin + s.count] = at;
   }
   if (n > 0) row_scale.downloadSpan(std::span<float>(g.row_scale));
   return g;

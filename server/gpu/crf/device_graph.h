@@ -18,11 +18,15 @@ struct DeviceInfo;
 
 namespace semap::gpu::crf {
 
+// A slice's rows are either compact (stride 0: row r is [offset[r], offset[r + 1]) of
+// index and weight) or slotted (stride K: row r is the first offset[r] of the K slots at
+// r * K), as the GPU builds them with a cap of K neighbours: no pass to compact them.
 struct GraphSlice {
   uint32_t begin = 0, count = 0;  // points [begin, begin + count)
-  SplitArray offset;              // count + 1 (one chunk)
+  SplitArray offset;              // count + 1 (one chunk): offsets, or lengths when slotted
   Buffer index, weight;
-  uint32_t edges = 0;
+  uint32_t edges = 0;  // neighbours kept in all
+  uint32_t stride = 0;
 };
 
 struct DeviceGraph {

@@ -27,7 +27,7 @@ TEST(CrfCellGrid, CandidatesHoldEveryPointWithinTheRadius) {
   const CellGrid grid = buildCellGrid(p, radius);
   size_t within = 0, candidates = 0;
   for (size_t i = 0; i < p.size(); i += 7) {
-    const CandidateRanges r = candidateRanges(grid, p[i], grid.cell_of[i]);
+    const CandidateRanges r = candidateRanges(grid, p[i], i);
     std::set<uint32_t> found;
     uint32_t total = 0;
     for (int k = 0; k < r.count; ++k) {
@@ -69,6 +69,34 @@ TEST(CrfCellGrid, SamplesSpreadEvenlyAndStayInRange) {
         previous = s;
       }
     }
+}
+
+TEST(CrfCellGrid, TheWalkVisitsTheSampledPositionsOfEveryRange) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 200; ++trial) {
+    // Ranges with gaps between them, some of a single candidate.
+    CandidateRanges r;
+    r.count = 1 + static_cast<int>(rng() % kMaxCandidateRanges);
+    uint32_t at = rng() % 50;
+    for (int k = 0; k < r.count; ++k) {
+      r.begin[k] = at;
+      r.end[k] = at + 1 + (k % 3 == 0 ? 0 : rng() % 400);
+      r.total += r.end[k] - r.begin[k];
+      at = r.end[k] + rng() % 30;
+    }
+    std::vector<uint32_t> positions;  // every candidate's position in `order`
+    for (int k = 0; k < r.count; ++k)
+      for (uint32_t e = r.begin[k]; e < r.end[k]; ++e) positions.push_back(e);
+    for (uint32_t samples : {1u, 7u, 32u, r.total}) {
+      if (samples > r.total) continue;
+      std::vector<uint32_t> visited;
+      forEachSampledCandidate(r, samples, [&](uint32_t e) { visited.push_back(e); });
+      ASSERT_EQ(visited.size(), samples);
+      for (uint32_t t = 0; t < samples; ++t)
+        ASSERT_EQ(visited[t], positions[sampleIndex(t, r.total, samples)])
+            << "trial " << trial << ", " << samples << " of " << r.total << ", sample " << t;
+    }
+  }
 }
 
 TEST(CrfCellGrid, SampledRowSumsEstimateTheFullOnes) {
