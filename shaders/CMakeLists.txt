@@ -10,6 +10,7 @@ foreach(type U32 F32)
 endforeach()
 
 semap_add_shader(fuse_labels fuse_labels.comp)
+semap_add_shader(fuse_labels_subgroup fuse_labels.comp DEFINES SEMAP_SUBGROUP_APPEND)
 semap_add_shader(world_points world_points.comp)
 semap_add_shader(crf_iterate crf_iterate.comp)
 semap_add_shader(crf_graph crf_graph.comp)

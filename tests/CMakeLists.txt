@@ -58,7 +58,7 @@ semap_add_gtest(semantics_tests
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
-          unit/map/crf_region_test.cpp
+          unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp
   LIBS semap_map semap_synth draco::draco)
 semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp

@@ -25,6 +25,7 @@
 #include "gpu/recorder.h"
 #include "gpu/reference.h"
 #include "gpu/split_array.h"
+#include "map/gpu_semantic_map.h"
 #include "semantics/dnn_segmenter.h"
 #include "synth/noisy_cloud.h"
 #include "synth/renderer.h"
@@ -276,10 +277,12 @@ struct FusionBenchOptions {
 };
 
 // Fusing one 640 x 480 keyframe into a map of `points` points (budget: 1.6 M points in
-// 50 ms). The map is the synthetic room seen from the handheld trajectory (every pixel of
-// as many frames as needed, each point anchored to its own keyframe), the scores those of
-// the simulated CNN on the observing frame, so projections, occlusion tests and updates are
-// as in a real session.
+// 50 ms), through GpuSemanticMap::fuse as a session fuses: culling runs of points against
+// the view, then the GPU. The map is the synthetic room seen from the handheld trajectory
+// (every pixel of as many frames as needed, each point anchored to its own keyframe), the
+// scores those of the simulated CNN on the observing frame, so projections, occlusion tests
+// and updates are as in a real session. The C++ reference fuses the same points without
+// culling.
 int benchFusion(const FusionBenchOptions& o) {
   gpu::Context context({.device = o.device});
   const synth::Scene scene = synth::indoorRoom(1);
@@ -287,21 +290,23 @@ int benchFusion(const FusionBenchOptions& o) {
   const int frames_needed = static_cast<int>((o.points + 307'199) / 307'200);
   const auto poses = synth::makeTrajectory(scene, "handheld", 10 * frames_needed + 1, 1);
   const uint32_t m = static_cast<uint32_t>(o.classes);
+  map::GpuSemanticMap semantic_map(context, {.classes = m});
 
   gpu::reference::FusionState state;
   std::vector<float> transforms;
-  const synth::RenderedFrame observer =
-      synth::render(scene, camera, poses.back(), {.supersampling = 1});
   for (int f = 0; f < frames_needed; ++f) {
     const synth::RenderedFrame frame =
         synth::render(scene, camera, poses[10 * f], {.supersampling = 1});
+    std::vector<map::MapPoint> points;
     for (int y = 0; y < camera.height && state.keyframe.size() < o.points; ++y)
       for (int x = 0; x < camera.width && state.keyframe.size() < o.points; ++x) {
-        const Eigen::Vector3d p = camera.unproject(x, y, frame.depth.at<float>(y, x));
+        const Eigen::Vector3f p = camera.unproject(x, y, frame.depth.at<float>(y, x)).cast<float>();
+        points.push_back({static_cast<uint32_t>(f), p, Eigen::Vector3f::Zero(), {}});
         state.keyframe.push_back(static_cast<uint32_t>(f));
-        state.position.insert(state.position.end(),
-                              {float(p.x()), float(p.y()), float(p.z()), 1.f});
+        state.position.insert(state.position.end(), {p.x(), p.y(), p.z(), 1.f});
       }
+    semantic_map.addPoints(points);
+    semantic_map.setKeyframePose(static_cast<uint32_t>(f), Sim3(poses[10 * f]));
     const Eigen::Matrix4d t = (poses.back().inverse() * poses[10 * f]).matrix();
     for (int row = 0; row < 3; ++row)
       for (int col = 0; col < 4; ++col) transforms.push_back(static_cast<float>(t(row, col)));
@@ -311,68 +316,47 @@ int benchFusion(const FusionBenchOptions& o) {
   state.label.assign(n, 0);
   state.confidence.assign(n, 1.f / m);
 
-  gpu::reference::FusionView view;
-  view.width = camera.width, view.height = camera.height, view.classes = m;
-  view.fx = float(camera.fx), view.fy = float(camera.fy), view.cx = float(camera.cx),
-  view.cy = float(camera.cy);
-  view.transforms = transforms;
+  const synth::RenderedFrame observer =
+      synth::render(scene, camera, poses.back(), {.supersampling = 1});
+  map::KeyframeObservation observation{static_cast<uint32_t>(frames_needed),
+                                       camera,
+                                       cv::Mat(camera.height, camera.width, CV_32F),
+                                       cv::Mat(camera.height, camera.width, CV_32F),
+                                       {}};
   for (int y = 0; y < camera.height; ++y)
     for (int x = 0; x < camera.width; ++x) {
       const float z = observer.depth.at<float>(y, x);
-      view.inverse_depth.push_back(z > 0 ? 1.f / z : 0.f);
-      view.inverse_depth_sigma.push_back(z > 0 ? 0.02f / z : 0.f);
+      observation.inverse_depth.at<float>(y, x) = z > 0 ? 1.f / z : 0.f;
+      observation.inverse_depth_sigma.at<float>(y, x) = z > 0 ? 0.02f / z : 0.f;
     }
   ClassSet classes = scene.classes;
   while (classes.size() < m)
     classes.classes.push_back({"extra" + std::to_string(classes.size()), {}});
   classes.classes.resize(m);
-  view.scores = synth::SimulatedCnn(classes, {}, {observer.label}).predict(observer.label, 0).data;
-  view.log_table = gpu::logScoreTable(1e-3f);
+  observation.scores =
+      synth::SimulatedCnn(classes, {}, {observer.label}).predict(observer.label, 0);
+  semantic_map.setKeyframePose(observation.keyframe, Sim3(poses.back()));
+  const map::GpuObservation uploaded = semantic_map.upload(observation);
 
-  auto upload = [&](const auto& values, const char* name) {
-    return gpu::uploadBuffer(context, values, name);
-  };
-  gpu::Buffer keyframe = upload(state.keyframe, "kf"),
-              position = upload(state.position, "position");
-  gpu::Buffer label = upload(state.label, "label"),
-              confidence = upload(state.confidence, "confidence");
-  gpu::Buffer t_buffer = upload(view.transforms, "transforms"),
-              depth = upload(view.inverse_depth, "depth");
-  gpu::Buffer sigma = upload(view.inverse_depth_sigma, "sigma"),
-              scores = upload(view.scores, "scores");
-  gpu::Buffer table = upload(view.log_table, "table");
-  if (n * m * 4 > context.info().max_storage_buffer_range)
-    throw std::invalid_argument("bench fusion: " + std::to_string(n) + " points x " +
-                                std::to_string(m) +
-                                " classes exceed one binding; use fewer points");
-  gpu::FuseLabelsOp op(context);
-  std::vector<double> gpu_ms, cpu_ms;
+  gpu::reference::FusionView view;
+  view.width = camera.width, view.height = camera.height, view.classes = m;
+  view.fx = float(camera.fx), view.fy = float(camera.fy), view.cx = float(camera.cx),
+  view.cy = float(camera.cy);
+  view.transforms = transforms;
+  view.inverse_depth.assign(observation.inverse_depth.begin<float>(),
+                            observation.inverse_depth.end<float>());
+  view.inverse_depth_sigma.assign(observation.inverse_depth_sigma.begin<float>(),
+                                  observation.inverse_depth_sigma.end<float>());
+  view.scores = observation.scores.data;
+  view.log_table = gpu::logScoreTable(map::SemanticMapOptions{}.score_eps);
+
+  semantic_map.fuse(uploaded);  // a first run builds the pipeline (a shader compile)
+  std::vector<double> gpu_ms, device_ms, cpu_ms;
   size_t observed = 0;
+  map::FusionStats stats;
   for (int r = 0; r < o.repeat; ++r) {
-    gpu::Buffer logp = upload(state.log_probability, "logp");
-    const gpu::FusionPoints points{&keyframe, &position,   &logp,
-                                   &label,    &confidence, static_cast<uint32_t>(n)};
-    const gpu::FusionObservation obs{&t_buffer,
-                                     static_cast<uint32_t>(frames_needed),
-                                     &depth,
-                                     &sigma,
-                                     &scores,
-                                     &table,
-                                     view.width,
-                                     view.height,
-                                     m,
-                                     view.fx,
-                                     view.fy,
-                                     view.cx,
-                                     view.cy,
-                                     view.near,
-                                     view.occlusion_sigmas};
-    gpu::Recorder recorder(context);
-    recorder.timestamp("start");
-    op.record(recorder, points, obs);
-    recorder.timestamp("fuse");
-    recorder.submitAndWait();
-    gpu_ms.push_back(recorder.totalMs());
+    gpu_ms.push_back(wallMs([&] { stats = semantic_map.fuse(uploaded); }));
+    device_ms.push_back(stats.device_ms);
     gpu::reference::FusionState copy = state;
     cpu_ms.push_back(wallMs([&] { observed = gpu::reference::fuseLabels(copy, view); }));
   }
@@ -381,9 +365,11 @@ int benchFusion(const FusionBenchOptions& o) {
                               {"points", n},
                               {"classes", m},
                               {"observed_points", observed},
+                              {"tested_points", stats.tested_points},
                               {"keyframe_size", {camera.width, camera.height}},
                               {"device", context.info().name},
                               {"gpu_ms", g},
+                              {"gpu_device_ms", median(device_ms)},
                               {"cpu_reference_ms", c},
                               {"ratio_cpu_over_gpu", g > 0 ? c / g : 0.0}}
                    .dump(2)

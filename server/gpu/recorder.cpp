@@ -20,6 +20,8 @@ constexpr uint32_t kBuffersPerSet = 8;
 
 constexpr VkPipelineStageFlags kWorkStages =
     VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+// Where the next command may consume earlier writes: as work, or as indirect arguments.
+constexpr VkPipelineStageFlags kConsumingStages = kWorkStages | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT;
 
 }  // namespace
 
@@ -110,8 +112,9 @@ void Recorder::track(std::span<const Binding> bindings) {
     VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT |
-                            VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-    vkCmdPipelineBarrier(commands_, kWorkStages, kWorkStages, 0, 1, &barrier, 0, nullptr, 0,
+                            VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT |
+                            VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
+    vkCmdPipelineBarrier(commands_, kWorkStages, kConsumingStages, 0, 1, &barrier, 0, nullptr, 0,
                          nullptr);
     written_.clear();
     read_.clear();
@@ -153,6 +156,32 @@ void Recorder::dispatch(const Pipeline& pipeline, std::span<const Binding> bindi
                         std::span<const std::byte> push_constants, Grid groups) {
   const DeviceInfo& device = context_.info();
   const std::string where = "dispatch of '" + pipeline.name() + "': ";
+  for (int axis = 0; axis < 3; ++axis) {
+    const uint32_t count = axis == 0 ? groups.x : axis == 1 ? groups.y : groups.z;
+    if (count == 0 || count > device.max_workgroup_count[axis])
+      throw std::invalid_argument(where + "workgroup count " + std::to_string(count) + " on axis " +
+                                  std::to_string(axis) + " outside [1, " +
+                                  std::to_string(device.max_workgroup_count[axis]) + "]");
+  }
+  bind(pipeline, bindings, push_constants, nullptr);
+  vkCmdDispatch(commands_, groups.x, groups.y, groups.z);
+}
+
+void Recorder::dispatchIndirect(const Pipeline& pipeline, std::span<const Binding> bindings,
+                                std::span<const std::byte> push_constants, const Buffer& arguments,
+                                VkDeviceSize offset) {
+  if (offset % 4 != 0 || offset > arguments.size() || arguments.size() - offset < 12)
+    throw std::invalid_argument("indirect dispatch of '" + pipeline.name() +
+                                "': the arguments need 12 bytes at a multiple of 4 in '" +
+                                arguments.name() + "'");
+  bind(pipeline, bindings, push_constants, &arguments);
+  vkCmdDispatchIndirect(commands_, arguments.handle(), offset);
+}
+
+void Recorder::bind(const Pipeline& pipeline, std::span<const Binding> bindings,
+                    std::span<const std::byte> push_constants, const Buffer* arguments) {
+  const DeviceInfo& device = context_.info();
+  const std::string where = "dispatch of '" + pipeline.name() + "': ";
   if (bindings.size() != pipeline.storageBuffers())
     throw std::invalid_argument(where + std::to_string(bindings.size()) + " bindings, expected " +
                                 std::to_string(pipeline.storageBuffers()));
@@ -182,16 +211,11 @@ void Recorder::dispatch(const Pipeline& pipeline, std::span<const Binding> bindi
                                   std::to_string(device.min_storage_buffer_offset_alignment));
     infos[i] = {b.buffer->handle(), b.offset, range};
   }
-  for (int axis = 0; axis < 3; ++axis) {
-    const uint32_t count = axis == 0 ? groups.x : axis == 1 ? groups.y : groups.z;
-    if (count == 0 || count > device.max_workgroup_count[axis])
-      throw std::invalid_argument(where + "workgroup count " + std::to_string(count) + " on axis " +
-                                  std::to_string(axis) + " outside [1, " +
-                                  std::to_string(device.max_workgroup_count[axis]) + "]");
-  }
 
   begin();
-  track(bindings);
+  std::vector<Binding> touched(bindings.begin(), bindings.end());
+  if (arguments != nullptr) touched.push_back(read(*arguments));
+  track(touched);
   const VkDescriptorSet set = allocateSet(pipeline.setLayout());
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   for (size_t i = 0; i < bindings.size(); ++i) {
@@ -210,7 +234,6 @@ void Recorder::dispatch(const Pipeline& pipeline, std::span<const Binding> bindi
   if (!push_constants.empty())
     vkCmdPushConstants(commands_, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
                        static_cast<uint32_t>(push_constants.size()), push_constants.data());
-  vkCmdDispatch(commands_, groups.x, groups.y, groups.z);
 }
 
 void Recorder::copy(const Buffer& source, VkDeviceSize source_offset, const Buffer& destination,

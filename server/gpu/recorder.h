@@ -82,6 +82,19 @@ class Recorder {
              std::as_bytes(std::span<const Push>(&push, 1)), groups);
   }
 
+  // As dispatch, with the workgroup counts (three uint32) read from `arguments` at `offset`
+  // when the command runs: an earlier command of the recording may compute them. Kernels
+  // must not count on more than the device's maxComputeWorkGroupCount (Grid::linear).
+  void dispatchIndirect(const Pipeline& pipeline, std::span<const Binding> bindings,
+                        std::span<const std::byte> push_constants, const Buffer& arguments,
+                        VkDeviceSize offset = 0);
+  template <typename Push>
+  void dispatchIndirect(const Pipeline& pipeline, std::initializer_list<Binding> bindings,
+                        const Push& push, const Buffer& arguments, VkDeviceSize offset = 0) {
+    dispatchIndirect(pipeline, std::span<const Binding>(bindings.begin(), bindings.size()),
+                     std::as_bytes(std::span<const Push>(&push, 1)), arguments, offset);
+  }
+
   void copy(const Buffer& source, VkDeviceSize source_offset, const Buffer& destination,
             VkDeviceSize destination_offset, VkDeviceSize bytes);
   // Sets [offset, offset + bytes) to `value` in each 32-bit word; bytes a multiple of 4.
@@ -107,6 +120,10 @@ class Recorder {
  private:
   void begin();
   void track(std::span<const Binding> bindings);
+  // Checks and binds a dispatch's pipeline, buffers and push constants (`arguments`: the
+  // indirect arguments it reads, or null).
+  void bind(const Pipeline& pipeline, std::span<const Binding> bindings,
+            std::span<const std::byte> push_constants, const Buffer* arguments);
   VkDescriptorSet allocateSet(VkDescriptorSetLayout layout);
 
   enum class State { Idle, Recording, Submitted };

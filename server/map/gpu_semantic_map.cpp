@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "gpu/recorder.h"
@@ -90,6 +91,8 @@ uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
       position[4 * i + 3] = 1.0f;
     }
     const uint64_t at = b.count;
+    appendRuns(runs_, static_cast<uint32_t>(blocks_.size() - 1), static_cast<uint32_t>(at),
+               points.subspan(done, take));
     b.keyframe.uploadSpan(std::span<const uint32_t>(keyframe), at * 4);
     b.colour.uploadSpan(std::span<const uint32_t>(colour), at * 4);
     b.label.uploadSpan(std::span<const uint32_t>(label), at * 4);
@@ -113,16 +116,15 @@ void GpuSemanticMap::setKeyframePose(uint32_t keyframe, const Sim3& world_from_k
   has_pose_[keyframe] = true;
 }
 
-std::vector<float> GpuSemanticMap::transformTable(const Sim3* observer_from_world) const {
+std::vector<float> GpuSemanticMap::transformTable() const {
   std::vector<float> table;
   table.reserve(12 * world_from_keyframe_.size());
   for (size_t k = 0; k < world_from_keyframe_.size(); ++k) {
-    // A keyframe without a pose gets a transform that puts its points behind any camera.
+    // A gap in the table (a keyframe without a pose) gets a placeholder far from the map.
     const Sim3 pose = has_pose_[k]
                           ? world_from_keyframe_[k]
                           : Sim3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -1e9), 1.0);
-    // Composed in double on the host: the GPU gets one matrix per keyframe.
-    appendMatrix(table, observer_from_world != nullptr ? *observer_from_world * pose : pose);
+    appendMatrix(table, pose);
   }
   return table;
 }
@@ -148,19 +150,27 @@ GpuObservation GpuSemanticMap::upload(const KeyframeObservation& o) const {
           gpu::uploadBuffer(context_, o.scores.data, "fuse.scores")};
 }
 
-void GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) {
+FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) {
   if (o.keyframe >= has_pose_.size() || !has_pose_[o.keyframe])
     throw std::invalid_argument("fuse: keyframe " + std::to_string(o.keyframe) + " has no pose");
-  if (first_point >= size_) return;
+  if (first_point >= size_) return {};
   crf_current_ = false;
 
   const PinholeCamera& c = o.camera;
+  const float near = 1e-3f;  // points nearer than this (along z) count as behind the camera
   const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
-  const gpu::Buffer transforms =
-      gpu::uploadBuffer(context_, transformTable(&observer_from_world), "fuse.transforms");
-  const gpu::FusionObservation view{&transforms,
-                                    static_cast<uint32_t>(world_from_keyframe_.size()),
-                                    &o.inverse_depth,
+  // Composed in double once per keyframe; a keyframe without a pose sees no fusion.
+  std::vector<std::optional<Eigen::Matrix<double, 3, 4>>> transform(world_from_keyframe_.size());
+  auto transformOf = [&](uint32_t k) -> const Eigen::Matrix<double, 3, 4>* {
+    if (k >= has_pose_.size() || !has_pose_[k]) return nullptr;
+    if (!transform[k])
+      transform[k] = (observer_from_world * world_from_keyframe_[k]).matrix().topRows<3>();
+    return &*transform[k];
+  };
+  uint64_t tested = 0;
+  const std::vector<std::vector<gpu::FusionRun>> runs =
+      visibleRuns(runs_, blocks_.size(), block_points_, first_point, transformOf, c, near, &tested);
+  const gpu::FusionObservation view{&o.inverse_depth,
                                     &o.inverse_depth_sigma,
                                     &o.scores,
                                     &log_table_,
@@ -171,26 +181,34 @@ void GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) {
                                     static_cast<float>(c.fy),
                                     static_cast<float>(c.cx),
                                     static_cast<float>(c.cy),
-                                    1e-3f,
+                                    near,
                                     options_.occlusion_sigmas};
-  gpu::Recorder recorder(context_);
-  uint64_t block_start = 0;
-  for (const Block& b : blocks_) {
-    const uint64_t first = std::max(first_point, block_start) - block_start;
-    block_start += block_points_;
-    if (first >= b.count) continue;
-    fuse_.record(recorder,
-                 {&b.keyframe, &b.position, &b.log_probability, &b.label, &b.confidence, b.count,
-                  static_cast<uint32_t>(first)},
-                 view);
+  uint32_t most = 0;  // points tested in one block
+  for (const std::vector<gpu::FusionRun>& list : runs) {
+    uint32_t block = 0;
+    for (const gpu::FusionRun& run : list) block += run.count;
+    most = std::max(most, block);
   }
+  if (!fusion_scratch_ || fusion_scratch_->points() < most)
+    fusion_scratch_.emplace(
+        context_,  // grown geometrically, but never past a block
+        std::min(std::max(most, 2 * (fusion_scratch_ ? fusion_scratch_->points() : 0)),
+                 block_points_));
+  gpu::Recorder recorder(context_);
+  recorder.timestamp("start");
+  for (size_t k = 0; k < blocks_.size(); ++k) {
+    const Block& b = blocks_[k];
+    fuse_.record(recorder, {&b.position, &b.log_probability, &b.label, &b.confidence, b.count},
+                 view, runs[k], *fusion_scratch_);
+  }
+  recorder.timestamp("fuse");
   recorder.submitAndWait();
+  return {tested, recorder.totalMs()};
 }
 
 void GpuSemanticMap::updateWorldPoints() {
   if (size_ == 0 || world_from_keyframe_.empty()) return;
-  const gpu::Buffer transforms =
-      gpu::uploadBuffer(context_, transformTable(nullptr), "world.transforms");
+  const gpu::Buffer transforms = gpu::uploadBuffer(context_, transformTable(), "world.transforms");
   gpu::Recorder recorder(context_);
   for (const Block& b : blocks_)
     world_points_.record(recorder, {&b.keyframe, &b.position, &b.normal, &transforms,

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -28,6 +29,7 @@
 #include "gpu/crf/dense_crf.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/world_points.h"
+#include "map/fusion_runs.h"
 
 namespace semap::map {
 
@@ -52,6 +54,11 @@ struct GpuObservation {
   uint32_t keyframe = 0;
   PinholeCamera camera;
   gpu::Buffer inverse_depth, inverse_depth_sigma, scores;
+};
+
+struct FusionStats {
+  uint64_t tested_points = 0;  // in the runs that the view may see (map/fusion_runs.h)
+  double device_ms = 0;        // GPU time (0 on devices without timestamps)
 };
 
 struct SemanticMapOptions {
@@ -80,9 +87,10 @@ class GpuSemanticMap {
   // Checks an observation against the map and uploads it.
   GpuObservation upload(const KeyframeObservation& observation) const;
   // Fuses one keyframe's scores into every point from `first_point` on that it sees (one GPU
-  // submission). The observing keyframe and every point's keyframe must have poses.
-  void fuse(const GpuObservation& observation, uint64_t first_point = 0);
-  void fuse(const KeyframeObservation& observation) { fuse(upload(observation)); }
+  // submission). The observing keyframe must have a pose; points of a keyframe without one
+  // are left alone.
+  FusionStats fuse(const GpuObservation& observation, uint64_t first_point = 0);
+  FusionStats fuse(const KeyframeObservation& observation) { return fuse(upload(observation)); }
   // Recomputes world positions and normals of all points from the pose table.
   void updateWorldPoints();
   // The 3-D dense CRF (gpu/crf/dense_crf.h) from the fused probabilities, in world
@@ -114,7 +122,7 @@ class GpuSemanticMap {
     uint32_t count = 0;
   };
   Block makeBlock();
-  std::vector<float> transformTable(const Sim3* observer_from_world) const;
+  std::vector<float> transformTable() const;  // world_from_keyframe, 12 floats each
   template <typename T>
   std::vector<T> gather(gpu::Buffer Block::*member, size_t per_point) const;
 
@@ -122,6 +130,7 @@ class GpuSemanticMap {
   SemanticMapOptions options_;
   uint32_t block_points_ = 0;
   std::vector<Block> blocks_;
+  std::vector<PointRun> runs_;  // every point's, in point order
   uint64_t size_ = 0;
   bool crf_current_ = false;  // the CRF buffers hold regularise()'s result for every point
   uint64_t crf_covered_ = 0;  // points [0, crf_covered_) have CRF labels from some run
@@ -130,6 +139,7 @@ class GpuSemanticMap {
   std::vector<bool> has_pose_;
   gpu::Buffer log_table_;
   gpu::FuseLabelsOp fuse_;
+  std::optional<gpu::FusionScratch> fusion_scratch_;  // grown as fusion tests more points
   gpu::WorldPointsOp world_points_;
 };
 

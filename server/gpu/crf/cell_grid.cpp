@@ -17,6 +17,40 @@ float axisGap(float p, int c, int own, float cell) {
   return 0.0f;
 }
 
+// The points' (cell key, index) sorted: by counting over the box of occupied cells where
+// that box holds few cells for the points (a map has hundreds of points per cell), else by
+// one sort.
+template <typename Key>
+std::vector<std::pair<uint64_t, uint32_t>> sortedByCell(const std::vector<Eigen::Array3i>& cell_of,
+                                                        const Key& key) {
+  const size_t n = cell_of.size();
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  auto keyOf = [&](size_t i) {
+    return std::pair{key(cell_of[i].x(), cell_of[i].y(), cell_of[i].z()), static_cast<uint32_t>(i)};
+  };
+  Eigen::Array3i low = Eigen::Array3i::Zero(), high = Eigen::Array3i::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    low = i == 0 ? cell_of[i] : low.min(cell_of[i]);
+    high = i == 0 ? cell_of[i] : high.max(cell_of[i]);
+  }
+  const Eigen::Array3d extent = (high - low + 1).cast<double>();
+  if (n == 0 || extent.prod() > 4.0 * static_cast<double>(n) + 4096) {
+    for (size_t i = 0; i < n; ++i) keyed[i] = keyOf(i);
+    std::sort(keyed.begin(), keyed.end());
+    return keyed;
+  }
+  const auto ey = static_cast<size_t>(extent.y()), ez = static_cast<size_t>(extent.z());
+  auto dense = [&](const Eigen::Array3i& c) {
+    return (static_cast<size_t>(c.x() - low.x()) * ey + static_cast<size_t>(c.y() - low.y())) * ez +
+           static_cast<size_t>(c.z() - low.z());
+  };
+  std::vector<uint32_t> next(static_cast<size_t>(extent.prod()) + 1, 0);
+  for (size_t i = 0; i < n; ++i) ++next[dense(cell_of[i]) + 1];
+  for (size_t k = 1; k < next.size(); ++k) next[k] += next[k - 1];
+  for (size_t i = 0; i < n; ++i) keyed[next[dense(cell_of[i])]++] = keyOf(i);  // index order kept
+  return keyed;
+}
+
 }  // namespace
 
 CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radius) {
@@ -36,17 +70,12 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
           "its extent");
     g.cell_of[i] = c.cast<int>();
   }
-  // One sort of (cell key, index): 21 bits per axis, x most significant.
+  // (cell key, index) pairs in order: 21 bits per axis, x most significant.
   auto key = [](int x, int y, int z) {
     return (uint64_t(x + kCoordinateOffset) << 42) | (uint64_t(y + kCoordinateOffset) << 21) |
            uint64_t(z + kCoordinateOffset);
   };
-  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Array3i& c = g.cell_of[i];
-    keyed[i] = {key(c.x(), c.y(), c.z()), static_cast<uint32_t>(i)};
-  }
-  std::sort(keyed.begin(), keyed.end());
+  const std::vector<std::pair<uint64_t, uint32_t>> keyed = sortedByCell(g.cell_of, key);
   g.order.resize(n);
   for (size_t i = 0; i < n; ++i) g.order[i] = keyed[i].second;
 

@@ -1,13 +1,21 @@
 // Label fusion on the GPU (shaders/fuse_labels.comp): one observing keyframe's class scores
-// added into the log-probabilities of every point of a block that it sees. The op knows
-// buffers and numbers, not keyframes: the map module prepares them.
+// added into the log-probabilities of the points of a block that it sees. The op knows
+// buffers and numbers, not keyframes: the map module prepares them, as runs of points that
+// share a keyframe and so a transform into the observer's camera (one selecting dispatch
+// per run, the transform a push constant: lavapipe gathers every per-point load lane by
+// lane), then one update of the points selected, sized on the device (an indirect dispatch).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <span>
+#include <utility>
+#include <vector>
 
 #include "gpu/buffer.h"
+#include "gpu/ops/tiled.h"
 #include "gpu/pipeline.h"
 
 namespace semap::gpu {
@@ -17,20 +25,28 @@ class Recorder;
 
 // A block of map points, structure of arrays (see map/gpu_semantic_map.h).
 struct FusionPoints {
-  const Buffer* keyframe = nullptr;         // uint32 per point: index into the transform table
   const Buffer* position = nullptr;         // vec4 per point, in its keyframe's frame
   const Buffer* log_probability = nullptr;  // float x classes per point, point-major
   const Buffer* label = nullptr;            // uint32 per point
   const Buffer* confidence = nullptr;       // float per point
   uint32_t count = 0;
-  uint32_t first = 0;  // points [first, count) are fused; those before it are left as they are
 };
+
+// Points [first, first + count) of a block, all of one keyframe, and that keyframe's
+// transform into the observer's camera. Points outside every run are left as they are.
+struct FusionRun {
+  uint32_t first = 0, count = 0;
+  std::array<float, 12> observer_from_keyframe{};  // 3x4 row-major (a Sim3)
+};
+
+// Runs of the consecutive points from `first` on that share a keyframe: `keyframe_of_point`
+// indexes `transforms` (12 floats per keyframe); points of a keyframe past its end are left
+// out (as the reference leaves them).
+std::vector<FusionRun> fusionRuns(std::span<const uint32_t> keyframe_of_point,
+                                  std::span<const float> transforms, uint32_t first = 0);
 
 // The observing keyframe.
 struct FusionObservation {
-  const Buffer* transforms =
-      nullptr;             // 12 floats per keyframe: observer_from_keyframe, 3x4 row-major
-  uint32_t keyframes = 0;  // entries in `transforms`
   const Buffer* inverse_depth = nullptr;        // float per pixel; <= 0 where unknown
   const Buffer* inverse_depth_sigma = nullptr;  // float per pixel
   const Buffer* scores = nullptr;     // uint8 per pixel and class (H x W x M), padded to 4 bytes
@@ -45,18 +61,39 @@ struct FusionObservation {
 // C++ reference add exactly the same numbers.
 std::vector<float> logScoreTable(float eps);
 
-class FuseLabelsOp {
+// The op's working memory: the list of observed points. Reusable from one recording to the
+// next (the recorder orders its uses), but it must outlive the recordings it is in.
+class FusionScratch {
  public:
-  explicit FuseLabelsOp(Context& context);
-  void record(Recorder& recorder, const FusionPoints& points, const FusionObservation& view);
+  FusionScratch(Context& context, uint32_t points);
+  uint32_t points() const { return points_; }  // the most points one record() may test
+  const Buffer& buffer() const { return buffer_; }
 
  private:
-  // The kernel specialised for a class count, built on first use (a shader compile).
-  const Pipeline& pipeline(uint32_t classes);
+  uint32_t points_;
+  Buffer buffer_;  // count, update workgroups (x, y, z), then (point, pixel) per point
+};
+
+class FuseLabelsOp {
+ public:
+  // Subgroup appends observed points with ballots (needs subgroup_ballot), SharedMemory with
+  // a workgroup counter; Auto takes the first the device has.
+  explicit FuseLabelsOp(Context& context, KernelVariant variant = KernelVariant::Auto);
+  KernelVariant variant() const { return variant_; }
+  // Throws std::invalid_argument for a run beyond the points, more points in the runs than
+  // `scratch` holds, or buffers smaller than stated.
+  void record(Recorder& recorder, const FusionPoints& points, const FusionObservation& view,
+              std::span<const FusionRun> runs, const FusionScratch& scratch);
+
+ private:
+  // The pass (MODE in the shader) specialised for a class count, built on first use (a
+  // shader compile).
+  const Pipeline& pipeline(uint32_t classes, uint32_t mode);
 
   Context& context_;
+  KernelVariant variant_;
   uint32_t workgroup_size_;
-  std::map<uint32_t, std::unique_ptr<Pipeline>> pipelines_;
+  std::map<std::pair<uint32_t, uint32_t>, std::unique_ptr<Pipeline>> pipelines_;
 };
 
 }  // namespace semap::gpu

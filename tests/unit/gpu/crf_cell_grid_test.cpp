@@ -6,6 +6,7 @@
 #include <iostream>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include "gpu/crf/cell_grid.h"
 #include "gpu/crf/crf_reference.h"
@@ -51,6 +52,25 @@ TEST(CrfCellGrid, CandidatesHoldEveryPointWithinTheRadius) {
   // The search hugs the sphere: in a volume, at least a third of the candidates lie
   // within the radius (a 3 x 3 x 3 block of radius-sized cells would give 4/27 = 15 %).
   EXPECT_GT(double(within) / candidates, 0.33);
+}
+
+// Dense clouds are sorted by counting over the occupied box of cells, sparse ones (two
+// clusters far apart) by a comparison sort: both in (cell x, y, z, index) order.
+TEST(CrfCellGrid, OrderIsByCellThenIndex) {
+  std::vector<Eigen::Vector3f> sparse = randomCloud(2000, 4);
+  for (size_t i = 0; i < sparse.size(); i += 2) sparse[i] += Eigen::Vector3f(500, -300, 80);
+  for (const auto& cloud : {randomCloud(5000, 3), sparse}) {
+    const CellGrid grid = buildCellGrid(cloud, 0.2);
+    ASSERT_EQ(grid.order.size(), cloud.size());
+    for (size_t e = 1; e < grid.order.size(); ++e) {
+      const uint32_t a = grid.order[e - 1], b = grid.order[e];
+      const auto ca = grid.cell_of[a], cb = grid.cell_of[b];
+      const auto ka = std::make_tuple(ca.x(), ca.y(), ca.z(), a);
+      const auto kb = std::make_tuple(cb.x(), cb.y(), cb.z(), b);
+      ASSERT_LT(ka, kb) << "at " << e;
+      ASSERT_EQ(grid.cell_index[b] - grid.cell_index[a], (ca == cb).all() ? 0u : 1u);
+    }
+  }
 }
 
 TEST(CrfCellGrid, SamplesSpreadEvenlyAndStayInRange) {

@@ -33,37 +33,22 @@ class FusionTest : public test::GpuTest {
                 uint32_t first = 0) {
     const size_t n = state.keyframe.size();
     const uint32_t m = views.front().classes;
-    Buffer keyframe = uploadBuffer(context(), state.keyframe, "kf");
     Buffer position = uploadBuffer(context(), state.position, "pos");
     Buffer logp = uploadBuffer(context(), state.log_probability, "logp");
     Buffer label = uploadBuffer(context(), state.label, "label");
     Buffer confidence = uploadBuffer(context(), state.confidence, "conf");
-    const FusionPoints points{
-        &keyframe, &position, &logp, &label, &confidence, static_cast<uint32_t>(n), first};
-    FuseLabelsOp op(context());
+    const FusionPoints points{&position, &logp, &label, &confidence, static_cast<uint32_t>(n)};
+    FuseLabelsOp op(context(), variant_);
+    const FusionScratch scratch(context(), static_cast<uint32_t>(n));
     for (const reference::FusionView& v : views) {
-      Buffer transforms = uploadBuffer(context(), v.transforms, "transforms");
       Buffer depth = uploadBuffer(context(), v.inverse_depth, "depth");
       Buffer sigma = uploadBuffer(context(), v.inverse_depth_sigma, "sigma");
       Buffer scores = uploadBuffer(context(), v.scores, "scores");
       Buffer table = uploadBuffer(context(), v.log_table, "table");
-      FusionObservation o{&transforms,
-                          static_cast<uint32_t>(v.transforms.size() / 12),
-                          &depth,
-                          &sigma,
-                          &scores,
-                          &table,
-                          v.width,
-                          v.height,
-                          v.classes,
-                          v.fx,
-                          v.fy,
-                          v.cx,
-                          v.cy,
-                          v.near,
-                          v.occlusion_sigmas};
+      FusionObservation o{&depth, &sigma, &scores, &table, v.width, v.height,          v.classes,
+                          v.fx,   v.fy,   v.cx,    v.cy,   v.near,  v.occlusion_sigmas};
       Recorder recorder(context());
-      op.record(recorder, points, o);
+      op.record(recorder, points, o, fusionRuns(state.keyframe, v.transforms, first), scratch);
       recorder.submitAndWait();
       observed_ += reference::fuseLabels(state, v, first);
     }
@@ -82,6 +67,7 @@ class FusionTest : public test::GpuTest {
     EXPECT_LT(conf_diff, 1e-6);
   }
   size_t observed_ = 0;
+  KernelVariant variant_ = KernelVariant::Auto;
 };
 
 // Random points (some of keyframes without a pose) seen by four random views.
@@ -128,6 +114,20 @@ TEST_F(FusionTest, RandomPointsAndViewsBitIdentical) {
   randomScene(n, m, state, views);
   fuseBoth(state, views);
   EXPECT_GT(observed_, n);  // most points are seen, over the four views
+}
+
+// Both ways of appending the observed points to the update's list (the device picks one).
+TEST_F(FusionTest, BothAppendVariantsAreBitIdentical) {
+  for (KernelVariant v : {KernelVariant::SharedMemory, KernelVariant::Subgroup}) {
+    if (v == KernelVariant::Subgroup && !context().info().subgroup_ballot) continue;
+    variant_ = v;
+    observed_ = 0;
+    reference::FusionState state;
+    std::vector<reference::FusionView> views;
+    randomScene(5'000, 5, state, views);
+    fuseBoth(state, views);
+    EXPECT_GT(observed_, 5'000u);
+  }
 }
 
 // A keyframe's scores also go into the points of the keyframes after it: fusion from a
