@@ -10,7 +10,8 @@ layout(local_size_x_id = 0) in;
 layout(std430, binding = 0) readonly buffer Keyframes { uint keyframe_of_point[]; };
 layout(std430, binding = 1) readonly buffer Positions { vec4 position_in_keyframe[]; };
 layout(std430, binding = 2) readonly buffer Normals { vec4 normal_in_keyframe[]; };
-// world_from_keyframe for every keyframe: 12 floats, a 3x4 row-major matrix (Sim3).
+// world_from_keyframe for every keyframe: 12 floats, a 3x4 row-major matrix (Sim3); all
+// zero for a keyframe without a pose.
 layout(std430, binding = 3) readonly buffer Transforms { float transform[]; };
 layout(std430, binding = 4) writeonly buffer WorldPositions { vec4 world_position[]; };
 layout(std430, binding = 5) writeonly buffer WorldNormals { vec4 world_normal[]; };
@@ -25,7 +26,7 @@ void main() {
   if (p >= pc.count) return;
   const uint kf = keyframe_of_point[p];
   if (kf >= pc.keyframes) {
-    world_position[p] = vec4(0.0, 0.0, 0.0, 0.0);  // w = 0: no pose yet
+    world_position[p] = vec4(0.0, 0.0, 0.0, 0.0);  // w = 0: no pose
     world_normal[p] = vec4(0.0);
     return;
   }
@@ -34,6 +35,11 @@ void main() {
                                 transform[t + 4], transform[t + 5], transform[t + 6],
                                 transform[t + 8], transform[t + 9], transform[t + 10]));
   const vec3 translation = vec3(transform[t + 3], transform[t + 7], transform[t + 11]);
+  if (a == mat3(0.0)) {  // no pose: a Sim3's rotation part is never zero
+    world_position[p] = vec4(0.0);
+    world_normal[p] = vec4(0.0);
+    return;
+  }
   world_position[p] = vec4(a * position_in_keyframe[p].xyz + translation, 1.0);
   const vec3 n = a * normal_in_keyframe[p].xyz;  // the Sim3 scale cancels in normalize
   const float length_n = length(n);

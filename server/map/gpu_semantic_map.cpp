@@ -120,11 +120,11 @@ std::vector<float> GpuSemanticMap::transformTable() const {
   std::vector<float> table;
   table.reserve(12 * world_from_keyframe_.size());
   for (size_t k = 0; k < world_from_keyframe_.size(); ++k) {
-    // A gap in the table (a keyframe without a pose) gets a placeholder far from the map.
-    const Sim3 pose = has_pose_[k]
-                          ? world_from_keyframe_[k]
-                          : Sim3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -1e9), 1.0);
-    appendMatrix(table, pose);
+    if (has_pose_[k]) {
+      appendMatrix(table, world_from_keyframe_[k]);
+    } else {
+      table.insert(table.end(), 12, 0.0f);  // no pose: shaders/world_points.comp gives w = 0
+    }
   }
   return table;
 }

@@ -122,7 +122,7 @@ class GpuSemanticMap {
     uint32_t count = 0;
   };
   Block makeBlock();
-  std::vector<float> transformTable() const;  // world_from_keyframe, 12 floats each
+  std::vector<float> transformTable() const;  // world_from_keyframe, 12 floats; 0: no pose
   template <typename T>
   std::vector<T> gather(gpu::Buffer Block::*member, size_t per_point) const;
 

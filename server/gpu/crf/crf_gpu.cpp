@@ -39,6 +39,11 @@ CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_
       workgroup_size_(std::min(kWorkgroupSize, context.info().max_workgroup_invocations)) {
   options_.validate(classes);
   if (classes < 1 || classes > 64) throw std::invalid_argument("crf: classes must be in [1, 64]");
+  // The update for the graphs CrfGraphBuilderGpu makes with these options (slotted when
+  // capped), compiled now rather than in the first run (a shader compile: tenths of a second).
+  const auto stride = static_cast<uint32_t>(
+      options_.radius_sigmas > 0 && options_.max_neighbors > 0 ? options_.max_neighbors : 0);
+  pipeline(stride, stride);
 }
 
 const Pipeline& CrfGpu::pipeline(uint32_t stride1, uint32_t stride2) {

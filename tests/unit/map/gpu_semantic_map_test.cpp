@@ -233,11 +233,12 @@ TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
   GpuSemanticMap map(context(), {.classes = 4, .block_points = 1024});
   std::vector<MapPoint> points;
   for (int i = 0; i < 3000; ++i)
-    points.push_back({static_cast<uint32_t>(i % 3), {0.1f * i, 1.f, 2.f}, {0, 0, -1}, {}});
+    points.push_back({static_cast<uint32_t>(i % 4), {0.1f * i, 1.f, 2.f}, {0, 0, -1}, {}});
   map.addPoints(points);
-  const Sim3 a = randomPose(rng), b = randomPose(rng);
+  const Sim3 a = randomPose(rng), b = randomPose(rng), c = randomPose(rng);
   map.setKeyframePose(0, a);
-  map.setKeyframePose(1, b);  // keyframe 2 has no pose
+  map.setKeyframePose(1, b);
+  map.setKeyframePose(3, c);  // keyframe 2 has no pose: a gap in the table
   map.updateWorldPoints();
   auto check = [&](const Sim3& pose0) {
     const auto world = map.worldPositions();
@@ -248,7 +249,7 @@ TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
         EXPECT_EQ(world[i].w(), 0.f);
         continue;
       }
-      const Sim3& pose = k == 0 ? pose0 : b;
+      const Sim3& pose = k == 0 ? pose0 : k == 1 ? b : c;
       const Eigen::Vector3d expected = pose * points[i].position.cast<double>();
       EXPECT_LT((world[i].head<3>().cast<double>() - expected).norm(), 1e-4 * (1 + expected.norm()))
           << i;
