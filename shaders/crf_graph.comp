@@ -30,6 +30,8 @@ layout(constant_id = 2) const uint FEATURES = 3;  // length of the kernel's feat
 layout(constant_id = 3) const int REACH = 2;      // cells searched either side (kCellReach)
 // 1: keep the `keep` strongest within the radius; 0: stratified (NeighborSampling)
 layout(constant_id = 4) const uint STRONGEST = 0;
+// The rows kept as heaps of the strongest: only with a cap, so only in MODE 3.
+const bool HEAP = STRONGEST == 1 && MODE == 3;
 
 layout(std430, binding = 0) readonly buffer Positions { vec4 position[]; };
 // The point's cell (x, y, z) and, in w, its index in the cell table.
@@ -125,7 +127,6 @@ bool withinRadius(vec3 p, vec3 q) {
 }
 
 uint out_row = 0;    // filling: the row's first edge
-uint capacity = 0;   // strongest, filling: the row's slots
 uint kept = 0;       // neighbours kept so far
 float kept_sum = 0.0;
 
@@ -150,14 +151,14 @@ void siftByIndex(uint at, uint size) {
   }
 }
 
-// "Strongest": the row's `capacity` slots hold a binary heap whose root is the weakest kept
+// "Strongest": the row's `keep` slots hold a binary heap whose root is the weakest kept
 // neighbour (smallest kernel value; on a tie the larger index), so every candidate costs
 // O(log K); the row is then heap-sorted into ascending index order, as the reference keeps it.
 bool weaker(float wa, uint ja, float wb, uint jb) { return wa < wb || (wa == wb && ja > jb); }
 
 void offerStrongest(uint j, float w) {
   uint at;
-  if (kept < capacity) {
+  if (kept < pc.keep) {
     at = kept++;
     while (at > 0) {  // sift up past stronger parents
       const uint parent = (at - 1) / 2;
@@ -166,12 +167,12 @@ void offerStrongest(uint j, float w) {
       neighbor[out_row + at] = neighbor[out_row + parent];
       at = parent;
     }
-  } else if (capacity > 0 && weaker(weight[out_row], neighbor[out_row], w, j)) {
+  } else if (weaker(weight[out_row], neighbor[out_row], w, j)) {
     at = 0;  // replace the weakest, sift down past weaker children
     for (;;) {
       uint child = 2 * at + 1;
-      if (child >= capacity) break;
-      if (child + 1 < capacity && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
+      if (child >= pc.keep) break;
+      if (child + 1 < pc.keep && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
                                          weight[out_row + child], neighbor[out_row + child]))
         ++child;
       if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
@@ -202,7 +203,7 @@ void offer(uint i, vec3 p, uint j, float scale) {
   if (j == i) return;
   const vec3 q = position[j].xyz;
   if (!withinRadius(p, q)) return;
-  if (STRONGEST == 1 && FILLING && pc.keep > 0) {
+  if (HEAP) {
     offerStrongest(j, kernelValue(p, q, j));
   } else if (FILLING) {
     const float w = kernelValue(p, q, j) * scale;
@@ -274,16 +275,12 @@ void main() {
   const uint total = candidateTotal(p, cell);
   if (FILLING) {
     out_row = MODE == 1 ? row[r] : r * pc.keep;
-    capacity = MODE == 1 ? row[r + 1] - row[r] : pc.keep;
     for (uint g = 0; g < FEATURE_GROUPS; ++g) own_feature[g] = feature[i * FEATURE_GROUPS + g];
   }
   const bool sampled = STRONGEST == 0 && pc.keep > 0 && total > pc.keep;
   walkCandidates(i, p, cell, total, sampled ? pc.keep : total,
                  sampled ? float(total) / float(pc.keep) : 1.0);
-  if (STRONGEST == 1 && pc.keep > 0) {
-    if (FILLING) finishStrongest();
-    else kept = min(kept, pc.keep);
-  }
+  if (HEAP) finishStrongest();
   if (MODE == 0 || MODE == 3) row[r] = kept;
   if (FILLING) degree[i] = kept_sum;
 }
