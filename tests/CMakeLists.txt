@@ -52,6 +52,7 @@ semap_add_gtest(synth_tests
   LIBS semap_synth semap_eval)
 semap_add_gtest(eval_tests
   SOURCES unit/eval/trajectory_error_test.cpp unit/eval/label_metrics_test.cpp
+          unit/eval/keyframe_depth_test.cpp
   LIBS semap_eval)
 semap_add_gtest(semantics_tests
   SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp

@@ -1,6 +1,9 @@
-// `semap eval traj | labels`: trajectory error against ground truth, and labelling metrics
-// of predicted label images against ground-truth ones. A readable table on stdout, JSON with
-// --json (and always on stdout with --json -).
+// `semap eval traj | depth | labels | map`: trajectory error against ground truth, keyframe
+// depth of a `semap slam` output against a sequence's true depth images, labelling metrics of
+// predicted label images against ground-truth ones, and of a `semap map` output. A readable
+// table on stdout, JSON with --json (and always on stdout with --json -).
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -8,12 +11,15 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "app/command.h"
 #include "core/atomic_file.h"
 #include "core/class_set.h"
+#include "eval/keyframe_depth.h"
 #include "eval/label_metrics.h"
 #include "eval/trajectory_error.h"
+#include "map/ply.h"
 #include "pipeline/map_files.h"
 
 namespace semap::app {
@@ -24,6 +30,11 @@ struct TrajArgs {
   std::string gt, est, align = "sim3", json;
   double max_dt_s = 0.02;
   int rpe_delta = 1;
+};
+
+struct DepthArgs {
+  std::string slam_dir, gt, json;
+  double max_dt_s = 0.02;
 };
 
 struct LabelArgs {
@@ -61,6 +72,111 @@ int runTraj(const TrajArgs& a) {
                 error.rpe_translation_rmse_m, error.rpe_rotation_mean_deg, a.rpe_delta);
   }
   emitJson(error.toJson(), a.json);
+  return kExitOk;
+}
+
+nlohmann::json readJsonFile(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  }
+}
+
+// The depth image (TUM layout: depth.txt lists "timestamp file", 16-bit PNGs at 5000 per
+// metre) nearest in time to each of `times`, in metres; throws when one has none within
+// max_dt_s.
+std::vector<cv::Mat> readTrueDepths(const fs::path& sequence, const std::vector<double>& times,
+                                    double max_dt_s) {
+  const fs::path list = sequence / "depth.txt";
+  std::ifstream in(list);
+  if (!in) throw std::runtime_error("no depth.txt in " + sequence.string() + " (TUM layout)");
+  std::vector<std::pair<double, std::string>> entries;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    double t = 0;
+    std::string name;
+    if (!(fields >> t >> name))
+      throw std::runtime_error(list.string() + ": bad line '" + line + "'");
+    entries.emplace_back(t, name);
+  }
+  // TUM depth images hold 5000 units per metre.
+  constexpr double kMetresPerUnit = 1.0 / 5000.0;
+  std::vector<cv::Mat> depths;
+  for (const double t : times) {
+    const auto nearest = std::min_element(entries.begin(), entries.end(), [t](auto& a, auto& b) {
+      return std::abs(a.first - t) < std::abs(b.first - t);
+    });
+    if (nearest == entries.end() || std::abs(nearest->first - t) > max_dt_s)
+      throw std::runtime_error(list.string() + " has no depth image within " +
+                               std::to_string(max_dt_s) + " s of keyframe time " +
+                               std::to_string(t));
+    const fs::path file = sequence / nearest->second;
+    const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    if (raw.empty() || raw.type() != CV_16U)
+      throw std::runtime_error(file.string() + ": not a 16-bit depth image");
+    cv::Mat metres;
+    raw.convertTo(metres, CV_32F, kMetresPerUnit);
+    depths.push_back(metres);
+  }
+  return depths;
+}
+
+// Keyframe depth of a `semap slam` output (report.json's keyframe_list and camera,
+// keyframes.txt, points.ply) against the sequence's depth images.
+int runDepth(const DepthArgs& a) {
+  const fs::path dir = a.slam_dir;
+  const nlohmann::json report = readJsonFile(dir / "report.json");
+  if (!report.contains("keyframe_list") || !report.contains("calibration"))
+    throw std::runtime_error((dir / "report.json").string() +
+                             " has no keyframe_list: not the output of `semap slam`");
+  const PinholeCamera camera = PinholeCamera::fromJson(report["calibration"]["rectified_camera"]);
+  const std::vector<eval::TimedPose> poses = eval::readTumTrajectory(dir / "keyframes.txt");
+  const nlohmann::json& list = report["keyframe_list"];
+  if (list.size() != poses.size())
+    throw std::runtime_error(dir.string() +
+                             ": keyframes.txt and report.json list different keyframes");
+  std::vector<eval::KeyframeDepthInput> keyframes;
+  std::map<int, size_t> by_id;
+  std::vector<double> times;
+  for (size_t i = 0; i < list.size(); ++i) {
+    const int id = list[i].at("id").get<int>();
+    by_id[id] = i;
+    times.push_back(poses[i].t_s);
+    keyframes.push_back({id, poses[i].t_s, poses[i].world_from_camera, {}, {}});
+  }
+  const map::PlyTable ply = map::readPly(dir / "points.ply");
+  const auto x = ply.column("x"), y = ply.column("y"), z = ply.column("z"),
+             keyframe = ply.column("keyframe");
+  if (!x || !y || !z || !keyframe)
+    throw std::runtime_error((dir / "points.ply").string() + ": needs x, y, z and keyframe");
+  for (size_t row = 0; row < ply.rows(); ++row) {
+    const auto it = by_id.find(static_cast<int>(ply.at(row, *keyframe)));
+    if (it == by_id.end())
+      throw std::runtime_error((dir / "points.ply").string() + ": a point of unknown keyframe " +
+                               std::to_string(ply.at(row, *keyframe)));
+    keyframes[it->second].points.emplace_back(ply.at(row, *x), ply.at(row, *y), ply.at(row, *z));
+  }
+  std::vector<cv::Mat> depths = readTrueDepths(a.gt, times, a.max_dt_s);
+  for (size_t i = 0; i < keyframes.size(); ++i) keyframes[i].true_depth = std::move(depths[i]);
+  const eval::DepthEvaluation e = eval::evaluateKeyframeDepth(keyframes, camera);
+  if (a.json != "-") {
+    std::printf(
+        "keyframe   time s   points  compared  scale  (/ first)  within 2 %%  within 5 %%\n");
+    const double first = e.keyframes.empty() ? 0 : e.keyframes.front().scale;
+    for (const eval::KeyframeDepthError& k : e.keyframes)
+      std::printf("%8d %8.3f %8d %9d %6.4f  (%7.4f)  %8.1f %%  %8.1f %%\n", k.id, k.t_s, k.points,
+                  k.compared, k.scale, first > 0 ? k.scale / first : 0.0, 100 * k.within_2_percent,
+                  100 * k.within_5_percent);
+    std::printf(
+        "scale drift (last / first) %.4f, spread (largest / smallest) %.4f; "
+        "within 5 %% of the truth after each keyframe's scale: %.1f %%\n",
+        e.scale_drift, e.scale_spread, 100 * e.within_5_percent);
+  }
+  emitJson(e.toJson(), a.json);
   return kExitOk;
 }
 
@@ -151,7 +267,8 @@ int runMapEval(const MapEvalArgs& a) {
 }  // namespace
 
 std::vector<Command> addEvalCommands(CLI::App& root) {
-  CLI::App* group = root.add_subcommand("eval", "Evaluate trajectories (ATE/RPE) and labellings");
+  CLI::App* group =
+      root.add_subcommand("eval", "Evaluate trajectories (ATE/RPE), keyframe depth and labellings");
   addVersionFlag(*group);
   group->require_subcommand(1);
 
@@ -175,6 +292,21 @@ std::vector<Command> addEvalCommands(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
   t->add_option("--json", traj->json, "Also write JSON to this file ('-' = stdout only)");
+
+  auto depth = std::make_shared<DepthArgs>();
+  CLI::App* d = group->add_subcommand(
+      "depth", "Keyframe depth of a `semap slam` output against a sequence's depth images");
+  addVersionFlag(*d);
+  d->add_option("slam", depth->slam_dir, "Output directory of `semap slam`")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  d->add_option("--gt", depth->gt, "The input sequence (TUM layout with depth.txt and depth/)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  d->add_option("--max-dt", depth->max_dt_s, "Timestamp association tolerance, seconds")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  d->add_option("--json", depth->json, "Also write JSON to this file ('-' = stdout only)");
 
   auto labels = std::make_shared<LabelArgs>();
   CLI::App* l =
@@ -200,6 +332,7 @@ std::vector<Command> addEvalCommands(CLI::App& root) {
   me->add_flag("-q,--quiet", map_eval->quiet, "No table on stderr");
 
   return {{"eval traj", t, [traj] { return runTraj(*traj); }},
+          {"eval depth", d, [depth] { return runDepth(*depth); }},
           {"eval labels", l, [labels] { return runLabels(*labels); }},
           {"eval map", me, [map_eval] { return runMapEval(*map_eval); }}};
 }

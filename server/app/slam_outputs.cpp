@@ -29,8 +29,14 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
   ply.properties = {{"x", "float"},     {"y", "float"},    {"z", "float"},     {"red", "uchar"},
                     {"green", "uchar"}, {"blue", "uchar"}, {"keyframe", "int"}};
   ply.comments.push_back("semap slam: semi-dense keyframe points, world frame");
+  nlohmann::json keyframe_list = nlohmann::json::array();
   for (const auto& [keyframe, pose] : system.keyframes()) {
     keyframe_poses.push_back(timed(keyframe->frame->timestamp, pose.world_from_keyframe));
+    keyframe_list.push_back({{"id", keyframe->id},
+                             {"frame", keyframe->frame->index},
+                             {"timestamp", keyframe->frame->timestamp},
+                             {"scale", pose.world_from_keyframe.scale()},
+                             {"revision", pose.revision}});
     for (const slam::KeyframePoint& p : slam::keyframePoints(*keyframe)) {
       const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
       ply.values.insert(ply.values.end(),
@@ -75,6 +81,7 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
       {"frames", run.frames_read},
       {"tracked", static_cast<int>(trajectory.size())},
       {"keyframes", static_cast<int>(keyframe_poses.size())},
+      {"keyframe_list", keyframe_list},
       {"points", ply.rows()},
       {"state_counts", counts},
       {"states", states},

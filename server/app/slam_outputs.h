@@ -1,6 +1,7 @@
 // The files a SLAM run leaves behind (shared by `semap slam` and `semap map`):
 // trajectory.txt, keyframes.txt (TUM format, world_from_camera), points.ply (binary, x y z
-// red green blue keyframe), report.json. All written atomically. Returns the report.
+// red green blue keyframe), report.json (with keyframe_list: each keyframe's id, input frame,
+// timestamp, Sim3 scale and pose revision). All written atomically. Returns the report.
 #pragma once
 
 #include <filesystem>

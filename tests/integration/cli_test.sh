@@ -8,7 +8,7 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval "eval traj" "eval labels" "eval map" bench "bench segment" "bench map" "bench serve" worker devices; do
+for cmd in serve map slam synth segment crf eval "eval traj" "eval depth" "eval labels" "eval map" bench "bench segment" "bench map" "bench serve" worker devices; do
   expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
   expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
@@ -147,6 +147,14 @@ done
 expect_contains "$(cat "$tmp/slam/report.json")" '"states"' "slam report has per-frame states"
 expect_contains "$(head -c 300 "$tmp/slam/points.ply" | tr -d "\\000")" "property uchar red" "slam points are coloured PLY"
 expect_exit 0 "eval traj of the slam output" -- "$semap" eval traj --gt "$sseq/groundtruth.txt" --est "$tmp/slam/trajectory.txt"
+expect_exit 0 "eval depth of the slam output" -- "$semap" eval depth "$tmp/slam" --gt "$sseq" --json "$tmp/depth.json"
+expect_contains "$out" "scale drift (last / first)" "eval depth prints the scale drift"
+expect_contains "$(cat "$tmp/depth.json")" '"within_5_percent"' "eval depth writes JSON"
+mkdir -p "$tmp/empty"
+expect_exit 1 "eval depth without depth images" -- "$semap" eval depth "$tmp/slam" --gt "$tmp/empty"
+expect_contains "$err" "depth.txt" "eval depth names the missing depth list"
+expect_exit 1 "eval depth of a directory that is not a slam output" -- "$semap" eval depth "$sseq" --gt "$sseq"
+expect_contains "$err" "report.json" "eval depth names the missing report"
 video=$(ls "$sseq"/video.* | head -1)
 expect_exit 0 "slam on the synthetic video" -- "$semap" slam "$video" -q --max-frames 30 -o "$tmp/slam-video"
 expect_contains "$out" '"frames": 30' "slam reads the video's frames"
