@@ -72,21 +72,23 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   Sim3 world_from_new(keyframe->raw_world_from_keyframe);
   const auto parent = keyframes.find(keyframe->parent);
   if (parent != keyframes.end()) {
-    // Odometry edge: Sim3 alignment to the parent from the tracker's relative pose.
+    // Odometry edge: the tracker's relative pose, optionally refined by Sim3 alignment.
     const Sim3 guess(keyframe->parent_from_keyframe);
     Sim3 parent_from_new = guess;
-    const Sim3Result r =
-        trackSim3(*keyframe->reference, *parent->second->reference, guess, options_.sim3);
     const double depth = 1.0 / parent->second->reference->mean_idepth;
-    if (accept(r, guess, depth)) parent_from_new = r.b_from_a;
-    if (log::enabled(log::Level::Debug)) {
-      const Sim3 change = guess.inverse() * r.b_from_a;
-      log::debug("graph", "keyframe " + std::to_string(keyframe->id) + " to parent: quality " +
-                              std::to_string(r.photometric_quality) + "/" +
-                              std::to_string(r.depth_quality) + ", change from tracking " +
-                              std::to_string(degrees(rotationAngle(change.rotation()))) + " deg, " +
-                              std::to_string(change.translation().norm()) + ", scale " +
-                              std::to_string(change.scale()));
+    if (options_.refine_odometry) {
+      const Sim3Result r =
+          trackSim3(*keyframe->reference, *parent->second->reference, guess, options_.sim3);
+      if (accept(r, guess, depth)) parent_from_new = r.b_from_a;
+      if (log::enabled(log::Level::Debug)) {
+        const Sim3 change = guess.inverse() * r.b_from_a;
+        log::debug("graph", "keyframe " + std::to_string(keyframe->id) + " to parent: quality " +
+                                std::to_string(r.photometric_quality) + "/" +
+                                std::to_string(r.depth_quality) + ", change from tracking " +
+                                std::to_string(degrees(rotationAngle(change.rotation()))) +
+                                " deg, " + std::to_string(change.translation().norm()) +
+                                ", scale " + std::to_string(change.scale()));
+      }
     }
     PoseGraphEdge edge{keyframe->parent, keyframe->id, parent_from_new};
     edge.sigma_translation *= depth;

@@ -1,7 +1,8 @@
 // The keyframe graph (the paper's map optimisation process): each finalised keyframe gets a
-// Sim3 edge to its parent from direct Sim3 alignment (which measures the scale drift), loop
-// closure edges to earlier keyframes nearby (aligned both ways and kept only if the two
-// agree), and a Sim3 pose-graph optimisation whenever a loop closes. Poses carry revisions.
+// Sim3 edge to its parent (the tracker's relative pose, optionally refined by direct Sim3
+// alignment), loop closure edges to earlier keyframes nearby (aligned both ways and kept
+// only if the two agree), and a Sim3 pose-graph optimisation whenever a loop closes. Poses
+// carry revisions.
 #pragma once
 
 #include <map>
@@ -34,7 +35,14 @@ struct MapOptimiserOptions {
   double reciprocal_rotation_deg = 1.5;
   double reciprocal_translation = 0.03;  // in mean scene depths
   double reciprocal_log_scale = 0.03;
-  // An odometry alignment may correct the tracker's relative pose by at most this much
+  // Odometry edges: the tracker's pose of the keyframe relative to its parent (scale 1), or,
+  // refined, LSD-SLAM's direct Sim3 alignment of the two keyframes started from it. Off:
+  // chaining every frame's tracking is more accurate than aligning two keyframes' maps, whose
+  // corrections of the tracker were 0.15-0.6 degrees and 0.3 % of scale; measured on five
+  // synthetic handheld sequences (300 frames, seeds 1-5) ATE 1.04, 2.22, 0.98, 0.81, 1.76 %
+  // from tracking against 1.36, 2.34, 1.37, 1.26, 1.90 % refined.
+  bool refine_odometry = false;
+  // A refining alignment may correct the tracker's relative pose by at most this much
   // (rotation, translation in the parent's mean scene depths, log scale); beyond, the
   // tracker's pose with scale 1 is the edge.
   double max_correction_deg = 1.0;

@@ -53,6 +53,7 @@ nlohmann::json SlamOptions::toJson() const {
         {"min_points", initialiser.min_points}}},
       {"optimiser",
        {{"loop_closure", optimiser.loop_closure},
+        {"refine_odometry", optimiser.refine_odometry},
         {"loop_distance", optimiser.loop_distance},
         {"loop_angle_deg", optimiser.loop_angle_deg},
         {"loop_min_separation", optimiser.loop_min_separation}}},

@@ -25,7 +25,7 @@ GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<S
   options.loop_closure = loop_closure;
   options.neighbour_edges = neighbour_edges;
   // Keep the injected odometry error: the edges are the tracker's poses as given.
-  options.max_correction_deg = 0;
+  options.refine_odometry = false;
   MapOptimiser optimiser(options);
   for (const KeyframePtr& k : keyframes) optimiser.addKeyframe(k);
   std::vector<eval::TimedPose> estimate, ground_truth;
