@@ -37,10 +37,10 @@ struct MapOptimiserOptions {
   double reciprocal_log_scale = 0.03;
   // Odometry edges: the tracker's pose of the keyframe relative to its parent (scale 1), or,
   // refined, LSD-SLAM's direct Sim3 alignment of the two keyframes started from it. Off:
-  // chaining every frame's tracking is more accurate than aligning two keyframes' maps, whose
-  // corrections of the tracker were 0.15-0.6 degrees and 0.3 % of scale; measured on five
-  // synthetic handheld sequences (300 frames, seeds 1-5) ATE 1.04, 2.22, 0.98, 0.81, 1.76 %
-  // from tracking against 1.36, 2.34, 1.37, 1.26, 1.90 % refined.
+  // chaining every frame's tracking is the better measurement; the alignment of two
+  // keyframes' maps corrected it by 0.15-0.6 degrees and 0.3 % of scale. Measured on eight
+  // synthetic handheld sequences (300 frames, seeds 1-8): ATE 1.53 % mean from tracking
+  // against 1.66 % refined, lower on six of the eight (seed 1: 1.04 against 1.36 %).
   bool refine_odometry = false;
   // A refining alignment may correct the tracker's relative pose by at most this much
   // (rotation, translation in the parent's mean scene depths, log scale); beyond, the
