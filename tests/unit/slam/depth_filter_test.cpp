@@ -1,6 +1,10 @@
 // The depth filter with true poses: starting from nothing, ten frames make most selected
-// pixels converge to the true inverse depth; propagation carries depth to the next keyframe.
+// pixels converge to the true inverse depth, and the fused depth is nearly unbiased;
+// propagation carries depth to the next keyframe.
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <iostream>
 
 #include "slam/depth_map.h"
 #include "slam_fixture.h"
@@ -50,6 +54,47 @@ TEST(DepthFilter, ConvergesWithTruePosesWithinTenFrames) {
             << 100.0 * a.within / std::max(1, a.valid) << " %)\n";
   EXPECT_GT(a.valid, gradient_pixels / 3);
   EXPECT_GE(a.within, 0.8 * a.valid);
+}
+
+// A bias in the fused inverse depth is a scale drift of the whole SLAM: each keyframe's new
+// points come out a little nearer or farther than the propagated ones. Measured with true
+// poses over 25 frames of a tiled wall (the handheld sequence's frames 143-168): the median
+// estimate 0.7 % too near, the points within 5 % of the truth 0.48 % too near on average
+// (README, SLAM: why the search stretch is not widened).
+TEST(DepthFilter, FusedInverseDepthIsNearlyUnbiasedWithTruePoses) {
+  const int key_index = 143, frames = synthetic::kSanitized ? 4 : 25;
+  const synthetic::SyntheticViews views(key_index + frames + 1, "handheld", "indoor",
+                                        synthetic::kSanitized);
+  const synthetic::RenderedView key = views.view(key_index);
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  for (int i = 1; i <= frames; ++i) {
+    const synthetic::RenderedView v = views.view(key_index + i);
+    depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
+    depth.regularise();
+  }
+  std::vector<double> ratios;  // estimated over true inverse depth
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      const DepthHypothesis& h = depth.at(x, y);
+      const float z = key.depth.at<float>(y, x);
+      if (h.valid && h.validity > 0 && z > 0) ratios.push_back(h.idepth_smoothed * z);
+    }
+  ASSERT_FALSE(ratios.empty());
+  std::sort(ratios.begin(), ratios.end());
+  const double median = ratios[ratios.size() / 2];
+  double inlier_sum = 0;
+  int inliers = 0;
+  for (const double r : ratios)
+    if (std::abs(r - 1) < 0.05) {
+      inlier_sum += r;
+      ++inliers;
+    }
+  const double inlier_mean = inlier_sum / std::max(1, inliers);
+  std::cout << ratios.size() << " points, median estimated / true inverse depth " << median
+            << ", mean within 5 % " << inlier_mean << " (" << inliers << " points)\n";
+  if (synthetic::kSanitized) return;  // four half-size frames: too little baseline to judge
+  EXPECT_NEAR(median, 1.0, 0.01);
+  EXPECT_NEAR(inlier_mean, 1.0, 0.006);
 }
 
 }  // namespace
