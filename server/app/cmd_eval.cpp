@@ -133,7 +133,8 @@ int runDepth(const DepthArgs& a) {
   if (!report.contains("keyframe_list") || !report.contains("calibration"))
     throw std::runtime_error((dir / "report.json").string() +
                              " has no keyframe_list: not the output of `semap slam`");
-  const PinholeCamera camera = PinholeCamera::fromJson(report["calibration"]["rectified_camera"]);
+  const PinholeCamera camera =
+      PinholeCamera::fromJson(report.at("calibration").at("rectified_camera"));
   const std::vector<eval::TimedPose> poses = eval::readTumTrajectory(dir / "keyframes.txt");
   const nlohmann::json& list = report["keyframe_list"];
   if (list.size() != poses.size())
@@ -144,6 +145,11 @@ int runDepth(const DepthArgs& a) {
   std::vector<double> times;
   for (size_t i = 0; i < list.size(); ++i) {
     const int id = list[i].at("id").get<int>();
+    // Both files list the keyframes in the same order; the timestamps must agree (the TUM
+    // file holds microseconds).
+    if (std::abs(list[i].at("timestamp").get<double>() - poses[i].t_s) > 1e-5)
+      throw std::runtime_error(dir.string() + ": keyframe " + std::to_string(id) +
+                               " has another time in keyframes.txt than in report.json");
     by_id[id] = i;
     times.push_back(poses[i].t_s);
     keyframes.push_back({id, poses[i].t_s, poses[i].world_from_camera, {}, {}});
