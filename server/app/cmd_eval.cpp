@@ -86,10 +86,10 @@ nlohmann::json readJsonFile(const fs::path& file) {
 }
 
 // The depth image (TUM layout: depth.txt lists "timestamp file", 16-bit PNGs at 5000 per
-// metre) nearest in time to each of `times`, in metres; throws when one has none within
-// max_dt_s.
-std::vector<cv::Mat> readTrueDepths(const fs::path& sequence, const std::vector<double>& times,
-                                    double max_dt_s) {
+// metre) nearest in time to each keyframe, in metres, into its true_depth; throws when one
+// has none within max_dt_s.
+void readTrueDepths(const fs::path& sequence, double max_dt_s,
+                    std::vector<eval::KeyframeDepthInput>& keyframes) {
   const fs::path list = sequence / "depth.txt";
   std::ifstream in(list);
   if (!in) throw std::runtime_error("no depth.txt in " + sequence.string() + " (TUM layout)");
@@ -105,8 +105,8 @@ std::vector<cv::Mat> readTrueDepths(const fs::path& sequence, const std::vector<
   }
   // TUM depth images hold 5000 units per metre.
   constexpr double kMetresPerUnit = 1.0 / 5000.0;
-  std::vector<cv::Mat> depths;
-  for (const double t : times) {
+  for (eval::KeyframeDepthInput& keyframe : keyframes) {
+    const double t = keyframe.t_s;
     const auto nearest = std::min_element(entries.begin(), entries.end(), [t](auto& a, auto& b) {
       return std::abs(a.first - t) < std::abs(b.first - t);
     });
@@ -118,11 +118,8 @@ std::vector<cv::Mat> readTrueDepths(const fs::path& sequence, const std::vector<
     const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
     if (raw.empty() || raw.type() != CV_16U)
       throw std::runtime_error(file.string() + ": not a 16-bit depth image");
-    cv::Mat metres;
-    raw.convertTo(metres, CV_32F, kMetresPerUnit);
-    depths.push_back(metres);
+    raw.convertTo(keyframe.true_depth, CV_32F, kMetresPerUnit);
   }
-  return depths;
 }
 
 // Keyframe depth of a `semap slam` output (report.json's keyframe_list and camera,
@@ -142,7 +139,6 @@ int runDepth(const DepthArgs& a) {
                              ": keyframes.txt and report.json list different keyframes");
   std::vector<eval::KeyframeDepthInput> keyframes;
   std::map<int, size_t> by_id;
-  std::vector<double> times;
   for (size_t i = 0; i < list.size(); ++i) {
     const int id = list[i].at("id").get<int>();
     // Both files list the keyframes in the same order; the timestamps must agree (the TUM
@@ -151,7 +147,6 @@ int runDepth(const DepthArgs& a) {
       throw std::runtime_error(dir.string() + ": keyframe " + std::to_string(id) +
                                " has another time in keyframes.txt than in report.json");
     by_id[id] = i;
-    times.push_back(poses[i].t_s);
     keyframes.push_back({id, poses[i].t_s, poses[i].world_from_camera, {}, {}});
   }
   const map::PlyTable ply = map::readPly(dir / "points.ply");
@@ -166,8 +161,7 @@ int runDepth(const DepthArgs& a) {
                                std::to_string(ply.at(row, *keyframe)));
     keyframes[it->second].points.emplace_back(ply.at(row, *x), ply.at(row, *y), ply.at(row, *z));
   }
-  std::vector<cv::Mat> depths = readTrueDepths(a.gt, times, a.max_dt_s);
-  for (size_t i = 0; i < keyframes.size(); ++i) keyframes[i].true_depth = std::move(depths[i]);
+  readTrueDepths(a.gt, a.max_dt_s, keyframes);
   const eval::DepthEvaluation e = eval::evaluateKeyframeDepth(keyframes, camera);
   if (a.json != "-") {
     std::printf(
