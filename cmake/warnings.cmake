@@ -9,16 +9,21 @@ if(SEMAP_WERROR)
   list(APPEND SEMAP_WARNING_FLAGS -Werror)
 endif()
 
-# The fuzzing build (fuzz/) instruments all project code for libFuzzer's coverage and runs
-# it under AddressSanitizer + UndefinedBehaviorSanitizer, so a harness finds memory errors
-# as well as exceptions and broken invariants. Needs clang.
+# SEMAP_FUZZ adds the libFuzzer harnesses (fuzz/) to the AddressSanitizer + UBSan build, so
+# that one build serves both the sanitized test suite and the fuzzers (a second cold build
+# cost CI some nine minutes). The libraries whose parsers the harnesses reach are compiled
+# with libFuzzer's coverage instrumentation; the rest (SLAM, the ray caster, the pipeline,
+# the tests) are not, so the sanitized suite runs at plain ASan speed there. Needs clang.
+set(SEMAP_FUZZ_COVERED semap_core semap_gpu semap_map semap_semantics semap_stream
+    semap_service semap_store semap_net)
 if(SEMAP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "SEMAP_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), "
                         "not ${CMAKE_CXX_COMPILER_ID}")
   endif()
-  if(NOT SEMAP_SANITIZE)
-    set(SEMAP_SANITIZE "address,undefined")
+  if(NOT SEMAP_SANITIZE STREQUAL "address,undefined")
+    message(FATAL_ERROR "SEMAP_FUZZ goes with SEMAP_SANITIZE=address,undefined, "
+                        "not '${SEMAP_SANITIZE}'")
   endif()
 endif()
 
@@ -26,9 +31,6 @@ set(SEMAP_SANITIZER_FLAGS "")
 if(SEMAP_SANITIZE)
   set(SEMAP_SANITIZER_FLAGS -fsanitize=${SEMAP_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)
-  if(SEMAP_FUZZ)
-    list(APPEND SEMAP_SANITIZER_FLAGS -fsanitize=fuzzer-no-link)
-  endif()
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     # GCC's instrumentation makes -Wmaybe-uninitialized fire falsely inside Boost.Beast's
     # parser (boost::optional); the normal build keeps the warning.
@@ -40,6 +42,9 @@ endif()
 # the predefined macros for it).
 function(semap_target_defaults target)
   target_compile_options(${target} PRIVATE ${SEMAP_WARNING_FLAGS} ${SEMAP_SANITIZER_FLAGS})
+  if(SEMAP_FUZZ AND target IN_LIST SEMAP_FUZZ_COVERED)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
   if(SEMAP_SANITIZER_FLAGS)
     target_compile_definitions(${target} PRIVATE SEMAP_SANITIZED=1)
     target_link_options(${target} PUBLIC ${SEMAP_SANITIZER_FLAGS})

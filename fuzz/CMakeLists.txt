@@ -1,7 +1,8 @@
-# libFuzzer harnesses, one per parser of outside input (configured with -DSEMAP_FUZZ=ON by
-# `scripts/build.sh --fuzz`). Each is a CTest test (label "fuzz") that replays its committed
-# inputs, then fuzzes for SEMAP_FUZZ_SECONDS (the cache variable, or the environment variable
-# of that name at test time); see fuzz/README.md.
+# libFuzzer harnesses, one per parser of outside input, built in the AddressSanitizer build
+# (-DSEMAP_FUZZ=ON, set by `scripts/build.sh --sanitize address,undefined`). Each is a CTest
+# test (label "fuzz") that replays its committed inputs, then fuzzes for SEMAP_FUZZ_SECONDS
+# (the cache variable, or the environment variable of that name at test time); see
+# fuzz/README.md.
 set(SEMAP_FUZZ_SECONDS 30 CACHE STRING "Seconds each harness fuzzes in the test run")
 
 function(semap_add_fuzzer name)
@@ -10,6 +11,7 @@ function(semap_add_fuzzer name)
   target_include_directories(${name}_fuzzer PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_link_libraries(${name}_fuzzer PRIVATE ${ARG_LIBS})
   semap_target_defaults(${name}_fuzzer)
+  target_compile_options(${name}_fuzzer PRIVATE -fsanitize=fuzzer-no-link)
   target_link_options(${name}_fuzzer PRIVATE -fsanitize=fuzzer)
   add_test(NAME fuzz.${name}
            COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/run.sh" "$<TARGET_FILE:${name}_fuzzer>" ${name}

@@ -1,6 +1,11 @@
 # Tests: GoogleTest suites (unit/), tests that drive the real executable and a real server
 # (integration/), and the style check. Every test is registered with CTest.
 #
+# The sanitizer builds leave out what runs little of semap's own code: the style check, the
+# viewer's JavaScript tests and its browser test (the server's side of the stream runs under
+# the sanitizers in the server suites), and the CNNs' accuracy on CamVid (OpenCV's DNN code
+# does the work; semap's segmenter is checked by the other segmentation tests).
+#
 # The ThreadSanitizer build (SEMAP_SANITIZE=thread) holds only the suites marked THREADED,
 # the code that runs on several threads: the pipeline's stages, the stream relay, send queues
 # and frame channel, the HTTP server, and of the real server the cases in TSAN_FILTER (the
@@ -15,7 +20,7 @@ if(SEMAP_SANITIZE STREQUAL "thread")
 endif()
 
 function(semap_add_gtest name)
-  cmake_parse_arguments(ARG "THREADED" "TSAN_FILTER" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "THREADED" "TSAN_FILTER;SANITIZED_FILTER" "SOURCES;LIBS" ${ARGN})
   if(SEMAP_TSAN_ONLY AND NOT ARG_THREADED)
     return()
   endif()
@@ -25,6 +30,9 @@ function(semap_add_gtest name)
   semap_target_defaults(${name})
   target_compile_definitions(${name} PRIVATE SEMAP_TEST_CACHE_DIR="${CMAKE_BINARY_DIR}/test-cache")
   set(filter "*")
+  if(SEMAP_SANITIZE AND ARG_SANITIZED_FILTER)
+    set(filter "${ARG_SANITIZED_FILTER}")
+  endif()
   if(SEMAP_TSAN_ONLY AND ARG_TSAN_FILTER)
     set(filter "${ARG_TSAN_FILTER}")
   endif()
@@ -54,7 +62,7 @@ semap_add_gtest(eval_tests
   SOURCES unit/eval/trajectory_error_test.cpp unit/eval/label_metrics_test.cpp
           unit/eval/keyframe_depth_test.cpp
   LIBS semap_eval)
-semap_add_gtest(semantics_tests
+semap_add_gtest(semantics_tests SANITIZED_FILTER "-EnetOnCamvid.*"
   SOURCES unit/semantics/manifest_test.cpp unit/semantics/segmenter_test.cpp
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
@@ -101,6 +109,10 @@ set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
 # release build, 276 s under AddressSanitizer here (a machine slower than this one needs more).
 set_tests_properties(cli.semap PROPERTIES TIMEOUT 600)
 
+if(SEMAP_SANITIZE)
+  return()  # see the top of this file
+endif()
+
 # The shipped default model's accuracy on the CamVid test split (`semap segment` + `semap eval
 # labels`), the figures models/semap-deeplab-camvid/README.md publishes.
 add_test(NAME model.default_on_camvid
@@ -113,13 +125,8 @@ set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600
 add_test(NAME web.viewer_in_chromium
   COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/viewer_test.mjs" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist" "${CMAKE_BINARY_DIR}/test-artifacts")
-# A sanitizer build maps some ten times slower: the browser test then uploads a shorter video.
-set(SEMAP_VIEWER_FRAMES 300)
-if(SEMAP_SANITIZE)
-  set(SEMAP_VIEWER_FRAMES 150)
-endif()
 set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600
-  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR};SEMAP_VIEWER_FRAMES=${SEMAP_VIEWER_FRAMES}")
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
 add_test(NAME web.unit COMMAND npm test --silent

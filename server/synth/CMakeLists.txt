@@ -5,3 +5,12 @@ add_library(semap_synth texture.cpp scene.cpp scenes.cpp renderer.cpp trajectory
 target_link_libraries(semap_synth PUBLIC semap_core ${OpenCV_LIBS})
 target_include_directories(semap_synth SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 semap_target_defaults(semap_synth)
+# The ray caster's inner loop (scene intersection, textures) is left uninstrumented in the
+# sanitizer builds: there it rendered 14 times slower than in the release build and was most
+# of the sanitized test suite's time, while it reads no outside input (scenes are built in
+# code). Everything around it — sequence writing, trajectories, the simulated CNN — stays
+# instrumented.
+if(SEMAP_SANITIZE)
+  set_source_files_properties(renderer.cpp scene.cpp texture.cpp
+    PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
+endif()

@@ -107,7 +107,7 @@ TEST(SlamSystem, PureRotationStartWaitsForTranslation) {
 
 TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
   const int before = synthetic::kSanitized ? 24 : 70, noise_frames = synthetic::kSanitized ? 4 : 10;
-  const synthetic::SyntheticViews views(before + 20);
+  const synthetic::SyntheticViews views(before + 20, "handheld", "indoor", synthetic::kSanitized);
   SlamOptions options;
   options.collapse_frames = 10;  // a loss this late is not a collapsed young map
   SlamSystem slam(views.camera(), options);
