@@ -37,18 +37,21 @@ for sanitize in "${variants[@]}"; do
     thread) build_dir="$here/build-tsan" ;;
     *) build_dir="$here/build-asan" ;;
   esac
-  echo "== tests on the ${sanitize:-release} build ($build_dir)"
+  # Each header says how long the run has taken so far (CI shows only the log's tail).
+  echo "== building the ${sanitize:-release} build ($build_dir) at ${SECONDS} s"
   "$here/scripts/build.sh" ${sanitize:+--sanitize "$sanitize"}
+  echo "== tests on the ${sanitize:-release} build ($build_dir) at ${SECONDS} s"
   if [ "$sanitize" = thread ]; then
     # A report stops the process (the server and its workers too: the environment is
     # inherited); the suppressions cover uninstrumented system libraries only.
     export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$here/tests/tsan.supp"
   fi
   if $suite; then
-    (cd "$build_dir" && ctest --output-on-failure --timeout 900 -LE fuzz "$@")
+    # One test per core; the few that time things or load both cores run alone (RUN_SERIAL).
+    (cd "$build_dir" && ctest --output-on-failure --timeout 900 -j "$(nproc)" -LE fuzz "$@")
   fi
   if $fuzz && [ "$sanitize" = address,undefined ]; then
-    echo "== fuzzing ($build_dir)"
+    echo "== fuzzing ($build_dir) at ${SECONDS} s"
     # One harness per core: each runs single-threaded for a fixed time.
     (cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" -L fuzz "${fuzz_args[@]}")
   fi

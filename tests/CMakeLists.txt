@@ -20,7 +20,7 @@ if(SEMAP_SANITIZE STREQUAL "thread")
 endif()
 
 function(semap_add_gtest name)
-  cmake_parse_arguments(ARG "THREADED" "TSAN_FILTER;SANITIZED_FILTER" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "THREADED;SERIAL" "TSAN_FILTER;SANITIZED_FILTER" "SOURCES;LIBS" ${ARGN})
   if(SEMAP_TSAN_ONLY AND NOT ARG_THREADED)
     return()
   endif()
@@ -28,6 +28,8 @@ function(semap_add_gtest name)
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   semap_target_defaults(${name})
+  # A suite's files share GoogleTest, Eigen and OpenCV headers: unity files parse them once.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON)
   target_compile_definitions(${name} PRIVATE SEMAP_TEST_CACHE_DIR="${CMAKE_BINARY_DIR}/test-cache")
   set(filter "*")
   if(SEMAP_SANITIZE AND ARG_SANITIZED_FILTER)
@@ -37,7 +39,7 @@ function(semap_add_gtest name)
     set(filter "${ARG_TSAN_FILTER}")
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${filter}"
-    PROPERTIES ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+    PROPERTIES ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}" RUN_SERIAL ${ARG_SERIAL})
 endfunction()
 
 semap_add_gtest(gpu_tests
@@ -84,7 +86,9 @@ semap_add_gtest(pipeline_tests THREADED SOURCES unit/pipeline/mapping_session_te
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
-semap_add_gtest(server_integration_tests THREADED
+# Serial: the cases time request rates and connection limits, and each runs whole mapping
+# sessions in worker processes (both cores).
+semap_add_gtest(server_integration_tests THREADED SERIAL
   TSAN_FILTER "ServerTest.UploadRunsToDoneAndTheStreamBuildsTheSameMap:ServerTest.ConnectionAndSubscriberLimitsAnswer503:ServerTest.AWorkerKilledAnywhereLeavesNoSnapshotAndResumesToTheSameMap:ServerTest.AKilledWorkerFailsOnlyItsOwnSession"
   SOURCES integration/server_test.cpp integration/server_limits_test.cpp
   integration/server_faults_test.cpp
@@ -125,7 +129,8 @@ set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600
 add_test(NAME web.viewer_in_chromium
   COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/viewer_test.mjs" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist" "${CMAKE_BINARY_DIR}/test-artifacts")
-set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600
+# Serial: it measures frame times to size the point budget it then checks.
+set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.

@@ -27,7 +27,7 @@ bool projectsIntoImage(const Eigen::Vector3f& x, const Eigen::Matrix<double, 3, 
   return u >= 0 && v >= 0 && u < c.width && v < c.height;
 }
 
-Eigen::Matrix<double, 3, 4> randomPose(std::mt19937& rng) {
+Eigen::Matrix<double, 3, 4> randomSimilarity(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-1, 1);
   const Eigen::Matrix3d r =
       Eigen::AngleAxisd(M_PI * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())
@@ -44,7 +44,7 @@ TEST(FusionRuns, CullingNeverDropsAPointThatProjectsIntoTheImage) {
   const PinholeCamera camera = PinholeCamera::fromFieldOfView(64, 48, 70.0);
   int culled = 0, boxes = 0;
   for (int trial = 0; trial < 3000; ++trial) {
-    const Eigen::Matrix<double, 3, 4> t = randomPose(rng);
+    const Eigen::Matrix<double, 3, 4> t = randomSimilarity(rng);
     // A small box somewhere around the camera, and points in it, some on its faces.
     const Eigen::Vector3f centre(3 * u(rng), 3 * u(rng), 3 * u(rng));
     const Eigen::Vector3f half = 0.3f * Eigen::Vector3f(1 + u(rng), 1 + u(rng), 1 + u(rng));
