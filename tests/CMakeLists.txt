@@ -110,8 +110,8 @@ add_test(NAME serve.healthz_and_static
           "${PROJECT_SOURCE_DIR}/web/dist")
 set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
-# The command-line test runs SLAM, a whole mapping session and the benchmarks: 64 s on the
-# release build, 276 s under AddressSanitizer here (a machine slower than this one needs more).
+# The command-line test runs SLAM, whole mapping sessions and the benchmarks: 64-98 s on the
+# release build, 218-313 s under AddressSanitizer here (a slower machine needs more).
 set_tests_properties(cli.semap PROPERTIES TIMEOUT 600)
 
 if(SEMAP_SANITIZE)
