@@ -14,21 +14,14 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 variants=("" "address,undefined" "thread")
-suite=true
-fuzz=true
+mode=all  # the suite on each build, then the fuzzers on the address,undefined one
 case "${1:-}" in
   --fast) variants=(""); shift ;;
   --sanitize) variants=("$2"); shift 2 ;;
-  --fuzz) variants=("address,undefined"); suite=false; shift ;;
+  --fuzz) variants=("address,undefined"); mode=fuzz; shift ;;
 esac
 # CTest arguments pick tests of the suite, or with --fuzz of the fuzzers.
-fuzz_args=()
-if ! $suite; then
-  fuzz_args=("$@")
-  set --
-elif [ $# -gt 0 ]; then
-  fuzz=false
-fi
+if [ $# -gt 0 ] && [ "$mode" = all ]; then mode=suite; fi
 
 "$here/scripts/install-deps.sh"
 for sanitize in "${variants[@]}"; do
@@ -46,13 +39,13 @@ for sanitize in "${variants[@]}"; do
     # inherited); the suppressions cover uninstrumented system libraries only.
     export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$here/tests/tsan.supp"
   fi
-  if $suite; then
+  if [ "$mode" != fuzz ]; then
     # One test per core; the few that time things or load both cores run alone (RUN_SERIAL).
     (cd "$build_dir" && ctest --output-on-failure --timeout 900 -j "$(nproc)" -LE fuzz "$@")
   fi
-  if $fuzz && [ "$sanitize" = address,undefined ]; then
+  if [ "$mode" != suite ] && [ "$sanitize" = address,undefined ]; then
     echo "== fuzzing ($build_dir) at ${SECONDS} s"
     # One harness per core: each runs single-threaded for a fixed time.
-    (cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" -L fuzz "${fuzz_args[@]}")
+    (cd "$build_dir" && ctest --output-on-failure -j "$(nproc)" -L fuzz "$@")
   fi
 done

@@ -108,8 +108,9 @@ add_test(NAME cli.semap
 add_test(NAME serve.healthz_and_static
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/serve_test.sh" "$<TARGET_FILE:semap>"
           "${PROJECT_SOURCE_DIR}/web/dist")
-set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES TIMEOUT 300
+set_tests_properties(cli.semap serve.healthz_and_static PROPERTIES
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+set_tests_properties(serve.healthz_and_static PROPERTIES TIMEOUT 300)
 # The command-line test runs SLAM, whole mapping sessions and the benchmarks: 64-98 s on the
 # release build, 218-313 s under AddressSanitizer here (a slower machine needs more).
 set_tests_properties(cli.semap PROPERTIES TIMEOUT 600)
