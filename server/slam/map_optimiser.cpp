@@ -48,9 +48,23 @@ bool MapOptimiser::alignReciprocal(const Keyframe& a, const Keyframe& b, const S
     return r.valid && r.photometric_quality >= options_.min_photometric_quality &&
            r.depth_quality >= options_.min_depth_quality;
   };
-  if (!good(forward) || !good(backward)) return false;
   const Sim3 loop = forward.b_from_a * backward.b_from_a;  // a_from_b * b_from_a
   const double depth = 1.0 / a.reference->mean_idepth;
+  if (log::enabled(log::Level::Debug)) {
+    const Sim3 correction = guess_a_from_b.inverse() * forward.b_from_a;
+    log::debug("graph", "align keyframes " + std::to_string(a.id) + " and " + std::to_string(b.id) +
+                            ": quality " + std::to_string(forward.photometric_quality) + "/" +
+                            std::to_string(forward.depth_quality) + " and " +
+                            std::to_string(backward.photometric_quality) + "/" +
+                            std::to_string(backward.depth_quality) + ", both ways " +
+                            std::to_string(degrees(rotationAngle(loop.rotation()))) + " deg " +
+                            std::to_string(loop.translation().norm() / depth) + " depths " +
+                            std::to_string(std::log(loop.scale())) + " log scale; correction " +
+                            std::to_string(degrees(rotationAngle(correction.rotation()))) +
+                            " deg " + std::to_string(correction.translation().norm() / depth) +
+                            " depths");
+  }
+  if (!good(forward) || !good(backward)) return false;
   if (degrees(rotationAngle(loop.rotation())) > options_.reciprocal_rotation_deg ||
       loop.translation().norm() > options_.reciprocal_translation * depth ||
       std::abs(std::log(loop.scale())) > options_.reciprocal_log_scale)
@@ -97,8 +111,15 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   }
 
   // An edge from an earlier keyframe, if the alignment both ways agrees.
-  auto addVerifiedEdge = [&](int id) {
-    const Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+  auto addVerifiedEdge = [&](int id, bool feature_guess) {
+    Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+    if (feature_guess) {
+      const FeatureAlignment f = alignByFeatures(*keyframe, *keyframes.at(id), options_.features);
+      log::debug("graph", "features of keyframes " + std::to_string(keyframe->id) + " in " +
+                              std::to_string(id) + ": " + std::to_string(f.inliers) + " of " +
+                              std::to_string(f.matches) + " matches");
+      if (f.valid) guess = f.b_from_a;
+    }
     Sim3 old_from_new;
     if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) return false;
     PoseGraphEdge edge{id, keyframe->id, old_from_new};
@@ -127,7 +148,7 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     for (size_t c = 0; c < candidates.size() && static_cast<int>(c) < options_.loop_candidates;
          ++c) {
       ++attempts;
-      if (addVerifiedEdge(candidates[c].second)) ++closures;
+      if (addVerifiedEdge(candidates[c].second, options_.loop_feature_guess)) ++closures;
     }
   }
 
@@ -137,7 +158,7 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   if (parent != keyframes.end()) {
     for (int id = keyframe->parent - 1;
          id >= keyframe->parent - options_.neighbour_edges && id >= 0; --id) {
-      if (keyframes.count(id) && addVerifiedEdge(id)) ++neighbours;
+      if (keyframes.count(id) && addVerifiedEdge(id, false)) ++neighbours;
     }
   }
 

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <vector>
 
+#include "slam/feature_alignment.h"
 #include "slam/keyframe.h"
 #include "slam/pose_graph.h"
 #include "slam/sim3_tracker.h"
@@ -24,6 +25,10 @@ struct MapOptimiserOptions {
   double loop_angle_deg = 40;
   int loop_min_separation = 8;
   int loop_candidates = 3;  // tried per keyframe, nearest first
+  // Loop candidates start the direct alignment from an ORB + PnP estimate where one is
+  // found, else from the pose graph's (drifted) relative pose.
+  bool loop_feature_guess = true;
+  FeatureAlignmentOptions features;
   // Keyframes before the parent also aligned to each new keyframe (0 = odometry only).
   // Off: on the synthetic handheld sequence two neighbour edges gave 0.90 % ATE over 150
   // frames against 0.69 % without, and no gain over 300.

@@ -89,6 +89,7 @@ void TwoViewInitialiser::setReference(const FramePtr& frame, const cv::Mat& grey
   cv::goodFeaturesToTrack(grey, corners, options_.features, options_.corner_quality,
                           options_.min_corner_distance);
   frames_ = {frame};
+  parallax_px_ = {0.0f};
   positions_ = {corners};
   previous_grey_ = grey;
 }
@@ -140,8 +141,16 @@ InitialiserStatus TwoViewInitialiser::addFrame(const FramePtr& frame, TwoViewRes
     to.push_back(bearing(camera, to_px[i]));
   }
   last_parallax_px_ = static_cast<float>(rotationCompensatedParallax(from, to) * camera.fx);
-  if (last_parallax_px_ < options_.min_parallax * static_cast<float>(camera.width))
-    return InitialiserStatus::kWaitingForTranslation;
+  parallax_px_.push_back(last_parallax_px_);
+  // Survival counts from the tracks followed into the first frame: corners too weak to
+  // follow at all say nothing about the view leaving.
+  if (frames_.size() == 2) first_tracks_ = alive.size();
+  const bool view_leaving = static_cast<float>(alive.size()) <
+                            options_.min_track_survival * static_cast<float>(first_tracks_);
+  const float min_parallax_px = options_.min_parallax * static_cast<float>(camera.width);
+  const float needed_px =
+      view_leaving ? min_parallax_px : options_.good_parallax * static_cast<float>(camera.width);
+  if (last_parallax_px_ < needed_px) return InitialiserStatus::kWaitingForTranslation;
 
   const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
   cv::Mat inlier_mask;
@@ -208,9 +217,11 @@ InitialiserStatus TwoViewInitialiser::addFrame(const FramePtr& frame, TwoViewRes
     out.pixels.emplace_back(from_px[used[j]].x, from_px[used[j]].y);
     out.idepths.push_back(static_cast<float>(idepths[j] * unit));
   }
-  for (size_t f = 0; f < frames_.size(); ++f)
+  for (size_t f = 0; f < frames_.size(); ++f) {
     out.frames_from_reference.emplace_back(frames_[f],
                                            SE3(poses[f].rotation(), poses[f].translation() / unit));
+    out.stereo.push_back(f > 0 && parallax_px_[f] >= min_parallax_px);
+  }
   out.reference = reference_;
   out.current = frame;
   out.current_from_reference = out.frames_from_reference.back().second;

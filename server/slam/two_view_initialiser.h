@@ -26,9 +26,15 @@ struct InitialiserOptions {
   float max_forward_backward_px = 0.5f;
   // Fewer tracks than this with the reference: it has lost the overlap; start again.
   int min_matches = 80;
-  // Median rotation-compensated parallax needed, as a share of the image width
-  // (2 % = 13 px at 640: enough for stereo, still close to the first frame).
+  // Median rotation-compensated parallax needed, as a share of the image width. The
+  // initialiser waits for `good_parallax` (2 % = 13 px at 640) while the reference's view
+  // lasts; once fewer than `min_track_survival` of its tracks are still followed (the
+  // camera pans away) it settles for `min_parallax` (0.3 % = 2 px). On the synthetic orbit
+  // (rotation and translation trade off there) 2 px gave rotations 13 % too large and an
+  // early map with 19 % of points within 5 % of the truth; 13 px gave 0.2 % and 95 %.
+  float good_parallax = 0.02f;
   float min_parallax = 0.003f;
+  float min_track_survival = 0.6f;
   float ransac_threshold_px = 0.75f;  // sub-pixel tracks allow a tight threshold
   // Triangulated points that pass (positive depth in both views, reprojection < 2 px,
   // triangulation angle above min_angle_deg) needed for success.
@@ -54,6 +60,10 @@ struct TwoViewResult {
   // Every frame from the reference to the current one with its pose (same scale), refined
   // with the depths by bundle adjustment over all their tracks.
   std::vector<std::pair<FramePtr, SE3>> frames_from_reference;
+  // Per frame of `frames_from_reference`: whether its parallax reached min_parallax, so that
+  // its pose is good for stereo (with less, the bundle's translation is poorly determined:
+  // on the synthetic handheld start, lengths 2-11 % off at 1-2 px).
+  std::vector<bool> stereo;
   double reprojection_rms_px = 0;
   std::vector<Eigen::Vector2f> pixels;  // in the reference frame
   std::vector<float> idepths;           // of those pixels, same scale as the translation
@@ -78,7 +88,9 @@ class TwoViewInitialiser {
   // The live tracks: positions_[f][i] is track i in frames_[f] (f = 0 is the reference).
   std::vector<FramePtr> frames_;
   std::vector<std::vector<cv::Point2f>> positions_;
-  cv::Mat previous_grey_;  // CV_8U, the last frame the tracks were followed into
+  cv::Mat previous_grey_;           // CV_8U, the last frame the tracks were followed into
+  std::vector<float> parallax_px_;  // per frame of frames_, at the time it came
+  size_t first_tracks_ = 0;         // tracks followed into the frame after the reference
   float last_parallax_px_ = 0;
 };
 

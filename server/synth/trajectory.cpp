@@ -64,10 +64,29 @@ SE3 handheldPose(const Stage& s, const Tremor& tremor, double t_position, double
   return lookAt(eye, target + tremor.at(t_view + 100.0, 0.01));
 }
 
+// Once round the middle of the room looking in at it, as in TUM's fr3/long_office_household
+// (a loop round a desk): the furniture in front, the far walls behind it. 1.6 m from the
+// middle keeps the camera clear of the furniture; it looks at table height, 0.8 m. The
+// tremor fades out at both ends so that the last pose is the first.
+SE3 loopPose(const Stage& s, const Tremor& tremor, int i, int frames) {
+  const double share = static_cast<double>(i) / std::max(1, frames - 1);
+  const double angle = kTwoPi * share;
+  const double t = i / kFramesPerSecond;
+  const double closed = std::sin(std::numbers::pi * share);
+  const double radius = 1.6 + 0.15 * std::sin(3 * angle);
+  const Vector3d eye =
+      Vector3d(s.centre.x() + radius * std::cos(angle), s.centre.y() + radius * std::sin(angle),
+               s.centre.z() + 0.1 * std::sin(2 * angle)) +
+      closed * tremor.at(t, 0.004);
+  const Vector3d target =
+      Vector3d(s.centre.x(), s.centre.y(), 0.8) + closed * tremor.at(t + 100.0, 0.01);
+  return lookAt(eye, target);
+}
+
 }  // namespace
 
 std::vector<std::string> trajectoryNames() {
-  return {"handheld", "loop", "rotation_start", "fast", "driving"};
+  return {"handheld", "loop", "outward_loop", "rotation_start", "fast", "driving"};
 }
 
 SE3 lookAt(const Vector3d& eye, const Vector3d& target) {
@@ -97,7 +116,9 @@ std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int
     } else if (name == "rotation_start") {
       const double still_s = 0.2 * frames / kFramesPerSecond;
       poses.push_back(handheldPose(stage, tremor, std::max(0.0, t - still_s), t));
-    } else if (name == "loop") {
+    } else if (name == "outward_loop") {
+      // Round a circle looking out at the walls: a hard case for a direct method, as single
+      // tiled walls fill the view for seconds.
       const double angle = kTwoPi * i / std::max(1, frames - 1);  // last frame = first frame
       const double radius = std::min(stage.amplitude.x(), stage.amplitude.y()) * 1.2;
       const Vector3d eye =
@@ -105,6 +126,8 @@ std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int
       const Vector3d outward(std::cos(angle + 0.6), std::sin(angle + 0.6), 0);
       poses.push_back(lookAt(
           eye, eye + stage.look_distance * outward + Vector3d(0, 0, stage.look_height - eye.z())));
+    } else if (name == "loop") {
+      poses.push_back(loopPose(stage, tremor, i, frames));
     } else if (name == "driving") {
       if (!scene.sky_label)
         throw std::invalid_argument("trajectory 'driving' needs the outdoor scene");
@@ -113,8 +136,9 @@ std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int
       const double yaw = std::numbers::pi / 2 + 0.05 * std::sin(kTwoPi * 0.07 * t);
       poses.push_back(lookAt(eye, eye + Vector3d(10 * std::cos(yaw), 10 * std::sin(yaw), -0.3)));
     } else {
-      throw std::invalid_argument("unknown trajectory '" + name +
-                                  "' (known: handheld, loop, rotation_start, fast, driving)");
+      throw std::invalid_argument(
+          "unknown trajectory '" + name +
+          "' (known: handheld, loop, outward_loop, rotation_start, fast, driving)");
     }
   }
   return poses;

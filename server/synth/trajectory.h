@@ -14,7 +14,10 @@ namespace semap::synth {
 inline constexpr double kFramesPerSecond = 30.0;
 
 // handheld: smooth walking-pace motion with small hand jitter, panning over the scene.
-// loop: one circle that ends where it started, looking outwards (for loop closure).
+// loop: once round the middle of the room looking in at it, ending where it started (for
+//   loop closure; the whole sequence is one circle, so more frames go slower).
+// outward_loop: the same kind of circle looking out at the walls (a hard case: single
+//   tiled walls fill the view).
 // rotation_start: like handheld, but the first 20 % is pure rotation (no translation).
 // fast: handheld at three times the speed.
 // driving: forward along the street (outdoor scene only).

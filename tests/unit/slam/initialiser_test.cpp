@@ -1,5 +1,6 @@
 // The two-view initialiser on rendered views: waits while the camera only rotates, then
-// recovers the relative pose (direction of travel) and consistent depths.
+// recovers the relative pose (direction of travel) and consistent depths; waits for a wide
+// baseline while the view lasts, settles for a narrow one when it pans away.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -44,6 +45,43 @@ TEST(TwoViewInitialiser, RecoversPoseAndDepthFromTracks) {
   for (double r : ratio) close += std::abs(r / median - 1) < 0.1;
   EXPECT_GE(close, 0.9 * static_cast<double>(ratio.size()));
   EXPECT_GE(result.pixels.size(), 100u);
+  // The handheld start pans: the initialiser settled for the narrow baseline, and only the
+  // frames that reached it are stereo frames.
+  const InitialiserOptions options;
+  EXPECT_LT(result.parallax_px, options.good_parallax * 640);
+  ASSERT_EQ(result.stereo.size(), result.frames_from_reference.size());
+  EXPECT_FALSE(result.stereo.front());
+  EXPECT_TRUE(result.stereo.back());
+}
+
+TEST(TwoViewInitialiser, WaitsForAWideBaselineWhileTheViewLasts) {
+  // Round the room looking in: the reference's view stays, so it waits for 2 % parallax.
+  const synthetic::SyntheticViews views(300, "loop");
+  const InitialiserOptions options;
+  TwoViewInitialiser initialiser(options);
+  TwoViewResult result;
+  int succeeded_at = -1, waiting = 0;
+  for (int i = 0; i < 40 && succeeded_at < 0; ++i) {
+    const InitialiserStatus status = initialiser.addFrame(views.view(i).frame, &result);
+    if (status == InitialiserStatus::kSucceeded) succeeded_at = i;
+    if (status == InitialiserStatus::kWaitingForTranslation &&
+        initialiser.lastParallaxPx() >= options.min_parallax * 640)
+      ++waiting;  // enough for the narrow rule, not for the wide one
+  }
+  ASSERT_GT(succeeded_at, 0);
+  EXPECT_GE(result.parallax_px, options.good_parallax * 640);
+  EXPECT_GT(waiting, 0);
+  const SE3 truth = views.poses()[static_cast<size_t>(succeeded_at)].inverse() *
+                    views.poses()[static_cast<size_t>(result.reference->index)];
+  // Measured: 0.01 degrees and 1 degree of direction.
+  EXPECT_LT(rotationAngle(result.current_from_reference.rotation() * truth.rotation().conjugate()),
+            0.002);
+  EXPECT_LT(std::acos(std::clamp(result.current_from_reference.translation().normalized().dot(
+                                     truth.translation().normalized()),
+                                 -1.0, 1.0)),
+            0.05);
+  // The in-between frames with enough parallax are stereo frames too.
+  EXPECT_GT(std::count(result.stereo.begin(), result.stereo.end(), true), 3);
 }
 
 TEST(TwoViewInitialiser, RotationOnlyIsNotTranslation) {

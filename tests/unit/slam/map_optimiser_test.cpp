@@ -1,7 +1,8 @@
 // Loop closure in the keyframe graph on rendered keyframes with true depth: a path out and
 // back whose odometry carries a systematic error; returning to the start, the optimiser
 // finds the earlier keyframes, verifies the alignment both ways, adds loop edges, and the
-// optimised keyframe trajectory is closer to the truth than the open chain.
+// optimised keyframe trajectory is closer to the truth than the open chain. Round the room
+// with a larger drift, only the feature-based starting guess closes the loop.
 #include "slam/map_optimiser.h"
 
 #include <gtest/gtest.h>
@@ -20,10 +21,11 @@ struct GraphRun {
 };
 
 GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<SE3>& truth,
-                  bool loop_closure, int neighbour_edges = 0) {
+                  bool loop_closure, int neighbour_edges = 0, bool feature_guess = true) {
   MapOptimiserOptions options;
   options.loop_closure = loop_closure;
   options.neighbour_edges = neighbour_edges;
+  options.loop_feature_guess = feature_guess;
   // Keep the injected odometry error: the edges are the tracker's poses as given.
   options.refine_odometry = false;
   MapOptimiser optimiser(options);
@@ -39,18 +41,17 @@ GraphRun runGraph(const std::vector<KeyframePtr>& keyframes, const std::vector<S
           eval::evaluateTrajectory(estimate, ground_truth, eval_options).ate_rmse_m};
 }
 
-TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
-  const int far = synthetic::kSanitized ? 40 : 100;  // the turning point (frames)
-  const synthetic::SyntheticViews views(far + 1);
-  std::vector<int> frames;
-  for (int f = 0; f <= far; f += 10) frames.push_back(f);
-  for (int f = far - 10; f >= 0; f -= 10) frames.push_back(f);
-
-  // Odometry error per keyframe step: 0.4 degrees of yaw, 5 % too long.
-  const SE3 yaw_error(Eigen::Quaterniond(Eigen::AngleAxisd(0.007, Eigen::Vector3d::UnitY())),
-                      Eigen::Vector3d::Zero());
+// Keyframes at `frames` of `views` with true depth; the odometry between them errs by
+// `yaw_error_rad` and is 5 % too long per step. `truth` receives the true poses relative to
+// the first keyframe, as the map's world is.
+std::vector<KeyframePtr> chain(const synthetic::SyntheticViews& views,
+                               const std::vector<int>& frames, double yaw_error_rad,
+                               std::vector<SE3>& truth) {
+  const SE3 yaw_error(
+      Eigen::Quaterniond(Eigen::AngleAxisd(yaw_error_rad, Eigen::Vector3d::UnitY())),
+      Eigen::Vector3d::Zero());
   std::vector<KeyframePtr> keyframes;
-  std::vector<SE3> truth;
+  truth.clear();
   SE3 raw;
   for (size_t i = 0; i < frames.size(); ++i) {
     const synthetic::RenderedView view = views.view(frames[i]);
@@ -72,9 +73,19 @@ TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
     keyframes.push_back(k);
     truth.push_back(view.world_from_camera);
   }
-  // Truth relative to the first keyframe, as the map's world is.
   const SE3 first = truth.front().inverse();
   for (SE3& t : truth) t = first * t;
+  return keyframes;
+}
+
+TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
+  const int far = synthetic::kSanitized ? 40 : 100;  // the turning point (frames)
+  const synthetic::SyntheticViews views(far + 1);
+  std::vector<int> frames;
+  for (int f = 0; f <= far; f += 10) frames.push_back(f);
+  for (int f = far - 10; f >= 0; f -= 10) frames.push_back(f);
+  std::vector<SE3> truth;
+  const std::vector<KeyframePtr> keyframes = chain(views, frames, 0.007, truth);  // 0.4 degrees
 
   const GraphRun open = runGraph(keyframes, truth, false);
   const GraphRun closed = runGraph(keyframes, truth, true);
@@ -90,10 +101,30 @@ TEST(MapOptimiser, LoopClosureReducesDriftOnAnOutAndBackPath) {
   const GraphRun neighbours = runGraph(keyframes, truth, false, 2);
   std::cout << "neighbour edges: " << neighbours.stats.neighbour_edges << ", keyframe ATE "
             << neighbours.ate_m << " m\n";
-  EXPECT_GT(neighbours.stats.neighbour_edges, static_cast<int>(frames.size()) / 2);
+  EXPECT_GT(neighbours.stats.neighbour_edges, static_cast<int>(keyframes.size()) / 2);
   if (!synthetic::kSanitized) {  // the sanitized run's short path has too little drift
     EXPECT_LT(neighbours.ate_m, open.ate_m);
   }
+}
+
+// Once round the room (20 keyframes) with 1.15 degrees of drift a step: back at the start the
+// chained poses are 23 degrees off, beyond the direct alignment's basin (measured: it closes
+// the loop with 0.6 degrees a step, not with 1.15); the ORB + PnP guess brings it in.
+TEST(MapOptimiser, FeatureGuessClosesALoopWithDriftBeyondTheDirectAlignmentsReach) {
+  const synthetic::SyntheticViews views(300, "loop");
+  std::vector<int> frames;
+  for (int f = 0; f < 300; f += 15) frames.push_back(f);
+  frames.push_back(299);  // where it started
+  std::vector<SE3> truth;
+  const std::vector<KeyframePtr> keyframes = chain(views, frames, 0.02, truth);
+  const GraphRun direct = runGraph(keyframes, truth, true, 0, /*feature_guess=*/false);
+  const GraphRun guided = runGraph(keyframes, truth, true, 0, /*feature_guess=*/true);
+  std::cout << "round the room: " << direct.stats.loop_closures << " loop edges from the "
+            << "chained guess, " << guided.stats.loop_closures << " from features (of "
+            << guided.stats.loop_attempts << " tried); keyframe ATE " << direct.ate_m << " m, "
+            << guided.ate_m << " m\n";
+  EXPECT_GT(guided.stats.loop_closures, direct.stats.loop_closures);
+  EXPECT_LT(guided.ate_m, direct.ate_m);
 }
 
 }  // namespace

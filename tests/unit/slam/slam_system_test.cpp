@@ -1,7 +1,6 @@
 // The whole SLAM system on rendered sequences with ground truth: every frame tracked, the
 // trajectory error after Sim3 alignment, determinism, waiting through pure rotation, loop
-// the outdoor driving scene. (The synthetic loop sequence is still lost two thirds round:
-// see the README's SLAM status.)
+// closure round the room, relocalisation, live dropping, the outdoor driving scene.
 #include "slam/slam_system.h"
 
 #include <gtest/gtest.h>
@@ -21,6 +20,7 @@ struct RunResult {
   SlamStats stats;
   eval::TrajectoryError error;
   std::vector<std::optional<TrackingState>> live_states;  // as first reported while running
+  std::vector<std::pair<KeyframePtr, KeyframePose>> keyframes;
 };
 
 class StateRecorder : public SlamListener {
@@ -40,7 +40,8 @@ RunResult run(const synthetic::SyntheticViews& views, int frames, const SlamOpti
   SlamSystem slam(views.camera(), options, &recorder);
   for (int i = 0; i < frames; ++i) slam.addFrame(views.view(i).frame);
   slam.finish();
-  RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, recorder.states};
+  RunResult r{slam.frames(),   slam.trajectory(), slam.stats(), {},
+              recorder.states, slam.keyframes()};
   std::vector<eval::TimedPose> estimate, truth;
   for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
   for (int i = 0; i < frames; ++i)
@@ -72,6 +73,36 @@ TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
   if (!synthetic::kSanitized) {
     EXPECT_LT(atePercent(r), 2.0);
   }
+}
+
+// Keyframe ATE (metres, Sim3-aligned) of the chained tracking poses or the optimised ones.
+double keyframeAte(const RunResult& r, const synthetic::SyntheticViews& views, bool optimised) {
+  std::vector<eval::TimedPose> estimate, truth;
+  for (const auto& [keyframe, pose] : r.keyframes) {
+    const double t = keyframe->frame->timestamp;
+    estimate.push_back(
+        {t, optimised ? pose.world_from_keyframe.rigid() : keyframe->raw_world_from_keyframe});
+    truth.push_back({t, views.poses()[static_cast<size_t>(keyframe->frame->index)]});
+  }
+  return eval::evaluateTrajectory(estimate, truth).ate_rmse_m;
+}
+
+TEST(SlamSystem, LoopRoundTheRoomClosesAndLowersTheError) {
+  // One circle of 300 frames (under the sanitizers its first 40, which close nothing).
+  const int frames = synthetic::sequenceLength(300);
+  const synthetic::SyntheticViews views(300, "loop", "indoor", synthetic::kSanitized);
+  const RunResult r = run(views, frames);
+  EXPECT_EQ(framesWithPose(r), frames);
+  EXPECT_EQ(r.stats.frames_lost, 0);
+  if (synthetic::kSanitized) return;
+  const double chained = keyframeAte(r, views, false), optimised = keyframeAte(r, views, true);
+  std::cout << "loop: " << r.stats.optimiser.loop_closures << " loop edges ("
+            << r.stats.optimiser.loop_attempts << " tried), keyframe ATE " << chained
+            << " m chained, " << optimised << " m optimised; frames " << atePercent(r) << " % of "
+            << r.error.ground_truth_length_m << " m\n";
+  EXPECT_GE(r.stats.optimiser.loop_closures, 1);
+  EXPECT_LT(optimised, chained);
+  EXPECT_LT(atePercent(r), 1.0);
 }
 
 TEST(SlamSystem, SameInputGivesTheSameTrajectory) {
