@@ -111,17 +111,22 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   }
 
   // An edge from an earlier keyframe, if the alignment both ways agrees.
+  // With `feature_guess` the alignment starts from the ORB + PnP estimate where there is
+  // one, and from the chained poses if that fails.
   auto addVerifiedEdge = [&](int id, bool feature_guess) {
-    Sim3 guess = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+    const Sim3 chained = poses.at(id).world_from_keyframe.inverse() * world_from_new;
+    Sim3 old_from_new;
+    bool verified = false;
     if (feature_guess) {
       const FeatureAlignment f = alignByFeatures(*keyframe, *keyframes.at(id), options_.features);
       log::debug("graph", "features of keyframes " + std::to_string(keyframe->id) + " in " +
                               std::to_string(id) + ": " + std::to_string(f.inliers) + " of " +
                               std::to_string(f.matches) + " matches");
-      if (f.valid) guess = f.b_from_a;
+      verified =
+          f.valid && alignReciprocal(*keyframes.at(id), *keyframe, f.b_from_a, &old_from_new);
     }
-    Sim3 old_from_new;
-    if (!alignReciprocal(*keyframes.at(id), *keyframe, guess, &old_from_new)) return false;
+    if (!verified) verified = alignReciprocal(*keyframes.at(id), *keyframe, chained, &old_from_new);
+    if (!verified) return false;
     PoseGraphEdge edge{id, keyframe->id, old_from_new};
     edge.sigma_translation *= 1.0 / keyframes.at(id)->reference->mean_idepth;
     new_edges.push_back(edge);

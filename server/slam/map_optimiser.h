@@ -26,7 +26,7 @@ struct MapOptimiserOptions {
   int loop_min_separation = 8;
   int loop_candidates = 3;  // tried per keyframe, nearest first
   // Loop candidates start the direct alignment from an ORB + PnP estimate where one is
-  // found, else from the pose graph's (drifted) relative pose.
+  // found, and from the pose graph's (drifted) relative pose where none is or it fails.
   bool loop_feature_guess = true;
   FeatureAlignmentOptions features;
   // Keyframes before the parent also aligned to each new keyframe (0 = odometry only).
