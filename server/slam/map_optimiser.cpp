@@ -119,9 +119,10 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     bool verified = false;
     if (feature_guess) {
       const FeatureAlignment f = alignByFeatures(*keyframe, *keyframes.at(id), options_.features);
-      log::debug("graph", "features of keyframes " + std::to_string(keyframe->id) + " in " +
-                              std::to_string(id) + ": " + std::to_string(f.inliers) + " of " +
-                              std::to_string(f.matches) + " matches");
+      if (log::enabled(log::Level::Debug))
+        log::debug("graph", "features of keyframes " + std::to_string(keyframe->id) + " in " +
+                                std::to_string(id) + ": " + std::to_string(f.inliers) + " of " +
+                                std::to_string(f.matches) + " matches");
       verified =
           f.valid && alignReciprocal(*keyframes.at(id), *keyframe, f.b_from_a, &old_from_new);
     }
