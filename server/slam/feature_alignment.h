@@ -1,10 +1,15 @@
-// A keyframe-to-keyframe Sim3 from ORB matches, independent of any pose estimate: A's
-// matched corners are lifted to 3-D with A's semi-dense depth, PnP with RANSAC places them
-// in B, and B's own depth at the inliers gives the relative scale. Loop closure starts the
-// direct Sim3 alignment from it, because after a loop the drift (several degrees) is outside
-// the direct alignment's basin.
+// Poses from ORB matches, independent of any pose estimate: a keyframe's matched corners
+// are lifted to 3-D with its semi-dense depth and PnP with RANSAC places them in the other
+// image. Between two keyframes, B's own depth at the inliers gives the relative scale (a
+// Sim3): loop closure starts the direct Sim3 alignment from it, because after a loop the
+// drift (several degrees) is outside the direct alignment's basin. Against a frame it gives
+// the frame's pose: relocalisation after loss, where the last pose says nothing.
 #pragma once
 
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "core/camera.h"
 #include "core/transform.h"
 #include "slam/keyframe.h"
 
@@ -29,6 +34,26 @@ struct FeatureAlignment {
 };
 
 FeatureAlignment alignByFeatures(const Keyframe& a, const Keyframe& b,
+                                 const FeatureAlignmentOptions& options = {});
+
+// ORB corners and their descriptors in one image.
+struct OrbFeatures {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+};
+OrbFeatures detectOrb(const Frame& frame, int count);
+
+// Where a frame is relative to a keyframe, from ORB matches lifted with the keyframe's
+// depth and PnP with RANSAC, with no prior pose: relocalisation anywhere in the map.
+struct FeaturePlacement {
+  SE3 frame_from_keyframe;  // in the keyframe's depth units
+  int matches = 0;          // ratio-test matches with a depth in the keyframe
+  int inliers = 0;
+  bool valid = false;
+};
+FeaturePlacement placeByFeatures(const Keyframe& keyframe, const OrbFeatures& keyframe_features,
+                                 const OrbFeatures& frame_features,
+                                 const PinholeCamera& frame_camera,
                                  const FeatureAlignmentOptions& options = {});
 
 }  // namespace semap::slam

@@ -31,7 +31,8 @@ struct MapOptimiserOptions {
   FeatureAlignmentOptions features;
   // Keyframes before the parent also aligned to each new keyframe (0 = odometry only).
   // Off: on the synthetic handheld sequence two neighbour edges gave 0.90 % ATE over 150
-  // frames against 0.69 % without, and no gain over 300.
+  // frames against 0.69 % without, and no gain over 300 (one edge, seeds 1-8: mean 1.52 %
+  // against 1.43 %).
   int neighbour_edges = 0;
   // An alignment is accepted with these shares of good residuals.
   float min_photometric_quality = 0.6f;

@@ -17,6 +17,11 @@ void SlamOptions::validate() const {
   if (!(keyframe_distance > 0) || !(keyframe_usage > 0))
     fail("keyframe_distance and keyframe_usage must be positive");
   if (queue_capacity < 1) fail("queue_capacity must be at least 1");
+  if (relocalisation_candidates < 0 || relocalisation_feature_keyframes < 0 ||
+      relocalisation_feature_tries < 0)
+    fail("relocalisation counts must not be negative");
+  if (relocalisation_feature_interval < 1)
+    fail("relocalisation_feature_interval must be at least 1");
   if (max_initialisation_frames < 2) fail("max_initialisation_frames must be at least 2");
   if (depth.stereo.max_search_length_px < 1 || depth.stereo.max_search_length_px > 250)
     fail("depth.stereo.max_search_length_px must be in [1, 250]");
@@ -33,6 +38,9 @@ nlohmann::json SlamOptions::toJson() const {
       {"collapse_frames", collapse_frames},
       {"collapse_keyframes", collapse_keyframes},
       {"relocalisation_candidates", relocalisation_candidates},
+      {"relocalisation_feature_keyframes", relocalisation_feature_keyframes},
+      {"relocalisation_feature_tries", relocalisation_feature_tries},
+      {"relocalisation_feature_interval", relocalisation_feature_interval},
       {"queue_capacity", queue_capacity},
       {"live", live},
       {"seed", seed},

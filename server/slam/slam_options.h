@@ -35,8 +35,17 @@ struct SlamOptions {
   // `collapse_keyframes` keyframes, has collapsed: start again from scratch.
   int collapse_frames = 60;
   int collapse_keyframes = 2;
-  // Keyframes tried when relocalising after loss, most recent first.
+  // Keyframes tried when relocalising after loss, most recent first, from the last pose.
   int relocalisation_candidates = 8;
+  // Where those fail (the camera came back elsewhere): ORB + PnP against at most this many
+  // keyframes spread over the whole map (0 = off), the placements with the most inliers
+  // (up to `relocalisation_feature_tries`) verified by direct tracking; on the first lost
+  // frame and every `relocalisation_feature_interval`-th after it. Measured on this machine
+  // with 30 keyframes: 0.16 s per search (ORB matching mostly), so a long loss (a covered
+  // lens) runs at a third of that cost.
+  int relocalisation_feature_keyframes = 30;
+  int relocalisation_feature_tries = 2;
+  int relocalisation_feature_interval = 3;
   // Bounded queues between the threads (frames). For file sources they block (nothing is
   // dropped); a live source drops frames when the tracker's queue is full.
   int queue_capacity = 8;

@@ -1,5 +1,6 @@
 #include "slam/slam_system.h"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <map>
@@ -9,6 +10,7 @@
 
 #include "core/bounded_queue.h"
 #include "core/log.h"
+#include "slam/feature_alignment.h"
 
 namespace semap::slam {
 namespace {
@@ -125,6 +127,8 @@ struct SlamSystem::Impl {
   bool have_previous = false, have_velocity = false;
   float gain = 1, offset = 0;
   std::vector<FrameRecord> records;
+  std::map<int, OrbFeatures> keyframe_features;  // by keyframe id, for relocalisation
+  int lost_streak = 0;                           // frames relocalisation has failed on
 
   // ---- mapping thread state
   std::unique_ptr<DepthMap> depth;
@@ -358,6 +362,8 @@ struct SlamSystem::Impl {
         }
       MappingJob job{JobKind::kReset, next_seq, frame};
       sync_seq = next_seq++;
+      keyframe_features.clear();
+      lost_streak = 0;
       sendJob(std::move(job));
       {
         std::lock_guard lock(stats_mutex);
@@ -389,34 +395,92 @@ struct SlamSystem::Impl {
       const TrackingResult result =
           trackSE3(*candidate, *frame, raw_previous.inverse() * candidate->raw_world_from_keyframe,
                    1.0f, 0.0f, options.tracker);
-      if (classify(result) != TrackingState::kOk) continue;
-      const SE3 keyframe_from_frame = result.frame_from_keyframe.inverse();
-      MappingJob job{JobKind::kRelocalise, next_seq, frame};
-      job.keyframe = candidate->keyframe_id;
-      job.new_keyframe = next_keyframe_id++;
-      job.keyframe_from_frame = keyframe_from_frame;
-      sync_seq = next_seq++;
-      pending_keyframe_seq = -1;
-      sendJob(std::move(job));
-      mode = Mode::kTracking;
-      gain = result.gain;
-      offset = result.offset;
-      forgetMotion(candidate->raw_world_from_keyframe * keyframe_from_frame);
-      {
-        std::lock_guard lock(stats_mutex);
-        ++stats.relocalisations;
-      }
-      FrameRecord& r = record(*frame);
-      r.state = TrackingState::kRelocalised;
-      r.keyframe = candidate->keyframe_id;
-      r.keyframe_from_frame = keyframe_from_frame;
-      r.quality = result.quality;
-      r.usage = result.usage;
-      publishRecord(r);
-      return;
+      if (classify(result) == TrackingState::kOk) return relocaliseAt(frame, *candidate, result);
     }
+    // The feature search costs several direct attempts: while lost, every few frames.
+    const bool search = lost_streak++ % options.relocalisation_feature_interval == 0;
+    if (search && relocaliseByFeatures(frame, version)) return;
     FrameRecord& r = record(*frame);
     r.state = TrackingState::kLost;
+    publishRecord(r);
+  }
+
+  // Relocalisation anywhere in the map: the frame's ORB corners against keyframes spread over
+  // the whole archive (only those finalised by `version`, so a file source stays
+  // deterministic), PnP with each keyframe's depth, and direct tracking from the placements
+  // with the most inliers to verify one.
+  bool relocaliseByFeatures(const FramePtr& frame, int version) {
+    const int budget = options.relocalisation_feature_keyframes;
+    if (budget <= 0 || options.relocalisation_feature_tries <= 0) return false;
+    std::vector<KeyframePtr> finalised;
+    {
+      std::lock_guard lock(archive_mutex);
+      for (const auto& [seq, keyframe] : archive)
+        if (seq <= version) finalised.push_back(keyframe);
+    }
+    if (finalised.empty()) return false;
+    const FeatureAlignmentOptions& o = options.optimiser.features;
+    const OrbFeatures frame_features = detectOrb(*frame, o.features);
+    std::vector<std::pair<FeaturePlacement, KeyframePtr>> placements;
+    const size_t tried = std::min(finalised.size(), static_cast<size_t>(budget));
+    for (size_t i = 0; i < tried; ++i) {
+      // Evenly spread, the newest always included.
+      const KeyframePtr& keyframe = finalised[finalised.size() - 1 - i * finalised.size() / tried];
+      auto cached = keyframe_features.find(keyframe->id);
+      if (cached == keyframe_features.end())
+        cached =
+            keyframe_features.emplace(keyframe->id, detectOrb(*keyframe->frame, o.features)).first;
+      const FeaturePlacement p =
+          placeByFeatures(*keyframe, cached->second, frame_features, frame->camera(), o);
+      if (p.valid) placements.emplace_back(p, keyframe);
+    }
+    std::stable_sort(placements.begin(), placements.end(), [](const auto& a, const auto& b) {
+      return a.first.inliers > b.first.inliers;
+    });
+    const size_t tries =
+        std::min(placements.size(), static_cast<size_t>(options.relocalisation_feature_tries));
+    for (size_t i = 0; i < tries; ++i) {
+      const auto& [placement, keyframe] = placements[i];
+      const TrackingResult result = trackSE3(
+          *keyframe->reference, *frame, placement.frame_from_keyframe, 1.0f, 0.0f, options.tracker);
+      if (log::enabled(log::Level::Debug))
+        log::debug("track", "frame " + std::to_string(frame->index) +
+                                " placed by features in keyframe " + std::to_string(keyframe->id) +
+                                " (" + std::to_string(placement.inliers) + " inliers): quality " +
+                                std::to_string(result.quality));
+      if (classify(result) != TrackingState::kOk) continue;
+      relocaliseAt(frame, *keyframe->reference, result);
+      return true;
+    }
+    return false;
+  }
+
+  // A new keyframe at `frame`, propagated from the keyframe it was found in.
+  void relocaliseAt(const FramePtr& frame, const TrackingReference& candidate,
+                    const TrackingResult& result) {
+    const SE3 keyframe_from_frame = result.frame_from_keyframe.inverse();
+    MappingJob job{JobKind::kRelocalise, next_seq, frame};
+    job.keyframe = candidate.keyframe_id;
+    job.new_keyframe = next_keyframe_id++;
+    job.keyframe_from_frame = keyframe_from_frame;
+    sync_seq = next_seq++;
+    pending_keyframe_seq = -1;
+    sendJob(std::move(job));
+    mode = Mode::kTracking;
+    lost_streak = 0;
+    gain = result.gain;
+    offset = result.offset;
+    forgetMotion(candidate.raw_world_from_keyframe * keyframe_from_frame);
+    {
+      std::lock_guard lock(stats_mutex);
+      ++stats.relocalisations;
+    }
+    FrameRecord& r = record(*frame);
+    r.state = TrackingState::kRelocalised;
+    r.keyframe = candidate.keyframe_id;
+    r.keyframe_from_frame = keyframe_from_frame;
+    r.quality = result.quality;
+    r.usage = result.usage;
     publishRecord(r);
   }
 

@@ -7,6 +7,7 @@
 
 #include <numbers>
 
+#include "slam/se3_tracker.h"
 #include "slam_fixture.h"
 
 namespace semap::slam {
@@ -49,6 +50,34 @@ TEST(FeatureAlignment, RecoversTheRelativeSimilarityOfTwoKeyframes) {
   EXPECT_LT(direction_error, 3.0);
   EXPECT_NEAR(f.b_from_a.scale(), kUnitsB, 0.03 * kUnitsB);
   EXPECT_NEAR(f.b_from_a.translation().norm(), t_true.norm(), 0.05 * t_true.norm());
+}
+
+TEST(FeatureAlignment, PlacesAFrameInAKeyframeWithoutAPriorPose) {
+  // Relocalisation: a frame 16 frames along the loop (19 degrees, 0.52 m) placed in the
+  // keyframe's map (units 0.8 of a metre), and direct tracking from there agrees.
+  const synthetic::SyntheticViews views(300, "loop");
+  constexpr float kUnits = 0.8f;
+  const KeyframePtr keyframe = keyframeOf(views, 0, kUnits);
+  const synthetic::RenderedView view = views.view(16);
+  const SE3 truth = view.world_from_camera.inverse() * views.poses()[0];  // frame_from_keyframe
+
+  const FeaturePlacement p = placeByFeatures(*keyframe, detectOrb(*keyframe->frame, 1000),
+                                             detectOrb(*view.frame, 1000), views.camera());
+  ASSERT_TRUE(p.valid) << p.inliers << " inliers of " << p.matches;
+  std::cout << "placement: " << p.inliers << " inliers of " << p.matches << " matches\n";
+  const Eigen::Vector3d t_true = kUnits * truth.translation();
+  EXPECT_LT(degrees(rotationAngle(truth.rotation().conjugate() * p.frame_from_keyframe.rotation())),
+            0.5);
+  EXPECT_LT((p.frame_from_keyframe.translation() - t_true).norm(), 0.05 * t_true.norm());
+
+  const TrackingResult tracked =
+      trackSE3(*keyframe->reference, *view.frame, p.frame_from_keyframe, 1.0f, 0.0f, {});
+  EXPECT_TRUE(tracked.valid);
+  EXPECT_GT(tracked.quality, 0.8f);
+  EXPECT_LT(
+      degrees(rotationAngle(truth.rotation().conjugate() * tracked.frame_from_keyframe.rotation())),
+      0.1);
+  EXPECT_LT((tracked.frame_from_keyframe.translation() - t_true).norm(), 0.01 * t_true.norm());
 }
 
 TEST(FeatureAlignment, DeclinesViewsThatShareNothing) {

@@ -51,10 +51,11 @@ class SyntheticViews {
   const PinholeCamera& camera() const { return camera_; }
   const std::vector<SE3>& poses() const { return poses_; }
 
-  RenderedView view(int i) const {
-    const synth::RenderedFrame r =
-        synth::render(scene_, camera_, poses_[static_cast<size_t>(i)], render_);
-    return {frameFrom(r.rgb, i, camera_), poses_[static_cast<size_t>(i)], r.depth};
+  RenderedView view(int i) const { return viewAt(poses_[static_cast<size_t>(i)], i); }
+  // The scene from any pose, as input frame `index`.
+  RenderedView viewAt(const SE3& world_from_camera, int index) const {
+    const synth::RenderedFrame r = synth::render(scene_, camera_, world_from_camera, render_);
+    return {frameFrom(r.rgb, index, camera_), world_from_camera, r.depth};
   }
 
   static FramePtr frameFrom(const cv::Mat& bgr, int index, const PinholeCamera& camera) {

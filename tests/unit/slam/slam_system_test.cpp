@@ -168,6 +168,58 @@ TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
   EXPECT_EQ(slam.stats().relocalisations, 1);
 }
 
+// Kidnapped: after a stretch of the handheld sequence the video cuts back to near its start
+// (views 5 cm beside those of the first frames, never seen as such). The last pose and the
+// recent keyframes say nothing there; ORB + PnP against the whole map finds it. Without the
+// feature search the rest of the video is lost.
+TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
+  const int before = synthetic::kSanitized ? 40 : 150, after = synthetic::kSanitized ? 6 : 15;
+  const int back_to = synthetic::kSanitized ? 4 : 15;
+  const synthetic::SyntheticViews views(before, "handheld", "indoor", synthetic::kSanitized);
+  std::vector<synthetic::RenderedView> input;
+  for (int i = 0; i < before; ++i) input.push_back(views.view(i));
+  const SE3 beside(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.05, 0.02, 0));
+  for (int i = 0; i < after; ++i)
+    input.push_back(
+        views.viewAt(views.poses()[static_cast<size_t>(back_to + i)] * beside, before + i));
+
+  auto runWith = [&](int feature_keyframes) {
+    SlamOptions options;
+    options.relocalisation_candidates = 1;  // the current keyframe only, from the last pose
+    options.relocalisation_feature_keyframes = feature_keyframes;
+    SlamSystem slam(views.camera(), options);
+    for (const synthetic::RenderedView& v : input) slam.addFrame(v.frame);
+    slam.finish();
+    RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, {}, {}};
+    std::vector<eval::TimedPose> estimate, truth;
+    for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
+    for (const synthetic::RenderedView& v : input)
+      truth.push_back({v.frame->timestamp, v.world_from_camera});
+    if (estimate.size() >= 3) r.error = eval::evaluateTrajectory(estimate, truth);
+    return r;
+  };
+  auto trackedAfterTheCut = [&](const RunResult& r) {
+    int n = 0;
+    for (int i = before; i < before + after; ++i) n += r.frames[static_cast<size_t>(i)].hasPose();
+    return n;
+  };
+
+  const RunResult without = runWith(0);
+  EXPECT_EQ(trackedAfterTheCut(without), 0);
+  const RunResult with = runWith(SlamOptions{}.relocalisation_feature_keyframes);
+  std::cout << "after the cut: " << trackedAfterTheCut(with) << "/" << after << " frames ("
+            << trackedAfterTheCut(without) << " without the feature search), "
+            << with.stats.relocalisations << " relocalisation(s), ATE " << with.error.ate_rmse_m
+            << " m\n";
+  EXPECT_GE(with.stats.relocalisations, 1);
+  EXPECT_GE(trackedAfterTheCut(with), after - 3);
+  // The frames after the cut are placed where they are: the whole trajectory, cut included,
+  // within 2 cm (RMSE after Sim3 alignment; the handheld sequence alone: about 1 cm).
+  if (!synthetic::kSanitized) {
+    EXPECT_LT(with.error.ate_rmse_m, 0.02);
+  }
+}
+
 TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
   const synthetic::SyntheticViews views(12, "handheld", "indoor", synthetic::kSanitized);
   SlamOptions options;
