@@ -395,7 +395,10 @@ struct SlamSystem::Impl {
       const TrackingResult result =
           trackSE3(*candidate, *frame, raw_previous.inverse() * candidate->raw_world_from_keyframe,
                    1.0f, 0.0f, options.tracker);
-      if (classify(result) == TrackingState::kOk) return relocaliseAt(frame, *candidate, result);
+      if (classify(result) == TrackingState::kOk) {
+        relocaliseAt(frame, *candidate, result);
+        return;
+      }
     }
     // The feature search costs several direct attempts: while lost, every few frames.
     const bool search = lost_streak++ % options.relocalisation_feature_interval == 0;

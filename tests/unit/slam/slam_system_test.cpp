@@ -186,6 +186,7 @@ TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
   auto runWith = [&](int feature_keyframes) {
     SlamOptions options;
     options.relocalisation_candidates = 1;  // the current keyframe only, from the last pose
+    options.collapse_frames = 10;           // a loss this late is not a collapsed young map
     options.relocalisation_feature_keyframes = feature_keyframes;
     SlamSystem slam(views.camera(), options);
     for (const synthetic::RenderedView& v : input) slam.addFrame(v.frame);
@@ -205,7 +206,10 @@ TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
   };
 
   const RunResult without = runWith(0);
-  EXPECT_EQ(trackedAfterTheCut(without), 0);
+  // (The sanitized run's 40 frames end near the start, where the last pose still helps.)
+  if (!synthetic::kSanitized) {
+    EXPECT_EQ(trackedAfterTheCut(without), 0);
+  }
   const RunResult with = runWith(SlamOptions{}.relocalisation_feature_keyframes);
   std::cout << "after the cut: " << trackedAfterTheCut(with) << "/" << after << " frames ("
             << trackedAfterTheCut(without) << " without the feature search), "
