@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <numbers>
 #include <optional>
 
 #include "eval/trajectory_error.h"
@@ -171,24 +172,46 @@ TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
 // Kidnapped: after a stretch of the handheld sequence the video cuts back to near its start
 // (views 5 cm beside those of the first frames, never seen as such). The last pose and the
 // recent keyframes say nothing there; ORB + PnP against the whole map finds it. Without the
-// feature search the rest of the video is lost.
-TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
+// feature search the rest of the video is lost. Cut instead to the far side of the room,
+// which the map has never seen, nothing may be placed.
+TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlaceAndNowhereElse) {
   const int before = synthetic::kSanitized ? 40 : 150, after = synthetic::kSanitized ? 6 : 15;
   const int back_to = synthetic::kSanitized ? 4 : 15;
   const synthetic::SyntheticViews views(before, "handheld", "indoor", synthetic::kSanitized);
-  std::vector<synthetic::RenderedView> input;
-  for (int i = 0; i < before; ++i) input.push_back(views.view(i));
+  std::vector<synthetic::RenderedView> mapped, earlier, unseen;
+  for (int i = 0; i < before; ++i) mapped.push_back(views.view(i));
   const SE3 beside(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.05, 0.02, 0));
-  for (int i = 0; i < after; ++i)
-    input.push_back(
-        views.viewAt(views.poses()[static_cast<size_t>(back_to + i)] * beside, before + i));
+  auto axis = [](const SE3& world_from_camera) {
+    return world_from_camera.rotation() * Eigen::Vector3d::UnitZ();
+  };
+  // The unseen side: level, looking against the mapped views' mean direction.
+  Eigen::Vector3d mean_axis = Eigen::Vector3d::Zero();
+  for (const synthetic::RenderedView& m : mapped) mean_axis += axis(m.world_from_camera);
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  // world z is up
+  const Eigen::Vector3d z = -(mean_axis - mean_axis.dot(up) * up).normalized();
+  const Eigen::Vector3d y = -up, x = y.cross(z);  // camera y points down
+  Eigen::Matrix3d away;
+  away << x, y, z;
+  for (int i = 0; i < after; ++i) {
+    const SE3& pose = views.poses()[static_cast<size_t>(back_to + i)];
+    earlier.push_back(views.viewAt(pose * beside, before + i));
+    const SE3 turned(Eigen::Quaterniond(away), pose.translation());
+    // More than 80 degrees from every mapped view: with a 63-degree field of view (76 on
+    // the diagonal) the two look in no common direction.
+    for (const synthetic::RenderedView& m : mapped)
+      ASSERT_LT(axis(turned).dot(axis(m.world_from_camera)), std::cos(80 * std::numbers::pi / 180))
+          << "the far side was seen";
+    unseen.push_back(views.viewAt(turned, before + i));
+  }
 
-  auto runWith = [&](int feature_keyframes) {
+  auto runWith = [&](int feature_keyframes, const std::vector<synthetic::RenderedView>& cut) {
     SlamOptions options;
     options.relocalisation_candidates = 1;  // the current keyframe only, from the last pose
     options.collapse_frames = 10;           // a loss this late is not a collapsed young map
     options.relocalisation_feature_keyframes = feature_keyframes;
     SlamSystem slam(views.camera(), options);
+    std::vector<synthetic::RenderedView> input = mapped;
+    input.insert(input.end(), cut.begin(), cut.end());
     for (const synthetic::RenderedView& v : input) slam.addFrame(v.frame);
     slam.finish();
     RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, {}, {}};
@@ -205,16 +228,18 @@ TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
     return n;
   };
 
-  const RunResult without = runWith(0);
+  const int features = SlamOptions{}.relocalisation_feature_keyframes;
+  const RunResult without = runWith(0, earlier);
   // (The sanitized run's 40 frames end near the start, where the last pose still helps.)
   if (!synthetic::kSanitized) {
     EXPECT_EQ(trackedAfterTheCut(without), 0);
   }
-  const RunResult with = runWith(SlamOptions{}.relocalisation_feature_keyframes);
+  const RunResult with = runWith(features, earlier);
+  const RunResult elsewhere = runWith(features, unseen);
   std::cout << "after the cut: " << trackedAfterTheCut(with) << "/" << after << " frames ("
             << trackedAfterTheCut(without) << " without the feature search), "
             << with.stats.relocalisations << " relocalisation(s), ATE " << with.error.ate_rmse_m
-            << " m\n";
+            << " m; cut to the unseen side: " << trackedAfterTheCut(elsewhere) << " placed\n";
   EXPECT_GE(with.stats.relocalisations, 1);
   EXPECT_GE(trackedAfterTheCut(with), after - 3);
   // The frames after the cut are placed where they are: the whole trajectory, cut included,
@@ -222,6 +247,8 @@ TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlace) {
   if (!synthetic::kSanitized) {
     EXPECT_LT(with.error.ate_rmse_m, 0.02);
   }
+  EXPECT_EQ(trackedAfterTheCut(elsewhere), 0);
+  EXPECT_EQ(elsewhere.stats.relocalisations, 0);
 }
 
 TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
