@@ -36,6 +36,13 @@ class StateRecorder : public SlamListener {
   std::vector<std::optional<TrackingState>> states;
 };
 
+// The run's trajectory error (Sim3-aligned) against the true poses.
+void score(RunResult& r, const std::vector<eval::TimedPose>& truth) {
+  std::vector<eval::TimedPose> estimate;
+  for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
+  if (estimate.size() >= 3) r.error = eval::evaluateTrajectory(estimate, truth);
+}
+
 RunResult run(const synthetic::SyntheticViews& views, int frames, const SlamOptions& options = {}) {
   StateRecorder recorder;
   SlamSystem slam(views.camera(), options, &recorder);
@@ -43,11 +50,10 @@ RunResult run(const synthetic::SyntheticViews& views, int frames, const SlamOpti
   slam.finish();
   RunResult r{slam.frames(),   slam.trajectory(), slam.stats(), {},
               recorder.states, slam.keyframes()};
-  std::vector<eval::TimedPose> estimate, truth;
-  for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
+  std::vector<eval::TimedPose> truth;
   for (int i = 0; i < frames; ++i)
     truth.push_back({i / 30.0, views.poses()[static_cast<size_t>(i)]});
-  if (estimate.size() >= 3) r.error = eval::evaluateTrajectory(estimate, truth);
+  score(r, truth);
   return r;
 }
 
@@ -215,11 +221,10 @@ TEST(SlamSystem, RelocalisesByFeaturesWhereTheVideoCutsToAnEarlierPlaceAndNowher
     for (const synthetic::RenderedView& v : input) slam.addFrame(v.frame);
     slam.finish();
     RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, {}, {}};
-    std::vector<eval::TimedPose> estimate, truth;
-    for (const auto& [t, pose] : r.trajectory) estimate.push_back({t, pose.rigid()});
+    std::vector<eval::TimedPose> truth;
     for (const synthetic::RenderedView& v : input)
       truth.push_back({v.frame->timestamp, v.world_from_camera});
-    if (estimate.size() >= 3) r.error = eval::evaluateTrajectory(estimate, truth);
+    score(r, truth);
     return r;
   };
   auto trackedAfterTheCut = [&](const RunResult& r) {
