@@ -219,7 +219,9 @@ export class MapView {
     // of the two is what the last one cost. Requests after a pause say nothing about cost.
     if (this.requestedAt - this.lastFrameEnd < FRAME_SLACK_MS) this.budget.update(time - this.lastFrameTime, this.drawnPoints);
     this.lastFrameTime = time;
-    this.draw(this.budget.fraction(this.totalPoints()));
+    const total = this.totalPoints();
+    if (this.budget.needsTiming(total)) this.drawTimed(total);
+    else this.draw(this.budget.fraction(total));
     this.lastFrameEnd = performance.now();
   }
 
@@ -227,7 +229,11 @@ export class MapView {
   // cost of a point from that frame.
   private settle(): void {
     const total = this.totalPoints();
-    if (this.drawnPoints >= total) return;
+    if (this.drawnPoints < total) this.drawTimed(total);
+  }
+
+  // Draws the whole map, waits for it and teaches the budget what it cost.
+  private drawTimed(total: number): void {
     const start = performance.now();
     this.drawFinished(1);
     this.budget.update(performance.now() - start, total);

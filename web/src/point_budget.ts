@@ -32,6 +32,16 @@ export class PointBudget {
     this.points = Math.max(this.options.minPoints, Math.round(next));
   }
 
+  /**
+   * Whether a frame of `total` points must be timed before moving frames can be budgeted: no
+   * cost is known yet and the map is past the floor. Frame spacing alone cannot teach a budget
+   * that has never been below the map (where input arrives aligned to frames, a busy frame and
+   * an idle pause look alike), so the first such frame is drawn and waited for.
+   */
+  needsTiming(total: number): boolean {
+    return !Number.isFinite(this.points) && total > this.options.minPoints;
+  }
+
   /** The share of each chunk a moving frame draws when the map holds `total` points. */
   fraction(total: number): number {
     return total <= this.points ? 1 : this.points / total;

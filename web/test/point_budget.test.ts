@@ -45,6 +45,15 @@ describe('PointBudget', () => {
     expect(budget.fraction(1_000_000)).toBeLessThan(1);
   });
 
+  it('asks for one timed frame once the map outgrows its floor, and only until it knows', () => {
+    const budget = new PointBudget({ targetMs: 33, settleMs: 250, minPoints: 5000 });
+    expect(budget.needsTiming(5000)).toBe(false); // a small map is drawn whole anyway
+    expect(budget.needsTiming(2_000_000)).toBe(true);
+    budget.update(cost(2_000_000), 2_000_000);
+    expect(budget.needsTiming(2_000_000)).toBe(false);
+    expect(budget.fraction(2_000_000)).toBeLessThan(1);
+  });
+
   it('keeps its floor and ignores meaningless measurements', () => {
     const budget = new PointBudget({ targetMs: 33, settleMs: 250, minPoints: 5000 });
     budget.update(100000, 1000);
