@@ -76,7 +76,7 @@ semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
           unit/slam/inputs_test.cpp unit/slam/pose_graph_test.cpp unit/slam/initialiser_test.cpp
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
-          unit/slam/feature_alignment_test.cpp
+          unit/slam/feature_alignment_test.cpp unit/slam/window_bundle_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 semap_add_gtest(service_tests THREADED

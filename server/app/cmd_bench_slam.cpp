@@ -1,7 +1,9 @@
 // `semap bench slam INPUT`: frames per second of tracking alone (one thread: every frame
 // aligned again against the keyframe the full run tracked it against, from the previous
 // frame's pose) and of the whole SLAM system (three threads, reading and rectification
-// included), as JSON. DESIGN.md §12's budgets at 640x480: tracking >= 60, whole >= 30.
+// included), as JSON; the whole system again without the window bundle adjustment, as the
+// reference its cost is read against. DESIGN.md §12's budgets at 640x480: tracking >= 60,
+// whole >= 30.
 #include <chrono>
 #include <iostream>
 #include <map>
@@ -59,6 +61,10 @@ int benchSlam(const SlamBenchOptions& o) {
     previous_keyframe_from_frame = r.keyframe_from_frame;
   }
   const slam::SlamStats stats = system.stats();
+  slam::SlamRunOptions without_bundle = o.run;
+  without_bundle.slam.optimiser.bundle_window = 0;
+  const slam::SlamRun reference = slam::runSlam(without_bundle);
+  auto fps = [](const slam::SlamRun& r) { return r.seconds > 0 ? r.frames_read / r.seconds : 0.0; };
   std::cout << nlohmann::json{
                    {"benchmark", "slam"},
                    {"input", run.source},
@@ -69,7 +75,8 @@ int benchSlam(const SlamBenchOptions& o) {
                    {"keyframes", stats.keyframes},
                    {"tracking_only_fps", tracking_s > 0 ? tracked / tracking_s : 0.0},
                    {"tracking_only_ms", tracked > 0 ? 1000.0 * tracking_s / tracked : 0.0},
-                   {"whole_slam_fps", run.seconds > 0 ? run.frames_read / run.seconds : 0.0},
+                   {"whole_slam_fps", fps(run)},
+                   {"whole_slam_fps_without_bundle", fps(reference)},
                    {"read_ms_per_frame", run.frames_read > 0 ? 1000.0 * run.read_seconds / run.frames_read : 0.0},
                    {"tracking_thread_ms", stats.tracking.meanMs()},
                    {"mapping_thread_ms", stats.mapping.meanMs()},

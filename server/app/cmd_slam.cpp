@@ -61,6 +61,11 @@ Command addSlamCommand(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::IsMember({"features", "random"}));
   app->add_flag("--no-loop-closure", args->no_loop_closure, "Keep only the odometry edges");
+  app->add_option("--bundle-window", args->run.slam.optimiser.bundle_window,
+                  "Keyframes in the bundle adjustment that places each new one (0 = off: "
+                  "faster, more drift)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 50));
   app->add_option("--max-frames", args->run.max_frames, "Stop after this many frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
   app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");

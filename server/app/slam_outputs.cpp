@@ -90,6 +90,7 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
       {"loop_closures", stats.optimiser.loop_closures},
       {"loop_attempts", stats.optimiser.loop_attempts},
       {"graph_edges", stats.optimiser.edges},
+      {"bundle_adjustments", stats.optimiser.bundle_adjustments},
       {"timings",
        {{"wall_s", run.seconds},
         {"read_s", run.read_seconds},

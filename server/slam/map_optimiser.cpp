@@ -73,6 +73,38 @@ bool MapOptimiser::alignReciprocal(const Keyframe& a, const Keyframe& b, const S
   return true;
 }
 
+std::optional<Sim3> MapOptimiser::bundleAdjust(const Keyframe& keyframe,
+                                               const Sim3& parent_from_new,
+                                               const std::map<int, KeyframePose>& poses,
+                                               const std::map<int, KeyframePtr>& keyframes) const {
+  const Sim3& world_from_parent = poses.at(keyframe.parent).world_from_keyframe;
+  const BundleKeyframe newest{&keyframe, world_from_parent * parent_from_new};
+  std::vector<BundleKeyframe> fixed;
+  for (int id = keyframe.parent;
+       static_cast<int>(fixed.size()) + 1 < options_.bundle_window && keyframes.count(id);
+       id = keyframes.at(id)->parent)
+    fixed.push_back({keyframes.at(id).get(), poses.at(id).world_from_keyframe});
+  const WindowBundleResult r = adjustNewestKeyframe(newest, fixed, options_.bundle);
+  if (!r.valid) return std::nullopt;
+  const Sim3 adjusted = world_from_parent.inverse() * r.world_from_keyframe;
+  const Sim3 change = parent_from_new.inverse() * adjusted;
+  const double depth = 1.0 / keyframes.at(keyframe.parent)->reference->mean_idepth;
+  const double rotation_deg = degrees(rotationAngle(change.rotation()));
+  const double translation = change.translation().norm() / depth;
+  if (log::enabled(log::Level::Debug))
+    log::debug("graph", "bundle for keyframe " + std::to_string(keyframe.id) + ": " +
+                            std::to_string(r.residual_blocks) + " residual blocks, cost " +
+                            std::to_string(r.initial_cost) + " -> " + std::to_string(r.final_cost) +
+                            "; moved " + std::to_string(rotation_deg) + " deg, " +
+                            std::to_string(translation) + " depths, scale " +
+                            std::to_string(change.scale()));
+  const WindowBundleOptions& b = options_.bundle;
+  if (rotation_deg > b.max_correction_deg || translation > b.max_correction_translation ||
+      std::abs(std::log(change.scale())) > b.max_correction_log_scale)
+    return std::nullopt;
+  return adjusted;
+}
+
 std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe) {
   // Alignment is slow and reads only immutable keyframes: do it without the lock.
   std::map<int, KeyframePose> poses;
@@ -84,9 +116,11 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   }
   std::vector<PoseGraphEdge> new_edges;
   Sim3 world_from_new(keyframe->raw_world_from_keyframe);
+  bool adjusted = false;  // placed by the window bundle adjustment
   const auto parent = keyframes.find(keyframe->parent);
   if (parent != keyframes.end()) {
-    // Odometry edge: the tracker's relative pose, optionally refined by Sim3 alignment.
+    // Odometry edge: the tracker's relative pose, optionally refined by Sim3 alignment, then
+    // placed by the window bundle adjustment.
     const Sim3 guess(keyframe->parent_from_keyframe);
     Sim3 parent_from_new = guess;
     const double depth = 1.0 / parent->second->reference->mean_idepth;
@@ -103,6 +137,10 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
                                 " deg, " + std::to_string(change.translation().norm()) +
                                 ", scale " + std::to_string(change.scale()));
       }
+    }
+    if (const auto b = bundleAdjust(*keyframe, parent_from_new, poses, keyframes)) {
+      parent_from_new = *b;
+      adjusted = true;
     }
     PoseGraphEdge edge{keyframe->parent, keyframe->id, parent_from_new};
     edge.sigma_translation *= depth;
@@ -178,6 +216,7 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   stats_.loop_attempts += attempts;
   stats_.loop_closures += closures;
   stats_.neighbour_edges += neighbours;
+  if (adjusted) ++stats_.bundle_adjustments;
   std::vector<KeyframePose> changed = {poses_[keyframe->id]};
   if (closures == 0 && neighbours == 0) return changed;
 

@@ -1,18 +1,20 @@
 // The keyframe graph (the paper's map optimisation process): each finalised keyframe gets a
 // Sim3 edge to its parent (the tracker's relative pose, optionally refined by direct Sim3
-// alignment), loop closure edges to earlier keyframes nearby (aligned both ways and kept
-// only if the two agree), and a Sim3 pose-graph optimisation whenever a loop closes. Poses
-// carry revisions.
+// alignment, then by a photometric bundle adjustment over its last few ancestors), loop closure
+// edges to earlier keyframes nearby (aligned both ways and kept only if the two agree), and a Sim3
+// pose-graph optimisation whenever a loop closes. Poses carry revisions.
 #pragma once
 
 #include <map>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include "slam/feature_alignment.h"
 #include "slam/keyframe.h"
 #include "slam/pose_graph.h"
 #include "slam/sim3_tracker.h"
+#include "slam/window_bundle_adjustment.h"
 
 namespace semap::slam {
 
@@ -55,6 +57,14 @@ struct MapOptimiserOptions {
   double max_correction_translation = 0.03;
   double max_correction_log_scale = 0.05;
   int max_iterations = 50;  // Ceres, per optimisation
+  // Each new keyframe is placed by a photometric bundle adjustment against its last
+  // `bundle_window - 1` ancestors (0 = off: the odometry edge is the tracker's pose). On the
+  // eight synthetic handheld sequences (300 frames, seeds 1-8): mean ATE 1.43 -> 1.23 %,
+  // lower on seven of them (seed 1: 1.04 -> 0.79 %). Solved on one level only, windows of 3, 5
+  // and 7 gave 1.18, 1.15 and 1.21 %, but one level has almost no basin (see the bundle's
+  // `coarsest_level`); 8 seeds cannot tell these apart.
+  int bundle_window = 5;
+  WindowBundleOptions bundle;
 };
 
 struct OptimiserStats {
@@ -64,6 +74,7 @@ struct OptimiserStats {
   int loop_attempts = 0;
   int neighbour_edges = 0;
   int optimisations = 0;
+  int bundle_adjustments = 0;  // keyframes placed by the window bundle adjustment
 };
 
 class MapOptimiser {
@@ -84,6 +95,11 @@ class MapOptimiser {
 
  private:
   bool accept(const Sim3Result& result, const Sim3& guess, double depth) const;
+  // The new keyframe's parent_from_keyframe from the window bundle adjustment, or nullopt
+  // where the window is too short or the solve failed or moved it implausibly far.
+  std::optional<Sim3> bundleAdjust(const Keyframe& keyframe, const Sim3& parent_from_new,
+                                   const std::map<int, KeyframePose>& poses,
+                                   const std::map<int, KeyframePtr>& keyframes) const;
   bool alignReciprocal(const Keyframe& a, const Keyframe& b, const Sim3& guess_a_from_b,
                        Sim3* a_from_b) const;
 

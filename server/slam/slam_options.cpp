@@ -23,6 +23,15 @@ void SlamOptions::validate() const {
   if (relocalisation_feature_interval < 1)
     fail("relocalisation_feature_interval must be at least 1");
   if (max_initialisation_frames < 2) fail("max_initialisation_frames must be at least 2");
+  const WindowBundleOptions& bundle = optimiser.bundle;
+  if (optimiser.bundle_window < 0) fail("optimiser.bundle_window must not be negative");
+  if (bundle.level < 0 || bundle.coarsest_level < bundle.level ||
+      bundle.coarsest_level >= kPyramidLevels)
+    fail("optimiser.bundle levels must satisfy 0 <= level <= coarsest_level < " +
+         std::to_string(kPyramidLevels));
+  if (bundle.points_per_keyframe < 1 || bundle.cell < 1 || bundle.iterations < 1 ||
+      !(bundle.max_variance > 0) || !(bundle.huber > 0))
+    fail("optimiser.bundle sizes, variance and huber must be positive");
   if (depth.stereo.max_search_length_px < 1 || depth.stereo.max_search_length_px > 250)
     fail("depth.stereo.max_search_length_px must be in [1, 250]");
 }
@@ -64,7 +73,10 @@ nlohmann::json SlamOptions::toJson() const {
         {"refine_odometry", optimiser.refine_odometry},
         {"loop_distance", optimiser.loop_distance},
         {"loop_angle_deg", optimiser.loop_angle_deg},
-        {"loop_min_separation", optimiser.loop_min_separation}}},
+        {"loop_min_separation", optimiser.loop_min_separation},
+        {"bundle_window", optimiser.bundle_window},
+        {"bundle_points_per_keyframe", optimiser.bundle.points_per_keyframe},
+        {"bundle_level", optimiser.bundle.level}}},
   };
 }
 

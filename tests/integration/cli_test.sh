@@ -171,10 +171,11 @@ expect_contains "$err" "focal" "slam names the bad focal length"
 expect_exit 1 "slam with the wrong image size" -- "$semap" slam "$sseq" --calib "$tmp/wrongsize.json" -q -o "$tmp/x"
 expect_contains "$err" "640x480" "slam names the size mismatch"
 expect_exit 1 "slam with an unknown preset" -- "$semap" slam "$sseq" --calib tum-fr9 -q -o "$tmp/x"
+expect_exit 2 "slam with a negative bundle window" -- "$semap" slam "$sseq" --bundle-window -1 -q -o "$tmp/x"
 expect_exit 1 "slam on a missing input" -- "$semap" slam "$tmp/no-such-file.mp4" -q -o "$tmp/x"
 [ "$(printf '%s' "$err" | grep -c .)" -eq 1 ] && pass || fail "slam reports a bad input in one line: $err"
 expect_exit 0 "bench slam" -- "$semap" bench slam "$sseq" --max-frames 40
-for key in '"tracking_only_fps"' '"whole_slam_fps"' '"frames": 40'; do
+for key in '"tracking_only_fps"' '"whole_slam_fps"' '"whole_slam_fps_without_bundle"' '"frames": 40'; do
   expect_contains "$out" "$key" "bench slam prints $key"
 done
 

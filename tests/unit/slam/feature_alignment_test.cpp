@@ -13,22 +13,9 @@
 namespace semap::slam {
 namespace {
 
-// A keyframe of rendered view `i` whose map lengths are `units_per_metre` times metres.
-KeyframePtr keyframeOf(const synthetic::SyntheticViews& views, int i, float units_per_metre) {
-  const synthetic::RenderedView view = views.view(i);
-  auto k = std::make_shared<Keyframe>();
-  k->id = i;
-  k->frame = view.frame;
-  auto depth = std::make_shared<DepthMap>(view.frame, DepthFilterOptions{});
-  cv::Mat idepth = synthetic::SyntheticViews::inverseDepth(view.depth) / units_per_metre;
-  depth->initialiseFromIdepth(idepth, 1e-4f);
-  depth->regularise();
-  k->depth = depth;
-  k->reference = TrackingReference::fromDepthMap(*depth, i, SE3(), /*dense=*/true);
-  return k;
-}
+using synthetic::keyframeOf;
 
-double degrees(double radians) { return radians * 180.0 / std::numbers::pi; }
+using synthetic::degrees;
 
 TEST(FeatureAlignment, RecoversTheRelativeSimilarityOfTwoKeyframes) {
   // 12 frames of the 300-frame loop: 14 degrees round, 0.4 m apart, as loop keyframes are.

@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <memory>
+#include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "slam/frame.h"
+#include "slam/keyframe.h"
 #include "support/sanitizers.h"
 #include "synth/renderer.h"
 #include "synth/scene.h"
@@ -81,5 +83,23 @@ class SyntheticViews {
   PinholeCamera camera_;
   synth::RenderOptions render_;
 };
+
+inline double degrees(double radians) { return radians * 180.0 / std::numbers::pi; }
+
+// A keyframe of rendered view `i` with its true depth, in map lengths of `units_per_metre`
+// times metres (as after scale drift).
+inline KeyframePtr keyframeOf(const SyntheticViews& views, int i, float units_per_metre) {
+  const RenderedView view = views.view(i);
+  auto k = std::make_shared<Keyframe>();
+  k->id = i;
+  k->frame = view.frame;
+  auto depth = std::make_shared<DepthMap>(view.frame, DepthFilterOptions{});
+  cv::Mat idepth = SyntheticViews::inverseDepth(view.depth) / units_per_metre;
+  depth->initialiseFromIdepth(idepth, 1e-4f);
+  depth->regularise();
+  k->depth = depth;
+  k->reference = TrackingReference::fromDepthMap(*depth, i, SE3(), /*dense=*/true);
+  return k;
+}
 
 }  // namespace semap::slam::synthetic

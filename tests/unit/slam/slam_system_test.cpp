@@ -76,9 +76,9 @@ TEST(SlamSystem, HandheldIndoorTracksEveryFrame) {
             << " m = " << atePercent(r) << " % of " << r.error.ground_truth_length_m << " m\n";
   EXPECT_EQ(framesWithPose(r), frames);
   EXPECT_EQ(r.stats.frames_lost, 0);
-  // DESIGN's target is 1 %; this bound catches regressions from what is reached today.
+  // DESIGN's target (0.83 % reached with the window bundle adjustment; 1.04 % without).
   if (!synthetic::kSanitized) {
-    EXPECT_LT(atePercent(r), 2.0);
+    EXPECT_LT(atePercent(r), 1.0);
   }
 }
 

@@ -1,0 +1,59 @@
+// Photometric bundle adjustment over a window of keyframes (after DSO) that places the
+// newest one: points of every keyframe in the window, with their inverse depths free, are
+// compared in intensity with where they land in the window's other keyframes, and the newest
+// keyframe's pose is solved against that multi-view structure, the older poses held. Its
+// scale (its map's units against the window's) comes out of the same solve, so the chain's
+// scale is held by several keyframes, not by the parent alone.
+#pragma once
+
+#include <vector>
+
+#include "core/transform.h"
+#include "slam/keyframe.h"
+
+namespace semap::slam {
+
+struct WindowBundleOptions {
+  // Pyramid levels solved, coarse to fine (3: 1/8 size, 1: 1/2 size). From 0.5 degrees,
+  // 1.5 cm and 5 % of scale off (the test's start), level 1 alone ends 0.96 degrees off, from
+  // level 2 0.14, from level 3 0.03 degrees; from 1 degree off, from level 3 0.11.
+  int coarsest_level = 3;
+  int level = 1;
+  // Points per keyframe, one per cell x cell pixels (on the finest level; on coarser ones the
+  // cell shrinks with the image), the most certain first.
+  int points_per_keyframe = 600;
+  int cell = 8;
+  float max_variance = 0.01f;        // of a point's inverse depth, relative to its value squared
+  double huber = 9;                  // grey levels: residual noise plus small brightness changes
+  double max_initial_residual = 40;  // grey levels: beyond, the view is occluded or off
+  // Ceres iterations per level. 8 and 15 gave the same mean ATE over the eight handheld
+  // seeds (1.23, 1.24 %); 8 costs 0.4 s per keyframe here against 0.6-0.7 s. Halving the
+  // points instead (300 per keyframe) raised it to 1.42 %.
+  int iterations = 8;
+  // The adjustment may move the tracker's pose of the keyframe at most this much (rotation,
+  // translation in the parent's mean scene depths, log scale); beyond, it found a wrong
+  // minimum. Seen on the handheld sequences: up to 0.6 degrees, 0.01 depths, 6 % of scale.
+  double max_correction_deg = 2.0;
+  double max_correction_translation = 0.05;
+  double max_correction_log_scale = 0.15;
+};
+
+struct BundleKeyframe {
+  const Keyframe* keyframe = nullptr;
+  Sim3 world_from_keyframe;
+};
+
+struct WindowBundleResult {
+  bool valid = false;
+  Sim3 world_from_keyframe;  // the newest keyframe's, adjusted
+  int residual_blocks = 0;   // point-in-keyframe comparisons
+  double initial_cost = 0, final_cost = 0;
+};
+
+// Adjusts `newest` (its pose the starting point) against the `fixed` keyframes (at least
+// two: one alone cannot say how far the newest is from it).
+WindowBundleResult adjustNewestKeyframe(const BundleKeyframe& newest,
+                                        const std::vector<BundleKeyframe>& fixed,
+                                        const WindowBundleOptions& options);
+
+}  // namespace semap::slam
