@@ -131,7 +131,8 @@ TEST(MapOptimiser, TheWindowBundleHoldsTheScaleOfADriftingChain) {
   std::vector<SE3> truth;
   const std::vector<KeyframePtr> keyframes = chain(views, frames, 0, truth, 1.0, 1.03);
   const GraphRun odometry = runGraph(keyframes, truth, false);
-  const GraphRun bundle = runGraph(keyframes, truth, false, 0, true, 5);
+  const GraphRun bundle =
+      runGraph(keyframes, truth, /*loop_closure=*/false, 0, true, /*bundle_window=*/5);
   std::cout << "drifting scale: " << bundle.stats.bundle_adjustments << " keyframes placed by "
             << "the bundle; keyframe ATE " << odometry.ate_m << " m by odometry, " << bundle.ate_m
             << " m by the bundle\n";
