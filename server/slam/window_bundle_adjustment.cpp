@@ -39,8 +39,8 @@ struct View {
 // A host point's pattern compared with a target keyframe: target intensity minus host.
 struct Observation {
   const Interpolator* target;
-  const PinholeCamera* camera;
-  double x, y;  // host pixel at the level
+  const PinholeCamera* camera;  // at the level; one camera for every keyframe
+  double x, y;                  // host pixel at the level
   std::array<double, kPattern> host_intensity;
 
   template <typename T>

@@ -46,7 +46,7 @@ struct BundleKeyframe {
 struct WindowBundleResult {
   bool valid = false;
   Sim3 world_from_keyframe;  // the newest keyframe's, adjusted
-  int residual_blocks = 0;   // point-in-keyframe comparisons
+  int residual_blocks = 0;   // point-in-keyframe comparisons on the finest level
   double initial_cost = 0, final_cost = 0;
 };
 
