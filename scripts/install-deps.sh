@@ -25,8 +25,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev curl
   # real test sequences for SLAM (ViSP's cube and Castle-simu, ../shared/data/README.md)
   visp-images-data
-  # another project's PLY reader, to check that semap's PLY files load elsewhere
-  python3-meshio
+  # another project's PLY reader, to check that semap's PLY files load elsewhere, and OpenCV's
+  # Python bindings for the independent map evaluation (tests/integration/project_map.py)
+  python3-meshio python3-opencv
   # web viewer build and browser tests
   chromium
 )

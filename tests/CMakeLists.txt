@@ -70,7 +70,7 @@ semap_add_gtest(semantics_tests SANITIZED_FILTER "-EnetOnCamvid.*"
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
-          unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp
+          unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp unit/map/motion_check_test.cpp
   LIBS semap_map semap_synth draco::draco)
 semap_add_gtest(slam_tests
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
@@ -125,6 +125,13 @@ endif()
 add_test(NAME model.default_on_camvid
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/model_test.sh" "$<TARGET_FILE:semap>")
 set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+
+# The real-street benchmark: `semap map` on CamVid's seq15hz, `semap eval map` on every labelled
+# frame checked against an independent projection (project_map.py), and a regression floor.
+add_test(NAME map.real_street
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/street_map_test.sh" "$<TARGET_FILE:semap>")
+set_tests_properties(map.real_street PROPERTIES TIMEOUT 600
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer in headless Chromium (Playwright) against a real server: upload through the page,

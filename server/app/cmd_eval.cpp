@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "app/command.h"
+#include "app/map_outputs.h"
 #include "core/atomic_file.h"
 #include "core/class_set.h"
 #include "eval/keyframe_depth.h"
@@ -234,33 +235,23 @@ int runLabels(const LabelArgs& a) {
 }
 
 struct MapEvalArgs {
-  std::string map_dir, gt;
+  std::string map_dir, gt, model;
   bool quiet = false;
 };
 
-// The semi-dense labelling table of a `semap map` output against an input's labels/.
+// The semi-dense labelling table of a `semap map` output against label images named as the
+// input's frames.
 int runMapEval(const MapEvalArgs& a) {
   const pipeline::SavedMap m = pipeline::readSavedMap(a.map_dir);
-  std::filesystem::path labels = a.gt;
-  if (std::filesystem::is_directory(labels / "labels")) labels /= "labels";
-  if (!std::filesystem::is_directory(labels))
-    throw std::runtime_error("no ground-truth label directory at " + a.gt);
-  const pipeline::MapEvaluation e =
-      pipeline::evaluateMap(m.points, m.keyframes, m.camera, m.classes.size(), labels);
-  if (e.frames == 0)
-    throw std::runtime_error("no keyframe of " + a.map_dir + " has a label image in " +
-                             labels.string());
+  fs::path labels = a.gt;
+  if (fs::is_directory(labels / "labels")) labels /= "labels";
+  const pipeline::MapEvaluation e = pipeline::evaluateSavedMap(m, labels, a.model);
   if (!a.quiet) std::cerr << e.table(m.classes);
-  const nlohmann::json out = e.toJson(m.classes);
-  writeFileAtomically(std::filesystem::path(a.map_dir) / "eval.json", out.dump(2) + "\n");
-  std::cout << nlohmann::json{{"pixels", e.pixels},
-                              {"frames", e.frames},
-                              {"single_pixel_avg", e.single.pixel_avg},
-                              {"fused_pixel_avg", e.fused.pixel_avg},
-                              {"crf_pixel_avg", e.crf.pixel_avg},
-                              {"output", (std::filesystem::path(a.map_dir) / "eval.json").string()}}
-                   .dump(2)
-            << std::endl;
+  const fs::path output = fs::path(a.map_dir) / "eval.json";
+  writeFileAtomically(output, e.toJson(m.classes).dump(2) + "\n");
+  nlohmann::json summary = evaluationSummary(e);
+  summary["output"] = output.string();
+  std::cout << summary.dump(2) << std::endl;
   return kExitOk;
 }
 
@@ -327,8 +318,11 @@ std::vector<Command> addEvalCommands(CLI::App& root) {
   me->add_option("map", map_eval->map_dir, "Output directory of `semap map`")
       ->required()
       ->check(CLI::ExistingDirectory);
-  me->add_option("--gt", map_eval->gt, "The input sequence (its labels/) or a label directory")
+  me->add_option("--gt", map_eval->gt,
+                 "Label images named as the input's frames, or a sequence with labels/")
       ->required();
+  me->add_option("--model", map_eval->model,
+                 "Segmenter for the single-frame row (default: the map's own model)");
   me->add_flag("-q,--quiet", map_eval->quiet, "No table on stderr");
 
   return {{"eval traj", t, [traj] { return runTraj(*traj); }},

@@ -96,6 +96,20 @@ Command addMapCommand(CLI::App& root) {
                   "Stop after this many frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--device", args->mapping.device, "Vulkan device: an index or part of its name");
+  app->add_option("--motion-views", args->mapping.motion_views,
+                  "Earlier keyframes each keyframe's points are checked against for motion "
+                  "(0: every point static)")
+      ->check(CLI::Range(0, 16));
+  app->add_option("--motion-radius", args->mapping.motion.radius,
+                  "Pixels around a point's projection the motion check searches")
+      ->check(CLI::Range(0, 8));
+  app->add_option("--motion-sigmas", args->mapping.motion.sigmas,
+                  "The motion check's agreement tolerance, in standard deviations")
+      ->check(CLI::PositiveNumber);
+  app->add_option("--gt", args->mapping.ground_truth,
+                  "Ground-truth label images named as the input's frames, for eval.json "
+                  "(default: INPUT/labels where it exists)")
+      ->check(CLI::ExistingDirectory);
   app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   return {"map", app, [args] { return runMapCommand(*args); }};
 }

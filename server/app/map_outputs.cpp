@@ -1,5 +1,7 @@
 #include "app/map_outputs.h"
 
+#include <algorithm>
+
 #include "app/slam_outputs.h"
 #include "core/atomic_file.h"
 #include "map/draco_export.h"
@@ -24,6 +26,11 @@ map::LabelledCloud labelledCloud(const pipeline::MappingResult& result) {
   return cloud;
 }
 
+size_t dynamicPoints(const pipeline::MappingResult& result) {
+  return static_cast<size_t>(std::count_if(result.points.begin(), result.points.end(),
+                                           [](const pipeline::MappedPoint& p) { return p.dynamic; }));
+}
+
 nlohmann::json mappingReport(const pipeline::MappingResult& result,
                              const pipeline::MappingOptions& options,
                              const std::string& crf_schedule) {
@@ -38,6 +45,12 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
           {"fusion_ms_per_keyframe", result.fusion.mean()},
           {"latency", stageLatencies(result)},
           {"median_depth", result.median_depth},
+          {"fusion_history", options.fusion_history},
+          {"dynamic_points", dynamicPoints(result)},
+          {"motion", {{"views", options.motion_views},
+                      {"radius", options.motion.radius},
+                      {"sigmas", options.motion.sigmas},
+                      {"min_violations", options.motion.min_violations}}},
           {"crf",
            {{"ran", result.crf_ran},
             {"runs", result.crf_runs},
@@ -54,6 +67,17 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
 
 }  // namespace
 
+nlohmann::json evaluationSummary(const pipeline::MapEvaluation& e) {
+  return {{"pixels", e.pixels},
+          {"frames", e.frames},
+          {"single_pixel_avg", e.single.pixel_avg},
+          {"fused_pixel_avg", e.fused.pixel_avg},
+          {"crf_pixel_avg", e.crf.pixel_avg},
+          {"single_class_avg", e.single.class_avg},
+          {"fused_class_avg", e.fused.class_avg},
+          {"crf_class_avg", e.crf.class_avg}};
+}
+
 nlohmann::json stageLatencies(const pipeline::MappingResult& result) {
   return {{"segmentation", result.segmentation.toJson()},
           {"fusion", result.fusion.toJson()},
@@ -68,7 +92,7 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   MapOutputs out;
   out.report = writeSlamOutputs(result.slam, options.run.slam, directory);
   pipeline::writeMapPly(result, directory / "map.ply");
-  pipeline::writeKeyframeFiles(result, directory);
+  pipeline::writeKeyframeFiles(result, options.run.input, directory);
   nlohmann::json warnings = out.report["warnings"];
   for (const std::string& w : result.warnings) warnings.push_back(w);
   // Draco has no empty point cloud (it encodes one it cannot decode): no file then.
@@ -81,17 +105,13 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   out.summary = {{"output", directory.string()},         {"frames", out.report["frames"]},
                  {"keyframes", out.report["keyframes"]}, {"map_points", result.points.size()},
                  {"segmenter", result.segmenter},        {"warnings", warnings}};
-  const fs::path labels = fs::path(options.run.input) / "labels";
-  if (fs::is_directory(labels)) {
+  const fs::path labels = !options.ground_truth.empty() ? options.ground_truth
+                                                         : fs::path(options.run.input) / "labels";
+  if (!result.points.empty() && (!options.ground_truth.empty() || fs::is_directory(labels))) {
     const pipeline::MapEvaluation e =
-        pipeline::evaluateMap(result.points, pipeline::evaluatedKeyframes(result),
-                              result.slam.camera, result.classes.size(), labels);
+        pipeline::evaluateSavedMap(pipeline::readSavedMap(directory), labels);
     writeFileAtomically(directory / "eval.json", e.toJson(result.classes).dump(2) + "\n");
-    out.report["evaluation"] = {{"pixels", e.pixels},
-                                {"frames", e.frames},
-                                {"single_pixel_avg", e.single.pixel_avg},
-                                {"fused_pixel_avg", e.fused.pixel_avg},
-                                {"crf_pixel_avg", e.crf.pixel_avg}};
+    out.report["evaluation"] = evaluationSummary(e);
     out.summary["evaluation"] = out.report["evaluation"];
     out.table = e.table(result.classes);
   }

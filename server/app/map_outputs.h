@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "pipeline/map_evaluation.h"
 #include "pipeline/mapping_session.h"
 
 namespace semap::app {
@@ -20,6 +21,9 @@ struct MapOutputs {
 // Each stage's latency (count, mean, percentiles): segmentation, fusion and keyframe-to-map
 // per keyframe, the CRF per run.
 nlohmann::json stageLatencies(const pipeline::MappingResult& result);
+
+// The evaluation's headline figures, for report.json and the command's summary.
+nlohmann::json evaluationSummary(const pipeline::MapEvaluation& evaluation);
 
 MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
                            const pipeline::MappingOptions& options, const std::string& crf_schedule,

@@ -1,5 +1,6 @@
 #include "core/paths.h"
 
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 #include <string>
@@ -21,6 +22,12 @@ std::vector<std::filesystem::path> modelSearchPath() {
   path.push_back(std::filesystem::path(SEMAP_SOURCE_DIR) / "models");
   path.push_back(sharedDataDir() / "models");
   return path;
+}
+
+std::string indexedFrameName(int index) {
+  char name[16];
+  std::snprintf(name, sizeof name, "%06d", index);
+  return name;
 }
 
 }  // namespace semap

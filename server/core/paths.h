@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace semap {
@@ -14,5 +15,9 @@ std::filesystem::path sharedDataDir();
 // Directories searched for a model by name, in order: each entry of $SEMAP_MODEL_PATH
 // (colon-separated), the project's models/, and <shared>/models.
 std::vector<std::filesystem::path> modelSearchPath();
+
+// Frame `index` of a video as a file stem: six digits ("000042"), as `semap synth` names
+// its images.
+std::string indexedFrameName(int index);
 
 }  // namespace semap

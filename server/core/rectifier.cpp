@@ -49,4 +49,13 @@ void Rectifier::rectify(const cv::Mat& image, cv::Mat& colour, cv::Mat& grey) co
   grey8.convertTo(grey, CV_32F);
 }
 
+cv::Mat Rectifier::rectifyLabels(const cv::Mat& labels, uint8_t fill) const {
+  if (labels.type() != CV_8U) throw std::invalid_argument("rectifier: expected an 8-bit label image");
+  input_.checkImageSize(labels.cols, labels.rows);
+  if (map_x_.empty()) return labels(crop_).clone();
+  cv::Mat out;
+  cv::remap(labels, out, map_x_, map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(fill));
+  return out;
+}
+
 }  // namespace semap

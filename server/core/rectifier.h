@@ -22,6 +22,9 @@ class Rectifier {
   // `image` is CV_8UC3 (BGR) or CV_8UC1 of the input camera's size (throws otherwise).
   // Returns the rectified colour image (CV_8UC3) and grey image (CV_32F, 0..255).
   void rectify(const cv::Mat& image, cv::Mat& colour, cv::Mat& grey) const;
+  // A label image (CV_8U class indices) of the input camera's size, resampled to the nearest
+  // pixel; pixels from outside the input are `fill`.
+  cv::Mat rectifyLabels(const cv::Mat& labels, uint8_t fill = 255) const;
 
  private:
   PinholeCamera input_, output_;

@@ -23,8 +23,9 @@ void appendRuns(std::vector<PointRun>& runs, uint32_t block, uint32_t first,
     const auto at = static_cast<uint32_t>(first + i);
     const bool extends =
         !runs.empty() && runs.back().block == block && runs.back().keyframe == p.keyframe &&
-        runs.back().first + runs.back().count == at && runs.back().count < kRunPoints;
-    if (!extends) runs.push_back({block, at, 0, p.keyframe, Eigen::AlignedBox3f()});
+        runs.back().first + runs.back().count == at && runs.back().count < kRunPoints &&
+        runs.back().dynamic == p.dynamic;
+    if (!extends) runs.push_back({block, at, 0, p.keyframe, Eigen::AlignedBox3f(), p.dynamic});
     runs.back().count += 1;
     runs.back().box.extend(p.position);
   }
@@ -69,7 +70,7 @@ std::vector<std::vector<gpu::FusionRun>> visibleRuns(std::span<const PointRun> r
                                                      uint64_t block_points, uint64_t first_point,
                                                      const KeyframeTransform& transform,
                                                      const PinholeCamera& camera, double near,
-                                                     uint64_t* tested) {
+                                                     uint32_t observer, uint64_t* tested) {
   std::vector<std::vector<gpu::FusionRun>> lists(blocks);
   // Per block: the keyframe of its last listed run, and whether every point since that run
   // is of the same keyframe (only then can a later run be merged into it).
@@ -80,6 +81,11 @@ std::vector<std::vector<gpu::FusionRun>> visibleRuns(std::span<const PointRun> r
     if (run.keyframe != listed_keyframe[run.block]) mergeable[run.block] = false;
     const uint64_t start = run.block * block_points + run.first;
     if (start + run.count <= first_point) continue;
+    // A dynamic run breaks a merge too: the points between two merged runs are fused.
+    if (run.dynamic && run.keyframe != observer) {
+      mergeable[run.block] = false;
+      continue;
+    }
     const Eigen::Matrix<double, 3, 4>* t = transform(run.keyframe);
     if (t == nullptr || !mayBeSeen(run.box, *t, camera, near)) continue;
     const auto skip = static_cast<uint32_t>(start < first_point ? first_point - start : 0);

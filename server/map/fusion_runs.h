@@ -34,6 +34,7 @@ struct PointRun {
   uint32_t count = 0;
   uint32_t keyframe = 0;
   Eigen::AlignedBox3f box;  // of its points, in the keyframe's frame
+  bool dynamic = false;     // its points are dynamic: fused by their own keyframe only
 };
 
 // Appends the runs of `points`, which start at point `first` of `block`.
@@ -51,15 +52,17 @@ bool mayBeSeen(const Eigen::AlignedBox3f& box,
 // observer_from_keyframe of a keyframe, or null when it has no pose.
 using KeyframeTransform = std::function<const Eigen::Matrix<double, 3, 4>*(uint32_t keyframe)>;
 
-// What one fusion dispatches: per block (`blocks` of `block_points`), the runs of `runs`
-// from global point `first_point` on whose keyframes have a transform and that the camera
-// may see, with the transforms in float. Visible runs of one keyframe are merged into one
+// What one fusion by keyframe `observer` dispatches: per block (`blocks` of `block_points`),
+// the runs of `runs` from global point `first_point` on whose keyframes have a transform,
+// that the camera may see and that are not dynamic runs of another keyframe, with the
+// transforms in float. Visible runs of one keyframe are merged into one
 // across culled gaps of at most kMergeGap points of that keyframe. `tested`, when given,
 // receives the points dispatched.
 std::vector<std::vector<gpu::FusionRun>> visibleRuns(std::span<const PointRun> runs, size_t blocks,
                                                      uint64_t block_points, uint64_t first_point,
                                                      const KeyframeTransform& transform,
                                                      const PinholeCamera& camera, double near,
+                                                     uint32_t observer,
                                                      uint64_t* tested = nullptr);
 
 }  // namespace semap::map

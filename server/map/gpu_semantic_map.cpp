@@ -90,6 +90,7 @@ uint64_t GpuSemanticMap::addPoints(std::span<const MapPoint> points) {
       }
       position[4 * i + 3] = 1.0f;
     }
+    for (size_t i = 0; i < take; ++i) dynamic_.push_back(points[done + i].dynamic);
     const uint64_t at = b.count;
     appendRuns(runs_, static_cast<uint32_t>(blocks_.size() - 1), static_cast<uint32_t>(at),
                points.subspan(done, take));
@@ -169,7 +170,8 @@ FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) 
   };
   uint64_t tested = 0;
   const std::vector<std::vector<gpu::FusionRun>> runs =
-      visibleRuns(runs_, blocks_.size(), block_points_, first_point, transformOf, c, near, &tested);
+      visibleRuns(runs_, blocks_.size(), block_points_, first_point, transformOf, c, near,
+                  o.keyframe, &tested);
   const gpu::FusionObservation view{&o.inverse_depth,
                                     &o.inverse_depth_sigma,
                                     &o.scores,
@@ -221,7 +223,12 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
                                 gpu::crf::DenseCrfReport* report, CrfScope scope) {
   if (size_ == 0) return;
   updateWorldPoints();
-  const std::vector<Eigen::Vector4f> world = worldPositions(), normals = worldNormals();
+  std::vector<Eigen::Vector4f> world = worldPositions();
+  const std::vector<Eigen::Vector4f> normals = worldNormals();
+  // Dynamic points stay out, as points without a pose do: a moving car is no neighbour of
+  // the road it was on.
+  for (size_t i = 0; i < size_; ++i)
+    if (dynamic_[i]) world[i].w() = 0.0f;
   const std::vector<float> logp = logProbabilities();
   // Which points the CRF runs over, and which of them get its labels: the whole map where
   // some point has no CRF label yet from an earlier run or the kernels are not truncated.

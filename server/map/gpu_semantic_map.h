@@ -38,6 +38,9 @@ struct MapPoint {
   Eigen::Vector3f position = Eigen::Vector3f::Zero();  // in the keyframe's frame
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();    // unit, keyframe frame; 0 = unknown
   std::array<uint8_t, 3> rgb{};
+  // Seen moving (map/motion_check.h): only its own keyframe's scores are fused into it, and
+  // the CRF leaves it out (it keeps its fused label).
+  bool dynamic = false;
 };
 
 // What fusing one keyframe's segmentation needs (DESIGN.md §6).
@@ -66,6 +69,7 @@ struct SemanticMapOptions {
   float score_eps = 1e-3f;        // floor of a class probability: one confident wrong CNN
                                   // output must not veto a class forever (log(0))
   float occlusion_sigmas = 3.0f;  // occlusion test tolerance, sigmas of inverse depth
+
   uint32_t block_points = 0;      // points per block; 0 = the largest the device allows
 
   void validate() const;
@@ -87,8 +91,8 @@ class GpuSemanticMap {
   // Checks an observation against the map and uploads it.
   GpuObservation upload(const KeyframeObservation& observation) const;
   // Fuses one keyframe's scores into every point from `first_point` on that it sees (one GPU
-  // submission). The observing keyframe must have a pose; points of a keyframe without one
-  // are left alone.
+  // submission). The observing keyframe must have a pose; points of a keyframe without one,
+  // and dynamic points of other keyframes, are left alone.
   FusionStats fuse(const GpuObservation& observation, uint64_t first_point = 0);
   FusionStats fuse(const KeyframeObservation& observation) { return fuse(upload(observation)); }
   // Recomputes world positions and normals of all points from the pose table.
@@ -97,7 +101,8 @@ class GpuSemanticMap {
   // coordinates (world points are updated first), over the whole map or over the region of
   // the points added since the last run (map/crf_region.h; the whole map on the first run):
   // sets the CRF label and confidence of every point it covers. `options` with bandwidths
-  // resolved for the map's scale. Points of keyframes without a pose keep their fused label.
+  // resolved for the map's scale. Points of keyframes without a pose, and dynamic points,
+  // keep their fused label.
   enum class CrfScope { WholeMap, NewRegion };
   void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr,
                   CrfScope scope = CrfScope::WholeMap);
@@ -135,6 +140,7 @@ class GpuSemanticMap {
   bool crf_current_ = false;  // the CRF buffers hold regularise()'s result for every point
   uint64_t crf_covered_ = 0;  // points [0, crf_covered_) have CRF labels from some run
   uint64_t last_crf_points_ = 0;
+  std::vector<bool> dynamic_;  // per point
   std::vector<Sim3> world_from_keyframe_;
   std::vector<bool> has_pose_;
   gpu::Buffer log_table_;

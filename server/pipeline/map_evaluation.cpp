@@ -1,14 +1,50 @@
 #include "pipeline/map_evaluation.h"
 
-#include <map>
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
+#include "semantics/segmenter.h"
+#include "slam/frame_source.h"
+
 namespace semap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path labelFile(const fs::path& labels_dir, const std::string& name) {
+  return labels_dir / (name + ".png");
+}
+
+// The nearest point per pixel of `camera` seen from `frame` (-1 where none projects).
+cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFrame& frame,
+                      const PinholeCamera& camera) {
+  const Sim3 camera_from_world = frame.world_from_camera.inverse();
+  cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(0));
+  cv::Mat nearest(camera.height, camera.width, CV_32S, cv::Scalar(-1));
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (points[i].dynamic && points[i].keyframe != frame.keyframe) continue;
+    const Eigen::Vector3d c = camera_from_world * points[i].position.cast<double>();
+    if (!(c.z() > 1e-6)) continue;
+    const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
+    const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
+    if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+    float& d = depth.at<float>(v, u);
+    if (d == 0 || c.z() < d) {
+      d = static_cast<float>(c.z());
+      nearest.at<int>(v, u) = static_cast<int>(i);
+    }
+  }
+  return nearest;
+}
+
+}  // namespace
 
 nlohmann::json MapEvaluation::toJson(const ClassSet& classes) const {
   return {{"pixels", pixels},
+          {"dynamic_pixels", dynamic_pixels},
           {"frames", frames},
+          {"keyframes", keyframes},
           {"single", single.toJson(classes)},
           {"fused", fused.toJson(classes)},
           {"crf", crf.toJson(classes)}};
@@ -17,73 +53,118 @@ nlohmann::json MapEvaluation::toJson(const ClassSet& classes) const {
 std::string MapEvaluation::table(const ClassSet& classes) const {
   std::string out;
   char line[200];
-  std::snprintf(line, sizeof line, "%-14s %10s %10s %10s\n", "class", "single", "fused", "crf");
+  std::snprintf(line, sizeof line, "%-14s %16s %16s %16s\n", "accuracy / IoU", "single", "fused",
+                "crf");
   out += line;
+  auto cell = [](double accuracy, double iou) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%6.1f%% %6.1f%%", 100 * accuracy, 100 * iou);
+    return std::string(text);
+  };
   for (size_t c = 0; c < classes.size() && c < single.per_class.size(); ++c) {
     if (!single.present[c]) continue;
-    std::snprintf(line, sizeof line, "%-14s %9.1f%% %9.1f%% %9.1f%%\n",
-                  classes.classes[c].name.c_str(), 100 * single.per_class[c],
-                  100 * fused.per_class[c], 100 * crf.per_class[c]);
+    std::snprintf(line, sizeof line, "%-14s %16s %16s %16s\n", classes.classes[c].name.c_str(),
+                  cell(single.per_class[c], single.per_class_iou[c]).c_str(),
+                  cell(fused.per_class[c], fused.per_class_iou[c]).c_str(),
+                  cell(crf.per_class[c], crf.per_class_iou[c]).c_str());
     out += line;
   }
   auto row = [&](const char* name, double a, double b, double c) {
-    std::snprintf(line, sizeof line, "%-14s %9.1f%% %9.1f%% %9.1f%%\n", name, 100 * a, 100 * b,
+    std::snprintf(line, sizeof line, "%-14s %16.1f %16.1f %16.1f\n", name, 100 * a, 100 * b,
                   100 * c);
     out += line;
   };
   row("class average", single.class_avg, fused.class_avg, crf.class_avg);
   row("pixel average", single.pixel_avg, fused.pixel_avg, crf.pixel_avg);
   row("mean IoU", single.miou, fused.miou, crf.miou);
-  std::snprintf(line, sizeof line, "(%llu map pixels in %d keyframes with ground truth)\n",
-                static_cast<unsigned long long>(pixels), frames);
+  std::snprintf(line, sizeof line,
+                "(%llu map pixels, %llu of dynamic points, in %d frames with ground truth, %d of "
+                "them keyframes)\n",
+                static_cast<unsigned long long>(pixels),
+                static_cast<unsigned long long>(dynamic_pixels), frames, keyframes);
   out += line;
   return out;
 }
 
-std::vector<EvaluatedKeyframe> evaluatedKeyframes(const MappingResult& result) {
-  std::map<int, Sim3> pose_of;
-  for (const auto& [keyframe, pose] : result.slam.system->keyframes())
-    pose_of[keyframe->id] = pose.world_from_keyframe;
-  std::vector<EvaluatedKeyframe> keyframes;
-  for (const KeyframeLabels& k : result.keyframe_labels) {
-    const auto pose = pose_of.find(k.keyframe);
-    if (pose != pose_of.end()) keyframes.push_back({k.name, pose->second, k.labels});
+std::vector<EvaluatedFrame> evaluatedFrames(const MappingResult& result) {
+  const slam::SlamSystem& system = *result.slam.system;
+  std::map<int, Sim3> keyframe_pose;
+  std::map<int, int> keyframe_at_frame;  // frame index -> keyframe id
+  for (const auto& [keyframe, pose] : system.keyframes()) {
+    keyframe_pose[keyframe->id] = pose.world_from_keyframe;
+    keyframe_at_frame[keyframe->frame->index] = keyframe->id;
   }
-  return keyframes;
+  std::vector<EvaluatedFrame> frames;
+  for (const slam::FrameRecord& r : system.frames()) {
+    if (!r.hasPose() || r.index < 0) continue;
+    const auto pose = keyframe_pose.find(r.keyframe);
+    if (pose == keyframe_pose.end()) continue;  // its keyframe left the optimised map
+    const auto name = static_cast<size_t>(r.index) < result.slam.frame_names.size()
+                          ? result.slam.frame_names[static_cast<size_t>(r.index)]
+                          : std::string();
+    const auto keyframe = keyframe_at_frame.find(r.index);
+    frames.push_back({r.index, name, keyframe == keyframe_at_frame.end() ? -1 : keyframe->second,
+                      pose->second * Sim3(r.keyframe_from_frame)});
+  }
+  return frames;
+}
+
+std::set<std::string> labelledFrames(const std::vector<EvaluatedFrame>& frames,
+                                     const fs::path& labels_dir) {
+  std::set<std::string> names;
+  for (const EvaluatedFrame& f : frames)
+    if (!f.name.empty() && fs::is_regular_file(labelFile(labels_dir, f.name))) names.insert(f.name);
+  return names;
+}
+
+std::map<std::string, cv::Mat> segmentFrames(const fs::path& input, const Rectifier& rectifier,
+                                             semantics::Segmenter& segmenter,
+                                             const std::set<std::string>& names) {
+  std::map<std::string, cv::Mat> labels;
+  const std::unique_ptr<slam::FrameSource> source = slam::openFrameSource(input);
+  while (labels.size() < names.size()) {
+    const std::optional<slam::InputFrame> frame = source->next();
+    if (!frame) break;
+    if (!names.count(frame->name)) continue;
+    cv::Mat colour, grey;
+    rectifier.rectify(frame->image, colour, grey);
+    const semantics::Segmentation s = segmenter.segment({colour, frame->index, frame->name});
+    labels[frame->name] = semantics::argmaxLabels(s.scores);
+  }
+  for (const std::string& name : names)
+    if (!labels.count(name))
+      throw std::runtime_error("evaluation: frame " + name + " is not in " + input.string());
+  return labels;
 }
 
 MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
-                          const std::vector<EvaluatedKeyframe>& keyframes,
-                          const PinholeCamera& camera, size_t m,
-                          const std::filesystem::path& labels_dir) {
-  eval::ConfusionMatrix single(m), fused(m), crf(m);
+                          const std::vector<EvaluatedFrame>& frames, const Rectifier& rectifier,
+                          size_t m, const fs::path& labels_dir,
+                          const std::map<std::string, cv::Mat>& single) {
+  const PinholeCamera& camera = rectifier.outputCamera();
+  eval::ConfusionMatrix single_counts(m), fused(m), crf(m);
   MapEvaluation e;
-  for (const EvaluatedKeyframe& k : keyframes) {
-    const std::filesystem::path file = labels_dir / (k.name + ".png");
-    if (!std::filesystem::is_regular_file(file)) continue;
-    if (k.labels.type() != CV_8U || k.labels.cols != camera.width || k.labels.rows != camera.height)
-      throw std::invalid_argument("evaluation: keyframe " + k.name +
+  for (const EvaluatedFrame& f : frames) {
+    const fs::path file = labelFile(labels_dir, f.name);
+    if (f.name.empty() || !fs::is_regular_file(file)) continue;
+    const auto cnn = single.find(f.name);
+    if (cnn == single.end())
+      throw std::invalid_argument("evaluation: no single-frame prediction for frame " + f.name);
+    const cv::Mat& predicted = cnn->second;
+    if (predicted.type() != CV_8U || predicted.cols != camera.width ||
+        predicted.rows != camera.height)
+      throw std::invalid_argument("evaluation: frame " + f.name +
                                   "'s CNN labels are not an 8-bit image of the camera's size");
-    const cv::Mat truth = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-    if (truth.type() != CV_8U || truth.cols != camera.width || truth.rows != camera.height)
-      throw std::runtime_error(file.string() + ": not an 8-bit label image of " +
-                               std::to_string(camera.width) + "x" + std::to_string(camera.height));
-    // The nearest map point per pixel.
-    const Sim3 keyframe_from_world = k.world_from_keyframe.inverse();
-    cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(0));
-    cv::Mat nearest(camera.height, camera.width, CV_32S, cv::Scalar(-1));
-    for (size_t i = 0; i < points.size(); ++i) {
-      const Eigen::Vector3d c = keyframe_from_world * points[i].position.cast<double>();
-      if (!(c.z() > 1e-6)) continue;
-      const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
-      const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
-      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
-      float& d = depth.at<float>(v, u);
-      if (d == 0 || c.z() < d) {
-        d = static_cast<float>(c.z());
-        nearest.at<int>(v, u) = static_cast<int>(i);
-      }
+    const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    if (raw.type() != CV_8U)
+      throw std::runtime_error(file.string() + ": not an 8-bit label image");
+    cv::Mat truth;
+    try {
+      truth = rectifier.rectifyLabels(raw);
+    } catch (const std::exception& error) {
+      throw std::runtime_error(file.string() + ": " + error.what());
     }
+    const cv::Mat nearest = nearestPoints(points, f, camera);
     for (int v = 0; v < camera.height; ++v)
       for (int u = 0; u < camera.width; ++u) {
         const int i = nearest.at<int>(v, u);
@@ -91,14 +172,16 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
         const uint8_t t = truth.at<uint8_t>(v, u);
         if (t >= m) continue;  // void
         const MappedPoint& p = points[static_cast<size_t>(i)];
-        single.add(t, k.labels.at<uint8_t>(v, u));
+        single_counts.add(t, predicted.at<uint8_t>(v, u));
         fused.add(t, p.label);
         crf.add(t, p.crf_label);
         ++e.pixels;
+        if (p.dynamic) ++e.dynamic_pixels;
       }
     ++e.frames;
+    if (f.keyframe >= 0) ++e.keyframes;
   }
-  e.single = eval::computeMetrics(single);
+  e.single = eval::computeMetrics(single_counts);
   e.fused = eval::computeMetrics(fused);
   e.crf = eval::computeMetrics(crf);
   return e;

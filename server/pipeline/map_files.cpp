@@ -1,6 +1,7 @@
 #include "pipeline/map_files.h"
 
 #include <fstream>
+#include <set>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
@@ -15,7 +16,22 @@ namespace fs = std::filesystem;
 
 const char* const kMapColumns[] = {"x",       "y",     "z",          "red",       "green",
                                    "blue",    "label", "confidence", "crf_label", "crf_confidence",
-                                   "keyframe"};
+                                   "keyframe",    "dynamic"};
+
+nlohmann::json sim3Json(const Sim3& s) {
+  return {{"translation", {s.translation().x(), s.translation().y(), s.translation().z()}},
+          {"rotation_xyzw", {s.rotation().x(), s.rotation().y(), s.rotation().z(), s.rotation().w()}},
+          {"scale", s.scale()}};
+}
+
+Sim3 sim3FromJson(const nlohmann::json& j) {
+  const auto& t = j.at("translation");
+  const auto& q = j.at("rotation_xyzw");
+  return Sim3(Eigen::Quaterniond(q.at(3).get<double>(), q.at(0).get<double>(),
+                                 q.at(1).get<double>(), q.at(2).get<double>()),
+              Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>()),
+              j.at("scale").get<double>());
+}
 
 }  // namespace
 
@@ -23,7 +39,8 @@ void writeMapPly(const MappingResult& r, const fs::path& file) {
   map::PlyTable ply;
   for (const char* name : kMapColumns) {
     const std::string n = name;
-    const bool byte = n == "red" || n == "green" || n == "blue" || n == "label" || n == "crf_label";
+    const bool byte = n == "red" || n == "green" || n == "blue" || n == "label" ||
+                      n == "crf_label" || n == "dynamic";
     ply.properties.push_back({n, n == "keyframe" ? "int" : byte ? "uchar" : "float"});
   }
   ply.comments.push_back("semap map: semi-dense semantic map, world frame");
@@ -35,11 +52,12 @@ void writeMapPly(const MappingResult& r, const fs::path& file) {
     ply.values.insert(ply.values.end(),
                       {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]),
                        double(p.rgb[1]), double(p.rgb[2]), double(p.label), p.confidence,
-                       double(p.crf_label), p.crf_confidence, double(p.keyframe)});
+                       double(p.crf_label), p.crf_confidence, double(p.keyframe),
+                       p.dynamic ? 1.0 : 0.0});
   map::writePly(file, ply);
 }
 
-void writeKeyframeFiles(const MappingResult& r, const fs::path& directory) {
+void writeKeyframeFiles(const MappingResult& r, const fs::path& input, const fs::path& directory) {
   fs::create_directories(directory / "keyframes");
   std::map<int, Sim3> pose_of;
   for (const auto& [keyframe, pose] : r.slam.system->keyframes())
@@ -51,20 +69,29 @@ void writeKeyframeFiles(const MappingResult& r, const fs::path& directory) {
     const fs::path image = directory / "keyframes" / (k.name + ".png");
     if (!cv::imwrite(image.string(), k.labels))
       throw std::runtime_error("cannot write " + image.string());
-    const Sim3& s = pose->second;
-    keyframes.push_back(
-        {{"id", k.keyframe},
-         {"frame", k.frame_index},
-         {"name", k.name},
-         {"translation", {s.translation().x(), s.translation().y(), s.translation().z()}},
-         {"rotation_xyzw",
-          {s.rotation().x(), s.rotation().y(), s.rotation().z(), s.rotation().w()}},
-         {"scale", s.scale()}});
+    nlohmann::json entry = sim3Json(pose->second);
+    entry.update({{"id", k.keyframe}, {"frame", k.frame_index}, {"name", k.name}});
+    keyframes.push_back(entry);
   }
-  const nlohmann::json doc = {{"camera", r.slam.camera.toJson()},
+  nlohmann::json frames = nlohmann::json::array();
+  for (const EvaluatedFrame& f : evaluatedFrames(r)) {
+    nlohmann::json entry = sim3Json(f.world_from_camera);
+    entry.update({{"index", f.index}, {"name", f.name}, {"keyframe", f.keyframe}});
+    frames.push_back(entry);
+  }
+  const nlohmann::json doc = {{"input", fs::absolute(input).string()},
+                              {"input_camera", r.slam.calibration.camera.toJson()},
+                              {"camera", r.slam.camera.toJson()},
+                              {"model", r.model},
                               {"classes", r.classes.toJson()},
-                              {"keyframes", keyframes}};
+                              {"keyframes", keyframes},
+                              {"frames", frames}};
   writeFileAtomically(directory / "keyframes.json", doc.dump(2) + "\n");
+}
+
+SavedMap savedMapOf(const MappingResult& r, const fs::path& input) {
+  return {r.points,       evaluatedFrames(r), fs::absolute(input), r.slam.calibration.camera,
+          r.slam.camera, r.model,            r.classes};
 }
 
 SavedMap readSavedMap(const fs::path& directory) {
@@ -74,23 +101,14 @@ SavedMap readSavedMap(const fs::path& directory) {
   if (!in) throw std::runtime_error("cannot read " + json_file.string() + " (not a semap map?)");
   try {
     const nlohmann::json doc = nlohmann::json::parse(in);
+    m.input = doc.at("input").get<std::string>();
+    m.input_camera = PinholeCamera::fromJson(doc.at("input_camera"));
     m.camera = PinholeCamera::fromJson(doc.at("camera"));
+    m.model = doc.at("model").get<std::string>();
     m.classes = ClassSet::fromJson(doc.at("classes"));
-    for (const nlohmann::json& k : doc.at("keyframes")) {
-      const auto& t = k.at("translation");
-      const auto& q = k.at("rotation_xyzw");
-      EvaluatedKeyframe e;
-      e.name = k.at("name").get<std::string>();
-      e.world_from_keyframe =
-          Sim3(Eigen::Quaterniond(q.at(3).get<double>(), q.at(0).get<double>(),
-                                  q.at(1).get<double>(), q.at(2).get<double>()),
-               Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>()),
-               k.at("scale").get<double>());
-      const fs::path image = directory / "keyframes" / (e.name + ".png");
-      e.labels = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
-      if (e.labels.empty()) throw std::runtime_error("cannot read " + image.string());
-      m.keyframes.push_back(std::move(e));
-    }
+    for (const nlohmann::json& f : doc.at("frames"))
+      m.frames.push_back({f.at("index").get<int>(), f.at("name").get<std::string>(),
+                          f.at("keyframe").get<int>(), sim3FromJson(f)});
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(json_file.string() + ": " + e.what());
   }
@@ -110,9 +128,30 @@ SavedMap readSavedMap(const fs::path& directory) {
                    uint8_t(v(8)),
                    float(v(7)),
                    float(v(9)),
-                   int(v(10))};
+                   int(v(10)),
+                   v(11) != 0};
   }
   return m;
+}
+
+MapEvaluation evaluateSavedMap(const SavedMap& m, const fs::path& labels_dir,
+                               const std::string& model) {
+  if (!fs::is_directory(labels_dir))
+    throw std::runtime_error("no ground-truth label directory at " + labels_dir.string());
+  const std::set<std::string> names = labelledFrames(m.frames, labels_dir);
+  if (names.empty())
+    throw std::runtime_error("no frame with a pose has a label image in " + labels_dir.string() +
+                             " (names as the input's frames, .png)");
+  MappingOptions options;
+  options.run.input = m.input;
+  options.model = model.empty() ? m.model : model;
+  options.simulated = options.model == "simulated";
+  if (options.simulated) options.model.clear();
+  SessionSegmenter segmenter = makeSessionSegmenter(options, &m.classes);
+  const Rectifier rectifier(m.input_camera);
+  const std::map<std::string, cv::Mat> single =
+      segmentFrames(m.input, rectifier, *segmenter.segmenter, names);
+  return evaluateMap(m.points, m.frames, rectifier, m.classes.size(), labels_dir, single);
 }
 
 }  // namespace semap::pipeline

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -18,7 +19,6 @@
 #include "semantics/model_manifest.h"
 #include "semantics/segmentation_worker.h"
 #include "semantics/simulated_segmenter.h"
-#include "synth/sequence_writer.h"
 
 namespace semap::pipeline {
 namespace {
@@ -32,29 +32,6 @@ double millisecondsSince(std::chrono::steady_clock::time_point start) {
 
 bool isSyntheticSequence(const fs::path& input) {
   return fs::is_directory(input / "labels") && fs::is_regular_file(input / "classes.json");
-}
-
-struct Segmentation {
-  std::unique_ptr<semantics::Segmenter> segmenter;
-  ClassSet classes;
-};
-
-Segmentation makeSegmenter(const MappingOptions& o) {
-  const fs::path input = o.run.input;
-  if (o.simulated || (o.model.empty() && isSyntheticSequence(input))) {
-    if (!fs::is_directory(input / "labels"))
-      throw std::invalid_argument("the simulated CNN needs ground-truth labels in " +
-                                  (input / "labels").string());
-    ClassSet classes = !o.classes.empty() ? loadClassSet(o.classes)
-                                          : loadClassSet((input / "classes.json").string());
-    auto segmenter = semantics::makeSimulatedSegmenter((input / "labels").string(), classes);
-    return {std::move(segmenter), std::move(classes)};
-  }
-  const semantics::ModelManifest manifest =
-      semantics::findModel(o.model.empty() ? semantics::kDefaultModel : o.model);
-  ClassSet classes = o.classes.empty() ? manifest.class_set : loadClassSet(o.classes);
-  auto segmenter = semantics::makeDnnSegmenter(manifest, classes);
-  return {std::move(segmenter), std::move(classes)};
 }
 
 // A segmented keyframe on its way to the semantic thread, or (keyframe empty) a pose update
@@ -71,7 +48,7 @@ struct SemanticTask {
 // callback (segmentation thread) and runs the semantic thread.
 class Session : public slam::SlamListener {
  public:
-  Session(const MappingOptions& options, MapPublisher* publisher, Segmentation segmentation,
+  Session(const MappingOptions& options, MapPublisher* publisher, SessionSegmenter segmentation,
           MappingResult& result)
       : options_(options),
         publisher_(publisher),
@@ -80,6 +57,7 @@ class Session : public slam::SlamListener {
         tasks_(kSemanticQueue) {
     result_.classes = segmentation.classes;
     result_.segmenter = segmentation.segmenter->describe();
+    result_.model = segmentation.model;
     map_ = makeMap();
     worker_ = std::make_unique<semantics::SegmentationWorker>(
         std::move(segmentation.segmenter),
@@ -96,7 +74,7 @@ class Session : public slam::SlamListener {
       std::lock_guard lock(mutex_);
       pending_[index] = {keyframe, generation_.load(), std::chrono::steady_clock::now()};
     }
-    worker_->submit({keyframe->frame->colour, index, synth::frameName(index)});
+    worker_->submit({keyframe->frame->colour, index, keyframe->frame->name});
   }
   void mapReset() override { ++generation_; }
   // SLAM's graph thread. Only the publisher hears of it before the end: fusion keeps the
@@ -134,7 +112,7 @@ class Session : public slam::SlamListener {
       if (world[i].w() == 0.0f) continue;  // its keyframe left the optimised map
       result_.points.push_back({world[i].head<3>(), colour_[i], static_cast<uint8_t>(label[i]),
                                 static_cast<uint8_t>(crf_label[i]), confidence[i],
-                                crf_confidence[i], keyframe_of_[i]});
+                                crf_confidence[i], keyframe_of_[i], dynamic_[i]});
     }
     result_.keyframes_segmented = static_cast<int>(worker_->stats().segmented);
   }
@@ -194,6 +172,13 @@ class Session : public slam::SlamListener {
         error_ = std::current_exception();
       }
     }
+    if (error_ || !waiting_) return;
+    try {
+      insert(*waiting_, nullptr);
+    } catch (...) {
+      error_ = std::current_exception();
+    }
+    waiting_.reset();
   }
 
   // The map's reference scale for the CRF: the median depth of its points in their keyframes.
@@ -228,7 +213,9 @@ class Session : public slam::SlamListener {
     }
     if (task.generation != generation_in_map_) {
       map_ = makeMap();
-      colour_.clear(), keyframe_of_.clear(), depths_.clear(), history_.clear();
+      colour_.clear(), keyframe_of_.clear(), depths_.clear(), dynamic_.clear();
+      history_.clear(), earlier_views_.clear();
+      waiting_.reset();
       result_.keyframe_labels.clear();
       generation_in_map_ = task.generation;
       ++result_.map_resets;
@@ -247,34 +234,67 @@ class Session : public slam::SlamListener {
       return;
     }
     const auto start = std::chrono::steady_clock::now();
-    cv::Mat inverse_depth, sigma;
-    slam::inverseDepthImages(kf, &inverse_depth, &sigma);
-    const cv::Mat normals = map::normalsFromInverseDepth(inverse_depth, camera, options_.normals);
+    Prepared next{task, {Sim3(kf.raw_world_from_keyframe), camera, {}, {}}, 0};
+    slam::inverseDepthImages(kf, &next.view.inverse_depth, &next.view.sigma);
+    next.milliseconds = millisecondsSince(start);
+    // A keyframe's points enter the map once the next keyframe can show which of them moved.
+    if (waiting_) insert(*waiting_, &next.view);
+    waiting_ = std::move(next);
+  }
+
+  // A keyframe with its inverse depth, waiting for the next one.
+  struct Prepared {
+    SemanticTask task;
+    map::DepthView view;  // its pose (tracking-chained), camera and inverse depth
+    double milliseconds = 0;
+  };
+
+  // Adds a keyframe's points to the map and fuses: its scores into its points and the
+  // earlier ones it sees, the last fusion_history keyframes' scores into its points.
+  // `later`: the next keyframe's view, for the motion check (null at the end).
+  void insert(const Prepared& prepared, const map::DepthView* later) {
+    const auto start = std::chrono::steady_clock::now();
+    const slam::Keyframe& kf = *prepared.task.keyframe;
+    const PinholeCamera& camera = prepared.view.camera;
+    const Sim3& world_from_keyframe = prepared.view.world_from_camera;
+    const cv::Mat normals =
+        map::normalsFromInverseDepth(prepared.view.inverse_depth, camera, options_.normals);
+    const std::vector<slam::KeyframePoint> found = slam::keyframePoints(kf, options_.points);
+    const std::vector<bool> moving = movingPoints(found, world_from_keyframe, later);
+    // Static points first, then dynamic ones: each group is a run of its own for fusion.
     std::vector<map::MapPoint> points;
-    for (const slam::KeyframePoint& p : slam::keyframePoints(kf, options_.points)) {
-      const cv::Vec3f n = normals.at<cv::Vec3f>(p.y, p.x);
-      points.push_back(
-          {static_cast<uint32_t>(kf.id), p.position, {n[0], n[1], n[2]}, {p.r, p.g, p.b}});
-      colour_.push_back({p.r, p.g, p.b});
-      keyframe_of_.push_back(kf.id);
-      depths_.push_back(p.position.z());
+    for (const bool dynamic : {false, true})
+      for (size_t i = 0; i < found.size(); ++i) {
+        if (moving[i] != dynamic) continue;
+        const slam::KeyframePoint& p = found[i];
+        const cv::Vec3f n = normals.at<cv::Vec3f>(p.y, p.x);
+        points.push_back({static_cast<uint32_t>(kf.id), p.position, {n[0], n[1], n[2]},
+                          {p.r, p.g, p.b}, dynamic});
+        colour_.push_back({p.r, p.g, p.b});
+        keyframe_of_.push_back(kf.id);
+        depths_.push_back(p.position.z());
+        dynamic_.push_back(dynamic);
+      }
+    if (options_.motion_views > 0) {
+      earlier_views_.push_back(prepared.view);
+      if (earlier_views_.size() > static_cast<size_t>(options_.motion_views))
+        earlier_views_.pop_front();
     }
-    const Sim3 world_from_keyframe(kf.raw_world_from_keyframe);
     map_->setKeyframePose(static_cast<uint32_t>(kf.id), world_from_keyframe);
     const uint64_t first = map_->addPoints(points);
     map::GpuObservation observation =
-        map_->upload({static_cast<uint32_t>(kf.id), camera, inverse_depth, sigma, task.scores});
+        map_->upload({static_cast<uint32_t>(kf.id), camera, prepared.view.inverse_depth,
+                      prepared.view.sigma, prepared.task.scores});
     map_->fuse(observation);
     for (const map::GpuObservation& earlier : history_) map_->fuse(earlier, first);
     if (options_.fusion_history > 0) {
       history_.push_back(std::move(observation));
       if (history_.size() > static_cast<size_t>(options_.fusion_history)) history_.pop_front();
     }
-    result_.fusion.add(millisecondsSince(start));
-    result_.keyframe_to_map.add(millisecondsSince(task.finalised));
-    const cv::Mat labels = semantics::argmaxLabels(task.scores);
-    result_.keyframe_labels.push_back(
-        {kf.id, kf.frame->index, synth::frameName(kf.frame->index), labels});
+    result_.fusion.add(prepared.milliseconds + millisecondsSince(start));
+    result_.keyframe_to_map.add(millisecondsSince(prepared.task.finalised));
+    const cv::Mat labels = semantics::argmaxLabels(prepared.task.scores);
+    result_.keyframe_labels.push_back({kf.id, kf.frame->index, kf.frame->name, labels});
     if (publisher_ != nullptr) {
       publisher_->keyframeAdded(
           {kf.id, first, world_from_keyframe, camera, points, kf.frame->colour, labels});
@@ -285,6 +305,26 @@ class Session : public slam::SlamListener {
       regularise(options_.periodic_crf_scope);
       keyframes_since_crf_ = 0;
     }
+  }
+
+  // Which of a keyframe's points the keyframes before it and the next one show to be moving.
+  // Both sides are needed: a car driving ahead of the camera hides behind itself as seen
+  // from earlier keyframes (no contradiction), and only later ones look through it.
+  std::vector<bool> movingPoints(const std::vector<slam::KeyframePoint>& found,
+                                 const Sim3& world_from_keyframe,
+                                 const map::DepthView* later) const {
+    std::vector<bool> moving(found.size(), false);
+    if (options_.motion_views <= 0) return moving;
+    std::vector<map::DepthView> views(earlier_views_.begin(), earlier_views_.end());
+    if (later != nullptr) views.push_back(*later);
+    if (views.empty()) return moving;
+    std::vector<map::TestedPoint> tested;
+    tested.reserve(found.size());
+    for (const slam::KeyframePoint& p : found) tested.push_back({p.position, p.idepth_std});
+    const std::vector<map::MotionVerdict> verdicts =
+        map::checkMotion(tested, world_from_keyframe, views, options_.motion);
+    for (size_t i = 0; i < found.size(); ++i) moving[i] = verdicts[i].dynamic;
+    return moving;
   }
 
   struct Pending {
@@ -313,10 +353,35 @@ class Session : public slam::SlamListener {
   std::vector<std::array<uint8_t, 3>> colour_;
   std::vector<int> keyframe_of_;
   std::vector<float> depths_;
+  std::vector<bool> dynamic_;
   std::deque<map::GpuObservation> history_;  // the last fusion_history observations
+  std::deque<map::DepthView> earlier_views_;  // the last motion_views keyframes in the map
+  std::optional<Prepared> waiting_;           // the newest keyframe, not yet in the map
 };
 
 }  // namespace
+
+SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* classes) {
+  const fs::path input = o.run.input;
+  if (o.simulated || (o.model.empty() && isSyntheticSequence(input))) {
+    if (!fs::is_directory(input / "labels"))
+      throw std::invalid_argument("the simulated CNN needs ground-truth labels in " +
+                                  (input / "labels").string());
+    ClassSet set = classes != nullptr  ? *classes
+                   : !o.classes.empty() ? loadClassSet(o.classes)
+                                        : loadClassSet((input / "classes.json").string());
+    auto segmenter = semantics::makeSimulatedSegmenter((input / "labels").string(), set);
+    return {std::move(segmenter), std::move(set), "simulated"};
+  }
+  std::string model = o.model.empty() ? semantics::kDefaultModel : o.model;
+  if (fs::exists(model)) model = fs::absolute(model).string();
+  const semantics::ModelManifest manifest = semantics::findModel(model);
+  ClassSet set = classes != nullptr     ? *classes
+                 : o.classes.empty() ? manifest.class_set
+                                     : loadClassSet(o.classes);
+  auto segmenter = semantics::makeDnnSegmenter(manifest, set);
+  return {std::move(segmenter), std::move(set), model};
+}
 
 CrfSchedule crfScheduleFromName(const std::string& name) {
   if (name == "final") return CrfSchedule::Final;
@@ -328,8 +393,11 @@ CrfSchedule crfScheduleFromName(const std::string& name) {
 MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
                          const std::function<void(int, int)>& progress) {
   MappingResult result;
-  Segmentation segmentation = makeSegmenter(options);
+  SessionSegmenter segmentation = makeSessionSegmenter(options);
   options.crf_options.validate(static_cast<int>(segmentation.classes.size()));
+  options.motion.validate();
+  if (options.motion_views < 0 || options.motion_views > 16)
+    throw std::invalid_argument("motion_views must be in [0, 16]");
   if (publisher != nullptr) publisher->started(segmentation.classes);
   Session session(options, publisher, std::move(segmentation), result);
   result.slam = slam::runSlam(options.run, progress, &session);

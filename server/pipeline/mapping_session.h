@@ -2,6 +2,9 @@
 // finalised keyframe goes to the segmentation thread (keyframes only, as in the paper); the
 // semantic thread, which owns the GPU queue, adds the keyframe's points with their normals
 // to the GPU semantic map and fuses the keyframe's class scores into every point it sees.
+// A keyframe's points join the map one keyframe late: the keyframes before it and the next
+// one show which of them moved (map/motion_check.h); those are dynamic, take only their own
+// keyframe's scores and stay out of the CRF.
 // When the source ends, the optimised keyframe poses place the map and the CRF regularises
 // it (schedule `final`, the paper's; `periodic` also runs it every crf_every keyframes, over
 // the region of the points added since the last run or over the whole map, so a viewer sees
@@ -16,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <filesystem>
 #include <cstdint>
 #include <functional>
 #include <span>
@@ -27,7 +31,9 @@
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/dense_crf.h"
 #include "map/gpu_semantic_map.h"
+#include "map/motion_check.h"
 #include "map/normals.h"
+#include "semantics/segmenter.h"
 #include "slam/slam_runner.h"
 
 namespace semap::pipeline {
@@ -51,10 +57,17 @@ struct MappingOptions {
   // scores go into every point already in the map that it sees, so without this a point
   // hears only its own keyframe and the later ones.
   int fusion_history = 4;
+  // Moving points: each keyframe's points are checked against the inverse depth of this many
+  // keyframes before it (map/motion_check.h); 0 = every point static.
+  int motion_views = 3;
+  map::MotionCheckOptions motion;
   gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
   slam::PointFilter points;
   map::NormalOptions normals;
   std::string device;  // Vulkan device: index or part of its name
+  // Ground-truth label images named as the input's frames, for the evaluation written with
+  // the map (map_files.h); empty = INPUT/labels where that exists.
+  std::filesystem::path ground_truth;
 };
 
 enum class LabelLayer { Fused, Crf };
@@ -78,6 +91,7 @@ class MapPublisher {
   // Before anything else: the classes the map's labels index.
   virtual void started(const ClassSet& /*classes*/) {}
   // A keyframe's points joined the map and its scores were fused; labelsUpdated(Fused) follows.
+  // A keyframe joins when the next one arrives (the motion check needs it) or at the end.
   virtual void keyframeAdded(const KeyframeChunkData& /*chunk*/) {}
   // Labels of the whole map in point order: after a keyframe's fusion, after each CRF run.
   virtual void labelsUpdated(LabelLayer /*layer*/, std::span<const uint32_t> /*labels*/,
@@ -95,6 +109,9 @@ struct MappedPoint {
   uint8_t label, crf_label;  // the CRF label equals the fused one when the CRF is off
   float confidence, crf_confidence;
   int keyframe;
+  // Seen moving: its position holds only when its keyframe saw it. It takes no other
+  // keyframe's scores and stays out of the static map's CRF.
+  bool dynamic = false;
 };
 
 // A keyframe's own CNN labels (argmax, the "single frame" of the evaluation).
@@ -109,6 +126,7 @@ struct MappingResult {
   slam::SlamRun slam;
   ClassSet classes;
   std::string segmenter;  // describe()
+  std::string model;      // SessionSegmenter::model
   std::vector<MappedPoint> points;
   std::vector<KeyframeLabels> keyframe_labels;
   int keyframes_segmented = 0, keyframes_failed = 0, map_resets = 0;
@@ -123,6 +141,17 @@ struct MappingResult {
   gpu::crf::DenseCrfReport crf;          // the last run's
   std::vector<std::string> warnings;
 };
+
+// The segmenter a session with `options` uses, and the class set of its map (`classes`, when
+// given, instead of the one the options name). `model` is what a later run needs to make the
+// same one: "simulated", or the model's name or absolute manifest path.
+struct SessionSegmenter {
+  std::unique_ptr<semantics::Segmenter> segmenter;
+  ClassSet classes;
+  std::string model;
+};
+SessionSegmenter makeSessionSegmenter(const MappingOptions& options,
+                                      const ClassSet* classes = nullptr);
 
 // Throws std::runtime_error / std::invalid_argument with the reason for bad inputs.
 // `progress(frames_read, frames_total or -1)` after each frame.

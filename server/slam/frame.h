@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "core/image_pyramid.h"
 
@@ -15,14 +16,16 @@ inline constexpr int kPyramidLevels = 5;
 
 struct Frame {
   Frame(int index_, double timestamp_, cv::Mat colour_, const cv::Mat& grey,
-        const PinholeCamera& camera)
+        const PinholeCamera& camera, std::string name_ = {})
       : index(index_),
         timestamp(timestamp_),
+        name(std::move(name_)),
         colour(std::move(colour_)),
         pyramid(grey, camera, kPyramidLevels) {}
 
   int index;         // position in the input, from 0
   double timestamp;  // seconds, as in TUM files
+  std::string name;  // the input's name for it (InputFrame::name); empty in tests
   cv::Mat colour;    // CV_8UC3, rectified, BGR
   ImagePyramid pyramid;
 

@@ -1,5 +1,7 @@
 #include "slam/frame_source.h"
 
+#include "core/paths.h"
+
 #include <algorithm>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -50,7 +52,7 @@ class VideoSource final : public FrameSource {
     } else if (!capture_.read(image) || image.empty()) {
       return std::nullopt;
     }
-    InputFrame f{index_, index_ / fps_, toBgr(image)};
+    InputFrame f{index_, index_ / fps_, toBgr(image), indexedFrameName(index_)};
     ++index_;
     return f;
   }
@@ -89,7 +91,7 @@ class ImageListSource final : public FrameSource {
     cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
     if (image.empty()) fail(path, "not an image OpenCV can read");
     if (image.size() != size_) fail(path, "image size differs from the first image's");
-    InputFrame f{static_cast<int>(index_), timestamp, image};
+    InputFrame f{static_cast<int>(index_), timestamp, image, path.stem().string()};
     ++index_;
     return f;
   }

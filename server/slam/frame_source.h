@@ -14,8 +14,10 @@ namespace semap::slam {
 struct InputFrame {
   int index = 0;
   double timestamp = 0;
-  cv::Mat image;  // CV_8UC3, BGR
+  cv::Mat image;     // CV_8UC3, BGR
+  std::string name;  // the image file's stem; a video frame's indexedFrameName
 };
+
 
 class FrameSource {
  public:

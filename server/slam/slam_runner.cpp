@@ -45,8 +45,9 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
     cv::Mat colour, grey;
     rectifier.rectify(input->image, colour, grey);
     auto frame = std::make_shared<const Frame>(input->index, input->timestamp, std::move(colour),
-                                               grey, run.camera);
+                                               grey, run.camera, input->name);
     read_seconds += std::chrono::duration<double>(Clock::now() - read_start).count();
+    run.frame_names.push_back(input->name);
     run.system->addFrame(std::move(frame));
     ++run.frames_read;
     if (progress) progress(run.frames_read, total);

@@ -29,6 +29,7 @@ struct SlamRun {
   PinholeCamera camera;     // rectified camera SLAM ran with
   std::string source;       // description of the input
   int frames_read = 0;
+  std::vector<std::string> frame_names;  // by frame index: InputFrame::name
   double seconds = 0;                  // wall time, reading included
   double read_seconds = 0;             // decoding and rectification alone
   std::vector<std::string> warnings;   // an input that ended early or broke mid-way

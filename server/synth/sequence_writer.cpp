@@ -12,15 +12,11 @@
 
 #include "core/atomic_file.h"
 #include "core/log.h"
+#include "core/paths.h"
 #include "synth/trajectory.h"
 
 namespace semap::synth {
 
-std::string frameName(int i) {
-  char name[16];
-  std::snprintf(name, sizeof name, "%06d", i);
-  return name;
-}
 namespace fs = std::filesystem;
 namespace {
 
@@ -128,7 +124,7 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
       render_options.exposure_gain *=
           static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
     const RenderedFrame frame = render(scene, options.camera, poses[i], render_options);
-    const std::string name = frameName(i);
+    const std::string name = indexedFrameName(i);
     writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
     writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
     writeImage(directory / "labels" / (name + ".png"), frame.label);

@@ -46,7 +46,4 @@ SequenceSummary writeSequence(const SequenceOptions& options,
                               const std::filesystem::path& directory,
                               const std::function<void(int, int)>& progress = {});
 
-// The stem of frame i's files in a written sequence (rgb/, depth/, labels/, scores/).
-std::string frameName(int i);
-
 }  // namespace semap::synth

@@ -122,7 +122,7 @@ TEST(FusionRuns, VisibleRunsMergeAcrossShortGapsOfTheirKeyframeOnly) {
   add(1, 100, 2);             // not merged across it
   add(9, 50, 2);              // no pose: left out
   uint64_t tested = 0;
-  const auto lists = visibleRuns(runs, 1, 1 << 20, 0, transform, camera, 1e-3, &tested);
+  const auto lists = visibleRuns(runs, 1, 1 << 20, 0, transform, camera, 1e-3, 0, &tested);
   ASSERT_EQ(lists.size(), 1u);
   const std::vector<gpu::FusionRun>& l = lists[0];
   ASSERT_EQ(l.size(), 3u);
@@ -135,7 +135,7 @@ TEST(FusionRuns, VisibleRunsMergeAcrossShortGapsOfTheirKeyframeOnly) {
   EXPECT_FLOAT_EQ(l[0].observer_from_keyframe[0], 1.f);
 
   // From a first point on: runs before it are left out, the one it falls in is cut.
-  const auto later = visibleRuns(runs, 1, 1 << 20, 350, transform, camera, 1e-3, &tested);
+  const auto later = visibleRuns(runs, 1, 1 << 20, 350, transform, camera, 1e-3, 0, &tested);
   ASSERT_EQ(later[0].size(), 3u);
   EXPECT_EQ(later[0][0].first, 350u);
   EXPECT_EQ(later[0][0].count, 50u);

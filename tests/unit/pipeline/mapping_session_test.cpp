@@ -7,12 +7,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <iostream>
 #include <map>
 
+#include "core/paths.h"
 #include "pipeline/map_evaluation.h"
+#include "pipeline/map_files.h"
 #include "support/sanitizers.h"
 #include "support/sequence_cache.h"
 #include "support/temp_dir.h"
@@ -52,10 +55,11 @@ class MappingSessionTest : public ::testing::Test {
   }
   // The paper's Table 1 for a mapped scene, printed.
   static MapEvaluation evaluate(const MappingResult& r, const std::string& scene = "indoor") {
-    const MapEvaluation e = evaluateMap(r.points, evaluatedKeyframes(r), r.slam.camera,
-                                        r.classes.size(), sequences_.at(scene) / "labels");
+    const MapEvaluation e =
+        evaluateSavedMap(savedMapOf(r, sequences_.at(scene)), sequences_.at(scene) / "labels");
     std::cout << e.table(r.classes);
-    EXPECT_EQ(e.frames, r.keyframes_segmented);
+    EXPECT_EQ(e.keyframes, r.keyframes_segmented);
+    EXPECT_GT(e.frames, e.keyframes);  // every labelled frame with a pose, not only keyframes
     EXPECT_GT(e.pixels, 1000u);
     return e;
   }
@@ -132,13 +136,18 @@ TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
 // Periodic runs cover the region of the new points (map/crf_region.h), the final one the
 // whole map; they do not change the final map, which is the final-only schedule's.
 TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
+  // The CRF covers the map's static points (dynamic ones keep their fused labels).
   struct Counter : MapPublisher {
     int keyframes = 0, crfs = 0;
-    std::vector<size_t> map_size_at_crf;
-    void keyframeAdded(const KeyframeChunkData&) override { ++keyframes; }
+    size_t dynamic = 0;
+    std::vector<size_t> map_size_at_crf;  // static points
+    void keyframeAdded(const KeyframeChunkData& chunk) override {
+      ++keyframes;
+      for (const map::MapPoint& p : chunk.points) dynamic += p.dynamic;
+    }
     void labelsUpdated(LabelLayer layer, std::span<const uint32_t> labels,
                        std::span<const float>) override {
-      if (layer == LabelLayer::Crf) ++crfs, map_size_at_crf.push_back(labels.size());
+      if (layer == LabelLayer::Crf) ++crfs, map_size_at_crf.push_back(labels.size() - dynamic);
     }
   } counter;
   MappingOptions o = options();
@@ -150,7 +159,10 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   ASSERT_EQ(r.crf_run_points.size(), static_cast<size_t>(r.crf_runs));
   EXPECT_EQ(r.crf_latency.count(), r.crf_run_points.size());
   EXPECT_EQ(r.crf_run_points.front(), counter.map_size_at_crf.front());  // the first: all
-  EXPECT_EQ(r.crf_run_points.back(), r.points.size());                   // the final: all
+  const auto dynamic = static_cast<size_t>(
+      std::count_if(r.points.begin(), r.points.end(), [](const MappedPoint& p) { return p.dynamic; }));
+  EXPECT_LT(dynamic, r.points.size() / 100);  // a static room: few false detections
+  EXPECT_EQ(r.crf_run_points.back(), r.points.size() - dynamic);         // the final: all
   size_t regional = 0;
   for (size_t k = 1; k + 1 < r.crf_run_points.size(); ++k) {
     EXPECT_LE(r.crf_run_points[k], counter.map_size_at_crf[k]);
@@ -196,7 +208,7 @@ TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
   const std::filesystem::path copy = dir_->path() / "holes";
   std::filesystem::copy(sequences_.at("indoor"), copy, std::filesystem::copy_options::recursive);
   for (int i = 15; i < 45; ++i)
-    std::filesystem::remove(copy / "labels" / (synth::frameName(i) + ".png"));
+    std::filesystem::remove(copy / "labels" / (indexedFrameName(i) + ".png"));
   MappingOptions o = options();
   o.run.input = copy;
   const MappingResult r = runMapping(o);
