@@ -27,8 +27,9 @@ map::LabelledCloud labelledCloud(const pipeline::MappingResult& result) {
 }
 
 size_t dynamicPoints(const pipeline::MappingResult& result) {
-  return static_cast<size_t>(std::count_if(result.points.begin(), result.points.end(),
-                                           [](const pipeline::MappedPoint& p) { return p.dynamic; }));
+  return static_cast<size_t>(
+      std::count_if(result.points.begin(), result.points.end(),
+                    [](const pipeline::MappedPoint& p) { return p.dynamic; }));
 }
 
 nlohmann::json mappingReport(const pipeline::MappingResult& result,
@@ -47,10 +48,11 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
           {"median_depth", result.median_depth},
           {"fusion_history", options.fusion_history},
           {"dynamic_points", dynamicPoints(result)},
-          {"motion", {{"views", options.motion_views},
-                      {"radius", options.motion.radius},
-                      {"sigmas", options.motion.sigmas},
-                      {"min_violations", options.motion.min_violations}}},
+          {"motion",
+           {{"views", options.motion_views},
+            {"radius", options.motion.radius},
+            {"sigmas", options.motion.sigmas},
+            {"min_violations", options.motion.min_violations}}},
           {"crf",
            {{"ran", result.crf_ran},
             {"runs", result.crf_runs},
@@ -105,8 +107,8 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   out.summary = {{"output", directory.string()},         {"frames", out.report["frames"]},
                  {"keyframes", out.report["keyframes"]}, {"map_points", result.points.size()},
                  {"segmenter", result.segmenter},        {"warnings", warnings}};
-  const fs::path labels = !options.ground_truth.empty() ? options.ground_truth
-                                                         : fs::path(options.run.input) / "labels";
+  const fs::path labels =
+      !options.ground_truth.empty() ? options.ground_truth : fs::path(options.run.input) / "labels";
   if (!result.points.empty() && (!options.ground_truth.empty() || fs::is_directory(labels))) {
     const pipeline::MapEvaluation e =
         pipeline::evaluateSavedMap(pipeline::readSavedMap(directory), labels);

@@ -50,7 +50,8 @@ void Rectifier::rectify(const cv::Mat& image, cv::Mat& colour, cv::Mat& grey) co
 }
 
 cv::Mat Rectifier::rectifyLabels(const cv::Mat& labels, uint8_t fill) const {
-  if (labels.type() != CV_8U) throw std::invalid_argument("rectifier: expected an 8-bit label image");
+  if (labels.type() != CV_8U)
+    throw std::invalid_argument("rectifier: expected an 8-bit label image");
   input_.checkImageSize(labels.cols, labels.rows);
   if (map_x_.empty()) return labels(crop_).clone();
   cv::Mat out;

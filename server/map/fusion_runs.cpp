@@ -21,10 +21,10 @@ void appendRuns(std::vector<PointRun>& runs, uint32_t block, uint32_t first,
   for (size_t i = 0; i < points.size(); ++i) {
     const MapPoint& p = points[i];
     const auto at = static_cast<uint32_t>(first + i);
-    const bool extends =
-        !runs.empty() && runs.back().block == block && runs.back().keyframe == p.keyframe &&
-        runs.back().first + runs.back().count == at && runs.back().count < kRunPoints &&
-        runs.back().dynamic == p.dynamic;
+    const bool extends = !runs.empty() && runs.back().block == block &&
+                         runs.back().keyframe == p.keyframe &&
+                         runs.back().first + runs.back().count == at &&
+                         runs.back().count < kRunPoints && runs.back().dynamic == p.dynamic;
     if (!extends) runs.push_back({block, at, 0, p.keyframe, Eigen::AlignedBox3f(), p.dynamic});
     runs.back().count += 1;
     runs.back().box.extend(p.position);

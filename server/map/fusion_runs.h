@@ -62,7 +62,6 @@ std::vector<std::vector<gpu::FusionRun>> visibleRuns(std::span<const PointRun> r
                                                      uint64_t block_points, uint64_t first_point,
                                                      const KeyframeTransform& transform,
                                                      const PinholeCamera& camera, double near,
-                                                     uint32_t observer,
-                                                     uint64_t* tested = nullptr);
+                                                     uint32_t observer, uint64_t* tested = nullptr);
 
 }  // namespace semap::map

@@ -169,9 +169,8 @@ FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) 
     return &*transform[k];
   };
   uint64_t tested = 0;
-  const std::vector<std::vector<gpu::FusionRun>> runs =
-      visibleRuns(runs_, blocks_.size(), block_points_, first_point, transformOf, c, near,
-                  o.keyframe, &tested);
+  const std::vector<std::vector<gpu::FusionRun>> runs = visibleRuns(
+      runs_, blocks_.size(), block_points_, first_point, transformOf, c, near, o.keyframe, &tested);
   const gpu::FusionObservation view{&o.inverse_depth,
                                     &o.inverse_depth_sigma,
                                     &o.scores,

@@ -70,7 +70,7 @@ struct SemanticMapOptions {
                                   // output must not veto a class forever (log(0))
   float occlusion_sigmas = 3.0f;  // occlusion test tolerance, sigmas of inverse depth
 
-  uint32_t block_points = 0;      // points per block; 0 = the largest the device allows
+  uint32_t block_points = 0;  // points per block; 0 = the largest the device allows
 
   void validate() const;
 };

@@ -37,7 +37,8 @@ Seen seenBy(const DepthView& view, const Eigen::Vector3d& c, double point_sigma,
 }  // namespace
 
 void MotionCheckOptions::validate() const {
-  if (radius < 0 || radius > 8) throw std::invalid_argument("motion check: radius must be in [0, 8]");
+  if (radius < 0 || radius > 8)
+    throw std::invalid_argument("motion check: radius must be in [0, 8]");
   if (!(sigmas > 0)) throw std::invalid_argument("motion check: sigmas must be positive");
   if (min_violations < 1)
     throw std::invalid_argument("motion check: min_violations must be at least 1");

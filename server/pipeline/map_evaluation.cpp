@@ -156,8 +156,7 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
       throw std::invalid_argument("evaluation: frame " + f.name +
                                   "'s CNN labels are not an 8-bit image of the camera's size");
     const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-    if (raw.type() != CV_8U)
-      throw std::runtime_error(file.string() + ": not an 8-bit label image");
+    if (raw.type() != CV_8U) throw std::runtime_error(file.string() + ": not an 8-bit label image");
     cv::Mat truth;
     try {
       truth = rectifier.rectifyLabels(raw);

@@ -1,9 +1,9 @@
 #include "pipeline/map_files.h"
 
 #include <fstream>
-#include <set>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
@@ -14,14 +14,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const char* const kMapColumns[] = {"x",       "y",     "z",          "red",       "green",
-                                   "blue",    "label", "confidence", "crf_label", "crf_confidence",
-                                   "keyframe",    "dynamic"};
+const char* const kMapColumns[] = {
+    "x",        "y",      "z",          "red",       "green",
+    "blue",     "label",  "confidence", "crf_label", "crf_confidence",
+    "keyframe", "dynamic"};
 
 nlohmann::json sim3Json(const Sim3& s) {
-  return {{"translation", {s.translation().x(), s.translation().y(), s.translation().z()}},
-          {"rotation_xyzw", {s.rotation().x(), s.rotation().y(), s.rotation().z(), s.rotation().w()}},
-          {"scale", s.scale()}};
+  return {
+      {"translation", {s.translation().x(), s.translation().y(), s.translation().z()}},
+      {"rotation_xyzw", {s.rotation().x(), s.rotation().y(), s.rotation().z(), s.rotation().w()}},
+      {"scale", s.scale()}};
 }
 
 Sim3 sim3FromJson(const nlohmann::json& j) {
@@ -49,11 +51,11 @@ void writeMapPly(const MappingResult& r, const fs::path& file) {
     ply.comments.push_back("class " + std::to_string(c) + " " + r.classes.classes[c].name);
   ply.values.reserve(r.points.size() * ply.properties.size());
   for (const MappedPoint& p : r.points)
-    ply.values.insert(ply.values.end(),
-                      {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]),
-                       double(p.rgb[1]), double(p.rgb[2]), double(p.label), p.confidence,
-                       double(p.crf_label), p.crf_confidence, double(p.keyframe),
-                       p.dynamic ? 1.0 : 0.0});
+    ply.values.insert(
+        ply.values.end(),
+        {p.position.x(), p.position.y(), p.position.z(), double(p.rgb[0]), double(p.rgb[1]),
+         double(p.rgb[2]), double(p.label), p.confidence, double(p.crf_label), p.crf_confidence,
+         double(p.keyframe), p.dynamic ? 1.0 : 0.0});
   map::writePly(file, ply);
 }
 
@@ -90,8 +92,9 @@ void writeKeyframeFiles(const MappingResult& r, const fs::path& input, const fs:
 }
 
 SavedMap savedMapOf(const MappingResult& r, const fs::path& input) {
-  return {r.points,       evaluatedFrames(r), fs::absolute(input), r.slam.calibration.camera,
-          r.slam.camera, r.model,            r.classes};
+  return {
+      r.points, evaluatedFrames(r), fs::absolute(input), r.slam.calibration.camera, r.slam.camera,
+      r.model,  r.classes};
 }
 
 SavedMap readSavedMap(const fs::path& directory) {

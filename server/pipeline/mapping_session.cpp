@@ -268,8 +268,11 @@ class Session : public slam::SlamListener {
         if (moving[i] != dynamic) continue;
         const slam::KeyframePoint& p = found[i];
         const cv::Vec3f n = normals.at<cv::Vec3f>(p.y, p.x);
-        points.push_back({static_cast<uint32_t>(kf.id), p.position, {n[0], n[1], n[2]},
-                          {p.r, p.g, p.b}, dynamic});
+        points.push_back({static_cast<uint32_t>(kf.id),
+                          p.position,
+                          {n[0], n[1], n[2]},
+                          {p.r, p.g, p.b},
+                          dynamic});
         colour_.push_back({p.r, p.g, p.b});
         keyframe_of_.push_back(kf.id);
         depths_.push_back(p.position.z());
@@ -354,7 +357,7 @@ class Session : public slam::SlamListener {
   std::vector<int> keyframe_of_;
   std::vector<float> depths_;
   std::vector<bool> dynamic_;
-  std::deque<map::GpuObservation> history_;  // the last fusion_history observations
+  std::deque<map::GpuObservation> history_;   // the last fusion_history observations
   std::deque<map::DepthView> earlier_views_;  // the last motion_views keyframes in the map
   std::optional<Prepared> waiting_;           // the newest keyframe, not yet in the map
 };
@@ -367,7 +370,7 @@ SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* c
     if (!fs::is_directory(input / "labels"))
       throw std::invalid_argument("the simulated CNN needs ground-truth labels in " +
                                   (input / "labels").string());
-    ClassSet set = classes != nullptr  ? *classes
+    ClassSet set = classes != nullptr   ? *classes
                    : !o.classes.empty() ? loadClassSet(o.classes)
                                         : loadClassSet((input / "classes.json").string());
     auto segmenter = semantics::makeSimulatedSegmenter((input / "labels").string(), set);
@@ -376,7 +379,7 @@ SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* c
   std::string model = o.model.empty() ? semantics::kDefaultModel : o.model;
   if (fs::exists(model)) model = fs::absolute(model).string();
   const semantics::ModelManifest manifest = semantics::findModel(model);
-  ClassSet set = classes != nullptr     ? *classes
+  ClassSet set = classes != nullptr  ? *classes
                  : o.classes.empty() ? manifest.class_set
                                      : loadClassSet(o.classes);
   auto segmenter = semantics::makeDnnSegmenter(manifest, set);

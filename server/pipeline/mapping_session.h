@@ -19,8 +19,8 @@
 
 #include <Eigen/Core>
 #include <array>
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <span>
 #include <string>

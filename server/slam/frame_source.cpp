@@ -1,7 +1,5 @@
 #include "slam/frame_source.h"
 
-#include "core/paths.h"
-
 #include <algorithm>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -10,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <vector>
+
+#include "core/paths.h"
 
 namespace semap::slam {
 namespace {

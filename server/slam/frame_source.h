@@ -18,7 +18,6 @@ struct InputFrame {
   std::string name;  // the image file's stem; a video frame's indexedFrameName
 };
 
-
 class FrameSource {
  public:
   virtual ~FrameSource() = default;

@@ -51,8 +51,8 @@ TEST(MotionCheck, ABoxThatLeftIsDynamicWhatStayedAndTheWallAreNot) {
   const Patch parked{1.6, 0.0, 3.0, 0.2};
   const std::vector<DepthView> views = {render(later, {parked})};
   const std::vector<TestedPoint> points = {
-      pointAt({0.0, 0.1, 3.0}, keyframe),  // on the box that left
-      pointAt({1.6, 0.1, 3.0}, keyframe),  // on the box that stayed
+      pointAt({0.0, 0.1, 3.0}, keyframe),   // on the box that left
+      pointAt({1.6, 0.1, 3.0}, keyframe),   // on the box that stayed
       pointAt({0.5, -0.5, 6.0}, keyframe),  // on the wall
   };
   const Sim3 world_from_keyframe(Eigen::Quaterniond::Identity(), keyframe, 1.0);

@@ -159,10 +159,10 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   ASSERT_EQ(r.crf_run_points.size(), static_cast<size_t>(r.crf_runs));
   EXPECT_EQ(r.crf_latency.count(), r.crf_run_points.size());
   EXPECT_EQ(r.crf_run_points.front(), counter.map_size_at_crf.front());  // the first: all
-  const auto dynamic = static_cast<size_t>(
-      std::count_if(r.points.begin(), r.points.end(), [](const MappedPoint& p) { return p.dynamic; }));
+  const auto dynamic = static_cast<size_t>(std::count_if(
+      r.points.begin(), r.points.end(), [](const MappedPoint& p) { return p.dynamic; }));
   EXPECT_LT(dynamic, r.points.size() / 100);  // a static room: few false detections
-  EXPECT_EQ(r.crf_run_points.back(), r.points.size() - dynamic);         // the final: all
+  EXPECT_EQ(r.crf_run_points.back(), r.points.size() - dynamic);  // the final: all
   size_t regional = 0;
   for (size_t k = 1; k + 1 < r.crf_run_points.size(); ++k) {
     EXPECT_LE(r.crf_run_points[k], counter.map_size_at_crf[k]);
