@@ -111,7 +111,7 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
       !options.ground_truth.empty() ? options.ground_truth : fs::path(options.run.input) / "labels";
   if (!result.points.empty() && (!options.ground_truth.empty() || fs::is_directory(labels))) {
     const pipeline::MapEvaluation e =
-        pipeline::evaluateSavedMap(pipeline::readSavedMap(directory), labels);
+        pipeline::evaluateSavedMap(pipeline::savedMapOf(result, options.run.input), labels);
     writeFileAtomically(directory / "eval.json", e.toJson(result.classes).dump(2) + "\n");
     out.report["evaluation"] = evaluationSummary(e);
     out.summary["evaluation"] = out.report["evaluation"];
