@@ -67,6 +67,8 @@ Command addSynthCommand(CLI::App& root) {
   app->add_option("--fov", args->fov_deg, "Horizontal field of view, degrees")
       ->capture_default_str()
       ->check(CLI::Range(10.0, 150.0));
+  app->add_flag("--traffic", s.traffic,
+                "Moving cars, people and a cyclist, with motion/*.png masks (outdoor scene)");
   app->add_flag("--exposure-change", s.exposure_change, "Vary exposure between frames (+-20 %)");
   app->add_flag("!--no-video", s.write_video, "Do not write video.mp4 / video.avi");
   app->add_option("--scores-every", s.scores_every,

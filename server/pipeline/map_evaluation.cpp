@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <stdexcept>
 
 #include "semantics/segmenter.h"
@@ -16,6 +17,17 @@ fs::path labelFile(const fs::path& labels_dir, const std::string& name) {
   return labels_dir / (name + ".png");
 }
 
+// The pixel of `camera` that `position` projects to from `frame`, or nullopt outside it.
+std::optional<cv::Point> pixelOf(const Eigen::Vector3f& position, const Sim3& camera_from_world,
+                                 const PinholeCamera& camera) {
+  const Eigen::Vector3d c = camera_from_world * position.cast<double>();
+  if (!(c.z() > 1e-6)) return std::nullopt;
+  const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
+  const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
+  if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) return std::nullopt;
+  return cv::Point(u, v);
+}
+
 // The nearest point per pixel of `camera` seen from `frame` (-1 where none projects).
 cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFrame& frame,
                       const PinholeCamera& camera) {
@@ -24,15 +36,13 @@ cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFra
   cv::Mat nearest(camera.height, camera.width, CV_32S, cv::Scalar(-1));
   for (size_t i = 0; i < points.size(); ++i) {
     if (points[i].dynamic && points[i].keyframe != frame.keyframe) continue;
-    const Eigen::Vector3d c = camera_from_world * points[i].position.cast<double>();
-    if (!(c.z() > 1e-6)) continue;
-    const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
-    const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
-    if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
-    float& d = depth.at<float>(v, u);
-    if (d == 0 || c.z() < d) {
-      d = static_cast<float>(c.z());
-      nearest.at<int>(v, u) = static_cast<int>(i);
+    const std::optional<cv::Point> pixel = pixelOf(points[i].position, camera_from_world, camera);
+    if (!pixel) continue;
+    const float z = static_cast<float>((camera_from_world * points[i].position.cast<double>()).z());
+    float& d = depth.at<float>(*pixel);
+    if (d == 0 || z < d) {
+      d = z;
+      nearest.at<int>(*pixel) = static_cast<int>(i);
     }
   }
   return nearest;
@@ -40,14 +50,55 @@ cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFra
 
 }  // namespace
 
+nlohmann::json MotionDetection::toJson() const {
+  return {{"points", points},   {"moving", moving},         {"flagged", flagged},
+          {"correct", correct}, {"precision", precision()}, {"recall", recall()}};
+}
+
+MotionDetection evaluateMotion(const std::vector<MappedPoint>& points,
+                               const std::vector<EvaluatedFrame>& frames,
+                               const Rectifier& rectifier, const fs::path& motion_dir) {
+  std::map<int, const EvaluatedFrame*> by_keyframe;
+  for (const EvaluatedFrame& f : frames)
+    if (f.keyframe >= 0) by_keyframe[f.keyframe] = &f;
+  const PinholeCamera& camera = rectifier.outputCamera();
+  std::map<int, std::pair<Sim3, cv::Mat>> masks;  // by keyframe: camera_from_world, mask
+  MotionDetection d;
+  for (const MappedPoint& p : points) {
+    auto mask = masks.find(p.keyframe);
+    if (mask == masks.end()) {
+      const auto frame = by_keyframe.find(p.keyframe);
+      if (frame == by_keyframe.end())
+        throw std::runtime_error("keyframe " + std::to_string(p.keyframe) + " has no frame");
+      const fs::path file = labelFile(motion_dir, frame->second->name);
+      const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+      if (raw.empty()) throw std::runtime_error("no motion mask " + file.string());
+      mask = masks
+                 .emplace(p.keyframe, std::pair{frame->second->world_from_camera.inverse(),
+                                                rectifier.rectifyLabels(raw, 0)})
+                 .first;
+    }
+    const std::optional<cv::Point> pixel = pixelOf(p.position, mask->second.first, camera);
+    if (!pixel) continue;
+    const bool moving = mask->second.second.at<uint8_t>(*pixel) != 0;
+    ++d.points;
+    d.moving += moving;
+    d.flagged += p.dynamic;
+    d.correct += moving && p.dynamic;
+  }
+  return d;
+}
+
 nlohmann::json MapEvaluation::toJson(const ClassSet& classes) const {
-  return {{"pixels", pixels},
-          {"dynamic_pixels", dynamic_pixels},
-          {"frames", frames},
-          {"keyframes", keyframes},
-          {"single", single.toJson(classes)},
-          {"fused", fused.toJson(classes)},
-          {"crf", crf.toJson(classes)}};
+  nlohmann::json out = {{"pixels", pixels},
+                        {"dynamic_pixels", dynamic_pixels},
+                        {"frames", frames},
+                        {"keyframes", keyframes},
+                        {"single", single.toJson(classes)},
+                        {"fused", fused.toJson(classes)},
+                        {"crf", crf.toJson(classes)}};
+  if (motion) out["motion"] = motion->toJson();
+  return out;
 }
 
 std::string MapEvaluation::table(const ClassSet& classes) const {
@@ -83,6 +134,16 @@ std::string MapEvaluation::table(const ClassSet& classes) const {
                 static_cast<unsigned long long>(pixels),
                 static_cast<unsigned long long>(dynamic_pixels), frames, keyframes);
   out += line;
+  if (motion) {
+    std::snprintf(line, sizeof line,
+                  "dynamic points: precision %.1f%%, recall %.1f%% (%llu flagged, %llu of %llu "
+                  "points on moving objects)\n",
+                  100 * motion->precision(), 100 * motion->recall(),
+                  static_cast<unsigned long long>(motion->flagged),
+                  static_cast<unsigned long long>(motion->moving),
+                  static_cast<unsigned long long>(motion->points));
+    out += line;
+  }
   return out;
 }
 

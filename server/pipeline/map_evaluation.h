@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -21,14 +22,28 @@
 
 namespace semap::pipeline {
 
+// How well the map's dynamic flags find the moving objects, where the input has motion masks
+// (a synthetic sequence with traffic: motion/<name>.png, non-zero where something moves).
+// A point's truth is the mask of its own keyframe's frame at the pixel it was made from.
+struct MotionDetection {
+  uint64_t points = 0;   // map points with a mask at their pixel
+  uint64_t moving = 0;   // of those, on a moving object
+  uint64_t flagged = 0;  // of those, flagged dynamic
+  uint64_t correct = 0;  // flagged and moving
+  double precision() const { return flagged ? static_cast<double>(correct) / flagged : 1.0; }
+  double recall() const { return moving ? static_cast<double>(correct) / moving : 1.0; }
+  nlohmann::json toJson() const;
+};
+
 struct MapEvaluation {
   uint64_t pixels = 0;            // map pixels with non-void truth, over all frames
   uint64_t dynamic_pixels = 0;    // of those, pixels of dynamic points
   int frames = 0, keyframes = 0;  // frames with ground truth; of those, keyframes
   eval::LabelMetrics single, fused, crf;
+  std::optional<MotionDetection> motion;  // where the truth has motion masks
 
   // {"pixels", "dynamic_pixels", "frames", "keyframes", "single": {...}, "fused": {...},
-  //  "crf": {...}}, each layer as eval::LabelMetrics::toJson.
+  //  "crf": {...}, "motion": {...} when measured}, each layer as eval::LabelMetrics::toJson.
   nlohmann::json toJson(const ClassSet& classes) const;
   // The three side by side: per-class accuracy and IoU, class and pixel average, mean IoU.
   std::string table(const ClassSet& classes) const;
@@ -50,6 +65,12 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
                           const std::vector<EvaluatedFrame>& frames, const Rectifier& rectifier,
                           size_t classes, const std::filesystem::path& labels_dir,
                           const std::map<std::string, cv::Mat>& single);
+
+// Dynamic-point detection against the masks in `motion_dir` (named as the frames, .png, at
+// the input camera's size). Throws std::runtime_error when a keyframe has no mask.
+MotionDetection evaluateMotion(const std::vector<MappedPoint>& points,
+                               const std::vector<EvaluatedFrame>& frames,
+                               const Rectifier& rectifier, const std::filesystem::path& motion_dir);
 
 // The frames of a session with a pose, with their optimised poses.
 std::vector<EvaluatedFrame> evaluatedFrames(const MappingResult& result);

@@ -154,7 +154,12 @@ MapEvaluation evaluateSavedMap(const SavedMap& m, const fs::path& labels_dir,
   const Rectifier rectifier(m.input_camera);
   const std::map<std::string, cv::Mat> single =
       segmentFrames(m.input, rectifier, *segmenter.segmenter, names);
-  return evaluateMap(m.points, m.frames, rectifier, m.classes.size(), labels_dir, single);
+  MapEvaluation e =
+      evaluateMap(m.points, m.frames, rectifier, m.classes.size(), labels_dir, single);
+  const fs::path motion_dir = labels_dir.parent_path() / "motion";
+  if (fs::is_directory(motion_dir))
+    e.motion = evaluateMotion(m.points, m.frames, rectifier, motion_dir);
+  return e;
 }
 
 }  // namespace semap::pipeline

@@ -37,7 +37,8 @@ SavedMap readSavedMap(const std::filesystem::path& directory);
 
 // The map against the label images in `labels_dir` (named as the input's frames): its
 // labelled frames are segmented again with the map's own model (`model` instead, when not
-// empty), each by itself, for the single-frame row.
+// empty), each by itself, for the single-frame row. Where motion masks lie beside the labels
+// (`labels_dir`/../motion, as `semap synth --traffic` writes), dynamic-point detection too.
 MapEvaluation evaluateSavedMap(const SavedMap& map, const std::filesystem::path& labels_dir,
                                const std::string& model = {});
 

@@ -40,7 +40,7 @@ std::vector<std::pair<int, ScreenRect>> cullBoxes(const Scene& scene, const Pinh
                                   (corner & 4) ? 1.f : -1.f);
       const Eigen::Vector3f p =
           camera_from_world *
-          (box.center + box.world_from_box * local.cwiseProduct(box.half_size) - eye);
+          (box.position() + box.world_from_box * local.cwiseProduct(box.half_size) - eye);
       if (p.z() <= kNearM) {
         ++behind;
         continue;
@@ -111,6 +111,7 @@ RenderedFrame render(const Scene& scene, const PinholeCamera& camera, const SE3&
   frame.depth.create(camera.height, camera.width, CV_32F);
   frame.label.create(camera.height, camera.width, CV_8U);
   frame.normal.create(camera.height, camera.width, CV_32FC3);
+  frame.moving.create(camera.height, camera.width, CV_8U);
   const int ss = options.supersampling;
   const float inv_fx = 1.f / static_cast<float>(camera.fx),
               inv_fy = 1.f / static_cast<float>(camera.fy);
@@ -135,6 +136,7 @@ RenderedFrame render(const Scene& scene, const PinholeCamera& camera, const SE3&
           auto* depth = frame.depth.ptr<float>(static_cast<int>(row));
           auto* label = frame.label.ptr<uint8_t>(static_cast<int>(row));
           auto* normal = frame.normal.ptr<cv::Vec3f>(static_cast<int>(row));
+          auto* moving = frame.moving.ptr<uint8_t>(static_cast<int>(row));
           for (int col = 0; col < camera.width; ++col) {
             const auto u = static_cast<float>(col);
             Eigen::Vector3f dc;
@@ -142,6 +144,7 @@ RenderedFrame render(const Scene& scene, const PinholeCamera& camera, const SE3&
             const Sample centre = castRay(scene, row_boxes, u, v, eye, d);
             depth[col] = centre.hit ? centre.nearest.t / dc.norm() : 0.f;
             label[col] = centre.hit ? scene.materials[centre.nearest.material].label : nothing;
+            moving[col] = centre.hit && centre.nearest.moving ? 255 : 0;
             normal[col] = centre.hit
                               ? cv::Vec3f(centre.nearest.normal.x(), centre.nearest.normal.y(),
                                           centre.nearest.normal.z())

@@ -1,6 +1,7 @@
 // A CPU ray caster for the synthetic scenes: colour (2x2 supersampled), and from the ray
-// through each pixel's centre the depth, class label and surface normal, so labels and depth
-// agree exactly at object borders. Deterministic: the same scene and pose give the same bytes.
+// through each pixel's centre the depth, class label, surface normal and whether it sees a
+// moving box, so labels, depth and motion agree exactly at object borders. Deterministic: the
+// same scene and pose give the same bytes.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -24,6 +25,7 @@ struct RenderedFrame {
   cv::Mat depth;   // CV_32F, depth along the optical axis in metres; 0 where nothing was hit
   cv::Mat label;   // CV_8U, class index in the scene's class set
   cv::Mat normal;  // CV_32FC3, unit surface normal in the world frame; 0 for the sky
+  cv::Mat moving;  // CV_8U, 255 where the pixel sees a moving box (traffic), else 0
 };
 
 RenderedFrame render(const Scene& scene, const PinholeCamera& camera, const SE3& world_from_camera,

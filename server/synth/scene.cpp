@@ -1,5 +1,6 @@
 #include "synth/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -44,9 +45,19 @@ Eigen::Vector3f Scene::skyColour(const Eigen::Vector3f& direction) const {
   return base + Eigen::Vector3f::Constant(0.35f * std::max(0.f, clouds - 0.45f));
 }
 
+Scene Scene::at(double seconds) const {
+  Scene moved = *this;
+  for (Box& box : moved.boxes) box.displacement = box.velocity * static_cast<float>(seconds);
+  return moved;
+}
+
+bool Scene::hasTraffic() const {
+  return std::any_of(boxes.begin(), boxes.end(), [](const Box& b) { return b.moving(); });
+}
+
 std::optional<Hit> intersect(const Box& box, const Eigen::Vector3f& origin,
                              const Eigen::Vector3f& direction, float t_min, float t_max) {
-  const Eigen::Vector3f o = box.world_from_box.transpose() * (origin - box.center);
+  const Eigen::Vector3f o = box.world_from_box.transpose() * (origin - box.position());
   const Eigen::Vector3f d = box.world_from_box.transpose() * direction;
   float near = -std::numeric_limits<float>::infinity(),
         far = std::numeric_limits<float>::infinity();
@@ -74,6 +85,7 @@ std::optional<Hit> intersect(const Box& box, const Eigen::Vector3f& origin,
   if (box.inward) local_normal = -local_normal;
   Hit hit;
   hit.t = t;
+  hit.moving = box.moving();
   hit.normal = box.world_from_box * local_normal;
   hit.material = box.face_material[axis * 2 + (positive_side ? 1 : 0)];
   // Surface coordinates: the two other box axes, offset so that faces of different boxes
@@ -84,9 +96,12 @@ std::optional<Hit> intersect(const Box& box, const Eigen::Vector3f& origin,
   return hit;
 }
 
-Scene sceneByName(const std::string& name, uint32_t seed) {
-  if (name == "indoor") return indoorRoom(seed);
-  if (name == "outdoor") return outdoorStreet(seed);
+Scene sceneByName(const std::string& name, uint32_t seed, bool traffic) {
+  if (name == "indoor") {
+    if (traffic) throw std::invalid_argument("the indoor scene has no traffic (outdoor has)");
+    return indoorRoom(seed);
+  }
+  if (name == "outdoor") return outdoorStreet(seed, traffic);
   throw std::invalid_argument("unknown scene '" + name + "' (known: indoor, outdoor)");
 }
 

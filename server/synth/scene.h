@@ -23,10 +23,19 @@ struct Box {
   // Material index per face: -x, +x, -y, +y, -z, +z.
   std::array<uint16_t, 6> face_material{};
   bool inward = false;  // seen from inside (a room): rays hit the far side, normals point in
+  // Traffic: a moving box travels at `velocity` (world, m/s); `displacement` is how far it has
+  // gone at the rendered instant (Scene::at). Its texture travels with it.
+  Eigen::Vector3f velocity = Eigen::Vector3f::Zero();
+  Eigen::Vector3f displacement = Eigen::Vector3f::Zero();
+
+  bool moving() const { return !velocity.isZero(); }
+  Eigen::Vector3f position() const { return center + displacement; }  // where it is now
 };
 
 struct Hit {
-  float t = 0;             // ray parameter: distance along the (unit) direction
+  float t = 0;
+  bool moving = false;     // the box hit is moving             // ray parameter: distance along the
+                           // (unit) direction
   Eigen::Vector3f normal;  // world frame, facing the ray's origin side
   uint16_t material = 0;
   float u = 0, v = 0;  // surface coordinates on the face, metres
@@ -52,6 +61,9 @@ struct Scene {
 
   // The colour the sky shows in direction `direction` (unit, world), linear RGB.
   Eigen::Vector3f skyColour(const Eigen::Vector3f& direction) const;
+  // The scene `seconds` after the start: every moving box displaced by velocity x seconds.
+  Scene at(double seconds) const;
+  bool hasTraffic() const;
 };
 
 // Exact ray/box intersection: the nearest hit with t in (t_min, t_max), or nullopt.
@@ -59,9 +71,12 @@ std::optional<Hit> intersect(const Box& box, const Eigen::Vector3f& origin,
                              const Eigen::Vector3f& direction, float t_min, float t_max);
 
 // Built-in scenes. Every class of the scene's class set appears in it.
-Scene indoorRoom(uint32_t seed);     // nyu13: a furnished room
-Scene outdoorStreet(uint32_t seed);  // camvid11: a street with buildings, cars, people
-// "indoor" or "outdoor"; throws std::invalid_argument listing the names otherwise.
-Scene sceneByName(const std::string& name, uint32_t seed);
+Scene indoorRoom(uint32_t seed);  // nyu13: a furnished room
+// camvid11: a street with buildings, parked cars, people. With `traffic`, cars drive ahead of
+// and towards the camera, people walk and a cyclist rides; the rest of the scene is the same.
+Scene outdoorStreet(uint32_t seed, bool traffic = false);
+// "indoor" or "outdoor"; throws std::invalid_argument listing the names otherwise, or for
+// traffic in a scene that has none.
+Scene sceneByName(const std::string& name, uint32_t seed, bool traffic = false);
 
 }  // namespace semap::synth

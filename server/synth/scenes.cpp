@@ -34,6 +34,16 @@ class SceneBuilder {
   void box(V center, V half, uint16_t material, float yaw = 0) {
     scene_.addBox(center, half, material, yaw);
   }
+  // A box driving, walking or riding at `velocity` (m/s).
+  void mover(V center, V half, uint16_t material, V velocity) {
+    scene_.addBox(center, half, material);
+    scene_.boxes.back().velocity = velocity;
+  }
+  // A car, body and cabin, at `center` (the body's) moving at `velocity`.
+  void car(V center, uint16_t material, V velocity, float half_width = 0.9f) {
+    mover(center, V(half_width, 2.1f, 0.55f), material, velocity);
+    mover(center + V(0, -0.2f, 0.75f), V(half_width - 0.1f, 1.1f, 0.3f), material, velocity);
+  }
 
  private:
   Scene& scene_;
@@ -108,7 +118,7 @@ Scene indoorRoom(uint32_t seed) {
   return scene;
 }
 
-Scene outdoorStreet(uint32_t seed) {
+Scene outdoorStreet(uint32_t seed, bool traffic) {
   Scene scene;
   scene.name = "outdoor";
   scene.classes = *builtinClassSet("camvid11");
@@ -158,7 +168,7 @@ Scene outdoorStreet(uint32_t seed) {
     }
     b.box(V(side * 6.4f, 30.f, 0.6f), V(0.04f, 8.f, 0.5f), fence);
   }
-  // Parked and moving cars, pedestrians on the pavements, a cyclist at the road's edge.
+  // Parked cars, people standing on the pavements, a cyclist waiting at the road's edge.
   for (int i = 0; i < 6; ++i) {
     const float side = i % 2 ? 1.f : -1.f;
     const V c(side * 2.3f, 8.f + 14.f * i + b.jitter(2.f), 0.75f);
@@ -172,6 +182,22 @@ Scene outdoorStreet(uint32_t seed) {
   }
   b.box(V(2.9f, 12.f, 0.9f), V(0.3f, 0.9f, 0.85f), cyclist);
   b.box(V(-2.9f, 60.f, 0.9f), V(0.25f, 0.85f, 0.8f), cyclist);
+  if (!traffic) return scene;
+
+  // Traffic, added after the static scene so that the rest stays as it is: a car ahead in the
+  // lane pulling away, one coming the other way, people walking along the pavements and one
+  // crossing the road, a cyclist overtaking at the kerb. Speeds vary a little with the seed.
+  b.car(V(-0.5f, 7.f + b.jitter(1.f), 0.75f), car_b, V(0, 5.f + b.jitter(0.5f), 0), 0.8f);
+  b.car(V(0.85f, 48.f + b.jitter(2.f), 0.75f), car_a, V(0, -6.f + b.jitter(0.5f), 0), 0.7f);
+  for (int i = 0; i < 4; ++i) {
+    const float side = i % 2 ? 1.f : -1.f;
+    const float direction = i < 2 ? 1.f : -1.f;
+    b.mover(V(side * (4.4f + b.jitter(0.3f)), 4.f + 9.f * i + b.jitter(1.f), 0.9f),
+            V(0.2f, 0.2f, 0.85f), person, V(0, direction * (1.3f + b.jitter(0.2f)), 0));
+  }
+  b.mover(V(3.5f, 24.f + b.jitter(1.f), 0.9f), V(0.2f, 0.2f, 0.85f), person,
+          V(-(1.3f + b.jitter(0.2f)), 0, 0));
+  b.mover(V(2.9f, -1.f, 0.9f), V(0.25f, 0.85f, 0.8f), cyclist, V(0, 4.5f + b.jitter(0.3f), 0));
   return scene;
 }
 

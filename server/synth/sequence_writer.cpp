@@ -77,14 +77,17 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
                               const std::function<void(int, int)>& progress) {
   options.validate();
   const auto start = std::chrono::steady_clock::now();
-  const Scene scene = sceneByName(options.scene, options.seed);
+  const Scene scene = sceneByName(options.scene, options.seed, options.traffic);
+  const bool traffic = scene.hasTraffic();
+  auto sceneAtFrame = [&](int i) { return traffic ? scene.at(i / kFramesPerSecond) : scene; };
   const std::vector<SE3> poses =
       makeTrajectory(scene, options.trajectory, options.frames, options.seed);
 
   std::error_code ec;
   if (fs::exists(directory, ec) && !fs::is_empty(directory, ec))
     throw std::invalid_argument("output directory " + directory.string() + " is not empty");
-  for (const char* sub : {"rgb", "depth", "labels"}) {
+  for (const char* sub : {"rgb", "depth", "labels", "motion"}) {
+    if (std::string(sub) == "motion" && !traffic) continue;
     fs::create_directories(directory / sub, ec);
     if (ec)
       throw std::runtime_error("cannot create " + (directory / sub).string() + ": " + ec.message());
@@ -104,10 +107,9 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
     for (int k = 0; k < samples; ++k) {
       RenderOptions labels_only = options.render;
       labels_only.supersampling = 1;
-      calibration.push_back(render(scene, options.camera,
-                                   poses[k * (options.frames - 1) / std::max(1, samples - 1)],
-                                   labels_only)
-                                .label);
+      const int frame = k * (options.frames - 1) / std::max(1, samples - 1);
+      calibration.push_back(
+          render(sceneAtFrame(frame), options.camera, poses[frame], labels_only).label);
     }
     cnn = std::make_unique<SimulatedCnn>(scene.classes, options.cnn, calibration);
   }
@@ -123,11 +125,12 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
     if (options.exposure_change)
       render_options.exposure_gain *=
           static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
-    const RenderedFrame frame = render(scene, options.camera, poses[i], render_options);
+    const RenderedFrame frame = render(sceneAtFrame(i), options.camera, poses[i], render_options);
     const std::string name = indexedFrameName(i);
     writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
     writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
     writeImage(directory / "labels" / (name + ".png"), frame.label);
+    if (traffic) writeImage(directory / "motion" / (name + ".png"), frame.moving);
     if (video.isOpened()) video.write(frame.rgb);
     if (options.scores_every > 0 && i % options.scores_every == 0) {
       if (!cnn)
@@ -163,7 +166,18 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
                          {"depth_scale", kDepthScale},
                          {"video", summary.video_file},
                          {"video_codec", summary.video_codec},
-                         {"trajectory_length_m", summary.trajectory_length_m}};
+                         {"trajectory_length_m", summary.trajectory_length_m},
+                         {"traffic", traffic}};
+  if (traffic) {
+    nlohmann::json movers = nlohmann::json::array();
+    for (const Box& box : scene.boxes)
+      if (box.moving())
+        movers.push_back(
+            {{"class", scene.classes.classes[scene.materials[box.face_material[0]].label].name},
+             {"start", {box.center.x(), box.center.y(), box.center.z()}},
+             {"velocity", {box.velocity.x(), box.velocity.y(), box.velocity.z()}}});
+    meta["movers"] = movers;
+  }
   if (cnn)
     meta["simulated_cnn"] = {
         {"accuracy", options.cnn.accuracy},   {"blob_size_px", options.cnn.blob_size_px},

@@ -1,9 +1,10 @@
 // Writes a synthetic sequence in the TUM RGB-D layout, so that TUM tools and semap's own
 // inputs read it:
 //   rgb/NNNNNN.png, depth/NNNNNN.png (16-bit, 5000 per metre, 0 = none), labels/NNNNNN.png
-//   (class index), rgb.txt, depth.txt, groundtruth.txt (t tx ty tz qx qy qz qw,
-//   world_from_camera), calib.json, classes.json, sequence.json (how it was made), and a
-//   video: video.mp4 (H.264) when OpenCV's FFmpeg can encode it, else video.avi (MJPG).
+//   (class index), with traffic motion/NNNNNN.png (255 where a moving object is seen), rgb.txt,
+//   depth.txt, groundtruth.txt (t tx ty tz qx qy qz qw, world_from_camera), calib.json,
+//   classes.json, sequence.json (how it was made), and a video: video.mp4 (H.264) when OpenCV's
+//   FFmpeg can encode it, else video.avi (MJPG).
 // Optionally the simulated CNN's scores for every K-th frame: scores/NNNNNN.npy.
 #pragma once
 
@@ -20,6 +21,7 @@ namespace semap::synth {
 struct SequenceOptions {
   std::string scene = "indoor";         // indoor | outdoor
   std::string trajectory = "handheld";  // see trajectoryNames()
+  bool traffic = false;                 // moving cars and people (outdoor only)
   int frames = 300;
   uint32_t seed = 1;
   PinholeCamera camera;          // 640 x 480, fx = fy = 525 by default

@@ -34,15 +34,17 @@ class MappingSessionTest : public ::testing::Test {
   }
   // Sanitizers slow the renderer and SLAM some thirty-fold: a shorter, plainer sequence
   // checks the plumbing there; the full one checks the numbers.
-  static void writeSequence(const std::string& scene, const std::string& trajectory, int frames) {
+  static void writeSequence(const std::string& scene, const std::string& trajectory, int frames,
+                            bool traffic = false) {
     synth::SequenceOptions o;
     o.scene = scene;
+    o.traffic = traffic;
     o.trajectory = trajectory;
     o.frames = frames;
     o.camera = PinholeCamera::fromFieldOfView(320, 240, 62.7);
     o.write_video = false;
     if (kSanitized) o.render.supersampling = 1;
-    sequences_[scene] = test::cachedSequence(o);
+    sequences_[traffic ? scene + "+traffic" : scene] = test::cachedSequence(o);
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -117,6 +119,20 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreet) {
   EXPECT_EQ(r.classes.name, "camvid11");
   EXPECT_GE(r.keyframes_segmented, 2);
   const MapEvaluation e = evaluate(r, "outdoor");
+  if (kSanitized) return;
+  expectTheIssuesGains(e);
+}
+
+// Cars driving both ways, people walking, a cyclist: the gains hold, and the evaluation
+// measures the dynamic flags against the sequence's motion masks.
+TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic) {
+  writeSequence("outdoor", "driving", kSanitized ? 30 : 150, /*traffic=*/true);
+  const MappingResult r = runMapping(options("outdoor+traffic"));
+  const MapEvaluation e = evaluate(r, "outdoor+traffic");
+  ASSERT_TRUE(e.motion.has_value());
+  EXPECT_EQ(e.motion->points, r.points.size());  // every point is made at a pixel of its frame
+  EXPECT_GT(e.motion->moving, 0u);
+  EXPECT_LE(e.motion->correct, std::min(e.motion->flagged, e.motion->moving));
   if (kSanitized) return;
   expectTheIssuesGains(e);
 }

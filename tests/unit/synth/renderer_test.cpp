@@ -141,6 +141,65 @@ TEST(Renderer, DepthLabelsAndNormalsAgree) {
   EXPECT_GT(sky, 0u);
 }
 
+// Traffic adds movers after the static street, which stays as it was; the motion mask is
+// exactly where the movers are seen; everything else renders the same at any time.
+TEST(Renderer, TrafficMovesOnlyTheMoversAndTheMaskFollowsThem) {
+  const Scene still = outdoorStreet(5), busy = outdoorStreet(5, true);
+  EXPECT_FALSE(still.hasTraffic());
+  ASSERT_TRUE(busy.hasTraffic());
+  ASSERT_GT(busy.boxes.size(), still.boxes.size());
+  for (size_t i = 0; i < busy.boxes.size(); ++i) {
+    EXPECT_EQ(busy.boxes[i].moving(), i >= still.boxes.size()) << "box " << i;
+    if (i < still.boxes.size()) {
+      EXPECT_EQ(busy.boxes[i].center, still.boxes[i].center);
+    }
+  }
+  EXPECT_THROW(sceneByName("indoor", 1, true), std::invalid_argument);
+
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(160, 120, 62.7);
+  const SE3 pose = makeTrajectory(busy, "driving", 1, 5)[0];
+  const RenderedFrame a = render(busy.at(0.0), camera, pose, {.supersampling = 1});
+  const RenderedFrame b = render(busy.at(1.5), camera, pose, {.supersampling = 1});
+  const RenderedFrame s = render(still, camera, pose, {.supersampling = 1});
+  size_t moving = 0, changed = 0;
+  for (int y = 0; y < camera.height; ++y)
+    for (int x = 0; x < camera.width; ++x) {
+      const bool in_a = a.moving.at<uint8_t>(y, x) != 0, in_b = b.moving.at<uint8_t>(y, x) != 0;
+      moving += in_a;
+      if (in_a) {
+        const std::string name = busy.classes.classes[a.label.at<uint8_t>(y, x)].name;
+        EXPECT_TRUE(name == "car" || name == "pedestrian" || name == "bicyclist") << name;
+      }
+      if (!in_a && !in_b) {  // the static street, the same at both instants and without traffic
+        ASSERT_EQ(a.depth.at<float>(y, x), b.depth.at<float>(y, x)) << x << "," << y;
+        ASSERT_EQ(a.depth.at<float>(y, x), s.depth.at<float>(y, x)) << x << "," << y;
+      }
+      changed += in_a && a.depth.at<float>(y, x) != b.depth.at<float>(y, x);
+    }
+  EXPECT_GT(moving, 50u);
+  EXPECT_GT(changed, moving / 4);
+}
+
+// A moving box carries its texture: the hit on the displaced box from a displaced eye is the
+// hit on the box at rest, surface coordinates included.
+TEST(Renderer, AMovingBoxCarriesItsTexture) {
+  Box box;
+  box.center = Eigen::Vector3f(1, 2, 0.5f);
+  box.half_size = Eigen::Vector3f(0.9f, 2.1f, 0.5f);
+  const Eigen::Vector3f eye(0.3f, -6, 1.2f),
+      direction = Eigen::Vector3f(0.05f, 1, -0.1f).normalized();
+  const auto rest = intersect(box, eye, direction, 0.01f, 100);
+  box.velocity = Eigen::Vector3f(0, 4, 0);
+  box.displacement = box.velocity * 1.25f;
+  const auto moved = intersect(box, eye + box.displacement, direction, 0.01f, 100);
+  ASSERT_TRUE(rest && moved);
+  EXPECT_TRUE(moved->moving);
+  EXPECT_FALSE(rest->moving);
+  EXPECT_NEAR(moved->t, rest->t, 1e-4);
+  EXPECT_NEAR(moved->u, rest->u, 1e-4);
+  EXPECT_NEAR(moved->v, rest->v, 1e-4);
+}
+
 TEST(Renderer, DeterministicAndEveryClassVisibleSomewhere) {
   for (const char* name : {"indoor", "outdoor"}) {
     const Scene scene = sceneByName(name, 11);
