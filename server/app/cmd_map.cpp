@@ -1,7 +1,7 @@
 // `semap map`: the offline main job. SLAM, segmentation of the keyframes, fusion and the CRF
 // (pipeline/mapping_session.h), then the files other tools read: map.ply (binary: x y z,
-// red green blue, label, confidence, crf_label, crf_confidence, keyframe; the class names in
-// the header), map.drc (the same points in Draco), keyframes.json and keyframes/*.png (for
+// red green blue, label, confidence, crf_label, crf_confidence, keyframe, dynamic; the class names
+// in the header), map.drc (the same points in Draco), keyframes.json and keyframes/*.png (for
 // `semap eval map`), trajectory.txt and keyframes.txt (TUM),
 // points.ply (the SLAM points alone), report.json, and — where the input has ground-truth labels —
 // eval.json with the table on stdout.

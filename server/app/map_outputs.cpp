@@ -22,6 +22,7 @@ map::LabelledCloud labelledCloud(const pipeline::MappingResult& result) {
     cloud.confidence.push_back(p.confidence);
     cloud.crf_label.push_back(p.crf_label);
     cloud.crf_confidence.push_back(p.crf_confidence);
+    cloud.dynamic.push_back(p.dynamic ? 1 : 0);
   }
   return cloud;
 }

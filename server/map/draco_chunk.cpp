@@ -49,7 +49,8 @@ Grid gridFor(const ChunkPoints& points, int bits) {
 }
 
 // Matches decoded points to input points: same cell (or a neighbouring one, for a value that
-// rounded the other way), preferring the same colour and label; each input point used once.
+// rounded the other way), preferring the same colour, label and dynamic flag; each input point
+// used once.
 std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& decoded,
                                    const Grid& grid) {
   std::unordered_map<uint64_t, std::vector<uint32_t>> by_cell;
@@ -62,9 +63,9 @@ std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& 
     const Eigen::Vector3i c = grid.cell(decoded.position[d]);
     int64_t best = -1;
     int best_score = -1;
-    for (int dz = 0; dz <= 2 && best_score < 2; ++dz)
-      for (int dy = 0; dy <= 2 && best_score < 2; ++dy)
-        for (int dx = 0; dx <= 2 && best_score < 2; ++dx) {
+    for (int dz = 0; dz <= 2 && best_score < 3; ++dz)
+      for (int dy = 0; dy <= 2 && best_score < 3; ++dy)
+        for (int dx = 0; dx <= 2 && best_score < 3; ++dx) {
           // Visit the cell itself first (offset 0), then its neighbours (+1, -1).
           const Eigen::Vector3i offset((dx == 2 ? -1 : dx), (dy == 2 ? -1 : dy),
                                        (dz == 2 ? -1 : dz));
@@ -72,10 +73,11 @@ std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& 
           if (it == by_cell.end()) continue;
           for (uint32_t i : it->second) {
             if (used[i]) continue;
-            const int score =
-                (input.rgb[i] == decoded.rgb[d]) + (input.label[i] == decoded.label[d]);
+            const int score = (input.rgb[i] == decoded.rgb[d]) +
+                              (input.label[i] == decoded.label[d]) +
+                              (input.dynamic[i] == decoded.dynamic[d]);
             if (score > best_score) best = i, best_score = score;
-            if (score == 2) break;
+            if (score == 3) break;
           }
         }
     if (best < 0) throw std::runtime_error("draco chunk: a decoded point matches no input point");
@@ -89,7 +91,7 @@ std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& 
 
 EncodedChunk encodeChunk(const ChunkPoints& p, const ChunkCodecOptions& o) {
   const size_t n = p.size();
-  if (p.rgb.size() != n || p.label.size() != n || p.confidence.size() != n)
+  if (p.rgb.size() != n || p.label.size() != n || p.confidence.size() != n || p.dynamic.size() != n)
     throw std::invalid_argument("draco chunk: the attributes differ in length");
   if (o.position_bits < 1 || o.position_bits > 20 || o.speed < 0 || o.speed > 10)
     throw std::invalid_argument("draco chunk: position_bits must be in [1, 20], speed in [0, 10]");
@@ -101,14 +103,17 @@ EncodedChunk encodeChunk(const ChunkPoints& p, const ChunkCodecOptions& o) {
   const int label = builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8);
   const int confidence =
       builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8);
+  const int dynamic = builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8);
   if (n > 0) {
     builder.SetAttributeValuesForAllPoints(position, p.position.data(), sizeof(Eigen::Vector3f));
     builder.SetAttributeValuesForAllPoints(colour, p.rgb.data(), 3);
     builder.SetAttributeValuesForAllPoints(label, p.label.data(), 1);
     builder.SetAttributeValuesForAllPoints(confidence, p.confidence.data(), 1);
+    builder.SetAttributeValuesForAllPoints(dynamic, p.dynamic.data(), 1);
   }
   draco_attributes::name(builder, label, "label");
   draco_attributes::name(builder, confidence, "confidence");
+  draco_attributes::name(builder, dynamic, "dynamic");
   std::unique_ptr<draco::PointCloud> cloud = builder.Finalize(false);
   if (!cloud) throw std::runtime_error("draco chunk: could not build the point cloud");
 
@@ -144,17 +149,21 @@ ChunkPoints decodeChunk(std::string_view bytes) {
   const draco::PointAttribute* colour = cloud.GetNamedAttribute(draco::GeometryAttribute::COLOR);
   const draco::PointAttribute* label = draco_attributes::find(cloud, "label");
   const draco::PointAttribute* confidence = draco_attributes::find(cloud, "confidence");
-  if (position == nullptr || colour == nullptr || label == nullptr || confidence == nullptr)
-    throw std::runtime_error("draco chunk: position, colour, label or confidence missing");
+  const draco::PointAttribute* dynamic = draco_attributes::find(cloud, "dynamic");
+  if (position == nullptr || colour == nullptr || label == nullptr || confidence == nullptr ||
+      dynamic == nullptr)
+    throw std::runtime_error("draco chunk: position, colour, label, confidence or dynamic missing");
   ChunkPoints out;
   const size_t n = cloud.num_points();
   out.position.resize(n), out.rgb.resize(n), out.label.resize(n), out.confidence.resize(n);
+  out.dynamic.resize(n);
   for (draco::PointIndex i(0); i < cloud.num_points(); ++i) {
     const size_t k = i.value();
     position->GetMappedValue(i, out.position[k].data());
     colour->GetMappedValue(i, out.rgb[k].data());
     label->GetMappedValue(i, &out.label[k]);
     confidence->GetMappedValue(i, &out.confidence[k]);
+    dynamic->GetMappedValue(i, &out.dynamic[k]);
   }
   return out;
 }

@@ -1,6 +1,7 @@
 // A keyframe's points as one Draco message of the live stream (DESIGN.md §9): POSITION
-// (float x 3, quantised to a grid this codec chooses), COLOR (uint8 x 3) and two GENERIC
-// uint8 attributes named by attribute metadata, "label" and "confidence" (confidence x 255).
+// (float x 3, quantised to a grid this codec chooses), COLOR (uint8 x 3) and three GENERIC
+// uint8 attributes named by attribute metadata: "label", "confidence" (confidence x 255) and
+// "dynamic" (1 for a point seen moving, pipeline/mapping_session.h; else 0).
 //
 // Draco's kd-tree encoder reorders points, and label updates must name points in the order a
 // client decodes them. The encoder therefore decodes its own output and matches every decoded
@@ -22,6 +23,7 @@ struct ChunkPoints {
   std::vector<std::array<uint8_t, 3>> rgb;
   std::vector<uint8_t> label;
   std::vector<uint8_t> confidence;  // x 255
+  std::vector<uint8_t> dynamic;     // 1 = seen moving
   size_t size() const { return position.size(); }
 };
 

@@ -15,7 +15,7 @@ std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
                               const DracoOptions& o) {
   const size_t n = c.size();
   if (c.rgb.size() != n || c.label.size() != n || c.crf_label.size() != n ||
-      c.confidence.size() != n || c.crf_confidence.size() != n)
+      c.confidence.size() != n || c.crf_confidence.size() != n || c.dynamic.size() != n)
     throw std::invalid_argument("draco: the cloud's attributes differ in length");
   // Draco 1.5 crashes quantising an empty cloud, and cannot decode one encoded unquantised.
   if (n == 0) throw std::invalid_argument("draco: an empty point cloud has no Draco encoding");
@@ -32,6 +32,7 @@ std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
   const int crf_label = builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8);
   const int crf_confidence =
       builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_FLOAT32);
+  const int dynamic = builder.AddAttribute(draco::GeometryAttribute::GENERIC, 1, draco::DT_UINT8);
   if (n > 0) {
     builder.SetAttributeValuesForAllPoints(position, c.position.data(), sizeof(Eigen::Vector3f));
     builder.SetAttributeValuesForAllPoints(colour, c.rgb.data(), 3);
@@ -39,11 +40,13 @@ std::vector<char> encodeDraco(const LabelledCloud& c, const ClassSet& classes,
     builder.SetAttributeValuesForAllPoints(confidence, c.confidence.data(), 4);
     builder.SetAttributeValuesForAllPoints(crf_label, c.crf_label.data(), 1);
     builder.SetAttributeValuesForAllPoints(crf_confidence, c.crf_confidence.data(), 4);
+    builder.SetAttributeValuesForAllPoints(dynamic, c.dynamic.data(), 1);
   }
   draco_attributes::name(builder, label, "label");
   draco_attributes::name(builder, confidence, "confidence");
   draco_attributes::name(builder, crf_label, "crf_label");
   draco_attributes::name(builder, crf_confidence, "crf_confidence");
+  draco_attributes::name(builder, dynamic, "dynamic");
   std::unique_ptr<draco::PointCloud> cloud = builder.Finalize(false);
   if (!cloud) throw std::runtime_error("draco: could not build the point cloud");
   // Into the metadata object the attribute metadata created: replacing it would drop them.

@@ -1,6 +1,7 @@
 // A labelled point cloud as a Draco file (.drc): POSITION (float x 3, quantised), COLOR
-// (uint8 x 3) and four GENERIC attributes named by attribute metadata ("name": label,
-// confidence, crf_label, crf_confidence), with the class set in the cloud's metadata
+// (uint8 x 3) and five GENERIC attributes named by attribute metadata ("name": label,
+// confidence, crf_label, crf_confidence, dynamic: 1 for a point seen moving), with the class set in
+// the cloud's metadata
 // ("class_set": its name, "classes": the names joined by commas). Debian's draco_decoder and
 // three's DRACOLoader (with explicit attribute ids) read it.
 #pragma once
@@ -21,6 +22,7 @@ struct LabelledCloud {
   std::vector<std::array<uint8_t, 3>> rgb;
   std::vector<uint8_t> label, crf_label;
   std::vector<float> confidence, crf_confidence;
+  std::vector<uint8_t> dynamic;  // 1 = seen moving
   size_t size() const { return position.size(); }
 };
 

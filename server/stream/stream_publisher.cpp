@@ -82,6 +82,7 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
   for (const map::MapPoint& p : c.points) {
     chunk.points.position.push_back(p.position);
     chunk.points.rgb.push_back(p.rgb);
+    chunk.points.dynamic.push_back(p.dynamic ? 1 : 0);
   }
   chunks_[c.keyframe] = std::move(chunk);
   {

@@ -67,6 +67,7 @@ async function decode(bytes: Uint8Array) {
       rgb: attributeData(m, decoder, cloud, decoder.GetAttribute(cloud, colorId), 'u8') as Uint8Array,
       label: attributeData(m, decoder, cloud, named('label'), 'u8') as Uint8Array,
       confidence: attributeData(m, decoder, cloud, named('confidence'), 'u8') as Uint8Array,
+      dynamic: attributeData(m, decoder, cloud, named('dynamic'), 'u8') as Uint8Array,
     };
   } finally {
     m.destroy(cloud);
@@ -78,7 +79,7 @@ scope.onmessage = async (event: MessageEvent<{ id: number; bytes: Uint8Array }>)
   const { id, bytes } = event.data;
   try {
     const c = await decode(bytes);
-    scope.postMessage({ id, chunk: c }, [c.positions.buffer, c.rgb.buffer, c.label.buffer, c.confidence.buffer]);
+    scope.postMessage({ id, chunk: c }, [c.positions.buffer, c.rgb.buffer, c.label.buffer, c.confidence.buffer, c.dynamic.buffer]);
   } catch (error) {
     scope.postMessage({ id, error: error instanceof Error ? error.message : String(error) });
   }

@@ -46,6 +46,7 @@ async function showHealth(): Promise<void> {
 
 function updateCounts(): void {
   byId('point-count').textContent = String(model.visiblePoints(view.layer()));
+  byId('dynamic-count').textContent = model.dynamicPoints().toLocaleString('en');
   const counts = model.counts(view.layer());
   const legend = byId('legend');
   legend.replaceChildren(
@@ -285,6 +286,11 @@ function setUpControls(): void {
   size.oninput = () => view.setPointSize(Number(size.value) / 1000);
   view.setPointSize(Number(size.value) / 1000);
   byId<HTMLInputElement>('follow').onchange = (e) => (view.follow = (e.target as HTMLInputElement).checked);
+  byId<HTMLInputElement>('show-dynamic').onchange = (e) => {
+    model.showDynamic = (e.target as HTMLInputElement).checked;
+    view.updateHidden();
+    updateCounts();
+  };
   byId('fit').onclick = () => view.fit();
 }
 

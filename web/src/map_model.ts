@@ -1,12 +1,14 @@
 // The map as the stream builds it, free of WebGL so that it can be tested: per-keyframe chunks
-// (points in the keyframe's frame, colours, fused and CRF labels and confidences in the
-// chunk's decoded order) with their current pose, the classes, and which of them are hidden.
+// (points in the keyframe's frame, colours, fused and CRF labels and confidences, dynamic flags,
+// all in the chunk's decoded order) with their current pose, the classes, and what is hidden:
+// classes, and the points seen moving.
 
 export interface DecodedChunk {
   positions: Float32Array; // x y z per point, keyframe frame
   rgb: Uint8Array; // r g b per point
   label: Uint8Array;
   confidence: Uint8Array; // x 255
+  dynamic: Uint8Array; // 1 = seen moving (its position holds for its keyframe's moment only)
 }
 
 export interface Chunk {
@@ -15,6 +17,7 @@ export interface Chunk {
   rgb: Uint8Array;
   labels: [Uint8Array, Uint8Array]; // fused, CRF
   confidences: [Uint8Array, Uint8Array];
+  dynamic: Uint8Array;
   pose: number[]; // world_from_keyframe, column-major 4x4
   size: number;
 }
@@ -33,12 +36,13 @@ export class MapModel {
   readonly chunks = new Map<number, Chunk>();
   classes: ClassEntry[] = [];
   readonly hidden = new Set<number>();
+  showDynamic = true;
   // The CRF layer of a chunk holds the fused labels until a CRF update arrives.
   private readonly crfSeen = new Set<number>();
 
   addChunk(keyframe: number, decoded: DecodedChunk, pose: number[]): Chunk {
     const size = decoded.label.length;
-    if (decoded.positions.length !== 3 * size || decoded.rgb.length !== 3 * size)
+    if (decoded.positions.length !== 3 * size || decoded.rgb.length !== 3 * size || decoded.dynamic.length !== size)
       throw new Error(`chunk ${keyframe}: attributes of different lengths`);
     const chunk: Chunk = {
       keyframe,
@@ -46,6 +50,7 @@ export class MapModel {
       rgb: decoded.rgb,
       labels: [decoded.label, decoded.label.slice()],
       confidences: [decoded.confidence, decoded.confidence.slice()],
+      dynamic: decoded.dynamic,
       pose,
       size,
     };
@@ -102,12 +107,23 @@ export class MapModel {
     return counts;
   }
 
-  /** Points shown: all but those whose class in `layer` is hidden. */
-  visiblePoints(layer: 0 | 1): number {
-    if (this.hidden.size === 0) return this.points();
+  /** Points seen moving. */
+  dynamicPoints(): number {
     let n = 0;
-    for (const c of this.chunks.values())
-      for (let i = 0; i < c.size; ++i) n += this.hidden.has(c.labels[layer][i]) ? 0 : 1;
+    for (const c of this.chunks.values()) for (let i = 0; i < c.size; ++i) n += c.dynamic[i];
+    return n;
+  }
+
+  /** Whether point `i` of `chunk` is drawn: its class in `layer` shown, and dynamic ones shown. */
+  isVisible(chunk: Chunk, i: number, layer: 0 | 1): boolean {
+    return !this.hidden.has(chunk.labels[layer][i]) && (this.showDynamic || chunk.dynamic[i] === 0);
+  }
+
+  /** Points shown: all but those whose class in `layer` is hidden, and dynamic ones if hidden. */
+  visiblePoints(layer: 0 | 1): number {
+    if (this.hidden.size === 0 && this.showDynamic) return this.points();
+    let n = 0;
+    for (const c of this.chunks.values()) for (let i = 0; i < c.size; ++i) n += this.isVisible(c, i, layer) ? 1 : 0;
     return n;
   }
 }

@@ -18,7 +18,9 @@ const FRAME_SLACK_MS = 17;
 
 const vertexShader = /* glsl */ `
   attribute float cls;
+  attribute float dynamic;
   uniform float size;
+  uniform float showDynamic;
   uniform float scale;
   uniform float hidden[${MAX_CLASSES}];
   varying vec3 vColor;
@@ -29,7 +31,8 @@ const vertexShader = /* glsl */ `
     // Points keep their size in the world (metres), with a floor of one pixel.
     gl_PointSize = max(1.0, size * scale / max(-mv.z, 1e-3));
     int c = int(cls + 0.5);
-    if (c < ${MAX_CLASSES} && hidden[c] > 0.5) gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
+    if ((c < ${MAX_CLASSES} && hidden[c] > 0.5) || (dynamic > 0.5 && showDynamic < 0.5))
+      gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
   }`;
 
 const fragmentShader = /* glsl */ `
@@ -81,6 +84,7 @@ export class MapView {
         size: { value: 0.01 },
         scale: { value: 500 },
         hidden: { value: new Array<number>(MAX_CLASSES).fill(0) },
+        showDynamic: { value: 1 },
       },
     });
     this.scene.add(this.trajectory);
@@ -114,6 +118,7 @@ export class MapView {
   updateHidden(): void {
     const hidden = this.material.uniforms.hidden.value as number[];
     for (let c = 0; c < MAX_CLASSES; ++c) hidden[c] = this.model.hidden.has(c) ? 1 : 0;
+    this.material.uniforms.showDynamic.value = this.model.showDynamic ? 1 : 0;
     this.render();
   }
 
@@ -129,6 +134,7 @@ export class MapView {
       geometry.setAttribute('position', new THREE.BufferAttribute(chunk.positions, 3));
       geometry.setAttribute('color', new THREE.BufferAttribute(new Uint8Array(3 * chunk.size), 3, true));
       geometry.setAttribute('cls', new THREE.BufferAttribute(new Float32Array(chunk.size), 1));
+      geometry.setAttribute('dynamic', new THREE.BufferAttribute(Float32Array.from(chunk.dynamic), 1));
       // Drawn through a shuffled index so that any prefix (the point budget) is an even sample.
       geometry.setIndex(new THREE.BufferAttribute(shuffledIndices(chunk.size, chunk.keyframe), 1));
       geometry.computeBoundingSphere();

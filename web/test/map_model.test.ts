@@ -4,13 +4,14 @@ import { fillColors, heat, unpackRgb } from '../src/colors';
 import { MapModel, layerIndex } from '../src/map_model';
 import { sim3ToMatrix, transformPoint } from '../src/sim3';
 
-function chunk(labels: number[]) {
+function chunk(labels: number[], dynamic: number[] = labels.map(() => 0)) {
   const n = labels.length;
   return {
     positions: new Float32Array(3 * n).map((_, i) => i),
     rgb: new Uint8Array(3 * n).fill(7),
     label: Uint8Array.from(labels),
     confidence: new Uint8Array(n).fill(200),
+    dynamic: Uint8Array.from(dynamic),
   };
 }
 
@@ -35,6 +36,22 @@ describe('MapModel', () => {
     expect(m.applyLabels(1, 0, new Uint8Array(2), new Uint8Array(2))).toBeNull(); // wrong size
     m.reset();
     expect(m.points()).toBe(0);
+  });
+
+  it('hides and shows the points seen moving, with hidden classes', () => {
+    const m = new MapModel();
+    m.classes = [0, 1].map((i) => ({ name: `c${i}`, rgb: [i, i, i] as [number, number, number] }));
+    m.addChunk(1, chunk([0, 0, 1, 1], [0, 1, 1, 0]), sim3ToMatrix({ qw: 1 }));
+    m.addChunk(2, chunk([1, 0], [1, 0]), sim3ToMatrix({ qw: 1 }));
+    expect(m.dynamicPoints()).toBe(3);
+    expect(m.visiblePoints(0)).toBe(6);
+    m.showDynamic = false;
+    expect(m.visiblePoints(0)).toBe(3);
+    m.hidden.add(1);
+    expect(m.visiblePoints(0)).toBe(2); // class 1 static: one of its two static points
+    m.showDynamic = true;
+    expect(m.visiblePoints(0)).toBe(3);
+    expect(() => m.addChunk(3, { ...chunk([0, 1]), dynamic: new Uint8Array(1) }, sim3ToMatrix({ qw: 1 }))).toThrow();
   });
 
   it('moves chunks by pose updates', () => {

@@ -21,6 +21,7 @@ ChunkPoints randomChunk(size_t n, uint32_t seed, int duplicates) {
                      static_cast<uint8_t>(byte(random))});
     p.label.push_back(static_cast<uint8_t>(label(random)));
     p.confidence.push_back(static_cast<uint8_t>(byte(random)));
+    p.dynamic.push_back(byte(random) < 40 ? 1 : 0);
   }
   // Points in one quantisation cell: the matching must still use each input point once.
   for (int k = 0; k < duplicates; ++k) {
@@ -46,7 +47,8 @@ TEST(DracoChunk, DecodedOrderMapsEveryDecodedPointToItsInput) {
     moved += i != d;
     ASSERT_LE((decoded.position[d] - input.position[i]).cwiseAbs().maxCoeff(), cell) << d;
     colour_mismatch += decoded.rgb[d] != input.rgb[i] || decoded.label[d] != input.label[i] ||
-                       decoded.confidence[d] != input.confidence[i];
+                       decoded.confidence[d] != input.confidence[i] ||
+                       decoded.dynamic[d] != input.dynamic[i];
   }
   EXPECT_GT(moved, input.size() / 2);  // Draco did reorder: the test means something
   EXPECT_EQ(colour_mismatch, 0u);

@@ -24,6 +24,7 @@ TEST(DracoExport, DecodesToTheSamePointsAndLabels) {
   std::uniform_real_distribution<float> u(-2.f, 2.f);
   LabelledCloud c;
   std::map<std::pair<int, int>, int> pairs;  // (label, crf_label) counts
+  int dynamic = 0;
   for (int i = 0; i < 5000; ++i) {
     c.position.emplace_back(u(rng), u(rng), u(rng));
     c.rgb.push_back({uint8_t(i), uint8_t(2 * i), uint8_t(3 * i)});
@@ -31,6 +32,8 @@ TEST(DracoExport, DecodesToTheSamePointsAndLabels) {
     c.crf_label.push_back(static_cast<uint8_t>((i / 7) % 13));
     c.confidence.push_back(0.5f + 0.0001f * (i % 1000));
     c.crf_confidence.push_back(0.25f);
+    c.dynamic.push_back(i % 9 == 0 ? 1 : 0);
+    dynamic += c.dynamic.back();
     ++pairs[{c.label.back(), c.crf_label.back()}];
   }
   const ClassSet classes = loadClassSet("nyu13");
@@ -56,10 +59,15 @@ TEST(DracoExport, DecodesToTheSamePointsAndLabels) {
   ASSERT_NE(crf_label, nullptr);
   ASSERT_NE(confidence, nullptr);
   ASSERT_NE(named(pc, "crf_confidence"), nullptr);
+  const draco::PointAttribute* dynamic_flag = named(pc, "dynamic");
+  ASSERT_NE(dynamic_flag, nullptr);
   // The encoder may reorder points: compare what travels together.
   std::map<std::pair<int, int>, int> decoded_pairs;
+  int decoded_dynamic = 0;
   for (draco::PointIndex i(0); i < pc.num_points(); ++i) {
-    uint8_t l = 0, k = 0;
+    uint8_t l = 0, k = 0, flag = 0;
+    dynamic_flag->GetMappedValue(i, &flag);
+    decoded_dynamic += flag;
     float conf = 0;
     label->GetMappedValue(i, &l);
     crf_label->GetMappedValue(i, &k);
@@ -69,6 +77,7 @@ TEST(DracoExport, DecodesToTheSamePointsAndLabels) {
     ++decoded_pairs[{l, k}];
   }
   EXPECT_EQ(decoded_pairs, pairs);
+  EXPECT_EQ(decoded_dynamic, dynamic);
 }
 
 TEST(DracoExport, RefusesRaggedClouds) {

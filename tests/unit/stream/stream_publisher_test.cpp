@@ -24,13 +24,17 @@ struct Witness : StreamPublisher {
   struct Keyframe {
     uint64_t first = 0;
     std::vector<Eigen::Vector3f> positions;
+    std::vector<bool> dynamic;
   };
   std::map<int, Keyframe> keyframes;
   std::vector<uint32_t> last_labels[2];
   void keyframeAdded(const pipeline::KeyframeChunkData& c) override {
     Keyframe& k = keyframes[c.keyframe];
     k.first = c.first;
-    for (const map::MapPoint& p : c.points) k.positions.push_back(p.position);
+    for (const map::MapPoint& p : c.points) {
+      k.positions.push_back(p.position);
+      k.dynamic.push_back(p.dynamic);
+    }
     StreamPublisher::keyframeAdded(c);
   }
   void labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
@@ -132,6 +136,20 @@ TEST(StreamPublisher, LabelUpdatesFollowTheDecodedPointOrder) {
   EXPECT_GE(poses, 1);  // at least the final optimised poses
   EXPECT_TRUE(std::filesystem::is_regular_file(dir.path() / "previews" / "0.jpg") ||
               !witness.keyframes.empty());
+
+  size_t dynamic_sent = 0, dynamic_mapped = 0, dynamic_wrong = 0;
+  for (const auto& [id, k] : witness.keyframes) {
+    const Shown& s2 = shown.at(static_cast<uint32_t>(id));
+    const NearestPoint nearest(k.positions);
+    for (size_t d = 0; d < s2.points.size(); ++d) {
+      dynamic_sent += s2.points.dynamic[d];
+      dynamic_wrong += (s2.points.dynamic[d] != 0) !=
+                       k.dynamic[static_cast<size_t>(nearest.find(s2.points.position[d]))];
+    }
+    dynamic_mapped += static_cast<size_t>(std::count(k.dynamic.begin(), k.dynamic.end(), true));
+  }
+  EXPECT_EQ(dynamic_sent, dynamic_mapped);  // every chunk carries its points' dynamic flags
+  EXPECT_LE(dynamic_wrong, result.points.size() / 1000);  // only points that share a cell swap
 
   for (int layer = 0; layer < 2; ++layer) {
     size_t agree = 0, total = 0;

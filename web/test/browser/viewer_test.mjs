@@ -137,6 +137,13 @@ try {
   check(after === shown - biggest.count, `hiding class ${biggest.cls} removes its ${biggest.count} points (${after})`);
   await page.click(`[data-testid="legend-class"][data-class="${biggest.cls}"]`);
   check((await pointCount(page)) === shown, 'showing it again brings them back');
+  const dynamicCount = await page.evaluate(() => window.semapViewer.model.dynamicPoints());
+  const dynamicShown = Number((await page.textContent('[data-testid="dynamic-count"]')).replace(/,/g, ''));
+  check(dynamicShown === dynamicCount, `the moving-point count shown (${dynamicShown}) is the stream's`);
+  await page.uncheck('[data-testid="show-dynamic"]');
+  check((await pointCount(page)) === shown - dynamicCount, `hiding moving points removes their ${dynamicCount}`);
+  await page.check('[data-testid="show-dynamic"]');
+  check((await pointCount(page)) === shown, 'showing them again brings them back');
 
   for (const [id, file] of [['download-ply', 'map.ply'], ['download-drc', 'map.drc'], ['download-trajectory', 'trajectory.txt']]) {
     const href = await page.getAttribute(`[data-testid="${id}"]`, 'href');
@@ -179,7 +186,7 @@ try {
       for (let i = 0; i < 3 * n; ++i) positions[i] = Math.random() * 4 - 2 + (i % 3 === 2 ? 4 : 0);
       const label = new Uint8Array(n).map(() => Math.floor(Math.random() * 5));
       const c = model.addChunk(100000 + k, { positions, rgb: new Uint8Array(3 * n).fill(200), label,
-        confidence: new Uint8Array(n).fill(128) }, [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+        confidence: new Uint8Array(n).fill(128), dynamic: new Uint8Array(n) }, [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
       view.updateChunk(c, false);
     }
     view.timeFrames(1);
