@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Configures and builds semap (C++ with CMake + Ninja) and the viewer (Vite).
 # Usage: scripts/build.sh [--sanitize address,undefined|thread] [--build-dir DIR] [--debug]
+#                         [--target T]...
+# --target builds only those CMake targets (run.sh: the executable), not the test suites.
 # The build goes to build/ (build-asan/ or build-tsan/ with --sanitize) unless --build-dir.
 # The address,undefined build also holds the libFuzzer harnesses of fuzz/.
 set -euo pipefail
@@ -8,11 +10,13 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 sanitize=""
 build_dir=""
 build_type=Release
+targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --sanitize) sanitize="$2"; shift 2 ;;
     --build-dir) build_dir="$2"; shift 2 ;;
     --debug) build_type=Debug; shift ;;
+    --target) targets+=(--target "$2"); shift 2 ;;
     *) echo "build.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -38,7 +42,7 @@ configure+=(-DCMAKE_BUILD_TYPE="$build_type")
 
 cmake -S "$here" -B "$build_dir" -G Ninja "${configure[@]}" > "$build_dir.configure.log" 2>&1 \
   || { cat "$build_dir.configure.log"; exit 1; }
-cmake --build "$build_dir"
+cmake --build "$build_dir" "${targets[@]}"
 
 if [ -d "$here/web/node_modules" ]; then
   (cd "$here/web" && npm run --silent build > /dev/null)

@@ -124,14 +124,14 @@ endif()
 # labels`), the figures models/semap-deeplab-camvid/README.md publishes.
 add_test(NAME model.default_on_camvid
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/model_test.sh" "$<TARGET_FILE:semap>")
-set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600
+set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The real-street benchmark: `semap map` on CamVid's seq15hz, `semap eval map` on every labelled
 # frame checked against an independent projection (project_map.py), and a regression floor.
 add_test(NAME map.real_street
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/street_map_test.sh" "$<TARGET_FILE:semap>")
-set_tests_properties(map.real_street PROPERTIES TIMEOUT 600
+set_tests_properties(map.real_street PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
 # The viewer in headless Chromium (Playwright) against a real server: upload through the page,

@@ -83,8 +83,9 @@ expect_contains "$err" "broken.txt:1:" "eval traj names the file and line"
 expect_exit 2 "eval traj missing file" -- "$semap" eval traj --gt /no/such --est "$seq/groundtruth.txt"
 
 # segment: ENet (weights from the shared folder) on three CamVid frames, then eval.
-camvid="${SEMAP_SHARED_DIR:-$(dirname "$0")/../../../shared}/data/camvid"
-if [ -d "$camvid/test" ]; then
+camvid="$(shared_dir)/data/camvid"
+enet="$(shared_dir)/models/enet-cityscapes/enet-model.net"
+if [ -d "$camvid/test" ] && [ -f "$enet" ]; then
   mkdir -p "$tmp/frames"
   for f in $(ls "$camvid/test" | head -3); do cp "$camvid/test/$f" "$tmp/frames/"; done
   expect_exit 0 "segment" -- "$semap" segment --model enet-cityscapes --classes camvid11 -q --scores "$tmp/frames" -o "$tmp/seg"
@@ -95,7 +96,7 @@ if [ -d "$camvid/test" ]; then
   expect_exit 0 "eval labels of segment output" -- "$semap" eval labels --gt "$camvid/testannot" --pred "$tmp/seg" --classes camvid11
   expect_contains "$out" "3 images" "eval found the three predictions"
 else
-  fail "CamVid not found at $camvid (set SEMAP_SHARED_DIR)"
+  missing_shared "CamVid's test frames or ENet's weights" "$camvid/test, $enet" || true
 fi
 expect_exit 1 "segment with an unknown model" -- "$semap" segment --model no-such-model "$seq/rgb" -o "$tmp/s2"
 expect_contains "$err" "no model 'no-such-model'" "unknown model is named"

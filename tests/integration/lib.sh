@@ -23,6 +23,24 @@ expect_contains() {
   if grep -qF -- "$2" <<< "$1"; then pass; else fail "$3: '${2}' not in: ${1:0:400}"; fi
 }
 
+# Third-party data beside the repository (../shared, or SEMAP_SHARED_DIR): absent, a test
+# skips with the reason (exit 77, CTest's SKIP_RETURN_CODE), except under CI (CI=true),
+# where the data is provided and its absence fails.
+shared_dir() { echo "${SEMAP_SHARED_DIR:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)/shared}"; }
+missing_shared() {  # missing_shared WHAT PATH: prints why; returns 0 when the caller must skip
+  local reason="$1 not found at $2 (third-party data: set SEMAP_SHARED_DIR to the shared data folder)"
+  if [ "${CI:-}" = "true" ]; then fail "$reason"; return 1; fi
+  echo "SKIP: $reason"
+  return 0
+}
+# require_shared WHAT PATH: the whole test needs it.
+require_shared() {
+  [ -e "$2" ] && return 0
+  if missing_shared "$1" "$2"; then exit 77; fi
+  finish
+  exit 1
+}
+
 finish() {
   echo "$passed passed, $failed failed"
   [ "$failed" -eq 0 ]

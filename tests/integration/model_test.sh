@@ -10,11 +10,8 @@ source "$(dirname "$0")/lib.sh"
 
 min_pixel_avg=0.82
 min_class_avg=0.69
-camvid="${SEMAP_SHARED_DIR:-$(dirname "$0")/../../../shared}/data/camvid"
-if [ ! -d "$camvid/test" ]; then
-  fail "CamVid not found at $camvid (set SEMAP_SHARED_DIR to the shared data folder)"
-  finish; exit
-fi
+camvid="$(shared_dir)/data/camvid"
+require_shared "CamVid's test split" "$camvid/test"
 
 expect_exit 0 "segment the CamVid test split with the default model" -- \
   "$semap" segment -q --classes camvid11 "$camvid/test" -o "$tmp/seg"

@@ -11,11 +11,8 @@ semap=$1
 here=$(dirname "$0")
 source "$here/lib.sh"
 
-sequence="${SEMAP_SHARED_DIR:-$here/../../../shared}/data/camvid/seq15hz"
-if [ ! -d "$sequence/images" ]; then
-  fail "the CamVid sequence was not found at $sequence (set SEMAP_SHARED_DIR to the shared data folder)"
-  finish; exit
-fi
+sequence="$(shared_dir)/data/camvid/seq15hz"
+require_shared "the CamVid sequence" "$sequence/images"
 # The intrinsics are not published: a 60-degree horizontal field of view.
 cat > "$tmp/calib.json" <<'JSON'
 {"width": 480, "height": 360, "fx": 415.7, "fy": 415.7, "cx": 240, "cy": 180, "distortion": []}

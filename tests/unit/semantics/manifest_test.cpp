@@ -8,6 +8,7 @@
 #include "core/paths.h"
 #include "semantics/class_remap.h"
 #include "semantics/model_manifest.h"
+#include "support/shared_data.h"
 #include "support/temp_dir.h"
 
 namespace semap::semantics {
@@ -104,8 +105,7 @@ TEST_F(ManifestTest, EveryMistakeIsNamed) {
 
 TEST(ShippedManifest, EnetFindsItsWeightsInShared) {
   const fs::path weights = sharedDataDir() / "models" / "enet-cityscapes" / "enet-model.net";
-  ASSERT_TRUE(fs::exists(weights)) << "ENet weights missing at " << weights
-                                   << " (set SEMAP_SHARED_DIR to the shared data folder)";
+  SEMAP_REQUIRE_SHARED(weights, "ENet's weights");
   const ModelManifest m = findModel("enet-cityscapes");
   EXPECT_EQ(m.format, "torch");
   EXPECT_EQ(fs::canonical(m.model_file), fs::canonical(weights));

@@ -13,18 +13,16 @@
 #include "semantics/dnn_segmenter.h"
 #include "semantics/segmentation_worker.h"
 #include "semantics/simulated_segmenter.h"
+#include "support/shared_data.h"
 #include "support/temp_dir.h"
 
 namespace semap::semantics {
 namespace {
 namespace fs = std::filesystem;
 
-fs::path camvid() {
-  const fs::path dir = sharedDataDir() / "data" / "camvid";
-  if (!fs::is_directory(dir / "test"))
-    ADD_FAILURE() << "CamVid missing at " << dir
-                  << " (set SEMAP_SHARED_DIR to the shared data folder)";
-  return dir;
+fs::path camvid() { return sharedDataDir() / "data" / "camvid"; }
+fs::path enetWeights() {
+  return sharedDataDir() / "models" / "enet-cityscapes" / "enet-model.net";
 }
 
 TEST(ScoresFromLogits, SoftmaxRemapAndRenormalise) {
@@ -53,6 +51,8 @@ TEST(ScoresFromLogits, SoftmaxRemapAndRenormalise) {
 
 TEST(EnetOnCamvid, MeetsTheAccuracyOfThePlainOpenCvPipeline) {
   const fs::path dir = camvid();
+  SEMAP_REQUIRE_SHARED(dir / "test", "CamVid's test split");
+  SEMAP_REQUIRE_SHARED(enetWeights(), "ENet's weights");
   const ModelManifest manifest = findModel("enet-cityscapes");
   const ClassSet camvid11 = *builtinClassSet("camvid11");
   auto segmenter = makeDnnSegmenter(manifest, camvid11);
@@ -84,6 +84,7 @@ TEST(EnetOnCamvid, MeetsTheAccuracyOfThePlainOpenCvPipeline) {
 
 class BrokenModels : public ::testing::Test {
  protected:
+  void SetUp() override { SEMAP_REQUIRE_SHARED(enetWeights(), "ENet's weights"); }
   // The shipped ENet manifest, changed by `edit`, written into dir_.
   fs::path manifestWith(const std::function<void(nlohmann::json&)>& edit) {
     const ModelManifest enet = findModel("enet-cityscapes");
