@@ -1,6 +1,6 @@
 # semap — semi-dense 3D semantic mapping from monocular SLAM.
 # Top level: options, dependencies, one library per module under server/ (a DAG, see
-# ../shared/DESIGN.md §2), shaders compiled to SPIR-V and embedded, tests.
+# docs/architecture.md §2), shaders compiled to SPIR-V and embedded, tests.
 cmake_minimum_required(VERSION 3.25)
 project(semap VERSION 0.1.0 LANGUAGES CXX)
 

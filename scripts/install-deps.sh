@@ -23,7 +23,7 @@ packages=(
   ffmpeg
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev curl
-  # real test sequences for SLAM (ViSP's cube and Castle-simu, ../shared/data/README.md)
+  # real test sequences for SLAM (ViSP's cube and Castle-simu)
   visp-images-data
   # another project's PLY reader, to check that semap's PLY files load elsewhere, and OpenCV's
   # Python bindings for the independent map evaluation (tests/integration/project_map.py)

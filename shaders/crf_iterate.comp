@@ -1,6 +1,6 @@
 #version 450
 // One mean-field update of the 3-D dense CRF for every point (gpu::crf::meanField is the
-// C++ reference; DESIGN.md §7): gather-only over the two kernels' CSR neighbour graphs, so
+// C++ reference; docs/architecture.md §7): gather-only over the two kernels' CSR neighbour graphs, so
 // no atomics and a deterministic result.
 //   E_i(l) = log P_i(l) - w1 s1_i (sum_j k1 (1 - Q_j(l))) - w2 s2_i (sum_j k2 (mu Q_j)(l))
 //   Q'_i = softmax(E_i)

@@ -1,5 +1,5 @@
 #version 450
-// Recursive Bayesian label fusion (paper eq. 3; DESIGN.md §6), in three passes (MODE):
+// Recursive Bayesian label fusion (paper eq. 3; docs/architecture.md §6), in three passes (MODE):
 //   0 select: every point of a run (points of one keyframe, gpu/ops/fusion.h) is moved into
 //     the observing keyframe's camera and projected; unless it falls outside the image,
 //     behind the camera, or is occluded according to the keyframe's inverse depth, it is

@@ -103,6 +103,10 @@ if(SEMAP_TSAN_ONLY)
   return()
 endif()
 
+# The module graph of docs/architecture.md §2 against every include and CMake link.
+add_test(NAME style.module_graph
+  COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/module_graph_test.py" "${PROJECT_SOURCE_DIR}")
+
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
 add_test(NAME cli.semap
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh" "$<TARGET_FILE:semap>")

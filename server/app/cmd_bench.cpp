@@ -379,7 +379,7 @@ int benchFusion(const FusionBenchOptions& o) {
 
 struct CrfBenchOptions {
   uint64_t points = 400'000;
-  int classes = 14;  // the room's nyu13 and one never true (DESIGN.md §12 budgets 14)
+  int classes = 14;  // the room's nyu13 and one never true (docs/architecture.md §12 budgets 14)
   int iterations = 5;
   int k = gpu::crf::CrfOptions{}.max_neighbors;
   std::string sampling = "stratified";  // or strongest

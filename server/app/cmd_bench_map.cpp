@@ -1,6 +1,6 @@
 // `semap bench map INPUT`: the mapping pipeline end to end (SLAM, keyframe segmentation,
 // fusion, the final CRF) in frames per second, with each stage's figures, against SLAM alone
-// on the same input in the same process (the reference run). DESIGN.md §12's budget: a
+// on the same input in the same process (the reference run). docs/architecture.md §12's budget: a
 // 640x480 synthetic sequence with the simulated CNN at >= 15 frames/s on this machine.
 #include <chrono>
 #include <iostream>

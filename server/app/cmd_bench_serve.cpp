@@ -1,5 +1,5 @@
-// `semap bench serve`: the server under subscribers (DESIGN.md §9, issue budgets). A real
-// server on loopback maps the same synthetic video three times: with no subscriber, with N
+// `semap bench serve`: the server under subscribers (docs/architecture.md §9, issue budgets). A
+// real server on loopback maps the same synthetic video three times: with no subscriber, with N
 // WebSocket subscribers reading the stream, and with none again; it reports the session's
 // processing time with subscribers against the mean of the two reference runs, the server's
 // peak memory, and what each subscriber received (every one must hold the whole map).

@@ -2,8 +2,8 @@
 // aligned again against the keyframe the full run tracked it against, from the previous
 // frame's pose) and of the whole SLAM system (three threads, reading and rectification
 // included), as JSON; the whole system again without the window bundle adjustment, as the
-// reference its cost is read against. DESIGN.md §12's budgets at 640x480: tracking >= 60,
-// whole >= 30.
+// reference its cost is read against. docs/architecture.md §12's budgets at 640x480: tracking >=
+// 60, whole >= 30.
 #include <chrono>
 #include <iostream>
 #include <map>

@@ -1,5 +1,5 @@
-// `semap serve`: the mapping server (DESIGN.md §9-§11): the viewer at `/`, the session API
-// (uploads become sessions, each run by a `semap worker` process), the live map stream over
+// `semap serve`: the mapping server (docs/architecture.md §9-§11): the viewer at `/`, the session
+// API (uploads become sessions, each run by a `semap worker` process), the live map stream over
 // WebSocket, snapshots, GET /healthz and /metrics. With --demo (the default) a synthetic
 // room is rendered and mapped on first start, so a new user sees a map without a video.
 #include <unistd.h>

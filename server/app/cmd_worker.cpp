@@ -1,8 +1,8 @@
-// `semap worker`: one session of the server (DESIGN.md §3). The server starts it with the
-// session's job.json and a socket on --fd; it maps the input as `semap map` does, streams
-// the map to the server as it grows (stream/stream_publisher.h), and writes the snapshot
-// into DIR/map (built in DIR/map.partial and renamed, so a crash leaves no half snapshot).
-// SIGTERM ends the input early; what was mapped is kept and the session ends interrupted.
+// `semap worker`: one session of the server (docs/architecture.md §3). The server starts it with
+// the session's job.json and a socket on --fd; it maps the input as `semap map` does, streams the
+// map to the server as it grows (stream/stream_publisher.h), and writes the snapshot into DIR/map
+// (built in DIR/map.partial and renamed, so a crash leaves no half snapshot). SIGTERM ends the
+// input early; what was mapped is kept and the session ends interrupted.
 //
 // `semap worker --probe FILE` prints what OpenCV sees in a file (frames, size) and fails for
 // anything it cannot decode: the server's upload check, run apart from the server.

@@ -1,4 +1,5 @@
-// Writing files so that a crash never leaves half of one (DESIGN.md §11): the bytes go to
+// Writing files so that a crash never leaves half of one (docs/architecture.md §11): the bytes go
+// to
 // "<file>.partial", which is renamed over `file` only once it is complete.
 #pragma once
 

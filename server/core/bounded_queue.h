@@ -1,4 +1,4 @@
-// A bounded blocking queue joining pipeline stages (DESIGN.md §3): push blocks while the
+// A bounded blocking queue joining pipeline stages (docs/architecture.md §3): push blocks while the
 // queue is full (backpressure, so a file source loses nothing), tryPush refuses instead (a
 // live source drops and counts), pop blocks until an item arrives or the queue is closed and
 // drained. Thread-safe; any number of producers and consumers.

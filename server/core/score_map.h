@@ -1,7 +1,7 @@
-// Per-pixel class probabilities of one image, quantised to 8 bits per class (DESIGN.md §5):
-// what a segmenter produces for a keyframe and what fusion consumes. Stored row-major,
-// classes innermost (H x W x M). Files are NumPy .npy (uint8, shape (H, W, M)), so other
-// tools read them with numpy.load.
+// Per-pixel class probabilities of one image, quantised to 8 bits per class (docs/architecture.md
+// §5): what a segmenter produces for a keyframe and what fusion consumes. Stored row-major, classes
+// innermost (H x W x M). Files are NumPy .npy (uint8, shape (H, W, M)), so other tools read them
+// with numpy.load.
 #pragma once
 
 #include <cstdint>

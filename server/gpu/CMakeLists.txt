@@ -1,4 +1,4 @@
-# gpu: the Vulkan compute layer (DESIGN.md §8) and its kernels. Knows nothing of SLAM.
+# gpu: the Vulkan compute layer (docs/architecture.md §8) and its kernels. Knows nothing of SLAM.
 add_library(semap_gpu
   vk_check.cpp instance.cpp device_info.cpp context.cpp buffer.cpp split_array.cpp
   pipeline.cpp recorder.cpp reference.cpp

@@ -1,5 +1,5 @@
 // The part of a growing map that a CRF run must cover when only some points are new (the
-// periodic schedule's "region that changed", DESIGN.md §7): the new points, every point
+// periodic schedule's "region that changed", docs/architecture.md §7): the new points, every point
 // within one kernel reach of them — whose CRF labels the run replaces — and, around those,
 // one more reach of context, so that every replaced label is computed with all its
 // neighbours. Points farther away keep the labels of an earlier run: mean-field messages

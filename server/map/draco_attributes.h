@@ -1,5 +1,5 @@
-// Named GENERIC attributes in Draco point clouds (NOTES.md: attribute metadata with a "name"
-// entry), shared by the map's file export and the stream's chunks. Internal to map/.
+// Named GENERIC attributes in Draco point clouds (docs/notes/dependencies.md: attribute metadata
+// with a "name" entry), shared by the map's file export and the stream's chunks. Internal to map/.
 #pragma once
 
 #include <draco/point_cloud/point_cloud.h>

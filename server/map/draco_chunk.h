@@ -1,4 +1,4 @@
-// A keyframe's points as one Draco message of the live stream (DESIGN.md §9): POSITION
+// A keyframe's points as one Draco message of the live stream (docs/architecture.md §9): POSITION
 // (float x 3, quantised to a grid this codec chooses), COLOR (uint8 x 3) and three GENERIC
 // uint8 attributes named by attribute metadata: "label", "confidence" (confidence x 255) and
 // "dynamic" (1 for a point seen moving, pipeline/mapping_session.h; else 0).
@@ -34,10 +34,11 @@ struct EncodedChunk {
 };
 
 struct ChunkCodecOptions {
-  // 14 bits keep a point within 1/16384 of its keyframe's extent (DESIGN.md §12's budget).
+  // 14 bits keep a point within 1/16384 of its keyframe's extent (docs/architecture.md §12's
+  // budget).
   int position_bits = 14;
-  // Draco speed: 5 halves the encode time of 0-3 at ~1.6x the size (NOTES.md); a chunk is
-  // encoded while the map grows, so time matters more than the last byte.
+  // Draco speed: 5 halves the encode time of 0-3 at ~1.6x the size (docs/notes/dependencies.md); a
+  // chunk is encoded while the map grows, so time matters more than the last byte.
   int speed = 5;
 };
 

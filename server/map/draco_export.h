@@ -29,8 +29,9 @@ struct LabelledCloud {
 struct DracoOptions {
   // 14 bits keep a position within 1/16384 of the cloud's extent (0.3 mm over 5 m).
   int position_bits = 14;
-  // Draco's speed 0-10: 5 halves the encode time of 0-3 for ~1.6x the size (NOTES.md);
-  // 10 encodes sequentially and keeps the point order (about 2x larger again).
+  // Draco's speed 0-10: 5 halves the encode time of 0-3 for ~1.6x the size
+  // (docs/notes/dependencies.md); 10 encodes sequentially and keeps the point order (about 2x
+  // larger again).
   int speed = 5;
 };
 

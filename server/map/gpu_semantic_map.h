@@ -1,5 +1,5 @@
-// The semantic map's GPU-resident state (DESIGN.md §6, §8): points anchored to keyframes,
-// in blocks of structure-of-arrays buffers, and a keyframe pose table.
+// The semantic map's GPU-resident state (docs/architecture.md §6, §8): points anchored to
+// keyframes, in blocks of structure-of-arrays buffers, and a keyframe pose table.
 //
 // Each point stores its keyframe, its position and normal in that keyframe's frame, a colour,
 // and M log-probabilities (normalised so the largest is 0) with the fused label and
@@ -43,7 +43,7 @@ struct MapPoint {
   bool dynamic = false;
 };
 
-// What fusing one keyframe's segmentation needs (DESIGN.md §6).
+// What fusing one keyframe's segmentation needs (docs/architecture.md §6).
 struct KeyframeObservation {
   uint32_t keyframe = 0;  // its entry in the pose table
   PinholeCamera camera;

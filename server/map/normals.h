@@ -1,5 +1,5 @@
-// Surface normals of a keyframe's points from its inverse-depth map (DESIGN.md §7): at each
-// pixel with an inverse depth, a plane is fitted (least squares, by the smallest eigenvector
+// Surface normals of a keyframe's points from its inverse-depth map (docs/architecture.md §7): at
+// each pixel with an inverse depth, a plane is fitted (least squares, by the smallest eigenvector
 // of the covariance) to the 3-D points of the valid pixels in a small window, and its normal
 // is turned towards the camera. The CRF's smoothness kernel compares these normals.
 #pragma once

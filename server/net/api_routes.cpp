@@ -1,5 +1,5 @@
-// The session API of the Router (DESIGN.md §10): sessions, their files, uploads, the stream
-// upgrade, and /metrics.
+// The session API of the Router (docs/architecture.md §10): sessions, their files, uploads, the
+// stream upgrade, and /metrics.
 #include <algorithm>
 #include <map>
 #include <nlohmann/json.hpp>

@@ -23,7 +23,7 @@ struct RouterOptions {
   // Built viewer files (web/dist). Empty or missing: "/" serves a short page saying how to
   // build the viewer, and other static paths are 404.
   std::filesystem::path web_root;
-  // The session API (DESIGN.md §10); null: every /api/ route is 404.
+  // The session API (docs/architecture.md §10); null: every /api/ route is 404.
   service::SessionManager* sessions = nullptr;
   // Required on every API route and the stream when set: "Authorization: Bearer <token>", or
   // "?token=<token>" (browsers cannot set headers on a WebSocket or a download link).

@@ -1,5 +1,5 @@
-// One WebSocket subscriber of a session's stream (DESIGN.md §9): on accept it subscribes to
-// the session's relay, which sends the current map and then every delta; messages wait in a
+// One WebSocket subscriber of a session's stream (docs/architecture.md §9): on accept it subscribes
+// to the session's relay, which sends the current map and then every delta; messages wait in a
 // SendQueue (bounded in bytes, superseded ones coalesced) for the one write Beast allows at a
 // time. A subscriber whose queue overflows is closed with the reason; so is one that sends
 // anything but a ClientMessage.

@@ -1,4 +1,4 @@
-// The mapping session (DESIGN.md §3): a source runs through the SLAM threads; every
+// The mapping session (docs/architecture.md §3): a source runs through the SLAM threads; every
 // finalised keyframe goes to the segmentation thread (keyframes only, as in the paper); the
 // semantic thread, which owns the GPU queue, adds the keyframe's points with their normals
 // to the GPU semantic map and fuses the keyframe's class scores into every point it sees.

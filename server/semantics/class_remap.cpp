@@ -27,7 +27,8 @@ ClassRemap ClassRemap::byName(const ClassSet& source, const ClassSet& target) {
 
 std::optional<std::map<std::string, std::string>> builtinRemapTable(const std::string& from,
                                                                     const std::string& to) {
-  // Cityscapes onto CamVid, as ../shared/data/README.md lists it.
+  // Cityscapes onto CamVid: the classes that mean the same on a street (truck, bus and train
+  // are cars; rider, motorcycle and bicycle are bicyclists; wall is fence, terrain is tree).
   if (from == "cityscapes19" && to == "camvid11")
     return std::map<std::string, std::string>{{"road", "road"},
                                               {"sidewalk", "pavement"},

@@ -1,5 +1,5 @@
 // Remapping class probabilities from one class set into another by a table of names
-// (DESIGN.md §5): the probability of a target class is the sum over the source classes
+// (docs/architecture.md §5): the probability of a target class is the sum over the source classes
 // mapped to it; source classes mapped to nothing are dropped and the rest renormalised.
 // Example: Cityscapes road -> CamVid road, truck/bus/train -> car, unlabeled -> (dropped).
 #pragma once

@@ -1,5 +1,5 @@
 // Segmenters turn a keyframe image into per-pixel class probabilities in the map's class set,
-// at the image's resolution (DESIGN.md §5). Implementations: a CNN through OpenCV DNN
+// at the image's resolution (docs/architecture.md §5). Implementations: a CNN through OpenCV DNN
 // (dnn_segmenter.h), score maps computed elsewhere and stored on disk (precomputed), and the
 // simulated CNN for synthetic sequences (simulated). A segmenter is used from one thread at a
 // time; SegmentationWorker gives it its own.

@@ -1,4 +1,4 @@
-# service: the server's sessions (DESIGN.md §3, §10, §11): catalog-backed queue, one worker
+# service: the server's sessions (docs/architecture.md §3, §10, §11): catalog-backed queue, one worker
 # process per running session, and the relay that keeps each session's live map for its
 # subscribers.
 add_library(semap_service send_queue.cpp map_relay.cpp worker_process.cpp session_manager.cpp)

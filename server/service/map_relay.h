@@ -1,5 +1,5 @@
-// One session's live map on the server side (DESIGN.md §9): it keeps the latest state the
-// worker streamed — Hello, every keyframe chunk (moved by the latest poses), every chunk's
+// One session's live map on the server side (docs/architecture.md §9): it keeps the latest state
+// the worker streamed — Hello, every keyframe chunk (moved by the latest poses), every chunk's
 // latest fused and CRF labels, the newest preview, the status — so that a late subscriber starts
 // from the current map, and forwards each new message to the subscribers. Thread-safe.
 #pragma once

@@ -1,4 +1,4 @@
-// A subscriber's outgoing messages (DESIGN.md §9): bounded in bytes, and a message that
+// A subscriber's outgoing messages (docs/architecture.md §9): bounded in bytes, and a message that
 // supersedes an earlier one still waiting (the same coalescing key: the latest status, a
 // chunk's latest labels, the current poses) replaces it — the old one is dropped and the new
 // one goes to the back, so it never overtakes what it depends on. Not thread-safe: owned by

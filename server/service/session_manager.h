@@ -1,5 +1,5 @@
-// The server's sessions (DESIGN.md §3, §10, §11): uploads become sessions in the catalog,
-// queued and run a few at a time, each in its own worker process; the manager relays every
+// The server's sessions (docs/architecture.md §3, §10, §11): uploads become sessions in the
+// catalog, queued and run a few at a time, each in its own worker process; the manager relays every
 // worker's messages (MapRelay), keeps the catalog current, and turns a worker's end into the
 // session's final state — done, failed with the reason, or interrupted by a server stop. On
 // start, sessions left running by a previous server are marked interrupted and queued ones

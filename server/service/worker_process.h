@@ -1,8 +1,8 @@
-// A session's worker process (DESIGN.md §3): `semap worker` started with a socket on fd 3,
-// in its own process group, with its output in a log file and optional limits on memory
-// and time. A thread reads its framed messages (stream/frame_channel.h) and reports its end:
-// the exit status, or the signal that killed it. The worker dies with the server (it gets
-// SIGKILL when the thread that started it ends).
+// A session's worker process (docs/architecture.md §3): `semap worker` started with a socket on fd
+// 3, in its own process group, with its output in a log file and optional limits on memory and
+// time. A thread reads its framed messages (stream/frame_channel.h) and reports its end: the exit
+// status, or the signal that killed it. The worker dies with the server (it gets SIGKILL when the
+// thread that started it ends).
 #pragma once
 
 #include <sys/types.h>

@@ -1,4 +1,4 @@
-# slam: monocular semi-dense SLAM on the CPU (DESIGN.md §4): epipolar stereo and the depth
+# slam: monocular semi-dense SLAM on the CPU (docs/architecture.md §4): epipolar stereo and the depth
 # filter, SE3 and Sim3 direct alignment, the two-view initialiser, the keyframe graph with a
 # Ceres Sim3 pose graph, the threaded system, and the inputs (video, image folders, TUM).
 # Never includes Vulkan or Beast.

@@ -1,6 +1,6 @@
-// The SLAM system of DESIGN.md §3 and §4: a tracking thread (initialisation, SE3 tracking,
-// keyframe decisions, relocalisation), a mapping thread (depth filter, keyframe creation and
-// finalisation) and a graph thread (Sim3 constraints, loop closure, pose graph), joined by
+// The SLAM system of docs/architecture.md §3 and §4: a tracking thread (initialisation, SE3
+// tracking, keyframe decisions, relocalisation), a mapping thread (depth filter, keyframe creation
+// and finalisation) and a graph thread (Sim3 constraints, loop closure, pose graph), joined by
 // bounded queues.
 //
 // Determinism: the tracker tracks the frame it sends as mapping step s against the depth map

@@ -1,4 +1,4 @@
-// The session catalog (DESIGN.md §11): one SQLite table of sessions with their state,
+// The session catalog (docs/architecture.md §11): one SQLite table of sessions with their state,
 // parameters, progress, error and statistics, in DATA/semap.db. Thread-safe.
 #pragma once
 

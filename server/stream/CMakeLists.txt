@@ -1,4 +1,4 @@
-# stream: the live map stream (DESIGN.md §9): jobs as workers read them, the framed protobuf
+# stream: the live map stream (docs/architecture.md §9): jobs as workers read them, the framed protobuf
 # link between a worker and the server, and the publisher that turns a mapping session's
 # events into stream messages (Draco chunks, label and pose updates, previews, status).
 add_library(semap_stream job.cpp frame_channel.cpp stream_publisher.cpp)

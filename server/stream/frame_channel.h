@@ -1,4 +1,4 @@
-// The link between a worker and the server (DESIGN.md §3): a stream of protobuf
+// The link between a worker and the server (docs/architecture.md §3): a stream of protobuf
 // ServerMessages over a local socket, each framed as a 4-byte little-endian length and the
 // serialised message. The same messages go on to the viewer, one per WebSocket frame.
 #pragma once

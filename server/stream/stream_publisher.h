@@ -1,6 +1,6 @@
 // Turns a mapping session's events (pipeline::MapPublisher) into the stream's messages
-// (DESIGN.md §9): a KeyframeChunk per keyframe (Draco, points in the keyframe's own frame),
-// LabelUpdates for the chunks whose labels changed (in each chunk's decoded point order),
+// (docs/architecture.md §9): a KeyframeChunk per keyframe (Draco, points in the keyframe's own
+// frame), LabelUpdates for the chunks whose labels changed (in each chunk's decoded point order),
 // PoseUpdates, MapReset, a FramePreview per keyframe, and SessionStatus with progress.
 //
 // Thread-safe: the semantic thread calls the MapPublisher side, the reading thread progress();

@@ -27,11 +27,12 @@ inline std::filesystem::path cachedSequence(const synth::SequenceOptions& o) {
   std::ostringstream key;
   key << binary.filename().string() << ' ' << fs::file_size(binary) << ' '
       << fs::last_write_time(binary).time_since_epoch().count() << ' ' << o.scene << ' '
-      << o.trajectory << ' ' << o.traffic << ' ' << o.frames << ' ' << o.seed << ' ' << o.camera.width << 'x'
-      << o.camera.height << ' ' << o.camera.fx << ' ' << o.camera.fy << ' ' << o.camera.cx << ' '
-      << o.camera.cy << ' ' << o.exposure_change << o.write_video << ' ' << o.scores_every << ' '
-      << o.cnn.accuracy << ' ' << o.cnn.blob_size_px << ' ' << o.cnn.confusion << ' ' << o.cnn.seed
-      << ' ' << o.render.supersampling << ' ' << o.render.exposure_gain;
+      << o.trajectory << ' ' << o.traffic << ' ' << o.frames << ' ' << o.seed << ' '
+      << o.camera.width << 'x' << o.camera.height << ' ' << o.camera.fx << ' ' << o.camera.fy << ' '
+      << o.camera.cx << ' ' << o.camera.cy << ' ' << o.exposure_change << o.write_video << ' '
+      << o.scores_every << ' ' << o.cnn.accuracy << ' ' << o.cnn.blob_size_px << ' '
+      << o.cnn.confusion << ' ' << o.cnn.seed << ' ' << o.render.supersampling << ' '
+      << o.render.exposure_gain;
   const fs::path root = SEMAP_TEST_CACHE_DIR;
   const fs::path final_dir = root / std::to_string(std::hash<std::string>{}(key.str()));
   if (fs::is_regular_file(final_dir / "sequence.json")) return final_dir;

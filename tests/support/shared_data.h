@@ -27,11 +27,11 @@ inline std::string missingSharedData(const std::filesystem::path& path, const st
 }  // namespace semap::test
 
 // In a test body or SetUp(): skips (fails under CI) when `path` does not exist.
-#define SEMAP_REQUIRE_SHARED(path, what)                                             \
-  do {                                                                               \
-    if (!std::filesystem::exists(path)) {                                            \
+#define SEMAP_REQUIRE_SHARED(path, what)                                              \
+  do {                                                                                \
+    if (!std::filesystem::exists(path)) {                                             \
       const std::string semap_missing = ::semap::test::missingSharedData(path, what); \
-      if (::semap::test::underCi()) FAIL() << semap_missing;                         \
-      GTEST_SKIP() << semap_missing;                                                 \
-    }                                                                                \
+      if (::semap::test::underCi()) FAIL() << semap_missing;                          \
+      GTEST_SKIP() << semap_missing;                                                  \
+    }                                                                                 \
   } while (0)

@@ -1,4 +1,4 @@
-// The session API (DESIGN.md §10) as the viewer uses it: list, status, upload with progress.
+// The session API (docs/architecture.md §10) as the viewer uses it: list, status, upload with progress.
 
 export interface SessionSummary {
   id: string;

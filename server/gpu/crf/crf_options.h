@@ -1,4 +1,4 @@
-// Options of the 3-D dense CRF (DESIGN.md §7; paper eqs. 4-8). Kernel 1 (smoothness) on
+// Options of the 3-D dense CRF (docs/architecture.md §7; paper eqs. 4-8). Kernel 1 (smoothness) on
 // position + normal with Potts compatibility; kernel 2 (semantic) on position + fused class
 // probabilities with a symmetric M x M compatibility. Spatial bandwidths are in map units;
 // left at 0 they default to a fraction of the map's reference scale (its median scene

@@ -21,9 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path camvid() { return sharedDataDir() / "data" / "camvid"; }
-fs::path enetWeights() {
-  return sharedDataDir() / "models" / "enet-cityscapes" / "enet-model.net";
-}
+fs::path enetWeights() { return sharedDataDir() / "models" / "enet-cityscapes" / "enet-model.net"; }
 
 TEST(ScoresFromLogits, SoftmaxRemapAndRenormalise) {
   // Three channels: a (-> target 0), b (-> target 0), c (dropped); 1 x 3 x 1 x 2 logits.
