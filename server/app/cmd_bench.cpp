@@ -594,6 +594,7 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       addSlamBench(*bench),
       addMapBench(*bench),
       addServeBench(*bench),
+      addPlyBench(*bench),
       {"bench crf", crf_app, [crf_options] { return benchCrf(*crf_options); }},
       {"bench fusion", fusion_app, [fusion_options] { return benchFusion(*fusion_options); }},
       {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/command.h"
+#include "core/latency.h"
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_reference.h"
@@ -26,8 +27,13 @@ struct CrfArgs {
 };
 
 int runCrf(const CrfArgs& a) {
+  const auto start = std::chrono::steady_clock::now();
   map::PlyTable table = map::readPly(a.input);
+  const double read_ms = millisecondsSince(start);
+  const auto convert_start = std::chrono::steady_clock::now();
   const gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
+  const double convert_ms = millisecondsSince(convert_start);
+  double setup_ms = 0;
   gpu::crf::CrfOptions options;
   if (!a.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(a.options_file);
   options.validate(in.classes);
@@ -49,9 +55,12 @@ int runCrf(const CrfArgs& a) {
     report.total_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
     report.edges[0] = g1.index.size(), report.edges[1] = g2.index.size();
   } else {
+    const auto setup_start = std::chrono::steady_clock::now();
     gpu::Context context({.device = a.device});
     device = context.info().name;
-    q = gpu::crf::DenseCrf(context, in.classes, options).run(in, &report);
+    gpu::crf::DenseCrf crf(context, in.classes, options);
+    setup_ms = millisecondsSince(setup_start);
+    q = crf.run(in, &report);
   }
 
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
@@ -65,15 +74,19 @@ int runCrf(const CrfArgs& a) {
     label[i] = static_cast<double>(best);
     confidence[i] = row[best];
   }
-  table.addColumn({"label", "uchar"}, label);
-  table.addColumn({"confidence", "float"}, confidence);
+  std::vector<map::PlyProperty> added = {{"label", "uchar"}, {"confidence", "float"}};
+  std::vector<std::vector<double>> columns = {std::move(label), std::move(confidence)};
   for (size_t c = 0; c < m; ++c) {
     std::vector<double> column(n);
     for (size_t i = 0; i < n; ++i) column[i] = q[i * m + c];
-    table.addColumn({"q_" + std::to_string(c), "float"}, column);
+    added.push_back({"q_" + std::to_string(c), "float"});
+    columns.push_back(std::move(column));
   }
+  table.addColumns(std::move(added), columns);
   table.comments.push_back("semap crf: " + options.toJson().dump());
+  const auto write_start = std::chrono::steady_clock::now();
   map::writePly(a.output, table);
+  const double write_ms = millisecondsSince(write_start);
   std::cout << nlohmann::json{{"points", n},
                               {"classes", m},
                               {"labels_changed", changed},
@@ -84,6 +97,11 @@ int runCrf(const CrfArgs& a) {
                               {"graph_ms", report.graph_ms},
                               {"iterations_ms", report.iterations_ms},
                               {"total_ms", report.total_ms},
+                              {"read_ms", read_ms},
+                              {"input_ms", convert_ms},
+                              {"device_setup_ms", setup_ms},
+                              {"write_ms", write_ms},
+                              {"wall_ms", millisecondsSince(start)},
                               {"edges", {report.edges[0], report.edges[1]}},
                               {"output", a.output}}
                    .dump(2)

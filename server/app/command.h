@@ -35,6 +35,7 @@ std::vector<Command> addBenchCommands(CLI::App& root);
 Command addSlamBench(CLI::App& bench);   // `bench slam`, registered by addBenchCommands
 Command addMapBench(CLI::App& bench);    // `bench map`, likewise
 Command addServeBench(CLI::App& bench);  // `bench serve`, likewise
+Command addPlyBench(CLI::App& bench);    // `bench ply`, likewise
 std::vector<Command> addEvalCommands(CLI::App& root);
 
 // Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.

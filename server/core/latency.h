@@ -2,10 +2,16 @@
 // for reports: count, mean and nearest-rank percentiles.
 #pragma once
 
+#include <chrono>
 #include <nlohmann/json_fwd.hpp>
 #include <vector>
 
 namespace semap {
+
+inline double millisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
 
 class LatencySamples {
  public:

@@ -1,5 +1,7 @@
 #include "map/ply.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -18,17 +20,60 @@ namespace {
 static_assert(std::endian::native == std::endian::little,
               "binary PLY I/O assumes a little-endian host");
 
-// Canonical type name and size.
-const std::map<std::string, std::pair<std::string, int>>& types() {
-  static const std::map<std::string, std::pair<std::string, int>> t = {
-      {"char", {"char", 1}},     {"int8", {"char", 1}},     {"uchar", {"uchar", 1}},
-      {"uint8", {"uchar", 1}},   {"short", {"short", 2}},   {"int16", {"short", 2}},
-      {"ushort", {"ushort", 2}}, {"uint16", {"ushort", 2}}, {"int", {"int", 4}},
-      {"int32", {"int", 4}},     {"uint", {"uint", 4}},     {"uint32", {"uint", 4}},
-      {"float", {"float", 4}},   {"float32", {"float", 4}}, {"double", {"double", 8}},
-      {"float64", {"double", 8}}};
+// Canonical type name of every spelling a header may use.
+const std::map<std::string, std::string>& types() {
+  static const std::map<std::string, std::string> t = {
+      {"char", "char"},   {"int8", "char"},     {"uchar", "uchar"},   {"uint8", "uchar"},
+      {"short", "short"}, {"int16", "short"},   {"ushort", "ushort"}, {"uint16", "ushort"},
+      {"int", "int"},     {"int32", "int"},     {"uint", "uint"},     {"uint32", "uint"},
+      {"float", "float"}, {"float32", "float"}, {"double", "double"}, {"float64", "double"}};
   return t;
 }
+
+enum class Scalar { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+
+Scalar scalarOf(const std::string& type) {
+  static const std::map<std::string, Scalar> kinds = {
+      {"char", Scalar::Int8},     {"uchar", Scalar::UInt8},   {"short", Scalar::Int16},
+      {"ushort", Scalar::UInt16}, {"int", Scalar::Int32},     {"uint", Scalar::UInt32},
+      {"float", Scalar::Float32}, {"double", Scalar::Float64}};
+  const auto it = kinds.find(type);
+  if (it == kinds.end()) throw std::invalid_argument("ply: unknown property type '" + type + "'");
+  return it->second;
+}
+
+int sizeOf(Scalar s) {
+  switch (s) {
+    case Scalar::Int8:
+    case Scalar::UInt8:
+      return 1;
+    case Scalar::Int16:
+    case Scalar::UInt16:
+      return 2;
+    case Scalar::Int32:
+    case Scalar::UInt32:
+    case Scalar::Float32:
+      return 4;
+    case Scalar::Float64:
+      return 8;
+  }
+  return 8;
+}
+
+// Each property's scalar kind and byte offset in a binary row; the row's size.
+struct RowLayout {
+  std::vector<Scalar> kinds;
+  std::vector<size_t> offsets;
+  size_t bytes = 0;
+
+  explicit RowLayout(const std::vector<PlyProperty>& properties) {
+    for (const PlyProperty& p : properties) {
+      kinds.push_back(scalarOf(p.type));
+      offsets.push_back(bytes);
+      bytes += static_cast<size_t>(sizeOf(kinds.back()));
+    }
+  }
+};
 
 template <typename T>
 T readScalar(const char* p) {
@@ -37,71 +82,117 @@ T readScalar(const char* p) {
   return v;
 }
 
-double decode(const std::string& type, const char* p) {
-  if (type == "char") return readScalar<int8_t>(p);
-  if (type == "uchar") return readScalar<uint8_t>(p);
-  if (type == "short") return readScalar<int16_t>(p);
-  if (type == "ushort") return readScalar<uint16_t>(p);
-  if (type == "int") return readScalar<int32_t>(p);
-  if (type == "uint") return readScalar<uint32_t>(p);
-  if (type == "float") return readScalar<float>(p);
-  return readScalar<double>(p);
-}
-
-template <typename T>
-void put(std::string& out, T v) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &v, sizeof(T));
-  out.append(bytes, sizeof(T));
-}
-
-template <typename T>
-std::optional<double> fitInteger(double v) {
-  if (!(v >= std::numeric_limits<T>::min() && v <= std::numeric_limits<T>::max())) return {};
-  if (v != std::floor(v)) return {};
-  return v;
-}
-
-// `v` as a value of `type` holds it: exactly for the integer types (NaN, fractions and
-// values out of range do not fit), rounded to the nearest float for "float". Keeps what is
-// read equal to what is written back.
-std::optional<double> fitType(const std::string& type, double v) {
-  if (type == "char") return fitInteger<int8_t>(v);
-  if (type == "uchar") return fitInteger<uint8_t>(v);
-  if (type == "short") return fitInteger<int16_t>(v);
-  if (type == "ushort") return fitInteger<uint16_t>(v);
-  if (type == "int") return fitInteger<int32_t>(v);
-  if (type == "uint") return fitInteger<uint32_t>(v);
-  if (type == "float") {
-    if (std::isfinite(v) && std::abs(v) > std::numeric_limits<float>::max()) return {};
-    return static_cast<double>(static_cast<float>(v));
+double decode(Scalar s, const char* p) {
+  switch (s) {
+    case Scalar::Int8:
+      return readScalar<int8_t>(p);
+    case Scalar::UInt8:
+      return readScalar<uint8_t>(p);
+    case Scalar::Int16:
+      return readScalar<int16_t>(p);
+    case Scalar::UInt16:
+      return readScalar<uint16_t>(p);
+    case Scalar::Int32:
+      return readScalar<int32_t>(p);
+    case Scalar::UInt32:
+      return readScalar<uint32_t>(p);
+    case Scalar::Float32:
+      return readScalar<float>(p);
+    case Scalar::Float64:
+      return readScalar<double>(p);
   }
-  return v;
+  return 0;
 }
 
-// Appends `v` as `type`; `v` must fit (see fitType).
-void encode(std::string& out, const std::string& type, double v) {
-  if (type == "char")
-    put(out, static_cast<int8_t>(v));
-  else if (type == "uchar")
-    put(out, static_cast<uint8_t>(v));
-  else if (type == "short")
-    put(out, static_cast<int16_t>(v));
-  else if (type == "ushort")
-    put(out, static_cast<uint16_t>(v));
-  else if (type == "int")
-    put(out, static_cast<int32_t>(v));
-  else if (type == "uint")
-    put(out, static_cast<uint32_t>(v));
-  else if (type == "float")
-    put(out, static_cast<float>(v));
-  else
-    put(out, v);
+template <typename T>
+bool fitsInteger(double v) {
+  return v >= std::numeric_limits<T>::min() && v <= std::numeric_limits<T>::max() &&
+         v == std::floor(v);
+}
+
+// Whether `v` as a value of kind `s` holds it: exactly for the integer types (NaN, fractions
+// and values out of range do not fit); a float holds any value within its range (rounded to
+// the nearest float), a double any value. Keeps what is read equal to what is written back.
+bool fits(Scalar s, double v) {
+  switch (s) {
+    case Scalar::Int8:
+      return fitsInteger<int8_t>(v);
+    case Scalar::UInt8:
+      return fitsInteger<uint8_t>(v);
+    case Scalar::Int16:
+      return fitsInteger<int16_t>(v);
+    case Scalar::UInt16:
+      return fitsInteger<uint16_t>(v);
+    case Scalar::Int32:
+      return fitsInteger<int32_t>(v);
+    case Scalar::UInt32:
+      return fitsInteger<uint32_t>(v);
+    case Scalar::Float32:
+      return !(std::isfinite(v) && std::abs(v) > std::numeric_limits<float>::max());
+    case Scalar::Float64:
+      return true;
+  }
+  return false;
+}
+
+// `v` of kind `s` as read back: a float rounds, the integers are exact (see fits).
+double asStored(Scalar s, double v) {
+  return s == Scalar::Float32 ? static_cast<double>(static_cast<float>(v)) : v;
+}
+
+template <typename T>
+void store(char* out, double v) {
+  const T t = static_cast<T>(v);
+  std::memcpy(out, &t, sizeof(T));
+}
+
+// Writes `v` as kind `s` at `out`; `v` must fit.
+void encode(Scalar s, double v, char* out) {
+  switch (s) {
+    case Scalar::Int8:
+      return store<int8_t>(out, v);
+    case Scalar::UInt8:
+      return store<uint8_t>(out, v);
+    case Scalar::Int16:
+      return store<int16_t>(out, v);
+    case Scalar::UInt16:
+      return store<uint16_t>(out, v);
+    case Scalar::Int32:
+      return store<int32_t>(out, v);
+    case Scalar::UInt32:
+      return store<uint32_t>(out, v);
+    case Scalar::Float32:
+      return store<float>(out, v);
+    case Scalar::Float64:
+      return store<double>(out, v);
+  }
 }
 
 // Vertices are read into a table grown as they arrive, so a header that claims billions of
-// vertices in a short file fails on the missing data instead of allocating for them first.
+// vertices in a short file fails on the missing data instead of allocating for them first;
+// where the stream's length shows the data is all there, the table is allocated once.
 constexpr size_t kMaxReservedValues = size_t{1} << 20;
+// Binary rows are read and written this many bytes at a time.
+constexpr size_t kSlabBytes = size_t{4} << 20;
+
+// Asks the kernel to back [data, data + bytes) with huge pages where it can: a big table is
+// otherwise filled one 4 KiB page fault at a time, which is most of a read's time in a VM.
+void preferHugePages(void* data, size_t bytes) {
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  const auto begin = (reinterpret_cast<uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
+  const auto end = (reinterpret_cast<uintptr_t>(data) + bytes) & ~(kHuge - 1);
+  if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+}
+
+// Bytes left in `in` from its position, or 0 when it cannot tell.
+size_t bytesLeft(std::istream& in) {
+  const std::streampos here = in.tellg();
+  if (here < 0) return 0;
+  in.seekg(0, std::ios::end);
+  const std::streampos end = in.tellg();
+  in.seekg(here);
+  return end > here ? static_cast<size_t>(end - here) : 0;
+}
 
 }  // namespace
 
@@ -112,16 +203,28 @@ std::optional<size_t> PlyTable::column(const std::string& name) const {
 }
 
 void PlyTable::addColumn(PlyProperty property, const std::vector<double>& column_values) {
-  const size_t n = rows(), width = properties.size();
-  if (width > 0 && column_values.size() != n)
-    throw std::invalid_argument("ply: column length differs from rows");
+  addColumns({std::move(property)}, {column_values});
+}
+
+void PlyTable::addColumns(std::vector<PlyProperty> added,
+                          const std::vector<std::vector<double>>& columns) {
+  if (added.size() != columns.size())
+    throw std::invalid_argument("ply: a column for every added property");
+  if (added.empty()) return;
+  const size_t width = properties.size(), extra = added.size();
+  const size_t n = width > 0 ? rows() : columns[0].size();
+  for (const std::vector<double>& c : columns)
+    if (c.size() != n) throw std::invalid_argument("ply: column length differs from rows");
   std::vector<double> widened;
-  widened.reserve(column_values.size() * (width + 1));
-  for (size_t r = 0; r < column_values.size(); ++r) {
-    for (size_t c = 0; c < width; ++c) widened.push_back(values[r * width + c]);
-    widened.push_back(column_values[r]);
+  widened.reserve(n * (width + extra));
+  preferHugePages(widened.data(), n * (width + extra) * sizeof(double));
+  widened.resize(n * (width + extra));
+  for (size_t r = 0; r < n; ++r) {
+    double* row = &widened[r * (width + extra)];
+    std::copy_n(values.begin() + static_cast<std::ptrdiff_t>(r * width), width, row);
+    for (size_t c = 0; c < extra; ++c) row[width + c] = columns[c][r];
   }
-  properties.push_back(std::move(property));
+  for (PlyProperty& p : added) properties.push_back(std::move(p));
   values = std::move(widened);
 }
 
@@ -172,7 +275,7 @@ PlyTable readPly(std::istream& in, const std::string& source) {
       const auto t = types().find(type);
       if (t == types().end()) fail("unknown property type '" + type + "'");
       if (name.empty()) fail("a property without a name");
-      table.properties.push_back({name, t->second.first});
+      table.properties.push_back({name, t->second});
     } else if (!word.empty()) {
       fail("unexpected header line '" + line + "'");
     }
@@ -183,6 +286,7 @@ PlyTable readPly(std::istream& in, const std::string& source) {
   if (vertices > (size_t{1} << 31) / width) fail("implausibly many vertices");
   const size_t total = vertices * width;
   table.values.reserve(std::min(total, kMaxReservedValues));
+  const RowLayout layout(table.properties);
   if (format == "ascii") {
     for (size_t i = 0; i < total; ++i) {
       double v;
@@ -190,25 +294,33 @@ PlyTable readPly(std::istream& in, const std::string& source) {
         fail("ASCII data ends after " + std::to_string(i / width) + " of " +
              std::to_string(vertices) + " vertices");
       const PlyProperty& p = table.properties[i % width];
-      const std::optional<double> fitted = fitType(p.type, v);
-      if (!fitted)
+      const Scalar kind = layout.kinds[i % width];
+      if (!fits(kind, v))
         fail("vertex " + std::to_string(i / width) + ": " + p.name + " = " + std::to_string(v) +
              " is not a " + p.type);
-      table.values.push_back(*fitted);
+      table.values.push_back(asStored(kind, v));
     }
   } else if (format == "binary_little_endian") {
-    size_t row_bytes = 0;
-    for (const PlyProperty& p : table.properties) row_bytes += types().at(p.type).second;
-    std::vector<char> row(row_bytes);
-    for (size_t r = 0; r < vertices; ++r) {
-      if (!in.read(row.data(), static_cast<std::streamsize>(row_bytes)))
-        fail("binary data ends after " + std::to_string(r) + " of " + std::to_string(vertices) +
-             " vertices");
-      const char* p = row.data();
-      for (const PlyProperty& property : table.properties) {
-        table.values.push_back(decode(property.type, p));
-        p += types().at(property.type).second;
+    // In slabs of rows: one read per slab, values appended as they are decoded.
+    if (bytesLeft(in) >= vertices * layout.bytes) {
+      table.values.reserve(total);
+      preferHugePages(table.values.data(), total * sizeof(double));
+    }
+    const size_t slab_rows = std::max<size_t>(1, kSlabBytes / layout.bytes);
+    std::vector<char> slab;
+    for (size_t first = 0; first < vertices; first += slab_rows) {
+      const size_t count = std::min(slab_rows, vertices - first);
+      slab.resize(count * layout.bytes);
+      in.read(slab.data(), static_cast<std::streamsize>(slab.size()));
+      const size_t complete = static_cast<size_t>(in.gcount()) / layout.bytes;
+      for (size_t r = 0; r < complete; ++r) {
+        const char* row = slab.data() + r * layout.bytes;
+        for (size_t c = 0; c < width; ++c)
+          table.values.push_back(decode(layout.kinds[c], row + layout.offsets[c]));
       }
+      if (complete < count)
+        fail("binary data ends after " + std::to_string(first + complete) + " of " +
+             std::to_string(vertices) + " vertices");
     }
   } else {
     fail("unsupported format '" + format + "' (ascii or binary_little_endian)");
@@ -216,29 +328,48 @@ PlyTable readPly(std::istream& in, const std::string& source) {
   return table;
 }
 
-std::string encodePly(const PlyTable& table) {
-  std::string out = "ply\nformat binary_little_endian 1.0\n";
+void writePly(std::ostream& out, const PlyTable& table) {
+  std::string header = "ply\nformat binary_little_endian 1.0\n";
   for (const std::string& c : table.comments) {
     // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
     if (c.find('\n') != std::string::npos || c.ends_with('\r'))
       throw std::invalid_argument("ply: a comment with a line break");
-    out += "comment " + c + "\n";
+    header += "comment " + c + "\n";
   }
-  out += "element vertex " + std::to_string(table.rows()) + "\n";
-  for (const PlyProperty& p : table.properties) out += "property " + p.type + " " + p.name + "\n";
-  out += "end_header\n";
-  for (size_t i = 0; i < table.values.size(); ++i) {
-    const PlyProperty& p = table.properties[i % table.properties.size()];
-    if (!fitType(p.type, table.values[i]))
-      throw std::invalid_argument("ply: " + p.name + " = " + std::to_string(table.values[i]) +
-                                  " is not a " + p.type);
-    encode(out, p.type, table.values[i]);
+  header += "element vertex " + std::to_string(table.rows()) + "\n";
+  for (const PlyProperty& p : table.properties)
+    header += "property " + p.type + " " + p.name + "\n";
+  header += "end_header\n";
+  const RowLayout layout(table.properties);
+  out.write(header.data(), static_cast<std::streamsize>(header.size()));
+  const size_t width = table.properties.size(), rows = table.rows();
+  const size_t slab_rows = std::max<size_t>(1, kSlabBytes / std::max<size_t>(1, layout.bytes));
+  std::vector<char> slab;
+  const double* value = table.values.data();
+  for (size_t first = 0; first < rows; first += slab_rows) {
+    const size_t count = std::min(slab_rows, rows - first);
+    slab.resize(count * layout.bytes);
+    char* row = slab.data();
+    for (size_t r = 0; r < count; ++r, row += layout.bytes)
+      for (size_t c = 0; c < width; ++c, ++value) {
+        if (!fits(layout.kinds[c], *value))
+          throw std::invalid_argument("ply: " + table.properties[c].name + " = " +
+                                      std::to_string(*value) + " is not a " +
+                                      table.properties[c].type);
+        encode(layout.kinds[c], *value, row + layout.offsets[c]);
+      }
+    out.write(slab.data(), static_cast<std::streamsize>(slab.size()));
   }
-  return out;
+}
+
+std::string encodePly(const PlyTable& table) {
+  std::ostringstream out;
+  writePly(out, table);
+  return std::move(out).str();
 }
 
 void writePly(const std::filesystem::path& file, const PlyTable& table) {
-  writeFileAtomically(file, encodePly(table));
+  writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table); });
 }
 
 }  // namespace semap::map

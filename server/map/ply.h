@@ -27,6 +27,9 @@ struct PlyTable {
   double at(size_t row, size_t column) const { return values[row * properties.size() + column]; }
   // Appends a column (filled with `values`, one per row).
   void addColumn(PlyProperty property, const std::vector<double>& column_values);
+  // Appends several columns at once (one copy of the table instead of one per column).
+  void addColumns(std::vector<PlyProperty> properties,
+                  const std::vector<std::vector<double>>& columns);
 };
 
 // Throws std::runtime_error naming the file and what is wrong (not PLY, unsupported format
@@ -38,7 +41,9 @@ PlyTable readPly(std::istream& in, const std::string& source);
 // Binary little endian. Throws std::invalid_argument for a value that its property's type
 // cannot hold or a comment with a line break ('\n', or '\r' at its end).
 std::string encodePly(const PlyTable& table);
-// encodePly() written to a temporary name and renamed.
+// The same bytes onto a stream, in slabs of rows (no copy of the whole file in memory).
+void writePly(std::ostream& out, const PlyTable& table);
+// writePly() to a temporary name, renamed once complete.
 void writePly(const std::filesystem::path& file, const PlyTable& table);
 
 }  // namespace semap::map

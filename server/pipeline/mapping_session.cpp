@@ -25,11 +25,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
 bool isSyntheticSequence(const fs::path& input) {
   return fs::is_directory(input / "labels") && fs::is_regular_file(input / "classes.json");
 }

@@ -118,6 +118,47 @@ TEST_F(PlyTest, WritingRefusesWhatCannotBeReadBack) {
   EXPECT_EQ(readPly(in, "stream").comments, t.comments);
 }
 
+// Every type at its limits through binary and back, columns added at once, and a truncated
+// body named with the vertex it ends at (the reader works in slabs of rows).
+TEST_F(PlyTest, EveryTypeAtItsLimitsRoundTripsAndTruncationIsNamed) {
+  PlyTable t;
+  t.properties = {{"a", "char"}, {"b", "uchar"}, {"c", "short"}, {"d", "ushort"},
+                  {"e", "int"},  {"f", "uint"},  {"g", "float"}, {"h", "double"}};
+  const size_t rows = 300'000;  // more than one slab
+  for (size_t r = 0; r < rows; ++r) {
+    const bool low = r % 2 == 0;
+    t.values.insert(
+        t.values.end(),
+        {low ? -128.0 : 127.0, low ? 0.0 : 255.0, low ? -32768.0 : 32767.0, low ? 0.0 : 65535.0,
+         low ? -2147483648.0 : 2147483647.0, low ? 0.0 : 4294967295.0,
+         static_cast<double>(0.1f * static_cast<float>(r)), 1.0 / 3.0 + static_cast<double>(r)});
+  }
+  std::vector<double> twice(rows), label(rows);
+  for (size_t r = 0; r < rows; ++r) twice[r] = 2.0 * static_cast<double>(r), label[r] = r % 7;
+  t.addColumns({{"twice", "double"}, {"label", "uchar"}}, {twice, label});
+  ASSERT_EQ(t.properties.size(), 10u);
+  EXPECT_EQ(t.at(rows - 1, 8), twice.back());
+  EXPECT_EQ(t.at(5, 9), 5.0);
+  EXPECT_THROW(t.addColumns({{"x", "float"}}, {{1.0}}), std::invalid_argument);
+  EXPECT_THROW(t.addColumns({{"x", "float"}, {"y", "float"}}, {twice}), std::invalid_argument);
+  const std::string bytes = encodePly(t);
+  std::istringstream in(bytes);
+  const PlyTable back = readPly(in, "stream");
+  EXPECT_EQ(back.values, t.values);
+
+  const std::string cut = bytes.substr(0, bytes.size() - 100);  // ends inside the last rows
+  std::istringstream short_in(cut);
+  try {
+    readPly(short_in, "cut");
+    ADD_FAILURE() << "a truncated body was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("ends after 299997 of 300000 vertices"), std::string::npos)
+        << e.what();
+  }
+  t.properties[0].type = "quad";
+  EXPECT_THROW(encodePly(t), std::invalid_argument);
+}
+
 TEST_F(PlyTest, CommentsAndOtherElementsAreKeptOrSkipped) {
   const PlyTable t = readPly(write("c.ply",
                                    "ply\r\nformat ascii 1.0\r\ncomment  two spaces\r\r\n"
