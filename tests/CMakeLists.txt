@@ -60,6 +60,7 @@ semap_add_gtest(core_tests
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
           unit/synth/simulated_cnn_test.cpp unit/synth/sequence_writer_test.cpp
+          unit/synth/simulated_segmenter_test.cpp
   LIBS semap_synth semap_eval)
 semap_add_gtest(eval_tests
   SOURCES unit/eval/trajectory_error_test.cpp unit/eval/label_metrics_test.cpp

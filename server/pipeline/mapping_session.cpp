@@ -18,7 +18,7 @@
 #include "semantics/dnn_segmenter.h"
 #include "semantics/model_manifest.h"
 #include "semantics/segmentation_worker.h"
-#include "semantics/simulated_segmenter.h"
+#include "synth/simulated_segmenter.h"
 
 namespace semap::pipeline {
 namespace {
@@ -368,7 +368,7 @@ SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* c
     ClassSet set = classes != nullptr   ? *classes
                    : !o.classes.empty() ? loadClassSet(o.classes)
                                         : loadClassSet((input / "classes.json").string());
-    auto segmenter = semantics::makeSimulatedSegmenter((input / "labels").string(), set);
+    auto segmenter = synth::makeSimulatedSegmenter((input / "labels").string(), set);
     return {std::move(segmenter), std::move(set), "simulated"};
   }
   std::string model = o.model.empty() ? semantics::kDefaultModel : o.model;

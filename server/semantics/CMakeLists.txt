@@ -1,7 +1,7 @@
 # semantics: class remapping, model manifests, segmenters (OpenCV DNN, precomputed score
-# maps, the simulated CNN) and the segmentation thread.
+# maps) and the segmentation thread. The simulated CNN's segmenter is synth's.
 add_library(semap_semantics class_remap.cpp model_manifest.cpp segmenter.cpp dnn_segmenter.cpp
-  simulated_segmenter.cpp segmentation_worker.cpp)
-target_link_libraries(semap_semantics PUBLIC semap_core semap_synth ${OpenCV_LIBS})
+  segmentation_worker.cpp)
+target_link_libraries(semap_semantics PUBLIC semap_core ${OpenCV_LIBS})
 target_include_directories(semap_semantics SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 semap_target_defaults(semap_semantics)

@@ -12,7 +12,6 @@
 #include "eval/label_metrics.h"
 #include "semantics/dnn_segmenter.h"
 #include "semantics/segmentation_worker.h"
-#include "semantics/simulated_segmenter.h"
 #include "support/shared_data.h"
 #include "support/temp_dir.h"
 
@@ -154,20 +153,6 @@ TEST(SegmentationWorker, SkipsAndCountsFramesThatFail) {
   // Scores of the wrong size for the image are refused too.
   auto precomputed = makePrecomputedSegmenter(dir.path().string(), set);
   EXPECT_THROW(precomputed->segment({cv::Mat(5, 5, CV_8UC3), 0, "f0"}), std::runtime_error);
-}
-
-TEST(SimulatedSegmenter, ReadsTheFramesLabels) {
-  const test::TempDir dir("simseg");
-  cv::Mat labels(60, 80, CV_8U, cv::Scalar(2));
-  labels(cv::Rect(0, 0, 40, 60)).setTo(5);
-  cv::imwrite((dir / "000000.png").string(), labels);
-  auto segmenter = makeSimulatedSegmenter(dir.path().string(), *builtinClassSet("nyu13"));
-  const Segmentation s = segmenter->segment({cv::Mat(60, 80, CV_8UC3), 0, "000000"});
-  EXPECT_EQ(s.scores.width, 80);
-  EXPECT_EQ(s.scores.classes, 13);
-  EXPECT_THROW(segmenter->segment({cv::Mat(), 1, "000001"}), std::runtime_error);
-  EXPECT_THROW(makeSimulatedSegmenter((dir / "nothing").string(), *builtinClassSet("nyu13")),
-               std::runtime_error);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "semantics/simulated_segmenter.h"
+#include "synth/simulated_segmenter.h"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
-namespace semap::semantics {
+namespace semap::synth {
+
+using semantics::Segmentation;
+using semantics::Segmenter;
+using semantics::SegmentRequest;
 namespace fs = std::filesystem;
 namespace {
 
@@ -20,8 +24,7 @@ cv::Mat readLabels(const fs::path& file) {
 class SimulatedSegmenter final : public Segmenter {
  public:
   SimulatedSegmenter(std::string labels_dir, const ClassSet& classes,
-                     const synth::SimulatedCnnOptions& options,
-                     const std::vector<cv::Mat>& calibration)
+                     const SimulatedCnnOptions& options, const std::vector<cv::Mat>& calibration)
       : labels_dir_(std::move(labels_dir)),
         classes_(classes),
         cnn_(classes, options, calibration) {}
@@ -47,14 +50,14 @@ class SimulatedSegmenter final : public Segmenter {
  private:
   std::string labels_dir_;
   ClassSet classes_;
-  synth::SimulatedCnn cnn_;
+  SimulatedCnn cnn_;
 };
 
 }  // namespace
 
 std::unique_ptr<Segmenter> makeSimulatedSegmenter(const std::string& labels_dir,
                                                   const ClassSet& classes,
-                                                  const synth::SimulatedCnnOptions& options) {
+                                                  const SimulatedCnnOptions& options) {
   std::vector<fs::path> files;
   if (fs::is_directory(labels_dir))
     for (const auto& entry : fs::directory_iterator(labels_dir))
@@ -69,4 +72,4 @@ std::unique_ptr<Segmenter> makeSimulatedSegmenter(const std::string& labels_dir,
   return std::make_unique<SimulatedSegmenter>(labels_dir, classes, options, calibration);
 }
 
-}  // namespace semap::semantics
+}  // namespace semap::synth
