@@ -28,8 +28,8 @@ function(semap_add_gtest name)
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   semap_target_defaults(${name})
-  # A suite's files share GoogleTest, Eigen and OpenCV headers: as unity files the suites
-  # compile in 40 % less time (12 -> 7 min of compile time in the release build here).
+  # A suite's files share GoogleTest, Eigen and OpenCV headers: as unity files those are
+  # compiled once per suite instead of once per file.
   set_target_properties(${name} PROPERTIES UNITY_BUILD ON)
   target_compile_definitions(${name} PRIVATE SEMAP_TEST_CACHE_DIR="${CMAKE_BINARY_DIR}/test-cache")
   set(filter "*")
@@ -85,7 +85,10 @@ semap_add_gtest(service_tests THREADED
           unit/service/send_queue_test.cpp unit/service/map_relay_test.cpp
           unit/store/catalog_test.cpp
   LIBS semap_stream semap_service semap_store semap_synth)
-semap_add_gtest(pipeline_tests THREADED SOURCES unit/pipeline/mapping_session_test.cpp
+# The street with traffic checks figures, not plumbing the other cases do not: release only.
+semap_add_gtest(pipeline_tests THREADED
+  SANITIZED_FILTER "-MappingSessionTest.FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic"
+  SOURCES unit/pipeline/mapping_session_test.cpp
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
@@ -107,6 +110,10 @@ endif()
 # The module graph of docs/architecture.md §2 against every include and CMake link.
 add_test(NAME style.module_graph
   COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/module_graph_test.py" "${PROJECT_SOURCE_DIR}")
+
+# No function over 100 lines in server/ without a comment saying why.
+add_test(NAME style.function_length
+  COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/function_length_test.py" "${PROJECT_SOURCE_DIR}")
 
 # The real executable: command line, exit codes, `devices`, `bench`, and `serve` on loopback.
 add_test(NAME cli.semap

@@ -4,8 +4,8 @@ target_link_libraries(semap PRIVATE semap_core semap_gpu semap_synth semap_eval 
 target_compile_definitions(semap PRIVATE
   SEMAP_SOURCE_WEB_DIST="${PROJECT_SOURCE_DIR}/web/dist")
 semap_target_defaults(semap)
-# Every subcommand compiles CLI11 and nlohmann/json, header-only libraries: as two unity
-# files the executable takes a quarter less compile time (223 -> 163 s here).
+# Every subcommand compiles CLI11 and nlohmann/json, header-only libraries: as unity files
+# they are compiled a few times instead of once per subcommand.
 set_target_properties(semap PROPERTIES UNITY_BUILD ON)
 # The binary at the top of the build folder, where the README and scripts expect it.
 set_target_properties(semap PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")

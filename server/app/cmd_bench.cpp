@@ -495,6 +495,105 @@ void addKernelOptions(CLI::App& app, KernelBenchOptions& o) {
   app.add_option("--device", o.device, "Vulkan device: an index or part of its name");
 }
 
+// One function per benchmark's command line, each returning its command.
+Command addKernelBench(CLI::App& bench, const char* name) {
+  auto o = std::make_shared<KernelBenchOptions>();
+  const bool scan = std::string(name) == "scan";
+  CLI::App* app = bench.add_subcommand(
+      name, scan ? "Exclusive prefix sum over N elements" : "Sum, min or max of N elements");
+  addKernelOptions(*app, *o);
+  if (scan)
+    return {"bench scan", app,
+            [o] { return o->type == "u32" ? benchScan<uint32_t>(*o) : benchScan<float>(*o); }};
+  app->add_option("--op", o->op, "Reduction")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sum", "min", "max"}));
+  return {"bench reduce", app,
+          [o] { return o->type == "u32" ? benchReduce<uint32_t>(*o) : benchReduce<float>(*o); }};
+}
+
+Command addSynthBench(CLI::App& bench) {
+  auto o = std::make_shared<SynthBenchOptions>();
+  CLI::App* app = bench.add_subcommand("synth", "Render and write a synthetic sequence");
+  addVersionFlag(*app);
+  app->add_option("--frames", o->frames, "Frames")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  app->add_option("--scene", o->scene, "Scene")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"indoor", "outdoor"}));
+  app->add_option("--trajectory", o->trajectory, "Trajectory")
+      ->capture_default_str()
+      ->check(CLI::IsMember(synth::trajectoryNames()));
+  return {"bench synth", app, [o] { return benchSynth(*o); }};
+}
+
+Command addSegmentBench(CLI::App& bench) {
+  auto o = std::make_shared<SegmentBenchOptions>();
+  CLI::App* app = bench.add_subcommand("segment", "Milliseconds per frame of a segmentation model");
+  addVersionFlag(*app);
+  app->add_option("--model", o->model, "Model name or manifest")->capture_default_str();
+  app->add_option("--classes", o->classes, "Target class set (default: the model's)");
+  app->add_option("--frames", o->frames, "Frames timed")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  app->add_option("--width", o->width, "Frame width")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 8192));
+  app->add_option("--height", o->height, "Frame height")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 8192));
+  app->add_option("--backend", o->backend, "OpenCV DNN backend")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cpu", "vulkan"}));
+  return {"bench segment", app, [o] { return benchSegment(*o); }};
+}
+
+Command addFusionBench(CLI::App& bench) {
+  auto o = std::make_shared<FusionBenchOptions>();
+  CLI::App* app =
+      bench.add_subcommand("fusion", "Fuse one 640x480 keyframe into a map of N points");
+  addVersionFlag(*app);
+  app->add_option("--points", o->points, "Map points")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{1}, uint64_t{20'000'000}));
+  app->add_option("--classes", o->classes, "Classes")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  app->add_option("--repeat", o->repeat, "Runs; the median is reported")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  app->add_option("--device", o->device, "Vulkan device: an index or part of its name");
+  return {"bench fusion", app, [o] { return benchFusion(*o); }};
+}
+
+Command addCrfBench(CLI::App& bench) {
+  auto o = std::make_shared<CrfBenchOptions>();
+  CLI::App* app =
+      bench.add_subcommand("crf", "The CRF on a noisy room cloud: graph, iterations, accuracy");
+  addVersionFlag(*app);
+  app->add_option("--points", o->points, "Points")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{100}, uint64_t{5'000'000}));
+  app->add_option("--classes", o->classes,
+                  "Classes: the room's 13, or more (never true, at the CNN's floor)")
+      ->capture_default_str()
+      ->check(CLI::Range(13, 64));
+  app->add_option("--iterations", o->iterations, "Mean-field iterations")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
+  app->add_option("--k", o->k, "Neighbours sampled per point and kernel (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
+  app->add_option("--options", o->options_file,
+                  "CRF options as JSON (iterations, k and sampling from the flags)");
+  app->add_option("--sampling", o->sampling, "How K neighbours are chosen")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"stratified", "strongest"}));
+  app->add_option("--device", o->device, "Vulkan device: an index or part of its name");
+  return {"bench crf", app, [o] { return benchCrf(*o); }};
+}
+
 }  // namespace
 
 std::vector<Command> addBenchCommands(CLI::App& root) {
@@ -502,113 +601,16 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
       root.add_subcommand("bench", "Benchmarks: GPU against the C++ reference, as JSON");
   addVersionFlag(*bench);
   bench->require_subcommand(1);
-
-  auto scan = std::make_shared<KernelBenchOptions>();
-  CLI::App* scan_app = bench->add_subcommand("scan", "Exclusive prefix sum over N elements");
-  addKernelOptions(*scan_app, *scan);
-
-  auto reduce = std::make_shared<KernelBenchOptions>();
-  CLI::App* reduce_app = bench->add_subcommand("reduce", "Sum, min or max of N elements");
-  addKernelOptions(*reduce_app, *reduce);
-  reduce_app->add_option("--op", reduce->op, "Reduction")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"sum", "min", "max"}));
-
-  auto synth_options = std::make_shared<SynthBenchOptions>();
-  CLI::App* synth_app = bench->add_subcommand("synth", "Render and write a synthetic sequence");
-  addVersionFlag(*synth_app);
-  synth_app->add_option("--frames", synth_options->frames, "Frames")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
-  synth_app->add_option("--scene", synth_options->scene, "Scene")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"indoor", "outdoor"}));
-  synth_app->add_option("--trajectory", synth_options->trajectory, "Trajectory")
-      ->capture_default_str()
-      ->check(CLI::IsMember(synth::trajectoryNames()));
-
-  auto segment_options = std::make_shared<SegmentBenchOptions>();
-  CLI::App* segment_app =
-      bench->add_subcommand("segment", "Milliseconds per frame of a segmentation model");
-  addVersionFlag(*segment_app);
-  segment_app->add_option("--model", segment_options->model, "Model name or manifest")
-      ->capture_default_str();
-  segment_app->add_option("--classes", segment_options->classes,
-                          "Target class set (default: the model's)");
-  segment_app->add_option("--frames", segment_options->frames, "Frames timed")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 10000));
-  segment_app->add_option("--width", segment_options->width, "Frame width")
-      ->capture_default_str()
-      ->check(CLI::Range(16, 8192));
-  segment_app->add_option("--height", segment_options->height, "Frame height")
-      ->capture_default_str()
-      ->check(CLI::Range(16, 8192));
-  segment_app->add_option("--backend", segment_options->backend, "OpenCV DNN backend")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"cpu", "vulkan"}));
-
-  auto fusion_options = std::make_shared<FusionBenchOptions>();
-  CLI::App* fusion_app =
-      bench->add_subcommand("fusion", "Fuse one 640x480 keyframe into a map of N points");
-  addVersionFlag(*fusion_app);
-  fusion_app->add_option("--points", fusion_options->points, "Map points")
-      ->capture_default_str()
-      ->check(CLI::Range(uint64_t{1}, uint64_t{20'000'000}));
-  fusion_app->add_option("--classes", fusion_options->classes, "Classes")
-      ->capture_default_str()
-      ->check(CLI::Range(2, 64));
-  fusion_app->add_option("--repeat", fusion_options->repeat, "Runs; the median is reported")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100));
-  fusion_app->add_option("--device", fusion_options->device,
-                         "Vulkan device: an index or part of its name");
-
-  auto crf_options = std::make_shared<CrfBenchOptions>();
-  CLI::App* crf_app =
-      bench->add_subcommand("crf", "The CRF on a noisy room cloud: graph, iterations, accuracy");
-  addVersionFlag(*crf_app);
-  crf_app->add_option("--points", crf_options->points, "Points")
-      ->capture_default_str()
-      ->check(CLI::Range(uint64_t{100}, uint64_t{5'000'000}));
-  crf_app
-      ->add_option("--classes", crf_options->classes,
-                   "Classes: the room's 13, or more (never true, at the CNN's floor)")
-      ->capture_default_str()
-      ->check(CLI::Range(13, 64));
-  crf_app->add_option("--iterations", crf_options->iterations, "Mean-field iterations")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 100));
-  crf_app->add_option("--k", crf_options->k, "Neighbours sampled per point and kernel (0 = all)")
-      ->capture_default_str()
-      ->check(CLI::Range(0, 1024));
-  crf_app->add_option("--options", crf_options->options_file,
-                      "CRF options as JSON (iterations, k and sampling from the flags)");
-  crf_app->add_option("--sampling", crf_options->sampling, "How K neighbours are chosen")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"stratified", "strongest"}));
-  crf_app->add_option("--device", crf_options->device,
-                      "Vulkan device: an index or part of its name");
-
-  return {
-      addSlamBench(*bench),
-      addMapBench(*bench),
-      addServeBench(*bench),
-      addPlyBench(*bench),
-      {"bench crf", crf_app, [crf_options] { return benchCrf(*crf_options); }},
-      {"bench fusion", fusion_app, [fusion_options] { return benchFusion(*fusion_options); }},
-      {"bench segment", segment_app, [segment_options] { return benchSegment(*segment_options); }},
-      {"bench synth", synth_app, [synth_options] { return benchSynth(*synth_options); }},
-      {"bench scan", scan_app,
-       [scan] {
-         return scan->type == "u32" ? benchScan<uint32_t>(*scan) : benchScan<float>(*scan);
-       }},
-      {"bench reduce", reduce_app,
-       [reduce] {
-         return reduce->type == "u32" ? benchReduce<uint32_t>(*reduce)
-                                      : benchReduce<float>(*reduce);
-       }},
-  };
+  return {addSlamBench(*bench),
+          addMapBench(*bench),
+          addServeBench(*bench),
+          addPlyBench(*bench),
+          addCrfBench(*bench),
+          addFusionBench(*bench),
+          addSegmentBench(*bench),
+          addSynthBench(*bench),
+          addKernelBench(*bench, "scan"),
+          addKernelBench(*bench, "reduce")};
 }
 
 }  // namespace semap::app

@@ -61,6 +61,10 @@ StereoPair::StereoPair(const cv::Mat& keyframe_grey_, const cv::Mat& keyframe_gr
       gain(brightness_gain),
       offset(brightness_offset) {}
 
+// Long because it is one pass of the stereo search, run for every pixel of every depth update:
+// the steps read top to bottom in the order of the maths, and a dozen intermediate values
+// (the epipolar direction, the reference samples, the search segment, the errors) flow
+// from each step to the next.
 StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idepth,
                             float prior_idepth, float max_idepth, const StereoOptions& options,
                             StereoMatch* match) {

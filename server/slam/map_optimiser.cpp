@@ -16,6 +16,57 @@ Eigen::Vector3d opticalAxis(const Sim3& world_from_keyframe) {
   return world_from_keyframe.rotation() * Eigen::Vector3d::UnitZ();
 }
 
+// Earlier keyframes near the new one at `world_from_new`, nearest first: at least
+// options.loop_min_separation keyframes older, within loop_distance scene depths (in the new
+// keyframe's units: the world may have drifted in scale) and loop_angle_deg of its view.
+std::vector<int> loopCandidates(const std::map<int, KeyframePose>& poses, const Keyframe& keyframe,
+                                const Sim3& world_from_new, const MapOptimiserOptions& options) {
+  const double depth = 1.0 / keyframe.reference->mean_idepth;
+  std::vector<std::pair<double, int>> candidates;
+  for (const auto& [id, pose] : poses) {
+    if (id > keyframe.id - options.loop_min_separation) continue;
+    const Sim3& w = pose.world_from_keyframe;
+    const double distance =
+        (w.translation() - world_from_new.translation()).norm() / world_from_new.scale();
+    const double angle =
+        degrees(std::acos(std::clamp(opticalAxis(w).dot(opticalAxis(world_from_new)), -1.0, 1.0)));
+    if (distance < options.loop_distance * depth && angle < options.loop_angle_deg)
+      candidates.emplace_back(distance, id);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<int> ids;
+  for (size_t c = 0; c < candidates.size() && static_cast<int>(c) < options.loop_candidates; ++c)
+    ids.push_back(candidates[c].second);
+  return ids;
+}
+
+void logOdometryRefinement(int keyframe, const Sim3& guess, const Sim3Result& r) {
+  if (!log::enabled(log::Level::Debug)) return;
+  const Sim3 change = guess.inverse() * r.b_from_a;
+  log::debug("graph", "keyframe " + std::to_string(keyframe) + " to parent: quality " +
+                          std::to_string(r.photometric_quality) + "/" +
+                          std::to_string(r.depth_quality) + ", change from tracking " +
+                          std::to_string(degrees(rotationAngle(change.rotation()))) + " deg, " +
+                          std::to_string(change.translation().norm()) + ", scale " +
+                          std::to_string(change.scale()));
+}
+
+// Optimises every pose of the graph (the first one held) and returns them all, revised.
+std::vector<KeyframePose> optimiseAll(std::map<int, KeyframePose>& poses,
+                                      const std::vector<PoseGraphEdge>& edges, int first,
+                                      int iterations) {
+  std::map<int, Sim3> values;
+  for (const auto& [id, pose] : poses) values[id] = pose.world_from_keyframe;
+  optimisePoseGraph(values, edges, first, iterations);
+  std::vector<KeyframePose> changed;
+  for (auto& [id, pose] : poses) {
+    pose.world_from_keyframe = values[id];
+    ++pose.revision;
+    changed.push_back(pose);
+  }
+  return changed;
+}
+
 }  // namespace
 
 void MapOptimiser::reset() {
@@ -128,15 +179,7 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
       const Sim3Result r =
           trackSim3(*keyframe->reference, *parent->second->reference, guess, options_.sim3);
       if (accept(r, guess, depth)) parent_from_new = r.b_from_a;
-      if (log::enabled(log::Level::Debug)) {
-        const Sim3 change = guess.inverse() * r.b_from_a;
-        log::debug("graph", "keyframe " + std::to_string(keyframe->id) + " to parent: quality " +
-                                std::to_string(r.photometric_quality) + "/" +
-                                std::to_string(r.depth_quality) + ", change from tracking " +
-                                std::to_string(degrees(rotationAngle(change.rotation()))) +
-                                " deg, " + std::to_string(change.translation().norm()) +
-                                ", scale " + std::to_string(change.scale()));
-      }
+      logOdometryRefinement(keyframe->id, guess, r);
     }
     if (const auto b = bundleAdjust(*keyframe, parent_from_new, poses, keyframes)) {
       parent_from_new = *b;
@@ -174,27 +217,11 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
 
   // Loop closure: earlier keyframes near the new one, nearest first.
   int closures = 0, attempts = 0;
-  if (options_.loop_closure && parent != keyframes.end()) {
-    const double depth = 1.0 / keyframe->reference->mean_idepth;
-    std::vector<std::pair<double, int>> candidates;
-    for (const auto& [id, pose] : poses) {
-      if (id > keyframe->id - options_.loop_min_separation) continue;
-      const Sim3& w = pose.world_from_keyframe;
-      // Distances in the new keyframe's units: the world may have drifted in scale.
-      const double distance =
-          (w.translation() - world_from_new.translation()).norm() / world_from_new.scale();
-      const double angle = degrees(
-          std::acos(std::clamp(opticalAxis(w).dot(opticalAxis(world_from_new)), -1.0, 1.0)));
-      if (distance < options_.loop_distance * depth && angle < options_.loop_angle_deg)
-        candidates.emplace_back(distance, id);
-    }
-    std::sort(candidates.begin(), candidates.end());
-    for (size_t c = 0; c < candidates.size() && static_cast<int>(c) < options_.loop_candidates;
-         ++c) {
+  if (options_.loop_closure && parent != keyframes.end())
+    for (const int id : loopCandidates(poses, *keyframe, world_from_new, options_)) {
       ++attempts;
-      if (addVerifiedEdge(candidates[c].second, options_.loop_feature_guess)) ++closures;
+      if (addVerifiedEdge(id, options_.loop_feature_guess)) ++closures;
     }
-  }
 
   // Neighbour edges: the keyframes just before the parent, aligned and verified the same
   // way, so that each pose is held by more than one tracked chain.
@@ -220,17 +247,8 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
   std::vector<KeyframePose> changed = {poses_[keyframe->id]};
   if (closures == 0 && neighbours == 0) return changed;
 
-  std::map<int, Sim3> values;
-  for (const auto& [id, pose] : poses_) values[id] = pose.world_from_keyframe;
-  optimisePoseGraph(values, edges_, first_, options_.max_iterations);
   ++stats_.optimisations;
-  changed.clear();
-  for (auto& [id, pose] : poses_) {
-    pose.world_from_keyframe = values[id];
-    ++pose.revision;
-    changed.push_back(pose);
-  }
-  return changed;
+  return optimiseAll(poses_, edges_, first_, options_.max_iterations);
 }
 
 std::vector<KeyframePose> MapOptimiser::poses() const {

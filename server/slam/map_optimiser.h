@@ -45,10 +45,8 @@ struct MapOptimiserOptions {
   double reciprocal_log_scale = 0.03;
   // Odometry edges: the tracker's pose of the keyframe relative to its parent (scale 1), or,
   // refined, LSD-SLAM's direct Sim3 alignment of the two keyframes started from it. Off:
-  // chaining every frame's tracking is the better measurement; the alignment of two
-  // keyframes' maps corrected it by 0.15-0.6 degrees and 0.3 % of scale. Measured on eight
-  // synthetic handheld sequences (300 frames, seeds 1-8): ATE 1.53 % mean from tracking
-  // against 1.66 % refined, lower on six of the eight (seed 1: 1.04 against 1.36 %).
+  // chaining every frame's tracking measures the relative pose better than aligning two
+  // keyframes' semi-dense maps (docs/notes/slam.md has the figures).
   bool refine_odometry = false;
   // A refining alignment may correct the tracker's relative pose by at most this much
   // (rotation, translation in the parent's mean scene depths, log scale); beyond, the
@@ -58,11 +56,9 @@ struct MapOptimiserOptions {
   double max_correction_log_scale = 0.05;
   int max_iterations = 50;  // Ceres, per optimisation
   // Each new keyframe is placed by a photometric bundle adjustment against its last
-  // `bundle_window - 1` ancestors (0 = off: the odometry edge is the tracker's pose). On the
-  // eight synthetic handheld sequences (300 frames, seeds 1-8): mean ATE 1.43 -> 1.23 %,
-  // lower on seven of them (seed 1: 1.04 -> 0.79 %). Solved on one level only, windows of 3, 5
-  // and 7 gave 1.18, 1.15 and 1.21 %, but one level has almost no basin (see the bundle's
-  // `coarsest_level`); 8 seeds cannot tell these apart.
+  // `bundle_window - 1` ancestors (0 = off: the odometry edge is the tracker's pose): the
+  // window holds the keyframe against several views, not only its parent. Window sizes of 3
+  // to 7 measure alike; 5 is the middle (docs/notes/slam.md).
   int bundle_window = 5;
   WindowBundleOptions bundle;
 };

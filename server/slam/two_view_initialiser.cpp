@@ -7,6 +7,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <optional>
 
 #include "slam/track_bundle_adjustment.h"
 
@@ -28,6 +29,80 @@ double median(std::vector<double> values) {
   const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
   std::nth_element(values.begin(), middle, values.end());
   return *middle;
+}
+
+// The tracks of `previous` that pyramidal Lucas-Kanade follows into `grey` and back to
+// within `max_fb_px`, landing inside the image; `next` receives every track's position.
+std::vector<size_t> followedBothWays(const cv::Mat& previous_grey, const cv::Mat& grey,
+                                     const std::vector<cv::Point2f>& previous,
+                                     std::vector<cv::Point2f>* next, float max_fb_px) {
+  std::vector<cv::Point2f> back;
+  std::vector<uchar> status, back_status;
+  std::vector<float> error;
+  const cv::Size window(21, 21);  // 21 px: OpenCV's default, robust at 640x480
+  constexpr int kLevels = 3;
+  cv::calcOpticalFlowPyrLK(previous_grey, grey, previous, *next, status, error, window, kLevels);
+  cv::calcOpticalFlowPyrLK(grey, previous_grey, *next, back, back_status, error, window, kLevels);
+  std::vector<size_t> alive;
+  const float max_fb2 = max_fb_px * max_fb_px;
+  for (size_t i = 0; i < next->size(); ++i) {
+    const cv::Point2f d = back[i] - previous[i];
+    const cv::Point2f& n = (*next)[i];
+    if (!status[i] || !back_status[i] || d.dot(d) > max_fb2) continue;
+    if (n.x < 0 || n.y < 0 || n.x > grey.cols - 1 || n.y > grey.rows - 1) continue;
+    alive.push_back(i);
+  }
+  return alive;
+}
+
+// Every frame's positions of the tracks in `alive` only, in that order.
+void keepTracks(const std::vector<size_t>& alive,
+                std::vector<std::vector<cv::Point2f>>* positions) {
+  for (auto& row : *positions) {
+    std::vector<cv::Point2f> kept;
+    kept.reserve(alive.size());
+    for (size_t i : alive) kept.push_back(row[i]);
+    row.swap(kept);
+  }
+}
+
+// recoverPose()'s rotation and translation, the translation scaled to unit length.
+SE3 unitPose(const cv::Mat& r, const cv::Mat& t) {
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation;
+  for (int i = 0; i < 3; ++i) {
+    translation[i] = t.at<double>(i);
+    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
+  }
+  translation.normalize();
+  return SE3(Eigen::Quaterniond(rotation), translation);
+}
+
+// A track's point in the reference frame by linear triangulation (DLT on normalised
+// coordinates), or nullopt when it lies behind either camera, reprojects farther than
+// `max_reprojection_px` from `seen`, or is seen under too small an angle.
+std::optional<Eigen::Vector3d> triangulate(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                                           const Eigen::Vector2d& seen,
+                                           const SE3& current_from_reference,
+                                           const PinholeCamera& camera, double max_reprojection_px,
+                                           double min_cos_angle) {
+  const Eigen::Vector3d a = from / from.z(), b = to / to.z();
+  Eigen::Matrix4d m;
+  const Eigen::Matrix<double, 3, 4> p2 = current_from_reference.matrix().topRows<3>();
+  m.row(0) << -1, 0, a.x(), 0;
+  m.row(1) << 0, -1, a.y(), 0;
+  m.row(2) = b.x() * p2.row(2) - p2.row(0);
+  m.row(3) = b.y() * p2.row(2) - p2.row(1);
+  Eigen::JacobiSVD<Eigen::Matrix4d> svd(m, Eigen::ComputeFullV);
+  const Eigen::Vector4d h = svd.matrixV().col(3);
+  if (std::abs(h.w()) < 1e-12) return std::nullopt;
+  const Eigen::Vector3d point = h.head<3>() / h.w();
+  const Eigen::Vector3d in_current = current_from_reference * point;
+  if (point.z() <= 0 || in_current.z() <= 0) return std::nullopt;
+  if ((camera.project(in_current) - seen).norm() > max_reprojection_px) return std::nullopt;
+  const Eigen::Vector3d centre_ray = point - current_from_reference.inverse().translation();
+  if (point.normalized().dot(centre_ray.normalized()) > min_cos_angle) return std::nullopt;
+  return point;
 }
 
 }  // namespace
@@ -101,31 +176,12 @@ InitialiserStatus TwoViewInitialiser::addFrame(const FramePtr& frame, TwoViewRes
     return InitialiserStatus::kNeedMore;
   }
   // Follow every track into this frame, and back again to check it.
-  const std::vector<cv::Point2f>& previous = positions_.back();
-  std::vector<cv::Point2f> next, back;
-  std::vector<uchar> status, back_status;
-  std::vector<float> error;
-  const cv::Size window(21, 21);  // 21 px: OpenCV's default, robust at 640x480
-  constexpr int kLevels = 3;
-  cv::calcOpticalFlowPyrLK(previous_grey_, grey, previous, next, status, error, window, kLevels);
-  cv::calcOpticalFlowPyrLK(grey, previous_grey_, next, back, back_status, error, window, kLevels);
-  std::vector<size_t> alive;
-  const float max_fb2 = options_.max_forward_backward_px * options_.max_forward_backward_px;
-  for (size_t i = 0; i < next.size(); ++i) {
-    const cv::Point2f d = back[i] - previous[i];
-    if (!status[i] || !back_status[i] || d.dot(d) > max_fb2) continue;
-    if (next[i].x < 0 || next[i].y < 0 || next[i].x > grey.cols - 1 || next[i].y > grey.rows - 1)
-      continue;
-    alive.push_back(i);
-  }
+  std::vector<cv::Point2f> next;
+  const std::vector<size_t> alive = followedBothWays(previous_grey_, grey, positions_.back(), &next,
+                                                     options_.max_forward_backward_px);
   frames_.push_back(frame);
   positions_.push_back(next);
-  for (auto& row : positions_) {
-    std::vector<cv::Point2f> kept;
-    kept.reserve(alive.size());
-    for (size_t i : alive) kept.push_back(row[i]);
-    row.swap(kept);
-  }
+  keepTracks(alive, &positions_);
   previous_grey_ = grey;
   if (static_cast<int>(alive.size()) < options_.min_matches) {
     setReference(frame, grey);
@@ -161,42 +217,21 @@ InitialiserStatus TwoViewInitialiser::addFrame(const FramePtr& frame, TwoViewRes
   const int inliers = cv::recoverPose(essential, from_px, to_px, k, r, t, inlier_mask);
   if (inliers < options_.min_points) return InitialiserStatus::kFailed;
 
-  Eigen::Matrix3d rotation;
-  Eigen::Vector3d translation;
-  for (int i = 0; i < 3; ++i) {
-    translation[i] = t.at<double>(i);
-    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
-  }
-  translation.normalize();
-  const SE3 current_from_reference(Eigen::Quaterniond(rotation), translation);
+  const SE3 current_from_reference = unitPose(r, t);
 
-  // Linear triangulation per inlier (midpoint-free DLT on normalised coordinates).
+  // Every inlier triangulated.
   const double min_cos_angle = std::cos(options_.min_angle_deg * std::numbers::pi / 180.0);
   TwoViewResult out;
   std::vector<size_t> used;     // tracks triangulated
   std::vector<double> idepths;  // their inverse depths in the reference
   for (size_t i = 0; i < from_px.size(); ++i) {
     if (!inlier_mask.at<uchar>(static_cast<int>(i))) continue;
-    const Eigen::Vector3d a = from[i] / from[i].z(), b = to[i] / to[i].z();
-    Eigen::Matrix4d m;
-    const Eigen::Matrix<double, 3, 4> p2 = current_from_reference.matrix().topRows<3>();
-    m.row(0) << -1, 0, a.x(), 0;
-    m.row(1) << 0, -1, a.y(), 0;
-    m.row(2) = b.x() * p2.row(2) - p2.row(0);
-    m.row(3) = b.y() * p2.row(2) - p2.row(1);
-    Eigen::JacobiSVD<Eigen::Matrix4d> svd(m, Eigen::ComputeFullV);
-    const Eigen::Vector4d h = svd.matrixV().col(3);
-    if (std::abs(h.w()) < 1e-12) continue;
-    const Eigen::Vector3d point = h.head<3>() / h.w();
-    const Eigen::Vector3d in_current = current_from_reference * point;
-    if (point.z() <= 0 || in_current.z() <= 0) continue;
-    const Eigen::Vector2d reprojected = camera.project(in_current);
-    const Eigen::Vector2d seen(to_px[i].x, to_px[i].y);
-    if ((reprojected - seen).norm() > options_.max_reprojection_px) continue;
-    const Eigen::Vector3d centre_ray = point - current_from_reference.inverse().translation();
-    if (point.normalized().dot(centre_ray.normalized()) > min_cos_angle) continue;
+    const std::optional<Eigen::Vector3d> point =
+        triangulate(from[i], to[i], Eigen::Vector2d(to_px[i].x, to_px[i].y), current_from_reference,
+                    camera, options_.max_reprojection_px, min_cos_angle);
+    if (!point) continue;
     used.push_back(i);
-    idepths.push_back(1.0 / point.z());
+    idepths.push_back(1.0 / point->z());
   }
   if (static_cast<int>(used.size()) < options_.min_points) return InitialiserStatus::kFailed;
 

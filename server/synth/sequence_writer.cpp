@@ -73,89 +73,76 @@ void SequenceOptions::validate() const {
   cnn.validate();
 }
 
-SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& directory,
-                              const std::function<void(int, int)>& progress) {
-  options.validate();
-  const auto start = std::chrono::steady_clock::now();
-  const Scene scene = sceneByName(options.scene, options.seed, options.traffic);
-  const bool traffic = scene.hasTraffic();
-  auto sceneAtFrame = [&](int i) { return traffic ? scene.at(i / kFramesPerSecond) : scene; };
-  const std::vector<SE3> poses =
-      makeTrajectory(scene, options.trajectory, options.frames, options.seed);
+namespace {
 
+void createDirectories(const fs::path& directory, bool traffic, bool scores) {
   std::error_code ec;
   if (fs::exists(directory, ec) && !fs::is_empty(directory, ec))
     throw std::invalid_argument("output directory " + directory.string() + " is not empty");
-  for (const char* sub : {"rgb", "depth", "labels", "motion"}) {
-    if (std::string(sub) == "motion" && !traffic) continue;
+  std::vector<std::string> subs = {"rgb", "depth", "labels"};
+  if (traffic) subs.push_back("motion");
+  if (scores) subs.push_back("scores");
+  for (const std::string& sub : subs) {
     fs::create_directories(directory / sub, ec);
     if (ec)
       throw std::runtime_error("cannot create " + (directory / sub).string() + ": " + ec.message());
   }
-  if (options.scores_every > 0) fs::create_directories(directory / "scores");
+}
 
-  SequenceSummary summary;
-  cv::VideoWriter video;
-  if (options.write_video)
-    video = openVideo(directory, cv::Size(options.camera.width, options.camera.height), summary);
+// The scene as it is at frame `i` (movers displaced), or the scene itself without traffic.
+Scene sceneAtFrame(const Scene& scene, int i) {
+  return scene.hasTraffic() ? scene.at(i / kFramesPerSecond) : scene;
+}
 
-  // The simulated CNN is calibrated on up to five frames spread over the sequence.
-  std::unique_ptr<SimulatedCnn> cnn;
-  if (options.scores_every > 0) {
-    std::vector<cv::Mat> calibration;
-    const int samples = std::min(options.frames, 5);
-    for (int k = 0; k < samples; ++k) {
-      RenderOptions labels_only = options.render;
-      labels_only.supersampling = 1;
-      const int frame = k * (options.frames - 1) / std::max(1, samples - 1);
-      calibration.push_back(
-          render(sceneAtFrame(frame), options.camera, poses[frame], labels_only).label);
-    }
-    cnn = std::make_unique<SimulatedCnn>(scene.classes, options.cnn, calibration);
+// The simulated CNN, calibrated on up to five frames spread over the sequence.
+std::unique_ptr<SimulatedCnn> calibratedCnn(const SequenceOptions& options, const Scene& scene,
+                                            const std::vector<SE3>& poses) {
+  std::vector<cv::Mat> calibration;
+  const int samples = std::min(options.frames, 5);
+  RenderOptions labels_only = options.render;
+  labels_only.supersampling = 1;
+  for (int k = 0; k < samples; ++k) {
+    const int frame = k * (options.frames - 1) / std::max(1, samples - 1);
+    calibration.push_back(
+        render(sceneAtFrame(scene, frame), options.camera, poses[frame], labels_only).label);
   }
-  std::ostringstream rgb_txt, depth_txt, groundtruth;
-  rgb_txt << "# color images\n# synthetic sequence by semap\n# timestamp filename\n";
-  depth_txt
-      << "# depth maps (5000 per metre)\n# synthetic sequence by semap\n# timestamp filename\n";
-  groundtruth << "# ground truth trajectory, world_from_camera\n# synthetic sequence by semap\n"
-              << "# timestamp tx ty tz qx qy qz qw\n";
-  groundtruth << std::fixed << std::setprecision(9);
-  for (int i = 0; i < options.frames; ++i) {
-    RenderOptions render_options = options.render;
-    if (options.exposure_change)
-      render_options.exposure_gain *=
-          static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
-    const RenderedFrame frame = render(sceneAtFrame(i), options.camera, poses[i], render_options);
-    const std::string name = indexedFrameName(i);
-    writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
-    writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
-    writeImage(directory / "labels" / (name + ".png"), frame.label);
-    if (traffic) writeImage(directory / "motion" / (name + ".png"), frame.moving);
-    if (video.isOpened()) video.write(frame.rgb);
-    if (options.scores_every > 0 && i % options.scores_every == 0) {
-      if (!cnn)
-        cnn = std::make_unique<SimulatedCnn>(scene.classes, options.cnn,
-                                             std::vector<cv::Mat>{frame.label});
-      saveNpy(cnn->predict(frame.label, i), directory / "scores" / (name + ".npy"));
-    }
-    const double t = i / kFramesPerSecond;
+  return std::make_unique<SimulatedCnn>(scene.classes, options.cnn, calibration);
+}
+
+// rgb.txt, depth.txt and groundtruth.txt, a line per frame.
+class TumIndex {
+ public:
+  TumIndex() {
+    rgb_ << "# color images\n# synthetic sequence by semap\n# timestamp filename\n";
+    depth_ << "# depth maps (5000 per metre)\n# synthetic sequence by semap\n"
+           << "# timestamp filename\n";
+    groundtruth_ << "# ground truth trajectory, world_from_camera\n"
+                 << "# synthetic sequence by semap\n# timestamp tx ty tz qx qy qz qw\n"
+                 << std::fixed << std::setprecision(9);
+  }
+  void add(int i, const std::string& name, const SE3& pose) {
     char stamp[32];
-    std::snprintf(stamp, sizeof stamp, "%.6f", t);
-    rgb_txt << stamp << " rgb/" << name << ".png\n";
-    depth_txt << stamp << " depth/" << name << ".png\n";
-    const Eigen::Vector3d& p = poses[i].translation();
-    const Eigen::Quaterniond& q = poses[i].rotation();
-    groundtruth << stamp << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
-                << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
-    if (i > 0) summary.trajectory_length_m += (p - poses[i - 1].translation()).norm();
-    if (progress) progress(i + 1, options.frames);
+    std::snprintf(stamp, sizeof stamp, "%.6f", i / kFramesPerSecond);
+    rgb_ << stamp << " rgb/" << name << ".png\n";
+    depth_ << stamp << " depth/" << name << ".png\n";
+    const Eigen::Vector3d& p = pose.translation();
+    const Eigen::Quaterniond& q = pose.rotation();
+    groundtruth_ << stamp << ' ' << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << q.x() << ' '
+                 << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
   }
-  video.release();
-  writeText(directory / "rgb.txt", rgb_txt.str());
-  writeText(directory / "depth.txt", depth_txt.str());
-  writeText(directory / "groundtruth.txt", groundtruth.str());
-  writeText(directory / "calib.json", options.camera.toJson().dump(2) + "\n");
-  writeText(directory / "classes.json", scene.classes.toJson().dump(2) + "\n");
+  void write(const fs::path& directory) const {
+    writeText(directory / "rgb.txt", rgb_.str());
+    writeText(directory / "depth.txt", depth_.str());
+    writeText(directory / "groundtruth.txt", groundtruth_.str());
+  }
+
+ private:
+  std::ostringstream rgb_, depth_, groundtruth_;
+};
+
+// sequence.json: how the sequence was made, its movers, the simulated CNN's figures.
+nlohmann::json sequenceMetadata(const SequenceOptions& options, const Scene& scene,
+                                const SequenceSummary& summary, const SimulatedCnn* cnn) {
   nlohmann::json meta = {{"generator", "semap synth"},
                          {"scene", options.scene},
                          {"trajectory", options.trajectory},
@@ -167,8 +154,8 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
                          {"video", summary.video_file},
                          {"video_codec", summary.video_codec},
                          {"trajectory_length_m", summary.trajectory_length_m},
-                         {"traffic", traffic}};
-  if (traffic) {
+                         {"traffic", scene.hasTraffic()}};
+  if (scene.hasTraffic()) {
     nlohmann::json movers = nlohmann::json::array();
     for (const Box& box : scene.boxes)
       if (box.moving())
@@ -178,12 +165,59 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
              {"velocity", {box.velocity.x(), box.velocity.y(), box.velocity.z()}}});
     meta["movers"] = movers;
   }
-  if (cnn)
+  if (cnn != nullptr)
     meta["simulated_cnn"] = {
         {"accuracy", options.cnn.accuracy},   {"blob_size_px", options.cnn.blob_size_px},
         {"confusion", options.cnn.confusion}, {"seed", options.cnn.seed},
         {"signal", cnn->signalStrength()},    {"scores_every", options.scores_every}};
-  writeText(directory / "sequence.json", meta.dump(2) + "\n");
+  return meta;
+}
+
+}  // namespace
+
+SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& directory,
+                              const std::function<void(int, int)>& progress) {
+  options.validate();
+  const auto start = std::chrono::steady_clock::now();
+  const Scene scene = sceneByName(options.scene, options.seed, options.traffic);
+  const bool traffic = scene.hasTraffic();
+  const std::vector<SE3> poses =
+      makeTrajectory(scene, options.trajectory, options.frames, options.seed);
+  createDirectories(directory, traffic, options.scores_every > 0);
+
+  SequenceSummary summary;
+  cv::VideoWriter video;
+  if (options.write_video)
+    video = openVideo(directory, cv::Size(options.camera.width, options.camera.height), summary);
+  std::unique_ptr<SimulatedCnn> cnn;
+  if (options.scores_every > 0) cnn = calibratedCnn(options, scene, poses);
+  TumIndex index;
+  for (int i = 0; i < options.frames; ++i) {
+    RenderOptions render_options = options.render;
+    if (options.exposure_change)
+      render_options.exposure_gain *=
+          static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
+    const RenderedFrame frame =
+        render(sceneAtFrame(scene, i), options.camera, poses[i], render_options);
+    const std::string name = indexedFrameName(i);
+    writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
+    writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
+    writeImage(directory / "labels" / (name + ".png"), frame.label);
+    if (traffic) writeImage(directory / "motion" / (name + ".png"), frame.moving);
+    if (video.isOpened()) video.write(frame.rgb);
+    if (cnn && i % options.scores_every == 0)
+      saveNpy(cnn->predict(frame.label, i), directory / "scores" / (name + ".npy"));
+    index.add(i, name, poses[i]);
+    if (i > 0)
+      summary.trajectory_length_m += (poses[i].translation() - poses[i - 1].translation()).norm();
+    if (progress) progress(i + 1, options.frames);
+  }
+  video.release();
+  index.write(directory);
+  writeText(directory / "calib.json", options.camera.toJson().dump(2) + "\n");
+  writeText(directory / "classes.json", scene.classes.toJson().dump(2) + "\n");
+  writeText(directory / "sequence.json",
+            sequenceMetadata(options, scene, summary, cnn.get()).dump(2) + "\n");
   summary.frames = options.frames;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;

@@ -66,6 +66,9 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features, b
   return *slot;
 }
 
+// Long because it records one build of the graph on the device: the uploaded buffers, the
+// push constants and the bindings are shared by the count, fill and normalise passes of
+// both paths (capped rows, or counted and scanned ones), in the order they are submitted.
 DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
                                       double* gpu_ms) {
   if (!(o.radius_sigmas > 0))
