@@ -28,8 +28,8 @@ packages=(
   # another project's PLY reader, to check that semap's PLY files load elsewhere, and OpenCV's
   # Python bindings for the independent map evaluation (tests/integration/project_map.py)
   python3-meshio python3-opencv
-  # web viewer build and browser tests
-  chromium
+  # web viewer build and browser tests; a reverse proxy in front of the server
+  chromium nginx
 )
 
 missing=()

@@ -50,7 +50,7 @@ semap_add_gtest(gpu_tests
   LIBS semap_gpu semap_shaders semap_synth)
 semap_add_gtest(net_tests THREADED
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
-          unit/net/client_limits_test.cpp
+          unit/net/client_limits_test.cpp unit/net/forwarded_test.cpp
   LIBS semap_net Boost::headers)
 
 semap_add_gtest(core_tests
@@ -145,6 +145,12 @@ add_test(NAME map.real_street
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/street_map_test.sh" "$<TARGET_FILE:semap>")
 set_tests_properties(map.real_street PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+
+# `semap serve --trusted-proxy` behind a real nginx on loopback: upload, stream, snapshot, and
+# per-client limits that tell the proxy's clients apart.
+add_test(NAME serve.behind_nginx
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/proxy_test.sh" "$<TARGET_FILE:semap>")
+set_tests_properties(serve.behind_nginx PROPERTIES TIMEOUT 300)
 
 # The viewer in headless Chromium (Playwright) against a real server: upload through the page,
 # point counts, colour modes, class toggles, reconnection.

@@ -165,6 +165,9 @@ Command addServeCommand(CLI::App& root) {
                   "API requests a client may make at once above the rate")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 1e9));
+  app->add_option("--trusted-proxy", options->server.trusted_proxies,
+                  "A reverse proxy's address or network (CIDR), repeatable: its Forwarded / "
+                  "X-Forwarded-For headers name the client for the per-client limits and logs");
   app->add_option("--idle-timeout", options->server.idle_timeout_s,
                   "Seconds a silent HTTP connection stays open")
       ->capture_default_str()

@@ -22,6 +22,7 @@
 #include "core/log.h"
 #include "core/version.h"
 #include "net/beast_request.h"
+#include "net/forwarded.h"
 #include "net/router.h"
 #include "net/websocket_session.h"
 
@@ -43,23 +44,40 @@ void ServerOptions::validate() const {
   if (!(idle_timeout_s > 0) || !std::isfinite(idle_timeout_s))
     throw std::invalid_argument("server: idle_timeout_s must be positive");
   client_limits.validate();
+  TrustedProxies{trusted_proxies};  // throws naming an entry that is not a network
 }
 
 namespace {
 
 const std::string kServerName = std::string("semap/") + kVersion;
 
+// A reply that refuses a connection over a limit, with when to try again.
+HttpReply connectionRefusal(int status, const std::string& code, const std::string& message) {
+  HttpReply reply = HttpReply::error(status, code, message);
+  // Connections are short-lived (a request, a page load): a few seconds frees slots.
+  reply.headers.emplace_back("Retry-After", "5");
+  return reply;
+}
+
+// Connection slots held together: the server-wide one and the client's.
+using SlotPair = std::pair<std::shared_ptr<void>, std::shared_ptr<void>>;
+
 // One HTTP/1.1 connection: read a request, answer it, repeat while keep-alive.
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  // `slot` is held for as long as the connection (or the WebSocket it becomes) is open.
+  // `slot` is held for as long as the connection (or the WebSocket it becomes) is open. A
+  // peer in `proxies` has no client slot of its own: each request takes one for the client
+  // it forwards.
   Connection(tcp::socket socket, const Router& router, const ServerOptions& options,
-             std::shared_ptr<ClientLimits> limits, std::string client, std::shared_ptr<void> slot)
+             std::shared_ptr<ClientLimits> limits, const TrustedProxies& proxies, std::string peer,
+             std::shared_ptr<void> slot)
       : stream_(std::move(socket)),
         router_(router),
         options_(options),
         limits_(std::move(limits)),
-        client_(std::move(client)),
+        proxies_(proxies),
+        peer_(peer),
+        client_(std::move(peer)),
         slot_(std::move(slot)) {}
 
   // Over a connection limit: answer and close.
@@ -84,6 +102,23 @@ class Connection : public std::enable_shared_from_this<Connection> {
     expire();
     http::async_read_header(stream_, buffer_, *header_parser_,
                             beast::bind_front_handler(&Connection::onHeader, shared_from_this()));
+  }
+
+  // Behind a trusted proxy: the forwarded client for this request, holding one of its
+  // connection slots while the request (or its WebSocket) lasts. False when it has none
+  // left (answered 429).
+  bool takeForwardedClientSlot() {
+    client_ =
+        proxies_.clientOf(peer_, request_.header("Forwarded"), request_.header("X-Forwarded-For"));
+    request_slot_.reset();
+    if (client_ == peer_) return true;  // the proxy's own request: its connection slot
+    request_slot_ = limits_->openConnection(client_);
+    if (request_slot_) return true;
+    answerAndClose(connectionRefusal(
+        429, "too_many_connections_from_client",
+        client_ + " has " + std::to_string(options_.client_limits.max_connections_per_client) +
+            " connections open, the most one client may"));
+    return false;
   }
 
   void expire() {
@@ -111,6 +146,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (readFailed(ec)) return;
     const auto& message = header_parser_->get();
     request_ = toHttpRequest(message);
+    if (!proxies_.empty() && proxies_.contains(peer_) && !takeForwardedClientSlot()) return;
     if (request_.target.starts_with("/api/"))
       if (const double wait = limits_->admitRequest(client_); wait > 0) return refuseRate(wait);
 
@@ -120,7 +156,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
       if (!relay) return answerAndClose(std::move(refusal));
       stream_.expires_never();
       return startWebSocket(stream_.release_socket(), header_parser_->release(), std::move(relay),
-                            {}, slot_);
+                            {}, std::make_shared<SlotPair>(slot_, request_slot_));
     }
     if (router_.isUpload(request_)) return startUpload();
 
@@ -318,17 +354,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const Router& router_;
   const ServerOptions& options_;
   std::shared_ptr<ClientLimits> limits_;
-  std::string client_;  // the peer's address, for per-client limits
+  const TrustedProxies& proxies_;
+  const std::string peer_;  // the socket's remote address
+  std::string client_;      // the peer, or the client a trusted proxy forwards: for limits, logs
   std::shared_ptr<void> slot_;
+  std::shared_ptr<void> request_slot_;  // the forwarded client's, behind a trusted proxy
 };
-
-// A reply that refuses a connection over a limit, with when to try again.
-HttpReply connectionRefusal(int status, const std::string& code, const std::string& message) {
-  HttpReply reply = HttpReply::error(status, code, message);
-  // Connections are short-lived (a request, a page load): a few seconds frees slots.
-  reply.headers.emplace_back("Retry-After", "5");
-  return reply;
-}
 
 }  // namespace
 
@@ -345,12 +376,13 @@ struct HttpServer::Impl {
         const bool full = connections->load() >= options.max_connections;
         connections->fetch_add(1);
         std::shared_ptr<void> server_slot(nullptr, [c = connections](void*) { c->fetch_sub(1); });
-        std::shared_ptr<void> client_slot = limits->openConnection(client);
-        const bool client_full = client_slot == nullptr;
-        auto slot = std::make_shared<std::pair<std::shared_ptr<void>, std::shared_ptr<void>>>(
-            std::move(server_slot), std::move(client_slot));
-        auto connection =
-            std::make_shared<Connection>(std::move(socket), router, options, limits, client, slot);
+        // A trusted proxy's connections carry many clients: each request counts for its own.
+        const bool proxy = proxies.contains(client);
+        std::shared_ptr<void> client_slot = proxy ? nullptr : limits->openConnection(client);
+        const bool client_full = !proxy && client_slot == nullptr;
+        auto slot = std::make_shared<SlotPair>(std::move(server_slot), std::move(client_slot));
+        auto connection = std::make_shared<Connection>(std::move(socket), router, options, limits,
+                                                       proxies, client, slot);
         if (full)
           connection->refuse(connectionRefusal(503, "too_many_connections",
                                                "the server is at its connection limit"));
@@ -371,6 +403,7 @@ struct HttpServer::Impl {
   const Router& router;
   std::shared_ptr<std::atomic<int>> connections = std::make_shared<std::atomic<int>>(0);
   std::shared_ptr<ClientLimits> limits = ClientLimits::create(options.client_limits);
+  const TrustedProxies proxies{options.trusted_proxies};
   asio::io_context io;
   tcp::acceptor acceptor{io};
   asio::signal_set signals{io};

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "net/client_limits.h"
 
@@ -27,7 +28,10 @@ struct ServerOptions {
   double idle_timeout_s = 60;              // a connection silent this long is closed
   int max_connections = 1024;              // open connections (WebSockets included); more get 503
   ClientLimitOptions client_limits;        // per client address: connections, API request rate
-  bool handle_signals = false;             // stop on SIGINT / SIGTERM (the `serve` command sets it)
+  // Reverse proxies (networks, "10.0.0.0/8") whose Forwarded / X-Forwarded-For headers name
+  // the client for the limits and the logs (net/forwarded.h); empty = every peer is a client.
+  std::vector<std::string> trusted_proxies;
+  bool handle_signals = false;  // stop on SIGINT / SIGTERM (the `serve` command sets it)
 
   void validate() const;  // throws std::invalid_argument naming the bad field
 };
