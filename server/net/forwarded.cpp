@@ -54,6 +54,12 @@ std::string withoutPort(std::string_view node) {
   return std::string(node);
 }
 
+// A hop of either header as an address without its port, or "" when it is not one.
+std::string hopAddress(std::string_view node) {
+  std::string address = withoutPort(node);
+  return addressBytes(address) ? address : "";
+}
+
 }  // namespace
 
 TrustedProxies::TrustedProxies(const std::vector<std::string>& networks) {
@@ -108,9 +114,9 @@ std::vector<std::string> forwardedFor(std::string_view header) {
       std::string_view value = trim(pair.substr(equals + 1));
       if (value.size() >= 2 && value.front() == '"' && value.back() == '"')
         value = value.substr(1, value.size() - 2);
-      address = withoutPort(value);
+      address = hopAddress(value);
     }
-    out.push_back(addressBytes(address) ? address : "");
+    out.push_back(address);
   }
   return out;
 }
@@ -123,8 +129,7 @@ std::string TrustedProxies::clientOf(std::string_view peer,
   if (forwarded) {
     hops = forwardedFor(*forwarded);
   } else {
-    for (std::string_view node : split(*x_forwarded_for, ','))
-      hops.push_back(addressBytes(withoutPort(node)) ? withoutPort(node) : "");
+    for (std::string_view node : split(*x_forwarded_for, ',')) hops.push_back(hopAddress(node));
   }
   std::string client(peer);
   for (auto hop = hops.rbegin(); hop != hops.rend(); ++hop) {

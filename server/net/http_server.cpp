@@ -65,17 +65,17 @@ using SlotPair = std::pair<std::shared_ptr<void>, std::shared_ptr<void>>;
 // One HTTP/1.1 connection: read a request, answer it, repeat while keep-alive.
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  // `slot` is held for as long as the connection (or the WebSocket it becomes) is open. A
-  // peer in `proxies` has no client slot of its own: each request takes one for the client
-  // it forwards.
+  // `slot` is held for as long as the connection (or the WebSocket it becomes) is open.
+  // `proxy`: the trusted proxies when the peer is one (else null); such a connection has no
+  // client slot of its own, each request takes one for the client it forwards.
   Connection(tcp::socket socket, const Router& router, const ServerOptions& options,
-             std::shared_ptr<ClientLimits> limits, const TrustedProxies& proxies, std::string peer,
+             std::shared_ptr<ClientLimits> limits, const TrustedProxies* proxy, std::string peer,
              std::shared_ptr<void> slot)
       : stream_(std::move(socket)),
         router_(router),
         options_(options),
         limits_(std::move(limits)),
-        proxies_(proxies),
+        proxy_(proxy),
         peer_(peer),
         client_(std::move(peer)),
         slot_(std::move(slot)) {}
@@ -109,7 +109,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   // left (answered 429).
   bool takeForwardedClientSlot() {
     client_ =
-        proxies_.clientOf(peer_, request_.header("Forwarded"), request_.header("X-Forwarded-For"));
+        proxy_->clientOf(peer_, request_.header("Forwarded"), request_.header("X-Forwarded-For"));
     request_slot_.reset();
     if (client_ == peer_) return true;  // the proxy's own request: its connection slot
     request_slot_ = limits_->openConnection(client_);
@@ -146,7 +146,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (readFailed(ec)) return;
     const auto& message = header_parser_->get();
     request_ = toHttpRequest(message);
-    if (!proxies_.empty() && proxies_.contains(peer_) && !takeForwardedClientSlot()) return;
+    if (proxy_ != nullptr && !takeForwardedClientSlot()) return;
     if (request_.target.starts_with("/api/"))
       if (const double wait = limits_->admitRequest(client_); wait > 0) return refuseRate(wait);
 
@@ -354,9 +354,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const Router& router_;
   const ServerOptions& options_;
   std::shared_ptr<ClientLimits> limits_;
-  const TrustedProxies& proxies_;
-  const std::string peer_;  // the socket's remote address
-  std::string client_;      // the peer, or the client a trusted proxy forwards: for limits, logs
+  const TrustedProxies* proxy_;  // set when the peer is a trusted proxy
+  const std::string peer_;       // the socket's remote address
+  std::string client_;  // the peer, or the client a trusted proxy forwards: for limits, logs
   std::shared_ptr<void> slot_;
   std::shared_ptr<void> request_slot_;  // the forwarded client's, behind a trusted proxy
 };
@@ -382,7 +382,7 @@ struct HttpServer::Impl {
         const bool client_full = !proxy && client_slot == nullptr;
         auto slot = std::make_shared<SlotPair>(std::move(server_slot), std::move(client_slot));
         auto connection = std::make_shared<Connection>(std::move(socket), router, options, limits,
-                                                       proxies, client, slot);
+                                                       proxy ? &proxies : nullptr, client, slot);
         if (full)
           connection->refuse(connectionRefusal(503, "too_many_connections",
                                                "the server is at its connection limit"));

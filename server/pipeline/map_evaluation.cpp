@@ -17,15 +17,20 @@ fs::path labelFile(const fs::path& labels_dir, const std::string& name) {
   return labels_dir / (name + ".png");
 }
 
-// The pixel of `camera` that `position` projects to from `frame`, or nullopt outside it.
-std::optional<cv::Point> pixelOf(const Eigen::Vector3f& position, const Sim3& camera_from_world,
-                                 const PinholeCamera& camera) {
+struct Projection {
+  cv::Point pixel;
+  float depth = 0;  // along the optical axis
+};
+
+// Where `position` projects in `camera` from `frame`, or nullopt outside it.
+std::optional<Projection> project(const Eigen::Vector3f& position, const Sim3& camera_from_world,
+                                  const PinholeCamera& camera) {
   const Eigen::Vector3d c = camera_from_world * position.cast<double>();
   if (!(c.z() > 1e-6)) return std::nullopt;
   const auto u = static_cast<int>(std::floor(camera.fx * c.x() / c.z() + camera.cx + 0.5));
   const auto v = static_cast<int>(std::floor(camera.fy * c.y() / c.z() + camera.cy + 0.5));
   if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) return std::nullopt;
-  return cv::Point(u, v);
+  return Projection{cv::Point(u, v), static_cast<float>(c.z())};
 }
 
 // The nearest point per pixel of `camera` seen from `frame` (-1 where none projects).
@@ -36,13 +41,12 @@ cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFra
   cv::Mat nearest(camera.height, camera.width, CV_32S, cv::Scalar(-1));
   for (size_t i = 0; i < points.size(); ++i) {
     if (points[i].dynamic && points[i].keyframe != frame.keyframe) continue;
-    const std::optional<cv::Point> pixel = pixelOf(points[i].position, camera_from_world, camera);
-    if (!pixel) continue;
-    const float z = static_cast<float>((camera_from_world * points[i].position.cast<double>()).z());
-    float& d = depth.at<float>(*pixel);
-    if (d == 0 || z < d) {
-      d = z;
-      nearest.at<int>(*pixel) = static_cast<int>(i);
+    const std::optional<Projection> seen = project(points[i].position, camera_from_world, camera);
+    if (!seen) continue;
+    float& d = depth.at<float>(seen->pixel);
+    if (d == 0 || seen->depth < d) {
+      d = seen->depth;
+      nearest.at<int>(seen->pixel) = static_cast<int>(i);
     }
   }
   return nearest;
@@ -78,9 +82,9 @@ MotionDetection evaluateMotion(const std::vector<MappedPoint>& points,
                                                 rectifier.rectifyLabels(raw, 0)})
                  .first;
     }
-    const std::optional<cv::Point> pixel = pixelOf(p.position, mask->second.first, camera);
-    if (!pixel) continue;
-    const bool moving = mask->second.second.at<uint8_t>(*pixel) != 0;
+    const std::optional<Projection> seen = project(p.position, mask->second.first, camera);
+    if (!seen) continue;
+    const bool moving = mask->second.second.at<uint8_t>(seen->pixel) != 0;
     ++d.points;
     d.moving += moving;
     d.flagged += p.dynamic;

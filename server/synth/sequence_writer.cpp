@@ -89,9 +89,11 @@ void createDirectories(const fs::path& directory, bool traffic, bool scores) {
   }
 }
 
-// The scene as it is at frame `i` (movers displaced), or the scene itself without traffic.
-Scene sceneAtFrame(const Scene& scene, int i) {
-  return scene.hasTraffic() ? scene.at(i / kFramesPerSecond) : scene;
+// Renders frame `i`: the movers displaced to their place at that moment, when there are any.
+RenderedFrame renderFrame(const Scene& scene, int i, const PinholeCamera& camera, const SE3& pose,
+                          const RenderOptions& options) {
+  if (!scene.hasTraffic()) return render(scene, camera, pose, options);
+  return render(scene.at(i / kFramesPerSecond), camera, pose, options);
 }
 
 // The simulated CNN, calibrated on up to five frames spread over the sequence.
@@ -104,7 +106,7 @@ std::unique_ptr<SimulatedCnn> calibratedCnn(const SequenceOptions& options, cons
   for (int k = 0; k < samples; ++k) {
     const int frame = k * (options.frames - 1) / std::max(1, samples - 1);
     calibration.push_back(
-        render(sceneAtFrame(scene, frame), options.camera, poses[frame], labels_only).label);
+        renderFrame(scene, frame, options.camera, poses[frame], labels_only).label);
   }
   return std::make_unique<SimulatedCnn>(scene.classes, options.cnn, calibration);
 }
@@ -197,8 +199,7 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
     if (options.exposure_change)
       render_options.exposure_gain *=
           static_cast<float>(1.0 + 0.2 * std::sin(i / kFramesPerSecond * 1.3));
-    const RenderedFrame frame =
-        render(sceneAtFrame(scene, i), options.camera, poses[i], render_options);
+    const RenderedFrame frame = renderFrame(scene, i, options.camera, poses[i], render_options);
     const std::string name = indexedFrameName(i);
     writeImage(directory / "rgb" / (name + ".png"), frame.rgb);
     writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
