@@ -285,7 +285,7 @@ function setUpControls(): void {
   const size = byId<HTMLInputElement>('point-size');
   size.oninput = () => view.setPointSize(Number(size.value) / 1000);
   view.setPointSize(Number(size.value) / 1000);
-  byId<HTMLInputElement>('follow').onchange = (e) => (view.follow = (e.target as HTMLInputElement).checked);
+  byId<HTMLInputElement>('follow').onchange = (e) => view.setFollow((e.target as HTMLInputElement).checked);
   byId<HTMLInputElement>('show-dynamic').onchange = (e) => {
     model.showDynamic = (e.target as HTMLInputElement).checked;
     view.updateHidden();

@@ -1,47 +1,24 @@
 // The 3-D view: one THREE.Points per keyframe chunk, placed by its pose (a pose update moves
 // the object, never the points), coloured by the chosen mode; round, sized points with hidden
 // classes discarded in the shader; the keyframe trajectory as a line and the newest keyframe's
-// camera as a frustum; orbit, pan, zoom, fit-to-map and follow-camera. Frames are drawn on
-// demand; while the view keeps changing they draw within a point budget (point_budget.ts).
+// camera as a frustum; orbit, pan, zoom, fit-to-map and follow-camera. The view frames the map
+// (framing.ts) as it arrives until the user moves it. Frames are drawn on demand, each within
+// a point budget, and a still view refines its image (progressive_draw.ts).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
 import { type ColorMode, fillColors } from './colors';
+import { DEFAULT_FRAMING, frameMap, type TrajectoryKeyframe } from './framing';
 import type { Chunk, MapModel } from './map_model';
-import { PointBudget, shuffledIndices } from './point_budget';
+import { type PointBudget, shuffledIndices } from './point_budget';
+import { ProgressiveDraw } from './progressive_draw';
+import { lineMaterial, makeFrustum, MAX_CLASSES, pointMaterial } from './view_parts';
 
 export const BACKGROUND = 0x14181d;
-// Classes the shader can hide; class sets have at most 64 classes (the CRF's limit).
-const MAX_CLASSES = 64;
-// A request this soon after a frame's end came from input that was waiting: one 60 Hz frame.
-const FRAME_SLACK_MS = 17;
-
-const vertexShader = /* glsl */ `
-  attribute float cls;
-  attribute float dynamic;
-  uniform float size;
-  uniform float showDynamic;
-  uniform float scale;
-  uniform float hidden[${MAX_CLASSES}];
-  varying vec3 vColor;
-  void main() {
-    vColor = color;
-    vec4 mv = modelViewMatrix * vec4(position, 1.0);
-    gl_Position = projectionMatrix * mv;
-    // Points keep their size in the world (metres), with a floor of one pixel.
-    gl_PointSize = max(1.0, size * scale / max(-mv.z, 1e-3));
-    int c = int(cls + 0.5);
-    if ((c < ${MAX_CLASSES} && hidden[c] > 0.5) || (dynamic > 0.5 && showDynamic < 0.5))
-      gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
-  }`;
-
-const fragmentShader = /* glsl */ `
-  varying vec3 vColor;
-  void main() {
-    vec2 d = gl_PointCoord - vec2(0.5);
-    if (dot(d, d) > 0.25) discard;  // round points
-    gl_FragColor = vec4(vColor, 1.0);
-  }`;
+// Points of the map that framing looks at: a sample spread over the chunks.
+const FRAMING_SAMPLE = 5000;
+// SLAM's world is the first keyframe's frame: y points down.
+const WORLD_UP = new THREE.Vector3(0, -1, 0);
 
 export class MapView {
   readonly renderer: THREE.WebGLRenderer;
@@ -50,47 +27,45 @@ export class MapView {
   private readonly controls: OrbitControls;
   private readonly objects = new Map<number, THREE.Points>();
   private readonly material: THREE.ShaderMaterial;
-  private readonly trajectory = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xffd54f }));
-  private readonly frustum: THREE.LineSegments;
+  private readonly trajectory = new THREE.Line(new THREE.BufferGeometry(), lineMaterial(0xffd54f));
+  private readonly frustum = makeFrustum();
   private palette: [number, number, number][] = [];
   mode: ColorMode = 'rgb';
-  follow = false;
-  private fitted = false;
-  readonly budget = new PointBudget();
-  /** Points the last frame drew. */
-  drawnPoints = 0;
-  private frameRequested = false;
-  private requestedAt = 0;
-  private lastFrameTime = -Infinity;
-  private lastFrameEnd = -Infinity;
-  private settleTimer: ReturnType<typeof setTimeout> | undefined;
+  private following = false;
+  // The view frames the map as it arrives until the user moves it or follows the camera.
+  private autoFrame = true;
+  private framePending = false;
+  private moving = false; // the camera is being moved by the view itself, not the user
+  private readonly draw: ProgressiveDraw;
 
   constructor(private readonly canvas: HTMLCanvasElement, private readonly model: MapModel) {
-    // preserveDrawingBuffer: screenshots and the tests' pixel checks read the canvas.
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    // preserveDrawingBuffer: screenshots and the tests' pixel checks read the canvas. No
+    // multisampling: points are round discs already, and it doubles a software renderer's cost.
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(window.devicePixelRatio);
-    this.renderer.setClearColor(BACKGROUND);
+    // Colours are written as given (view_parts.ts), the background too; one colour space for
+    // the canvas and the offscreen image also gives both the same shader programs.
+    this.renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
+    this.renderer.setClearColor(new THREE.Color().setRGB(
+      ((BACKGROUND >> 16) & 255) / 255, ((BACKGROUND >> 8) & 255) / 255, (BACKGROUND & 255) / 255, THREE.LinearSRGBColorSpace));
     // SLAM's camera frame: x right, y down, z forward. Look along +z with y down.
     this.camera.up.set(0, -1, 0);
     this.camera.position.set(0, -1, -3);
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.target.set(0, 0, 2);
-    this.controls.addEventListener('change', () => this.render());
-    this.material = new THREE.ShaderMaterial({
-      vertexShader,
-      fragmentShader,
-      vertexColors: true,
-      uniforms: {
-        size: { value: 0.01 },
-        scale: { value: 500 },
-        hidden: { value: new Array<number>(MAX_CLASSES).fill(0) },
-        showDynamic: { value: 1 },
-      },
-    });
+    this.controls.addEventListener('start', () => (this.autoFrame = false));
+    this.controls.addEventListener('change', () => this.moving || this.render());
+    this.material = pointMaterial();
     this.scene.add(this.trajectory);
-    this.frustum = makeFrustum();
     this.frustum.visible = false;
     this.scene.add(this.frustum);
+    this.draw = new ProgressiveDraw(this.renderer, {
+      scene: this.scene,
+      camera: this.camera,
+      points: () => this.objects.values(),
+      overlays: [this.trajectory, this.frustum],
+      beforeFrame: () => this.framePending && this.frameMap(),
+    });
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
   }
@@ -108,6 +83,14 @@ export class MapView {
   /** The label layer that colours, counts and hides points in this mode. */
   layer(): 0 | 1 {
     return this.mode === 'crf' ? 1 : 0;
+  }
+
+  /** Follow the camera: the newest keyframe stays where the view looks, the view's offset kept. */
+  setFollow(on: boolean): void {
+    this.following = on;
+    if (on) this.autoFrame = false;
+    this.updateTrajectory();
+    this.render();
   }
 
   setPointSize(metres: number): void {
@@ -146,16 +129,14 @@ export class MapView {
     this.place(chunk);
     this.recolor(chunk);
     this.updateTrajectory();
-    if (!this.fitted && draw) {
-      this.fit();
-      this.fitted = true;
-    }
+    if (this.autoFrame) this.framePending = true;
     if (draw) this.render();
   }
 
   moveChunks(chunks: Chunk[]): void {
     for (const c of chunks) this.place(c);
     this.updateTrajectory();
+    if (this.autoFrame) this.framePending = true;
     this.render();
   }
 
@@ -165,103 +146,99 @@ export class MapView {
       p.geometry.dispose();
     }
     this.objects.clear();
-    this.fitted = false;
+    this.autoFrame = !this.following;
     this.updateTrajectory();
     this.render();
   }
 
+  /** Frames the map (at the next frame, so that a burst of chunks frames it once). */
   fit(): void {
-    const box = new THREE.Box3();
-    for (const p of this.objects.values()) {
-      if (!p.geometry.boundingSphere) continue;
-      const sphere = p.geometry.boundingSphere.clone().applyMatrix4(p.matrix);
-      box.expandByPoint(sphere.center.clone().addScalar(sphere.radius));
-      box.expandByPoint(sphere.center.clone().subScalar(sphere.radius));
-    }
-    if (box.isEmpty()) return;
-    const center = box.getCenter(new THREE.Vector3());
-    const radius = box.getSize(new THREE.Vector3()).length() / 2;
-    this.controls.target.copy(center);
-    const direction = new THREE.Vector3(0, -0.6, -1).normalize();
-    this.camera.position.copy(center).addScaledVector(direction, radius * 1.8 + 0.1);
-    this.camera.near = Math.max(radius / 1000, 0.001);
-    this.camera.far = radius * 50 + 10;
-    this.camera.updateProjectionMatrix();
-    this.controls.update();
+    this.framePending = true;
     this.render();
   }
 
-  /** Asks for a frame: within the point budget while the view keeps changing, whole once still. */
+  /** The view or the map changed: the image starts again at the next frame. */
   render(): void {
-    clearTimeout(this.settleTimer);
-    this.settleTimer = setTimeout(() => this.settle(), this.budget.options.settleMs);
-    if (this.frameRequested) return;
-    this.frameRequested = true;
-    this.requestedAt = performance.now();
-    requestAnimationFrame((time) => this.frame(time));
+    this.draw.invalidate();
+  }
+
+  get budget(): PointBudget {
+    return this.draw.budget;
+  }
+
+  /** Points in the image on the canvas. */
+  get drawnPoints(): number {
+    return this.draw.drawnPoints;
   }
 
   /** Points in the map's chunks. */
   totalPoints(): number {
-    let total = 0;
-    for (const p of this.objects.values()) total += p.geometry.getAttribute('position').count;
-    return total;
+    return this.draw.totalPoints();
+  }
+
+  /** Draws the whole map on the canvas at once and waits for it (benchmarks and tests). */
+  drawWhole(): void {
+    this.draw.drawWhole();
   }
 
   /** Milliseconds per frame over `frames` whole-map frames, waiting for each (benchmarks). */
   timeFrames(frames: number): number {
     const start = performance.now();
     for (let i = 0; i < frames; ++i) {
-      this.controls.object.position.applyAxisAngle(this.camera.up, 0.01);
-      this.controls.update();
-      this.drawFinished(1);
+      this.moveView(() => this.camera.position.applyAxisAngle(this.camera.up, 0.01));
+      this.drawWhole();
     }
     return (performance.now() - start) / frames;
   }
 
-  private frame(time: number): void {
-    this.frameRequested = false;
-    // A frame asked for right after the last one (a drag, a zoom) waited for it: the spacing
-    // of the two is what the last one cost. Requests after a pause say nothing about cost.
-    if (this.requestedAt - this.lastFrameEnd < FRAME_SLACK_MS) this.budget.update(time - this.lastFrameTime, this.drawnPoints);
-    this.lastFrameTime = time;
+  // Moves the camera from here, not from the user's input: no new frame of its own.
+  private moveView(move: () => void): void {
+    move();
+    this.moving = true;
+    this.controls.update();
+    this.moving = false;
+  }
+
+  // Places the camera where framing.ts says, from an even sample of the map's points.
+  private frameMap(): void {
+    this.framePending = false;
     const total = this.totalPoints();
-    if (this.budget.needsTiming(total)) this.drawTimed(total);
-    else this.draw(this.budget.fraction(total));
-    this.lastFrameEnd = performance.now();
-  }
-
-  // The view has been still: draw the whole map if the last frame did not, and learn the
-  // cost of a point from that frame.
-  private settle(): void {
-    const total = this.totalPoints();
-    if (this.drawnPoints < total) this.drawTimed(total);
-  }
-
-  // Draws the whole map, waits for it and teaches the budget what it cost.
-  private drawTimed(total: number): void {
-    const start = performance.now();
-    this.drawFinished(1);
-    this.budget.update(performance.now() - start, total);
-  }
-
-  private draw(fraction: number): void {
-    let drawn = 0;
-    for (const p of this.objects.values()) {
-      const size = p.geometry.getAttribute('position').count;
-      const count = fraction >= 1 ? size : Math.ceil(size * fraction);
-      p.geometry.setDrawRange(0, count);
-      drawn += count;
+    if (total === 0) return;
+    const share = Math.min(1, FRAMING_SAMPLE / total);
+    const sample: number[] = [];
+    const p = new THREE.Vector3();
+    for (const points of this.objects.values()) {
+      const position = points.geometry.getAttribute('position');
+      const order = points.geometry.index!.array;
+      const n = Math.ceil(position.count * share);
+      for (let i = 0; i < n; ++i) {
+        p.fromBufferAttribute(position, order[i]).applyMatrix4(points.matrix);
+        sample.push(p.x, p.y, p.z);
+      }
     }
-    this.drawnPoints = drawn;
-    this.renderer.render(this.scene, this.camera);
+    const framing = frameMap(Float32Array.from(sample), this.keyframes(), WORLD_UP, {
+      ...DEFAULT_FRAMING,
+      verticalFovDeg: this.camera.fov,
+      aspect: this.camera.aspect,
+    });
+    if (!framing) return;
+    this.camera.near = framing.near;
+    this.camera.far = framing.far;
+    this.camera.updateProjectionMatrix();
+    this.moveView(() => {
+      this.camera.position.copy(framing.position);
+      this.controls.target.copy(framing.target);
+    });
   }
 
-  // Draws and waits until the frame is done (reading one pixel waits for it).
-  private drawFinished(fraction: number): void {
-    this.draw(fraction);
-    const gl = this.renderer.getContext();
-    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+  // The keyframes in order: where each camera was and where it looked.
+  private keyframes(): TrajectoryKeyframe[] {
+    return [...this.model.chunks.values()]
+      .sort((a, b) => a.keyframe - b.keyframe)
+      .map(({ pose: m }) => ({
+        position: new THREE.Vector3(m[12], m[13], m[14]),
+        forward: new THREE.Vector3(m[8], m[9], m[10]).normalize(),
+      }));
   }
 
   private place(chunk: Chunk): void {
@@ -303,9 +280,12 @@ export class MapView {
       this.frustum.matrix.fromArray(newest.pose);
       this.frustum.matrixAutoUpdate = false;
       this.frustum.matrixWorldNeedsUpdate = true;
-      if (this.follow) {
-        this.controls.target.set(newest.pose[12], newest.pose[13], newest.pose[14]);
-        this.controls.update();
+      if (this.following) {
+        const at = new THREE.Vector3(newest.pose[12], newest.pose[13], newest.pose[14]);
+        this.moveView(() => {
+          this.camera.position.add(at.clone().sub(this.controls.target));
+          this.controls.target.copy(at);
+        });
       }
     }
   }
@@ -316,19 +296,6 @@ export class MapView {
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.material.uniforms.scale.value = h / (2 * Math.tan((this.camera.fov * Math.PI) / 360));
-    this.render();
+    this.draw.resize();
   }
-}
-
-// A camera pyramid in the camera's frame (z forward), 0.15 units deep.
-function makeFrustum(): THREE.LineSegments {
-  const d = 0.15, w = 0.1, h = 0.075;
-  const o = [0, 0, 0];
-  const c = [[-w, -h, d], [w, -h, d], [w, h, d], [-w, h, d]];
-  const v: number[] = [];
-  for (const k of c) v.push(...o, ...k);
-  for (let i = 0; i < 4; ++i) v.push(...c[i], ...c[(i + 1) % 4]);
-  const g = new THREE.BufferGeometry();
-  g.setAttribute('position', new THREE.Float32BufferAttribute(v, 3));
-  return new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0x4fc3f7 }));
 }

@@ -1,25 +1,35 @@
-// Level of detail for big maps, after Potree's point budget. While the view changes (orbit,
-// zoom, chunks streaming in) each chunk draws a prefix of a fixed random permutation of its
-// points, so any prefix is an even sample of the chunk; the prefix is sized so that a frame
-// takes about `targetMs`. Once the view has been still for `settleMs`, the whole map is drawn.
+// Level of detail for big maps, after Potree's point budget. Each chunk draws a prefix of a
+// fixed random permutation of its points, so any prefix (and any slice after it) is an even
+// sample of the chunk. While the view changes (orbit, zoom, chunks streaming in) a frame draws
+// the prefix sized to take about `targetMs`; once the view has been still for `settleMs`, the
+// following slices are drawn over the image already there, `refineMs` of drawing each, until
+// the whole map is in it. Nothing draws more than its budget, so input is never kept waiting.
 
 export interface BudgetOptions {
   targetMs: number; // frame time aimed at while moving: 30 frames/s feels interactive
   settleMs: number; // stillness after which the full map is drawn
+  refineMs: number; // frame time of the refining frames: fewer of them, input still prompt
   minPoints: number; // never thinner than this while moving (a map must stay recognisable)
 }
 
-export const DEFAULT_BUDGET: BudgetOptions = { targetMs: 33, settleMs: 250, minPoints: 20000 };
+export const DEFAULT_BUDGET: BudgetOptions = { targetMs: 33, settleMs: 250, refineMs: 40, minPoints: 20000 };
 
-// Measured frame times are noisy (a garbage collection, a busy compositor): each one moves the
-// budget only part of the way towards its own estimate.
+// Measured frame times are noisy (a garbage collection, a busy compositor): a fast frame moves
+// the budget only part of the way up towards its own estimate. A slow one cuts it at once: the
+// cost of a point can jump (the map turning into view, bigger points up close), and a budget
+// that came down by halves would leave the page stuck in long frames for seconds.
 const SMOOTHING = 0.5;
 
 export class PointBudget {
-  /** Points a moving frame may draw; Infinity until a frame time has been measured. */
-  points = Infinity;
+  // Points a frame of `targetMs` draws, as measured: no floor; Infinity until measured.
+  private perTarget = Infinity;
 
   constructor(readonly options: BudgetOptions = DEFAULT_BUDGET) {}
+
+  /** Points a moving frame may draw; Infinity until a frame time has been measured. */
+  get points(): number {
+    return Number.isFinite(this.perTarget) ? Math.max(this.options.minPoints, this.perTarget) : Infinity;
+  }
 
   /**
    * Learns from a frame that drew `drawn` points in `frameMs`, assuming the cost grows in
@@ -28,15 +38,15 @@ export class PointBudget {
   update(frameMs: number, drawn: number): void {
     if (!(frameMs > 0) || drawn <= 0) return;
     const estimate = (drawn * this.options.targetMs) / frameMs;
-    const next = Number.isFinite(this.points) ? this.points + SMOOTHING * (estimate - this.points) : estimate;
-    this.points = Math.max(this.options.minPoints, Math.round(next));
+    const known = Number.isFinite(this.perTarget) && estimate > this.perTarget;
+    this.perTarget = known ? this.perTarget + SMOOTHING * (estimate - this.perTarget) : estimate;
   }
 
   /**
    * Whether a frame of `total` points must be timed before moving frames can be budgeted: no
    * cost is known yet and the map is past the floor. Frame spacing alone cannot teach a budget
    * that has never been below the map (where input arrives aligned to frames, a busy frame and
-   * an idle pause look alike), so the first such frame is drawn and waited for.
+   * an idle pause look alike), so such a frame draws the floor's share and waits for it.
    */
   needsTiming(total: number): boolean {
     return !Number.isFinite(this.points) && total > this.options.minPoints;
@@ -44,7 +54,17 @@ export class PointBudget {
 
   /** The share of each chunk a moving frame draws when the map holds `total` points. */
   fraction(total: number): number {
+    if (this.needsTiming(total)) return this.options.minPoints / total;
     return total <= this.points ? 1 : this.points / total;
+  }
+
+  /**
+   * The share of the map in the image after the refining frame that follows an image holding
+   * `drawn` of it. Refining frames have no floor: they are what a still view can afford.
+   */
+  refined(drawn: number, total: number): number {
+    const points = Number.isFinite(this.perTarget) ? Math.max(1, (this.perTarget * this.options.refineMs) / this.options.targetMs) : total;
+    return Math.min(1, drawn + points / total);
   }
 }
 

@@ -5,6 +5,9 @@
 // drop the stream (the server restarts) and check that the map is still there and whole.
 // The page is also reloaded mid-run (the map must come back and continue), downloads are
 // compared with the server's files, and a screenshot in label mode is kept as an artefact.
+// Reopened once done, the map must fill the view; following the camera keeps a new keyframe in
+// view. Last, a 2 M-point map: thinned while dragged, then refined over frames that each stay
+// under 100 ms with clicks handled promptly, whole within 5 s and the same as drawn at once.
 // Usage: node viewer_test.mjs PATH/TO/semap PATH/TO/web/dist [ARTEFACT_DIR]
 import { execFileSync, spawn } from 'node:child_process';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -63,7 +66,48 @@ async function paintedPixels(page) {
   });
 }
 
+// The canvas's pixels, r g b a.
+async function canvasPixels(page) {
+  return page.evaluate(() => {
+    const canvas = document.querySelector('[data-testid="map-canvas"]');
+    const copy = document.createElement('canvas');
+    copy.width = canvas.width;
+    copy.height = canvas.height;
+    const ctx = copy.getContext('2d');
+    ctx.drawImage(canvas, 0, 0);
+    return Array.from(ctx.getImageData(0, 0, copy.width, copy.height).data);
+  });
+}
+
+// The map's projected box as a share of the canvas: the 1st to 99th percentiles of its points'
+// projections on each image axis (a stray point does not count), clipped to the canvas.
+async function projectedShare(page) {
+  return page.evaluate(() => {
+    const { model, view } = window.semapViewer;
+    const xs = [], ys = [];
+    const p = view.camera.position.clone();
+    for (const c of model.chunks.values())
+      for (let i = 0; i < c.size; i += 5) {
+        p.fromArray(c.positions, 3 * i);
+        const [x, y, z] = p.toArray();
+        const m = c.pose; // column-major world_from_keyframe
+        p.set(m[0] * x + m[4] * y + m[8] * z + m[12], m[1] * x + m[5] * y + m[9] * z + m[13], m[2] * x + m[6] * y + m[10] * z + m[14]);
+        p.project(view.camera);
+        if (Math.abs(p.z) > 1) continue; // behind the camera or past its range
+        xs.push(Math.max(-1, Math.min(1, p.x)));
+        ys.push(Math.max(-1, Math.min(1, p.y)));
+      }
+    const span = (v) => {
+      v.sort((a, b) => a - b);
+      return v.length ? v[Math.floor(0.99 * (v.length - 1))] - v[Math.floor(0.01 * (v.length - 1))] : 0;
+    };
+    return (span(xs) * span(ys)) / 4;
+  });
+}
+
 const pointCount = async (page) => Number(await page.textContent('[data-testid="point-count"]'));
+const wholeMapDrawn = (page, timeout) =>
+  page.waitForFunction(() => window.semapViewer.view.drawnPoints === window.semapViewer.view.totalPoints(), null, { timeout });
 
 let browser, server;
 try {
@@ -175,9 +219,46 @@ try {
   await page.waitForTimeout(1000);
   outage = false;
   check((await pointCount(page)) === shown, 'after reconnecting the map is whole');
+
+  // Opening the finished session anew: the first view frames the map.
+  await page.reload();
+  await page.waitForFunction((n) => Number(document.querySelector('[data-testid="point-count"]')?.textContent) === n, shown, {
+    timeout: 60000,
+  });
+  await wholeMapDrawn(page, 10000);
+  const framed = await projectedShare(page);
+  await page.screenshot({ path: join(artefacts, 'viewer-reopened.png') });
+  check(framed >= 0.4, `the reopened map fills ${(100 * framed).toFixed(0)} % of the canvas (at least 40 %)`);
+
+  // Follow the camera: a keyframe far from the map comes into view; without it, it would not.
+  const farKeyframe = async (id, x) => page.evaluate(([id, x]) => {
+    const { model, view } = window.semapViewer;
+    const n = 500;
+    const c = model.addChunk(id, { positions: new Float32Array(3 * n), rgb: new Uint8Array(3 * n).fill(255),
+      label: new Uint8Array(n), confidence: new Uint8Array(n), dynamic: new Uint8Array(n) },
+      [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, x, 0, 0, 1]);
+    view.updateChunk(c);
+  }, [id, x]);
+  const newestInView = () => page.evaluate(() => new Promise((resolve) => requestAnimationFrame(() => {
+    const { model, view } = window.semapViewer;
+    const newest = model.chunks.get(Math.max(...model.chunks.keys()));
+    const p = view.camera.position.clone().set(newest.pose[12], newest.pose[13], newest.pose[14]).project(view.camera);
+    resolve(Math.abs(p.x) <= 1 && Math.abs(p.y) <= 1 && Math.abs(p.z) <= 1);
+  })));
+  await page.check('#follow');
+  await farKeyframe(900000, 60);
+  check(await newestInView(), 'following the camera, a keyframe 60 m away is in view');
+  await page.uncheck('#follow');
+  await farKeyframe(900001, 120);
+  check(!(await newestInView()), 'not following, the next one 60 m further is not');
+  await page.evaluate(() => {
+    const { model, view } = window.semapViewer;
+    model.reset();
+    view.clear();
+  });
   // 2 M points: a whole-map frame with this browser's WebGL (software here, so a floor, not a
   // GPU figure), then a drag with the real mouse, drawn within the point budget, then stillness,
-  // which draws the whole map again.
+  // which refines the image until the whole map is in it.
   const fullMs = await page.evaluate(() => {
     const { model, view } = window.semapViewer;
     const chunks = 100, n = 20000;
@@ -220,9 +301,46 @@ try {
              drawn: drawn[drawn.length - 1] ?? 0, median: drawn[Math.floor(drawn.length / 2)] ?? 0,
              frames: drawn.length };
   });
+  // Let go: frames and clicks on the page while the still view refines.
+  await page.evaluate(() => {
+    window.refineLog = [];
+    window.clickDelays = [];
+    document.querySelector('#view-title').addEventListener('click', (e) => window.clickDelays.push(performance.now() - e.timeStamp));
+    const tick = (t) => {
+      window.refineLog.push([t, window.semapViewer.view.drawnPoints]);
+      if (window.semapViewer.view.drawnPoints < window.semapViewer.view.totalPoints()) requestAnimationFrame(tick);
+    };
+    requestAnimationFrame(tick);
+  });
   await page.mouse.up();
-  await page.waitForTimeout(1000);
+  const released = Date.now();
+  const title = await page.locator('#view-title').boundingBox();
+  while (Date.now() - released < 8000 && (await page.evaluate(() => window.semapViewer.view.drawnPoints)) < total) {
+    await page.mouse.click(title.x + 5, title.y + 5);
+    await page.waitForTimeout(250);
+  }
+  await page.evaluate(() => new Promise((resolve) => requestAnimationFrame(resolve)));
+  const refining = await page.evaluate(() => {
+    const log = window.refineLog;
+    const intervals = log.slice(1).map(([t], i) => t - log[i][0]);
+    return { frames: log.length, longest: Math.max(0, ...intervals), ms: log[log.length - 1][0] - log[0][0],
+             slowestClick: Math.max(0, ...window.clickDelays), clicks: window.clickDelays.length };
+  });
+  console.log(`refining: whole after ${refining.ms.toFixed(0)} ms over ${refining.frames} frames, the longest ` +
+    `${refining.longest.toFixed(0)} ms; ${refining.clicks} clicks, the slowest handled after ${refining.slowestClick.toFixed(0)} ms`);
+  check(refining.longest <= 100, `no frame over 100 ms while the map refines (${refining.longest.toFixed(0)} ms)`);
+  check(refining.clicks >= 3 && refining.slowestClick <= 100,
+    `clicks handled within 100 ms while it refines (${refining.slowestClick.toFixed(0)} ms)`);
+  check(refining.ms <= 5000, `the whole map is drawn within 5 s of letting go (${refining.ms.toFixed(0)} ms)`);
   const settled = await page.evaluate(() => window.semapViewer.view.drawnPoints);
+  const refined = await canvasPixels(page);
+  await page.evaluate(() => window.semapViewer.view.drawWhole());
+  const atOnce = await canvasPixels(page);
+  let same = 0;
+  for (let i = 0; i < atOnce.length; i += 4)
+    if (atOnce[i] === refined[i] && atOnce[i + 1] === refined[i + 1] && atOnce[i + 2] === refined[i + 2]) same += 1;
+  check(same / (atOnce.length / 4) > 0.99,
+    `the refined image is the map drawn at once (${((100 * same) / (atOnce.length / 4)).toFixed(2)} % of pixels the same)`);
   console.log(`${total} points: whole map ${fullMs.toFixed(1)} ms per frame; while dragging ` +
     `${moving.ms.toFixed(1)} ms per frame (${(1000 / moving.ms).toFixed(1)} frames/s) drawing at most ` +
     `${moving.drawn} points, ${moving.median} in the median of ${moving.frames} frames (software WebGL)`);
