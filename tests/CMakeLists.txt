@@ -88,7 +88,7 @@ semap_add_gtest(service_tests THREADED
 # The street with traffic checks figures, not plumbing the other cases do not: release only.
 semap_add_gtest(pipeline_tests THREADED
   SANITIZED_FILTER "-MappingSessionTest.FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic"
-  SOURCES unit/pipeline/mapping_session_test.cpp
+  SOURCES unit/pipeline/mapping_session_test.cpp unit/pipeline/mapping_options_test.cpp
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).
@@ -110,6 +110,10 @@ endif()
 # The module graph of docs/architecture.md §2 against every include and CMake link.
 add_test(NAME style.module_graph
   COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/module_graph_test.py" "${PROJECT_SOURCE_DIR}")
+
+# Every member of an options struct is in its JSON field list (report.json, --options).
+add_test(NAME style.options_fields
+  COMMAND python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/options_fields_test.py" "${PROJECT_SOURCE_DIR}")
 
 # No function over 100 lines in server/ without a comment saying why.
 add_test(NAME style.function_length

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "app/command.h"
@@ -23,20 +24,38 @@ namespace fs = std::filesystem;
 
 struct MapArgs {
   pipeline::MappingOptions mapping;
-  std::string crf = "final";
-  std::string crf_region = "changed";
-  std::string crf_options_file;
   std::string output;
+  bool print_options = false;
   bool quiet = false;
 };
 
+// Runs `load` for option `name` while the command line is parsed: what it throws is a usage
+// error naming the option (exit 2), as a bad flag is.
+template <class Load>
+auto loadingOption(const char* name, Load load) {
+  return [name, load](const std::string& file) {
+    try {
+      load(file);
+    } catch (const std::exception& e) {
+      throw CLI::ValidationError(name, e.what());
+    }
+  };
+}
+
+// A CLI11 transformer from an enum's name table (pipeline/mapping_options.h).
+template <class E, size_t N>
+CLI::CheckedTransformer enumNames(const std::array<std::pair<E, const char*>, N>& names) {
+  std::map<std::string, E> map;
+  for (const auto& [value, name] : names) map.emplace(name, value);
+  return CLI::CheckedTransformer(map);
+}
+
 int runMapCommand(MapArgs args) {
   pipeline::MappingOptions& o = args.mapping;
-  o.crf = pipeline::crfScheduleFromName(args.crf);
-  o.periodic_crf_scope = args.crf_region == "whole" ? map::GpuSemanticMap::CrfScope::WholeMap
-                                                    : map::GpuSemanticMap::CrfScope::NewRegion;
-  if (!args.crf_options_file.empty())
-    o.crf_options = gpu::crf::CrfOptions::fromFile(args.crf_options_file);
+  if (args.print_options) {
+    std::cout << o.toJson().dump(2) << std::endl;
+    return kExitOk;
+  }
   o.run.slam.validate();
   fs::create_directories(args.output);
   // Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
@@ -49,7 +68,7 @@ int runMapCommand(MapArgs args) {
     std::cerr << "semap map: WARNING: no calibration given or found; "
               << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
 
-  const MapOutputs out = writeMapOutputs(result, o, args.crf, args.output);
+  const MapOutputs out = writeMapOutputs(result, o, args.output);
   if (!args.quiet) std::cerr << out.table;
   std::cout << out.summary.dump(2) << std::endl;
   return kExitOk;
@@ -62,13 +81,25 @@ Command addMapCommand(CLI::App& root) {
   CLI::App* app = root.add_subcommand(
       "map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports");
   addVersionFlag(*app);
+  // Options from a file first, at parse time: the flags given with it override its values.
+  app->add_option_function<std::string>(
+         "--options",
+         loadingOption("--options",
+                       [args](const std::string& file) {
+                         args->mapping = pipeline::MappingOptions::fromFile(file);
+                       }),
+         "Every option from a JSON file: what --print-options writes, or a report.json (its "
+         "\"options\"), to repeat that run; flags given too override it")
+      ->trigger_on_parse()
+      ->check(CLI::ExistingFile);
+  app->add_flag("--print-options", args->print_options,
+                "Print every option as JSON (what --options reads) and exit");
   app->add_option("input", args->mapping.run.input,
-                  "Video file, image folder, TUM RGB-D folder or synthetic sequence")
-      ->required();
+                  "Video file, image folder, TUM RGB-D folder or synthetic sequence");
   app->add_option("--calib", args->mapping.run.calibration,
                   "Calibration: a calib.json file or a preset (tum-fr1, tum-fr2, tum-fr3); "
                   "default: calib.json beside the input, else a 60-degree field of view");
-  app->add_option("-o,--output", args->output, "Output directory (created)")->required();
+  app->add_option("-o,--output", args->output, "Output directory (created)");
   auto* model = app->add_option("--model", args->mapping.model,
                                 "Segmentation model (name or manifest); default: the simulated "
                                 "CNN for a synthetic sequence, else " +
@@ -76,22 +107,28 @@ Command addMapCommand(CLI::App& root) {
   app->add_flag("--simulated", args->mapping.simulated, "The simulated CNN (needs INPUT/labels)")
       ->excludes(model);
   app->add_option("--classes", args->mapping.classes, "Class set (name or JSON file)");
-  app->add_option("--crf", args->crf,
+  app->add_option("--crf", args->mapping.crf,
                   "When the CRF runs: at the end (the paper), also every --crf-every keyframes "
                   "while mapping, or never")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"final", "periodic", "off"}));
+      ->transform(enumNames(pipeline::kCrfScheduleNames))
+      ->default_str("final");
   app->add_option("--crf-every", args->mapping.crf_every, "Keyframes between periodic CRF runs")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app->add_option("--crf-region", args->crf_region,
+  app->add_option("--crf-region", args->mapping.periodic_crf_scope,
                   "What a periodic CRF run covers: the region of the new points, or the whole map")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"changed", "whole"}));
+      ->transform(enumNames(pipeline::kCrfScopeNames))
+      ->default_str("changed");
   app->add_option("--fusion-history", args->mapping.fusion_history,
                   "Earlier keyframes whose scores are fused into a new keyframe's points")
       ->check(CLI::NonNegativeNumber);
-  app->add_option("--crf-options", args->crf_options_file, "CRF options as JSON (see README)");
+  app->add_option_function<std::string>("--crf-options",
+                                        loadingOption("--crf-options",
+                                                      [args](const std::string& file) {
+                                                        args->mapping.crf_options =
+                                                            gpu::crf::CrfOptions::fromFile(file);
+                                                      }),
+                                        "CRF options as JSON (docs/cli.md)");
   app->add_option("--max-frames", args->mapping.run.max_frames,
                   "Stop after this many frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
@@ -111,6 +148,11 @@ Command addMapCommand(CLI::App& root) {
                   "(default: INPUT/labels where it exists)")
       ->check(CLI::ExistingDirectory);
   app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  app->parse_complete_callback([args] {
+    if (args->print_options) return;
+    if (args->mapping.run.input.empty()) throw CLI::RequiredError("input (or --options)");
+    if (args->output.empty()) throw CLI::RequiredError("--output");
+  });
   return {"map", app, [args] { return runMapCommand(*args); }};
 }
 

@@ -113,7 +113,7 @@ int runWorker(const WorkerArgs& args) {
         });
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);
-    const MapOutputs out = writeMapOutputs(result, o, job.crf, partial);
+    const MapOutputs out = writeMapOutputs(result, o, partial);
     fault.reached("snapshot");
     fs::remove_all(dir / "map");
     fs::rename(partial, dir / "map");

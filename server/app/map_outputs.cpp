@@ -34,8 +34,7 @@ size_t dynamicPoints(const pipeline::MappingResult& result) {
 }
 
 nlohmann::json mappingReport(const pipeline::MappingResult& result,
-                             const pipeline::MappingOptions& options,
-                             const std::string& crf_schedule) {
+                             const pipeline::MappingOptions& options) {
   const int segmented = result.keyframes_segmented;
   return {{"segmenter", result.segmenter},
           {"class_set", result.classes.name},
@@ -47,17 +46,10 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
           {"fusion_ms_per_keyframe", result.fusion.mean()},
           {"latency", stageLatencies(result)},
           {"median_depth", result.median_depth},
-          {"fusion_history", options.fusion_history},
           {"dynamic_points", dynamicPoints(result)},
-          {"motion",
-           {{"views", options.motion_views},
-            {"radius", options.motion.radius},
-            {"sigmas", options.motion.sigmas},
-            {"min_violations", options.motion.min_violations}}},
           {"crf",
            {{"ran", result.crf_ran},
             {"runs", result.crf_runs},
-            {"schedule", crf_schedule},
             {"points_per_run", result.crf_run_points},
             // Bandwidths relative to the map's median depth need a map to resolve against.
             {"options", result.points.empty()
@@ -89,8 +81,7 @@ nlohmann::json stageLatencies(const pipeline::MappingResult& result) {
 }
 
 MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
-                           const pipeline::MappingOptions& options, const std::string& crf_schedule,
-                           const fs::path& directory) {
+                           const pipeline::MappingOptions& options, const fs::path& directory) {
   fs::create_directories(directory);
   MapOutputs out;
   out.report = writeSlamOutputs(result.slam, options.run.slam, directory);
@@ -104,7 +95,9 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   else
     map::writeDraco(directory / "map.drc", labelledCloud(result), result.classes);
   out.report["warnings"] = warnings;
-  out.report["mapping"] = mappingReport(result, options, crf_schedule);
+  out.report["mapping"] = mappingReport(result, options);
+  // Every option of the run, SLAM's included: `semap map --options report.json` repeats it.
+  out.report["options"] = options.toJson();
   out.summary = {{"output", directory.string()},         {"frames", out.report["frames"]},
                  {"keyframes", out.report["keyframes"]}, {"map_points", result.points.size()},
                  {"segmenter", result.segmenter},        {"warnings", warnings}};

@@ -25,8 +25,9 @@ nlohmann::json stageLatencies(const pipeline::MappingResult& result);
 // The evaluation's headline figures, for report.json and the command's summary.
 nlohmann::json evaluationSummary(const pipeline::MapEvaluation& evaluation);
 
+// Writes every file of a mapping run into `directory`; report.json holds the run's options.
 MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
-                           const pipeline::MappingOptions& options, const std::string& crf_schedule,
+                           const pipeline::MappingOptions& options,
                            const std::filesystem::path& directory);
 
 }  // namespace semap::app

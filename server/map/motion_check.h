@@ -39,6 +39,15 @@ struct MotionCheckOptions {
   float point_relative_sigma = 0.1f;
 
   void validate() const;  // throws std::invalid_argument
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("radius", self.radius);
+    visit("sigmas", self.sigmas);
+    visit("min_violations", self.min_violations);
+    visit("point_relative_sigma", self.point_relative_sigma);
+  }
 };
 
 // One keyframe point to test: its position in its keyframe's frame and the relative

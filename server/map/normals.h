@@ -16,6 +16,14 @@ struct NormalOptions {
   // A neighbour whose depth differs from the centre's by more than this fraction belongs to
   // another surface and is left out, so normals do not bend over depth edges.
   double max_depth_step = 0.05;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("radius_px", self.radius_px);
+    visit("min_neighbors", self.min_neighbors);
+    visit("max_depth_step", self.max_depth_step);
+  }
 };
 
 // CV_32FC3 of unit normals in the camera frame (facing the camera: n . p < 0), zero where no

@@ -381,13 +381,6 @@ SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* c
   return {std::move(segmenter), std::move(set), model};
 }
 
-CrfSchedule crfScheduleFromName(const std::string& name) {
-  if (name == "final") return CrfSchedule::Final;
-  if (name == "periodic") return CrfSchedule::Periodic;
-  if (name == "off") return CrfSchedule::Off;
-  throw std::invalid_argument("CRF schedule must be final, periodic or off, not '" + name + "'");
-}
-
 MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
                          const std::function<void(int, int)>& progress) {
   MappingResult result;

@@ -28,47 +28,13 @@
 
 #include "core/class_set.h"
 #include "core/latency.h"
-#include "gpu/crf/crf_options.h"
 #include "gpu/crf/dense_crf.h"
 #include "map/gpu_semantic_map.h"
-#include "map/motion_check.h"
-#include "map/normals.h"
+#include "pipeline/mapping_options.h"
 #include "semantics/segmenter.h"
 #include "slam/slam_runner.h"
 
 namespace semap::pipeline {
-
-enum class CrfSchedule { Final, Periodic, Off };
-// "final", "periodic" or "off"; throws std::invalid_argument otherwise.
-CrfSchedule crfScheduleFromName(const std::string& name);
-
-struct MappingOptions {
-  slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit
-  // The segmenter: a model name or manifest; empty = the simulated CNN where the input is a
-  // synthetic sequence (INPUT/labels and INPUT/classes.json), else semantics::kDefaultModel.
-  std::string model;
-  bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
-  std::string classes;     // class set name or file; empty = the model's or the sequence's
-  CrfSchedule crf = CrfSchedule::Final;
-  int crf_every = 10;  // keyframes between two CRF runs for Periodic
-  // What a periodic run covers (map/crf_region.h); the final run covers the whole map.
-  map::GpuSemanticMap::CrfScope periodic_crf_scope = map::GpuSemanticMap::CrfScope::NewRegion;
-  // Earlier keyframes whose scores are fused into a new keyframe's points too. A keyframe's
-  // scores go into every point already in the map that it sees, so without this a point
-  // hears only its own keyframe and the later ones.
-  int fusion_history = 4;
-  // Moving points: each keyframe's points are checked against the inverse depth of this many
-  // keyframes before it (map/motion_check.h); 0 = every point static.
-  int motion_views = 3;
-  map::MotionCheckOptions motion;
-  gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
-  slam::PointFilter points;
-  map::NormalOptions normals;
-  std::string device;  // Vulkan device: index or part of its name
-  // Ground-truth label images named as the input's frames, for the evaluation written with
-  // the map (map_files.h); empty = INPUT/labels where that exists.
-  std::filesystem::path ground_truth;
-};
 
 enum class LabelLayer { Fused, Crf };
 

@@ -57,6 +57,31 @@ struct DepthFilterOptions {
   // Failed creations before a pixel is no longer tried.
   int8_t blacklist_after = 5;
   unsigned threads = 0;  // for observe and regularise; 0 = one per hardware thread
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("stereo", self.stereo);
+    visit("min_gradient", self.min_gradient);
+    visit("gradient_neighbourhood", self.gradient_neighbourhood);
+    visit("max_idepth_relative", self.max_idepth_relative);
+    visit("max_variance", self.max_variance);
+    visit("success_variance_growth", self.success_variance_growth);
+    visit("failure_variance_growth", self.failure_variance_growth);
+    visit("validity_initial", self.validity_initial);
+    visit("validity_step_up", self.validity_step_up);
+    visit("validity_step_down", self.validity_step_down);
+    visit("validity_max", self.validity_max);
+    visit("validity_sum_keep", self.validity_sum_keep);
+    visit("validity_sum_fill", self.validity_sum_fill);
+    visit("smoothing_distance_variance", self.smoothing_distance_variance);
+    visit("consistency_factor", self.consistency_factor);
+    visit("propagation_max_difference2", self.propagation_max_difference2);
+    visit("propagation_gradient_factor", self.propagation_gradient_factor);
+    visit("propagation_variance_growth", self.propagation_variance_growth);
+    visit("blacklist_after", self.blacklist_after);
+    visit("threads", self.threads);
+  }
 };
 
 struct DepthHypothesis {

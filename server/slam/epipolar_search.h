@@ -34,6 +34,20 @@ struct StereoOptions {
   float min_error_ratio = 1.5f;
   // Patch scale change between the views beyond [1/x, x] (x = this) is too much distortion.
   float max_rescale = 1.4f;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("pixel_noise", self.pixel_noise);
+    visit("pose_error_px", self.pose_error_px);
+    visit("min_epipolar_length_px", self.min_epipolar_length_px);
+    visit("min_epipolar_gradient2", self.min_epipolar_gradient2);
+    visit("min_epipolar_angle2", self.min_epipolar_angle2);
+    visit("max_search_length_px", self.max_search_length_px);
+    visit("max_match_error", self.max_match_error);
+    visit("min_error_ratio", self.min_error_ratio);
+    visit("max_rescale", self.max_rescale);
+  }
 };
 
 enum class StereoResult {

@@ -24,6 +24,18 @@ struct FeatureAlignmentOptions {
   int ransac_iterations = 200;
   int min_inliers = 25;       // fewer is not a reliable pose
   int min_scale_points = 10;  // inliers with a depth in B for the scale
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("features", self.features);
+    visit("ratio", self.ratio);
+    visit("depth_radius_px", self.depth_radius_px);
+    visit("ransac_px", self.ransac_px);
+    visit("ransac_iterations", self.ransac_iterations);
+    visit("min_inliers", self.min_inliers);
+    visit("min_scale_points", self.min_scale_points);
+  }
 };
 
 struct FeatureAlignment {

@@ -61,6 +61,32 @@ struct MapOptimiserOptions {
   // to 7 measure alike; 5 is the middle (docs/notes/slam.md).
   int bundle_window = 5;
   WindowBundleOptions bundle;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("loop_closure", self.loop_closure);
+    visit("sim3", self.sim3);
+    visit("loop_distance", self.loop_distance);
+    visit("loop_angle_deg", self.loop_angle_deg);
+    visit("loop_min_separation", self.loop_min_separation);
+    visit("loop_candidates", self.loop_candidates);
+    visit("loop_feature_guess", self.loop_feature_guess);
+    visit("features", self.features);
+    visit("neighbour_edges", self.neighbour_edges);
+    visit("min_photometric_quality", self.min_photometric_quality);
+    visit("min_depth_quality", self.min_depth_quality);
+    visit("reciprocal_rotation_deg", self.reciprocal_rotation_deg);
+    visit("reciprocal_translation", self.reciprocal_translation);
+    visit("reciprocal_log_scale", self.reciprocal_log_scale);
+    visit("refine_odometry", self.refine_odometry);
+    visit("max_correction_deg", self.max_correction_deg);
+    visit("max_correction_translation", self.max_correction_translation);
+    visit("max_correction_log_scale", self.max_correction_log_scale);
+    visit("max_iterations", self.max_iterations);
+    visit("bundle_window", self.bundle_window);
+    visit("bundle", self.bundle);
+  }
 };
 
 struct OptimiserStats {

@@ -32,6 +32,25 @@ struct TrackerOptions {
   float max_gain_change = 2.0f;
   // Points needed at a level for a meaningful alignment.
   int min_points = 50;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("coarsest_level", self.coarsest_level);
+    visit("finest_level", self.finest_level);
+    visit("max_iterations", self.max_iterations);
+    visit("pixel_noise", self.pixel_noise);
+    visit("huber", self.huber);
+    visit("affine_brightness", self.affine_brightness);
+    visit("lambda_initial", self.lambda_initial);
+    visit("lambda_up", self.lambda_up);
+    visit("lambda_down", self.lambda_down);
+    visit("converged_ratio", self.converged_ratio);
+    visit("min_step", self.min_step);
+    visit("good_gradient_factor", self.good_gradient_factor);
+    visit("max_gain_change", self.max_gain_change);
+    visit("min_points", self.min_points);
+  }
 };
 
 struct TrackingResult {

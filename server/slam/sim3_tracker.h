@@ -19,6 +19,17 @@ struct Sim3TrackerOptions {
   float pixel_noise = 4.0f;
   float huber = 3.0f;
   int min_points = 50;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("coarsest_level", self.coarsest_level);
+    visit("finest_level", self.finest_level);
+    visit("max_iterations", self.max_iterations);
+    visit("pixel_noise", self.pixel_noise);
+    visit("huber", self.huber);
+    visit("min_points", self.min_points);
+  }
 };
 
 struct Sim3Result {

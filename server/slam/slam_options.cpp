@@ -3,6 +3,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "core/json_fields.h"
+
 namespace semap::slam {
 
 void SlamOptions::validate() const {
@@ -36,48 +38,6 @@ void SlamOptions::validate() const {
     fail("depth.stereo.max_search_length_px must be in [1, 250]");
 }
 
-nlohmann::json SlamOptions::toJson() const {
-  return {
-      {"initialisation", initialisation},
-      {"max_initialisation_frames", max_initialisation_frames},
-      {"ok_quality", ok_quality},
-      {"weak_quality", weak_quality},
-      {"keyframe_distance", keyframe_distance},
-      {"keyframe_usage", keyframe_usage},
-      {"collapse_frames", collapse_frames},
-      {"collapse_keyframes", collapse_keyframes},
-      {"relocalisation_candidates", relocalisation_candidates},
-      {"relocalisation_feature_keyframes", relocalisation_feature_keyframes},
-      {"relocalisation_feature_tries", relocalisation_feature_tries},
-      {"relocalisation_feature_interval", relocalisation_feature_interval},
-      {"queue_capacity", queue_capacity},
-      {"live", live},
-      {"seed", seed},
-      {"tracker",
-       {{"coarsest_level", tracker.coarsest_level},
-        {"finest_level", tracker.finest_level},
-        {"pixel_noise", tracker.pixel_noise},
-        {"huber", tracker.huber},
-        {"affine_brightness", tracker.affine_brightness}}},
-      {"depth",
-       {{"min_gradient", depth.min_gradient},
-        {"max_variance", depth.max_variance},
-        {"max_search_length_px", depth.stereo.max_search_length_px},
-        {"max_match_error", depth.stereo.max_match_error}}},
-      {"initialiser",
-       {{"features", initialiser.features},
-        {"min_parallax", initialiser.min_parallax},
-        {"min_points", initialiser.min_points}}},
-      {"optimiser",
-       {{"loop_closure", optimiser.loop_closure},
-        {"refine_odometry", optimiser.refine_odometry},
-        {"loop_distance", optimiser.loop_distance},
-        {"loop_angle_deg", optimiser.loop_angle_deg},
-        {"loop_min_separation", optimiser.loop_min_separation},
-        {"bundle_window", optimiser.bundle_window},
-        {"bundle_points_per_keyframe", optimiser.bundle.points_per_keyframe},
-        {"bundle_level", optimiser.bundle.level}}},
-  };
-}
+nlohmann::json SlamOptions::toJson() const { return json_fields::toJson(*this); }
 
 }  // namespace semap::slam

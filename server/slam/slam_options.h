@@ -54,6 +54,30 @@ struct SlamOptions {
 
   void validate() const;  // throws std::invalid_argument naming the field
   nlohmann::json toJson() const;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("tracker", self.tracker);
+    visit("depth", self.depth);
+    visit("initialiser", self.initialiser);
+    visit("optimiser", self.optimiser);
+    visit("initialisation", self.initialisation);
+    visit("max_initialisation_frames", self.max_initialisation_frames);
+    visit("ok_quality", self.ok_quality);
+    visit("weak_quality", self.weak_quality);
+    visit("keyframe_distance", self.keyframe_distance);
+    visit("keyframe_usage", self.keyframe_usage);
+    visit("collapse_frames", self.collapse_frames);
+    visit("collapse_keyframes", self.collapse_keyframes);
+    visit("relocalisation_candidates", self.relocalisation_candidates);
+    visit("relocalisation_feature_keyframes", self.relocalisation_feature_keyframes);
+    visit("relocalisation_feature_tries", self.relocalisation_feature_tries);
+    visit("relocalisation_feature_interval", self.relocalisation_feature_interval);
+    visit("queue_capacity", self.queue_capacity);
+    visit("live", self.live);
+    visit("seed", self.seed);
+  }
 };
 
 }  // namespace semap::slam

@@ -21,7 +21,16 @@ struct SlamRunOptions {
   SlamOptions slam;
   int max_frames = 0;  // 0 = all
   // Set from another thread to stop reading: the frames read so far are finished normally.
-  const std::atomic<bool>* stop = nullptr;
+  const std::atomic<bool>* stop = nullptr;  // not saved: a signal, not an option
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("input", self.input);
+    visit("calibration", self.calibration);
+    visit("slam", self.slam);
+    visit("max_frames", self.max_frames);
+  }
 };
 
 struct SlamRun {
@@ -53,6 +62,13 @@ struct PointFilter {
   // Keep hypotheses whose inverse-depth standard deviation is below this share of it.
   float max_relative_std = 0.1f;
   int min_validity = 5;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("max_relative_std", self.max_relative_std);
+    visit("min_validity", self.min_validity);
+  }
 };
 
 std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointFilter& filter = {});

@@ -42,6 +42,24 @@ struct InitialiserOptions {
   float max_reprojection_px = 2.0f;
   float min_angle_deg = 0.1f;
   int bundle_iterations = 30;  // Ceres, over all frames since the reference
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("features", self.features);
+    visit("corner_quality", self.corner_quality);
+    visit("min_corner_distance", self.min_corner_distance);
+    visit("max_forward_backward_px", self.max_forward_backward_px);
+    visit("min_matches", self.min_matches);
+    visit("good_parallax", self.good_parallax);
+    visit("min_parallax", self.min_parallax);
+    visit("min_track_survival", self.min_track_survival);
+    visit("ransac_threshold_px", self.ransac_threshold_px);
+    visit("min_points", self.min_points);
+    visit("max_reprojection_px", self.max_reprojection_px);
+    visit("min_angle_deg", self.min_angle_deg);
+    visit("bundle_iterations", self.bundle_iterations);
+  }
 };
 
 enum class InitialiserStatus {

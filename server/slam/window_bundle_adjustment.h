@@ -36,6 +36,22 @@ struct WindowBundleOptions {
   double max_correction_deg = 2.0;
   double max_correction_translation = 0.05;
   double max_correction_log_scale = 0.15;
+
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("coarsest_level", self.coarsest_level);
+    visit("level", self.level);
+    visit("points_per_keyframe", self.points_per_keyframe);
+    visit("cell", self.cell);
+    visit("max_variance", self.max_variance);
+    visit("huber", self.huber);
+    visit("max_initial_residual", self.max_initial_residual);
+    visit("iterations", self.iterations);
+    visit("max_correction_deg", self.max_correction_deg);
+    visit("max_correction_translation", self.max_correction_translation);
+    visit("max_correction_log_scale", self.max_correction_log_scale);
+  }
 };
 
 struct BundleKeyframe {

@@ -125,7 +125,7 @@ expect_exit 0 "crf --options" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes2
 expect_contains "$out" '"iterations": 2' "crf uses the options file"
 printf '{"iteratons": 2}' > "$tmp/bad.json"
 expect_exit 1 "crf unknown option key" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply" --options "$tmp/bad.json"
-expect_contains "$err" "unknown key 'iteratons'" "crf names the unknown key"
+expect_contains "$err" "iteratons: unknown option" "crf names the unknown key"
 sed 's/property float prob_1/property float other/' "$tmp/planes.ply" > "$tmp/noprob.ply"
 expect_exit 1 "crf with one probability column" -- "$semap" crf "$tmp/noprob.ply" -o "$tmp/x.ply"
 expect_contains "$err" "prob_0 .. prob_{M-1}" "crf explains the missing columns"
@@ -225,13 +225,33 @@ expect_exit 0 "map again" -- "$semap" map "$sseq" -q -o "$tmp/map-again"
 cmp -s "$tmp/map/map.ply" "$tmp/map-again/map.ply" && cmp -s "$tmp/map/map.drc" "$tmp/map-again/map.drc" &&
   pass || fail "the same input gives the same map.ply and map.drc"
 expect_exit 0 "map with a periodic CRF" -- "$semap" map "$sseq" -q --crf periodic --crf-every 1 -o "$tmp/map-periodic"
-expect_contains "$(cat "$tmp/map-periodic/report.json")" '"schedule": "periodic"' "map reports the CRF schedule"
+expect_contains "$(cat "$tmp/map-periodic/report.json")" '"crf": "periodic"' "map reports the CRF schedule"
 expect_contains "$(cat "$tmp/map-periodic/report.json")" '"points_per_run"' "map reports the points of each CRF run"
 for stage in segmentation fusion keyframe_to_map crf; do
   expect_contains "$(cat "$tmp/map-periodic/report.json")" "\"$stage\": {" "map reports the latency of $stage"
 done
 expect_contains "$(cat "$tmp/map-periodic/report.json")" '"p90_ms"' "map reports latency percentiles"
 expect_exit 2 "map with an unknown CRF region" -- "$semap" map "$sseq" --crf periodic --crf-region some -o "$tmp/x"
+# Options: report.json holds every one of them, and a run repeated from it is the same run.
+expect_exit 0 "map repeated from its report.json" -- "$semap" map --options "$tmp/map-periodic/report.json" -q -o "$tmp/map-repeat"
+for f in map.ply map.drc trajectory.txt keyframes.txt points.ply eval.json; do
+  cmp -s "$tmp/map-periodic/$f" "$tmp/map-repeat/$f" && pass || fail "the repeated run wrote another $f"
+done
+expect_exit 0 "print the options of a report" -- "$semap" map --options "$tmp/map-periodic/report.json" --print-options
+expect_exit 0 "the options are the report's" -- /usr/bin/python3 -c "
+import json, sys
+printed, report = json.loads(sys.argv[1]), json.load(open(sys.argv[2]))
+assert printed == report['options'], 'the printed options differ from the report'
+assert printed['crf'] == 'periodic' and printed['crf_every'] == 1
+assert printed['run']['slam']['depth']['stereo']['max_search_length_px'] > 0" "$out" "$tmp/map-periodic/report.json"
+expect_exit 0 "a flag overrides the options file" -- "$semap" map --options "$tmp/map-periodic/report.json" --crf-every 4 --print-options
+expect_contains "$out" '"crf_every": 4,' "the flag given with --options wins"
+printf '{"run": {"slam": {"trackr": {}}}}' > "$tmp/typo.json"
+expect_exit 2 "map with an unknown option in the file" -- "$semap" map --options "$tmp/typo.json" --print-options
+expect_contains "$err" "run.slam.trackr: unknown option" "the unknown option is named with its path"
+printf '{"motion": {"sigmas": "three"}}' > "$tmp/wrong-type.json"
+expect_exit 2 "map with an option of the wrong type" -- "$semap" map --options "$tmp/wrong-type.json" --print-options
+expect_contains "$err" "motion.sigmas: expected a number" "the wrong type is named"
 expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
 expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
 expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"

@@ -3,10 +3,9 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <stdexcept>
 
-#include "core/json_number.h"
+#include "core/json_fields.h"
 
 namespace semap::gpu::crf {
 namespace {
@@ -16,20 +15,6 @@ namespace {
 // CNN gets wrong together.
 constexpr double kThetaPnRelative = 0.07;
 constexpr double kThetaPsRelative = 0.10;
-
-const char* normalizationName(Normalization n) {
-  switch (n) {
-    case Normalization::None:
-      return "none";
-    case Normalization::Symmetric:
-      return "symmetric";
-    case Normalization::After:
-      return "after";
-    case Normalization::Mean:
-      return "mean";
-  }
-  return "?";
-}
 
 void positive(double value, const char* name) {
   if (!(value > 0) || !std::isfinite(value))
@@ -75,77 +60,16 @@ CrfOptions CrfOptions::resolved(double scale) const {
 }
 
 nlohmann::json CrfOptions::toJson() const {
-  nlohmann::json j = {
-      {"iterations", iterations},
-      {"w1", w1},
-      {"theta_pn", theta_pn},
-      {"theta_n", theta_n},
-      {"w2", w2},
-      {"theta_ps", theta_ps},
-      {"theta_s", theta_s},
-      {"radius_sigmas", radius_sigmas},
-      {"max_neighbors", max_neighbors},
-      {"normalization", normalizationName(normalization)},
-      {"neighbor_sampling",
-       neighbor_sampling == NeighborSampling::Stratified ? "stratified" : "strongest"}};
-  if (!compat.empty()) j["compat"] = compat;
+  nlohmann::json j = json_fields::toJson(*this);
+  if (compat.empty()) j.erase("compat");  // Potts, as files written by hand say it
   return j;
 }
 
 CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
-  if (!j.is_object()) throw std::invalid_argument("crf options: expected a JSON object");
-  static const std::set<std::string> known = {"iterations",
-                                              "w1",
-                                              "theta_pn",
-                                              "theta_n",
-                                              "w2",
-                                              "theta_ps",
-                                              "theta_s",
-                                              "compat",
-                                              "radius_sigmas",
-                                              "max_neighbors",
-                                              "normalization",
-                                              "neighbor_sampling"};
-  for (const auto& [key, value] : j.items())
-    if (!known.contains(key)) throw std::invalid_argument("crf options: unknown key '" + key + "'");
   CrfOptions o;
-  try {
-    auto integer = [&](const std::string& key, int fallback) {
-      return j.contains(key) ? jsonInt(j[key], "crf options: " + key) : fallback;
-    };
-    o.iterations = integer("iterations", o.iterations);
-    o.w1 = j.value("w1", o.w1);
-    o.theta_pn = j.value("theta_pn", o.theta_pn);
-    o.theta_n = j.value("theta_n", o.theta_n);
-    o.w2 = j.value("w2", o.w2);
-    o.theta_ps = j.value("theta_ps", o.theta_ps);
-    o.theta_s = j.value("theta_s", o.theta_s);
-    o.radius_sigmas = j.value("radius_sigmas", o.radius_sigmas);
-    o.max_neighbors = integer("max_neighbors", o.max_neighbors);
-    if (j.contains("compat") && !j["compat"].is_null())
-      o.compat = j["compat"].get<std::vector<std::vector<double>>>();
-    const std::string sampling = j.value("neighbor_sampling", std::string("stratified"));
-    if (sampling == "strongest")
-      o.neighbor_sampling = NeighborSampling::Strongest;
-    else if (sampling == "stratified")
-      o.neighbor_sampling = NeighborSampling::Stratified;
-    else
-      throw std::invalid_argument("crf options: neighbor_sampling must be strongest or stratified");
-    const std::string n = j.value("normalization", std::string("mean"));
-    if (n == "none")
-      o.normalization = Normalization::None;
-    else if (n == "symmetric")
-      o.normalization = Normalization::Symmetric;
-    else if (n == "after")
-      o.normalization = Normalization::After;
-    else if (n == "mean")
-      o.normalization = Normalization::Mean;
-    else
-      throw std::invalid_argument(
-          "crf options: normalization must be none, symmetric, after or mean");
-  } catch (const nlohmann::json::exception& e) {
-    throw std::invalid_argument(std::string("crf options: ") + e.what());
-  }
+  nlohmann::json copy = j;
+  if (copy.is_object() && copy.contains("compat") && copy["compat"].is_null()) copy.erase("compat");
+  json_fields::fromJson(copy, o, "crf options");
   return o;
 }
 

@@ -18,8 +18,10 @@
 // neighbours, no normalisation, w = 1) 80-91 %.
 #pragma once
 
+#include <array>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace semap::gpu::crf {
@@ -66,6 +68,30 @@ struct CrfOptions {
   nlohmann::json toJson() const;
   // Missing keys keep their defaults; an unknown key is an error.
   static CrfOptions fromJson(const nlohmann::json& json);
+
+  static constexpr std::array<std::pair<NeighborSampling, const char*>, 2> kSamplingNames{
+      {{NeighborSampling::Strongest, "strongest"}, {NeighborSampling::Stratified, "stratified"}}};
+  static constexpr std::array<std::pair<Normalization, const char*>, 4> kNormalizationNames{
+      {{Normalization::None, "none"},
+       {Normalization::Symmetric, "symmetric"},
+       {Normalization::After, "after"},
+       {Normalization::Mean, "mean"}}};
+  // Every field, for JSON (core/json_fields.h).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("iterations", self.iterations);
+    visit("w1", self.w1);
+    visit("theta_pn", self.theta_pn);
+    visit("theta_n", self.theta_n);
+    visit("w2", self.w2);
+    visit("theta_ps", self.theta_ps);
+    visit("theta_s", self.theta_s);
+    visit("compat", self.compat);
+    visit("radius_sigmas", self.radius_sigmas);
+    visit("max_neighbors", self.max_neighbors);
+    visit("neighbor_sampling", self.neighbor_sampling, kSamplingNames);
+    visit("normalization", self.normalization, kNormalizationNames);
+  }
   // The same from a JSON file; throws std::runtime_error naming the file and the problem.
   static CrfOptions fromFile(const std::string& file);
 };
