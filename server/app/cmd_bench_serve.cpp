@@ -29,6 +29,7 @@
 #include "net/router.h"
 #include "net/websocket_session.h"
 #include "semap.pb.h"
+#include "service/api_paths.h"
 #include "service/session_manager.h"
 #include "synth/sequence_writer.h"
 
@@ -65,7 +66,7 @@ std::string upload(uint16_t port, const std::string& video, const std::string& c
   asio::io_context io;
   beast::tcp_stream stream(io);
   stream.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  std::string query = "/api/v1/sessions?calibration=";
+  std::string query = std::string(service::kSessionsPath) + "?calibration=";
   for (unsigned char c : calibration) {
     char hex[4];
     std::snprintf(hex, sizeof hex, "%%%02X", c);
@@ -97,7 +98,7 @@ Received subscribe(uint16_t port, const std::string& id, bool decode) {
   asio::io_context io;
   websocket::stream<beast::tcp_stream> ws(io);
   beast::get_lowest_layer(ws).connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
-  ws.handshake("127.0.0.1", "/api/v1/sessions/" + id + "/stream");
+  ws.handshake("127.0.0.1", service::sessionFilePath(id, "stream"));
   ws.read_message_max(64u << 20);
   std::map<uint32_t, proto::KeyframeChunk> chunks;
   while (!r.finished) {

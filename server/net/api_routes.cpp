@@ -8,14 +8,15 @@
 #include "net/url.h"
 #include "net/websocket_session.h"
 #include "service/api_error.h"
+#include "service/api_paths.h"
 #include "service/map_relay.h"
 #include "service/session_manager.h"
 
 namespace semap::net {
 namespace {
 
-constexpr std::string_view kSessions = "/api/v1/sessions";
-constexpr std::string_view kModels = "/api/v1/models";
+using service::kModelsPath;
+using service::kSessionsPath;
 
 HttpReply methodNotAllowed(std::string_view allow) {
   HttpReply reply = HttpReply::error(405, "method_not_allowed", "allowed: " + std::string(allow));
@@ -51,10 +52,10 @@ struct SessionPath {
   std::string rest;  // decoded; empty for the session itself
 };
 std::optional<SessionPath> sessionPath(std::string_view path) {
-  if (!path.starts_with(kSessions) || path.size() <= kSessions.size() + 1 ||
-      path[kSessions.size()] != '/')
+  if (!path.starts_with(kSessionsPath) || path.size() <= kSessionsPath.size() + 1 ||
+      path[kSessionsPath.size()] != '/')
     return std::nullopt;
-  std::string_view tail = path.substr(kSessions.size() + 1);
+  std::string_view tail = path.substr(kSessionsPath.size() + 1);
   const size_t slash = tail.find('/');
   const auto id = percentDecode(tail.substr(0, slash));
   if (!id || id->empty()) return std::nullopt;
@@ -109,7 +110,7 @@ bool Router::originAllowed(const HttpRequest& request) const {
 
 bool Router::isUpload(const HttpRequest& request) const {
   return options_.sessions != nullptr && request.method == "POST" &&
-         splitTarget(request.target).path == kSessions;
+         splitTarget(request.target).path == kSessionsPath;
 }
 
 std::optional<HttpReply> Router::checkUpload(const HttpRequest& request, uint64_t max_bytes) const {
@@ -161,8 +162,7 @@ HttpReply Router::finishUpload(const HttpRequest& request,
   try {
     const nlohmann::json session = options_.sessions->createFromUpload(body, parameters);
     HttpReply reply = HttpReply::json(201, session);
-    reply.headers.emplace_back("Location",
-                               std::string(kSessions) + "/" + session["id"].get<std::string>());
+    reply.headers.emplace_back("Location", service::sessionPath(session["id"].get<std::string>()));
     return reply;
   } catch (const service::ApiError& e) {
     return HttpReply::error(e.status(), e.code(), e.what());
@@ -208,11 +208,11 @@ HttpReply Router::handleApi(const HttpRequest& request, std::string_view path,
   service::SessionManager& sessions = *options_.sessions;
   const bool get = request.method == "GET" || request.method == "HEAD";
   try {
-    if (path == kModels) {
+    if (path == kModelsPath) {
       if (!get) return methodNotAllowed("GET, HEAD");
       return HttpReply::json(200, sessions.models());
     }
-    if (path == kSessions) {
+    if (path == kSessionsPath) {
       if (!get) return methodNotAllowed("GET, HEAD, POST");
       nlohmann::json list = nlohmann::json::array();
       for (nlohmann::json& s : sessions.list()) list.push_back(std::move(s));

@@ -10,6 +10,7 @@
 #include "core/log.h"
 #include "semantics/model_manifest.h"
 #include "service/api_error.h"
+#include "service/api_paths.h"
 #include "slam/calibration.h"
 
 namespace semap::service {
@@ -42,13 +43,9 @@ std::string newId() {
   return id;
 }
 
-proto::SessionStatus::State stateFromName(const std::string& name) {
-  if (name == "queued") return proto::SessionStatus::QUEUED;
-  if (name == "running") return proto::SessionStatus::RUNNING;
-  if (name == "done") return proto::SessionStatus::DONE;
-  if (name == "failed") return proto::SessionStatus::FAILED;
-  if (name == "interrupted") return proto::SessionStatus::INTERRUPTED;
-  return proto::SessionStatus::STATE_UNSPECIFIED;
+// The protocol numbers its states as store::SessionState does (a test holds them together).
+proto::SessionStatus::State protoState(store::SessionState state) {
+  return static_cast<proto::SessionStatus::State>(static_cast<int>(state));
 }
 
 nlohmann::json progressJson(const proto::SessionStatus& s) {
@@ -122,7 +119,7 @@ store::SessionRecord queuedRecord(const stream::Job& job) {
   store::SessionRecord record;
   record.id = job.id;
   record.name = job.name;
-  record.state = "queued";
+  record.state = store::SessionState::Queued;
   record.created_at = record.updated_at = store::unixNow();
   record.job = job.toJson();
   return record;
@@ -152,7 +149,7 @@ SessionManager::SessionManager(ManagerOptions options, std::string server_versio
     fs::remove_all(e.path());
   std::lock_guard lock(mutex_);
   for (const store::SessionRecord& r : catalog_.list())
-    if (r.state == "queued") queue_.push_back(r.id);
+    if (r.state == store::SessionState::Queued) queue_.push_back(r.id);
   if (options_.demo) startDemo();
   scheduleLocked();
 }
@@ -184,8 +181,8 @@ void SessionManager::startDemo() {
   for (store::SessionRecord& r : catalog_.list()) {
     if (!r.job.value("synthesize", false)) continue;
     // There is one already; one that a server stop interrupted runs again.
-    if (r.state == "interrupted") {
-      r.state = "queued";
+    if (r.state == store::SessionState::Interrupted) {
+      r.state = store::SessionState::Queued;
       r.error.clear();
       r.updated_at = store::unixNow();
       catalog_.update(r);
@@ -298,13 +295,14 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
 }
 
 void SessionManager::queueLocked(const std::string& id) {
+  // Workers that ended are destroyed here, never on their own threads (onExit runs on one).
+  finished_.clear();
   queue_.push_back(id);
   if (const auto record = catalog_.get(id)) publishStatus(*record);
   scheduleLocked();
 }
 
 void SessionManager::scheduleLocked() {
-  finished_.clear();  // never called from a worker's own thread with its worker in here
   while (!stopping_ && !queue_.empty() &&
          static_cast<int>(running_.size()) < options_.max_running) {
     const std::string id = queue_.front();
@@ -330,15 +328,16 @@ void SessionManager::startLocked(const std::string& id) {
         [this, id](const WorkerExit& e) { onExit(id, e); });
   } catch (const std::exception& e) {
     running_.erase(id);
-    setState(*record, "failed", std::string("the worker could not start: ") + e.what());
+    setState(*record, store::SessionState::Failed,
+             std::string("the worker could not start: ") + e.what());
     return;
   }
-  setState(*record, "running", "");
+  setState(*record, store::SessionState::Running, "");
   log::info("sessions",
             "session " + id + " running (worker pid " + std::to_string(r->worker->pid()) + ")");
 }
 
-void SessionManager::setState(store::SessionRecord& record, const std::string& state,
+void SessionManager::setState(store::SessionRecord& record, store::SessionState state,
                               const std::string& error) {
   record.state = state;
   record.error = error;
@@ -355,7 +354,7 @@ void SessionManager::publishStatus(const store::SessionRecord& record,
                                    const std::shared_ptr<MapRelay>& relay) {
   proto::ServerMessage m;
   proto::SessionStatus& s = *m.mutable_status();
-  s.set_state(stateFromName(record.state));
+  s.set_state(protoState(record.state));
   const nlohmann::json& p = record.progress;
   s.set_frames_read(p.value("frames_read", uint64_t{0}));
   s.set_frames_total(p.value("frames_total", uint64_t{0}));
@@ -422,7 +421,7 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
         record->stats = nlohmann::json::parse(in, nullptr, false);
         if (record->stats.is_discarded()) record->stats = nlohmann::json::object();
       }
-      setState(*record, "done", "");
+      setState(*record, store::SessionState::Done, "");
       // The live map, for viewers of this session after a server restart.
       try {
         writeFileAtomically(sessionDir(id) / "stream.bin", relayLocked(id)->snapshot());
@@ -430,27 +429,20 @@ void SessionManager::onExit(const std::string& id, const WorkerExit& exit) {
         log::warn("sessions", "session " + id + ": the map stream was not saved: " + e.what());
       }
     } else if (stopping_ || last.state() == proto::SessionStatus::INTERRUPTED) {
-      setState(*record, "interrupted", "the server stopped while it ran");
+      setState(*record, store::SessionState::Interrupted, "the server stopped while it ran");
     } else {
       std::string reason = running->reported_failure && !last.error().empty()
                                ? last.error()
                                : "the worker " + exit.describe() + " after " +
                                      std::to_string(last.frames_read()) + " frames";
-      setState(*record, "failed", reason);
+      setState(*record, store::SessionState::Failed, reason);
     }
-    log::info("sessions", "session " + id + ": " + record->state +
+    log::info("sessions", "session " + id + ": " + store::stateName(record->state) +
                               (record->error.empty() ? "" : " (" + record->error + ")"));
   }
   finished_.push_back(std::move(running->worker));
   evictIdleRelaysLocked("");
-  if (!stopping_) {
-    // scheduleLocked() clears finished_, which holds the worker whose thread runs this.
-    while (!queue_.empty() && static_cast<int>(running_.size()) < options_.max_running) {
-      const std::string next = queue_.front();
-      queue_.pop_front();
-      startLocked(next);
-    }
-  }
+  scheduleLocked();
   idle_.notify_all();
 }
 
@@ -497,7 +489,7 @@ size_t SessionManager::relaysInMemory() const {
 nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
   nlohmann::json out = {{"id", r.id},
                         {"name", r.name},
-                        {"state", r.state},
+                        {"state", store::stateName(r.state)},
                         {"created_at", r.created_at},
                         {"updated_at", r.updated_at},
                         {"error", r.error}};
@@ -519,10 +511,10 @@ nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
        {"map.ply", "map.drc", "trajectory.txt", "keyframes.txt", "report.json", "eval.json"}) {
     std::error_code ec;
     if (fs::is_regular_file(sessionDir(r.id) / "map" / name, ec))
-      files[name] = "/api/v1/sessions/" + r.id + "/" + name;
+      files[name] = sessionFilePath(r.id, name);
   }
   out["files"] = files;
-  if (r.state == "done" && r.stats.contains("mapping"))
+  if (r.state == store::SessionState::Done && r.stats.contains("mapping"))
     out["points"] = r.stats["mapping"].value("map_points", out["points"].get<uint64_t>());
   return out;
 }
@@ -599,7 +591,7 @@ void SessionManager::makeRoom(uint64_t bytes) {
   std::vector<std::pair<std::string, uint64_t>> failed;
   uint64_t freeable = 0;
   for (const store::SessionRecord& record : catalog_.list())
-    if (record.state == "failed") {
+    if (record.state == store::SessionState::Failed) {
       failed.emplace_back(record.id, directorySize(sessionDir(record.id)));
       freeable += failed.back().second;
     }
@@ -621,14 +613,15 @@ nlohmann::json SessionManager::resume(const std::string& id) {
   std::lock_guard lock(mutex_);
   std::optional<store::SessionRecord> record = catalog_.get(id);
   if (!record) throw ApiError(404, "not_found", "no session " + id);
-  if (record->state != "interrupted" && record->state != "failed")
-    throw ApiError(
-        409, "not_resumable",
-        "only an interrupted or failed session can resume; this one is " + record->state);
+  if (record->state != store::SessionState::Interrupted &&
+      record->state != store::SessionState::Failed)
+    throw ApiError(409, "not_resumable",
+                   "only an interrupted or failed session can resume; this one is " +
+                       std::string(store::stateName(record->state)));
   record->progress = {{"frames_read", 0},
                       {"frames_total", record->progress.value("frames_total", 0)}};
   record->error.clear();
-  record->state = "queued";
+  record->state = store::SessionState::Queued;
   record->updated_at = store::unixNow();
   catalog_.update(*record);
   std::error_code ec;
@@ -673,8 +666,8 @@ std::optional<fs::path> SessionManager::file(const std::string& id, const std::s
 
 std::map<std::string, int> SessionManager::countByState() const {
   std::map<std::string, int> counts;
-  for (const char* s : {"queued", "running", "done", "failed", "interrupted"}) counts[s] = 0;
-  for (const store::SessionRecord& r : catalog_.list()) ++counts[r.state];
+  for (const auto& [state, name] : store::kSessionStateNames) counts[name] = 0;
+  for (const store::SessionRecord& r : catalog_.list()) ++counts[store::stateName(r.state)];
   return counts;
 }
 

@@ -96,7 +96,7 @@ class SessionManager {
   void startLocked(const std::string& id);
   void onMessage(const std::string& id, const proto::ServerMessage& message);
   void onExit(const std::string& id, const WorkerExit& exit);
-  void setState(store::SessionRecord& record, const std::string& state, const std::string& error);
+  void setState(store::SessionRecord& record, store::SessionState state, const std::string& error);
   void publishStatus(const store::SessionRecord& record);
   void publishStatus(const store::SessionRecord& record, const std::shared_ptr<MapRelay>& relay);
   nlohmann::json describe(const store::SessionRecord& record) const;

@@ -63,7 +63,7 @@ SessionRecord readRow(const Statement& s) {
   SessionRecord r;
   r.id = s.text(0);
   r.name = s.text(1);
-  r.state = s.text(2);
+  r.state = sessionStateFromName(s.text(2));
   r.created_at = s.real(3);
   r.updated_at = s.real(4);
   r.job = parseJson(s.text(5));
@@ -117,7 +117,11 @@ void Catalog::insert(const SessionRecord& r) {
   Statement s(db_, (std::string("INSERT INTO sessions (") + kColumns +
                     ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)")
                        .c_str());
-  s.bind(1, r.id).bind(2, r.name).bind(3, r.state).bind(4, r.created_at).bind(5, r.updated_at);
+  s.bind(1, r.id)
+      .bind(2, r.name)
+      .bind(3, stateName(r.state))
+      .bind(4, r.created_at)
+      .bind(5, r.updated_at);
   s.bind(6, r.job.dump()).bind(7, r.progress.dump()).bind(8, r.error).bind(9, r.stats.dump());
   s.step();
 }
@@ -127,7 +131,7 @@ void Catalog::update(const SessionRecord& r) {
   Statement s(db_,
               "UPDATE sessions SET name = ?, state = ?, created_at = ?, updated_at = ?, job = ?, "
               "progress = ?, error = ?, stats = ? WHERE id = ?");
-  s.bind(1, r.name).bind(2, r.state).bind(3, r.created_at).bind(4, r.updated_at);
+  s.bind(1, r.name).bind(2, stateName(r.state)).bind(3, r.created_at).bind(4, r.updated_at);
   s.bind(5, r.job.dump()).bind(6, r.progress.dump()).bind(7, r.error).bind(8, r.stats.dump());
   s.bind(9, r.id);
   s.step();
@@ -161,8 +165,8 @@ bool Catalog::remove(const std::string& id) {
 std::vector<std::string> Catalog::interruptRunning(const std::string& reason) {
   std::vector<std::string> ids;
   for (SessionRecord& r : list()) {
-    if (r.state != "running") continue;
-    r.state = "interrupted";
+    if (r.state != SessionState::Running) continue;
+    r.state = SessionState::Interrupted;
     r.error = reason;
     r.updated_at = unixNow();
     update(r);

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "store/session_state.h"
+
 struct sqlite3;
 
 namespace semap::store {
@@ -16,7 +18,7 @@ namespace semap::store {
 struct SessionRecord {
   std::string id;
   std::string name;
-  std::string state;      // queued | running | done | failed | interrupted
+  SessionState state = SessionState::Queued;
   double created_at = 0;  // Unix time, seconds
   double updated_at = 0;
   nlohmann::json job = nlohmann::json::object();       // the parameters (stream::Job)

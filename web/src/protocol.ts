@@ -17,11 +17,11 @@ export function toNumber(value: unknown): number {
   return Number(value ?? 0);
 }
 
-export const STATE_NAMES: Record<number, string> = {
-  0: 'unknown',
-  1: 'queued',
-  2: 'running',
-  3: 'done',
-  4: 'failed',
-  5: 'interrupted',
-};
+/**
+ * Session states by number, named as the API's JSON names them: the protocol's
+ * SessionStatus.State in lower case (the server's store/session_state.h holds its names to the
+ * same), the unset state 'unknown'.
+ */
+export const STATE_NAMES: Record<number, string> = Object.fromEntries(
+  Object.entries(proto.SessionStatus.State).map(([name, n]) => [n, name === 'STATE_UNSPECIFIED' ? 'unknown' : name.toLowerCase()]),
+);

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 
-import { decodeServerMessage, proto, toNumber } from '../src/protocol';
+import { decodeServerMessage, proto, STATE_NAMES, toNumber } from '../src/protocol';
 
 describe('decodeServerMessage', () => {
   it('reads what the server writes', () => {
@@ -25,5 +25,12 @@ describe('decodeServerMessage', () => {
 
   it('refuses garbage', () => {
     expect(() => decodeServerMessage(Uint8Array.from([0xff, 0xff, 0xff]))).toThrow();
+  });
+});
+
+describe('STATE_NAMES', () => {
+  it('names every state of the protocol as the API does', () => {
+    expect(STATE_NAMES).toEqual({ 0: 'unknown', 1: 'queued', 2: 'running', 3: 'done', 4: 'failed', 5: 'interrupted' });
+    expect(STATE_NAMES[proto.SessionStatus.State.INTERRUPTED]).toBe('interrupted');
   });
 });
