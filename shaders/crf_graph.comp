@@ -1,5 +1,5 @@
 #version 450
-// The CRF's neighbour graph, one point per thread (gpu::crf::buildNeighborGraph is the
+// The CRF's neighbour graph, one point per thread (gpu::crf::buildNeighbourGraph is the
 // reference and keeps exactly the same neighbours, in the same order):
 //   MODE 0: count the neighbours point i keeps (no cap: rows of any length);
 //   MODE 1: write them at offset[i] (a scan of the counts), with their kernel values, and
@@ -28,7 +28,7 @@ layout(constant_id = 1) const uint MODE = 0;
 const bool FILLING = MODE == 1 || MODE == 3;
 layout(constant_id = 2) const uint FEATURES = 3;  // length of the kernel's feature vector
 layout(constant_id = 3) const int REACH = 2;      // cells searched either side (kCellReach)
-// 1: keep the `keep` strongest within the radius; 0: stratified (NeighborSampling)
+// 1: keep the `keep` strongest within the radius; 0: stratified (NeighbourSampling)
 layout(constant_id = 4) const uint STRONGEST = 0;
 // The rows kept as heaps of the strongest: only with a cap, so only in MODE 3.
 const bool HEAP = STRONGEST == 1 && MODE == 3;
@@ -44,7 +44,7 @@ layout(std430, binding = 4) readonly buffer Features { vec4 feature[]; };  // N 
 // The slice's rows: MODE 0 writes counts, a scan makes them offsets from the slice's first
 // edge; MODE 3 writes lengths (the row itself is at r * keep).
 layout(std430, binding = 5) buffer Rows { uint row[]; };
-layout(std430, binding = 6) buffer Index { uint neighbor[]; };
+layout(std430, binding = 6) buffer Index { uint neighbour[]; };
 layout(std430, binding = 7) buffer Weight { float weight[]; };
 layout(std430, binding = 8) buffer Degree { float degree[]; };
 layout(std430, binding = 9) writeonly buffer RowScale { float row_scale[]; };
@@ -52,8 +52,8 @@ layout(std430, binding = 9) writeonly buffer RowScale { float row_scale[]; };
 layout(push_constant) uniform Push {
   uint first;            // the slice's first point (gpu/crf/device_graph.h)
   uint count;            // its points
-  uint keep;             // max_neighbors; 0 = all
-  uint normalization;    // 0 none, 1 symmetric, 2 after, 3 mean (gpu::crf::Normalization)
+  uint keep;             // max_neighbours; 0 = all
+  uint normalisation;    // 0 none, 1 symmetric, 2 after, 3 mean (gpu::crf::Normalisation)
   float radius2;         // squared radius, map units
   float cell;            // cell edge, map units
   float inv_2_theta_p2;  // 1 / (2 theta_p^2)
@@ -131,11 +131,11 @@ uint kept = 0;       // neighbours kept so far
 float kept_sum = 0.0;
 
 void swapSlots(uint a, uint b) {
-  const uint j = neighbor[out_row + a];
+  const uint j = neighbour[out_row + a];
   const float w = weight[out_row + a];
-  neighbor[out_row + a] = neighbor[out_row + b];
+  neighbour[out_row + a] = neighbour[out_row + b];
   weight[out_row + a] = weight[out_row + b];
-  neighbor[out_row + b] = j;
+  neighbour[out_row + b] = j;
   weight[out_row + b] = w;
 }
 
@@ -144,8 +144,8 @@ void siftByIndex(uint at, uint size) {
   for (;;) {
     uint child = 2 * at + 1;
     if (child >= size) return;
-    if (child + 1 < size && neighbor[out_row + child + 1] > neighbor[out_row + child]) ++child;
-    if (neighbor[out_row + at] >= neighbor[out_row + child]) return;
+    if (child + 1 < size && neighbour[out_row + child + 1] > neighbour[out_row + child]) ++child;
+    if (neighbour[out_row + at] >= neighbour[out_row + child]) return;
     swapSlots(at, child);
     at = child;
   }
@@ -162,29 +162,29 @@ void offerStrongest(uint j, float w) {
     at = kept++;
     while (at > 0) {  // sift up past stronger parents
       const uint parent = (at - 1) / 2;
-      if (!weaker(w, j, weight[out_row + parent], neighbor[out_row + parent])) break;
+      if (!weaker(w, j, weight[out_row + parent], neighbour[out_row + parent])) break;
       weight[out_row + at] = weight[out_row + parent];
-      neighbor[out_row + at] = neighbor[out_row + parent];
+      neighbour[out_row + at] = neighbour[out_row + parent];
       at = parent;
     }
-  } else if (weaker(weight[out_row], neighbor[out_row], w, j)) {
+  } else if (weaker(weight[out_row], neighbour[out_row], w, j)) {
     at = 0;  // replace the weakest, sift down past weaker children
     for (;;) {
       uint child = 2 * at + 1;
       if (child >= pc.keep) break;
-      if (child + 1 < pc.keep && weaker(weight[out_row + child + 1], neighbor[out_row + child + 1],
-                                         weight[out_row + child], neighbor[out_row + child]))
+      if (child + 1 < pc.keep && weaker(weight[out_row + child + 1], neighbour[out_row + child + 1],
+                                         weight[out_row + child], neighbour[out_row + child]))
         ++child;
-      if (!weaker(weight[out_row + child], neighbor[out_row + child], w, j)) break;
+      if (!weaker(weight[out_row + child], neighbour[out_row + child], w, j)) break;
       weight[out_row + at] = weight[out_row + child];
-      neighbor[out_row + at] = neighbor[out_row + child];
+      neighbour[out_row + at] = neighbour[out_row + child];
       at = child;
     }
   } else {
     return;
   }
   weight[out_row + at] = w;
-  neighbor[out_row + at] = j;
+  neighbour[out_row + at] = j;
 }
 
 // Heap sort by index (a max-heap on the index, its root swapped to the end each round) and
@@ -207,7 +207,7 @@ void offer(uint i, vec3 p, uint j, float scale) {
     offerStrongest(j, kernelValue(p, q, j));
   } else if (FILLING) {
     const float w = kernelValue(p, q, j) * scale;
-    neighbor[out_row + kept] = j;
+    neighbour[out_row + kept] = j;
     weight[out_row + kept] = w;
     kept_sum += w;
     ++kept;
@@ -245,19 +245,19 @@ void walkCandidates(uint i, vec3 p, ivec4 cell, uint total, uint samples, float 
 }
 
 void normalise(uint i, uint r) {
-  if (pc.normalization == 2u) {
+  if (pc.normalisation == 2u) {
     const float d = degree[i];
     row_scale[i] = d > 0.0 ? 1.0 / d : 0.0;
     return;
   }
-  row_scale[i] = pc.normalization == 3u ? pc.mean_scale : 1.0;
-  if (pc.normalization != 1u) return;
+  row_scale[i] = pc.normalisation == 3u ? pc.mean_scale : 1.0;
+  if (pc.normalisation != 1u) return;
   const float di = degree[i];
   const uint begin = pc.keep > 0 ? r * pc.keep : row[r];
   const uint end = pc.keep > 0 ? begin + row[r] : row[r + 1];
   for (uint e = begin; e < end; ++e) {
     // Reads only neighbours' degrees and writes only this row: no race.
-    const float d = di * degree[neighbor[e]];
+    const float d = di * degree[neighbour[e]];
     weight[e] = d > 0.0 ? weight[e] / sqrt(d) : 0.0;
   }
 }

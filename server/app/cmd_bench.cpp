@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "app/command.h"
+#include "core/median.h"
 #include "gpu/context.h"
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_graph_gpu.h"
@@ -44,11 +45,6 @@ struct KernelBenchOptions {
   uint64_t seed = 1;
   std::string device;
 };
-
-double median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  return values.empty() ? 0 : values[values.size() / 2];
-}
 
 template <typename F>
 double wallMs(F&& f) {
@@ -381,7 +377,7 @@ struct CrfBenchOptions {
   uint64_t points = 400'000;
   int classes = 14;  // the room's nyu13 and one never true (docs/architecture.md §12 budgets 14)
   int iterations = 5;
-  int k = gpu::crf::CrfOptions{}.max_neighbors;
+  int k = gpu::crf::CrfOptions{}.max_neighbours;
   std::string sampling = "stratified";  // or strongest
   std::string options_file;             // CRF options JSON; empty = the defaults
   std::string device;
@@ -410,9 +406,9 @@ int benchCrf(const CrfBenchOptions& o) {
   gpu::crf::CrfOptions options;
   if (!o.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(o.options_file);
   options.iterations = o.iterations;
-  options.max_neighbors = o.k;
-  options.neighbor_sampling = o.sampling == "strongest" ? gpu::crf::NeighborSampling::Strongest
-                                                        : gpu::crf::NeighborSampling::Stratified;
+  options.max_neighbours = o.k;
+  options.neighbour_sampling = o.sampling == "strongest" ? gpu::crf::NeighbourSampling::Strongest
+                                                         : gpu::crf::NeighbourSampling::Stratified;
   options = options.resolved(cloud.median_depth);
   gpu::Context context({.device = o.device});
   // A session keeps its DenseCrf: the first run on a small cloud pays for the pipelines'
@@ -426,10 +422,10 @@ int benchCrf(const CrfBenchOptions& o) {
   const std::vector<uint32_t> order =
       gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
   const gpu::crf::CrfInput sorted = gpu::crf::permuted(in, order);
-  gpu::crf::NeighborGraph g1, g2;
+  gpu::crf::NeighbourGraph g1, g2;
   const double ref_graph_ms = wallMs([&] {
-    g1 = gpu::crf::buildNeighborGraph(sorted, options, 1);
-    g2 = gpu::crf::buildNeighborGraph(sorted, options, 2);
+    g1 = gpu::crf::buildNeighbourGraph(sorted, options, 1);
+    g2 = gpu::crf::buildNeighbourGraph(sorted, options, 2);
   });
   std::vector<float> q_ref;
   const double ref_iterations_ms =
@@ -453,7 +449,7 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"points", cloud.truth.size()},
                               {"classes", o.classes},
                               {"iterations", o.iterations},
-                              {"max_neighbors", o.k},
+                              {"max_neighbours", o.k},
                               {"sampling", o.sampling},
                               {"options", options.toJson()},
                               {"device", context.info().name},

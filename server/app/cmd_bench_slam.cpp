@@ -54,7 +54,7 @@ int benchSlam(const SlamBenchOptions& o) {
     const SE3 guess =
         previous_keyframe == r.keyframe ? previous_keyframe_from_frame : r.keyframe_from_frame;
     const Clock::time_point start = Clock::now();
-    slam::trackSE3(*reference->second, frame, guess.inverse(), 1.0f, 0.0f, o.run.slam.tracker);
+    slam::trackSE3(*reference->second, frame, guess.inverse(), {}, o.run.slam.tracker);
     tracking_s += std::chrono::duration<double>(Clock::now() - start).count();
     ++tracked;
     previous_keyframe = r.keyframe;

@@ -45,8 +45,8 @@ int runCrf(const CrfArgs& a) {
   gpu::crf::DenseCrfReport report;
   if (a.reference) {
     const auto t0 = std::chrono::steady_clock::now();
-    const gpu::crf::NeighborGraph g1 = gpu::crf::buildNeighborGraph(in, options, 1);
-    const gpu::crf::NeighborGraph g2 = gpu::crf::buildNeighborGraph(in, options, 2);
+    const gpu::crf::NeighbourGraph g1 = gpu::crf::buildNeighbourGraph(in, options, 1);
+    const gpu::crf::NeighbourGraph g2 = gpu::crf::buildNeighbourGraph(in, options, 2);
     const auto t1 = std::chrono::steady_clock::now();
     q = gpu::crf::meanField(in, options, g1, g2);
     const auto t2 = std::chrono::steady_clock::now();

@@ -6,7 +6,13 @@
 //     visit("mode", self.mode, kModeNames);  // an enum, with its names
 //   }
 //
-// (Self is the struct, const or not: the one list serves both directions). Fields may be
+// (Self is the struct, const or not: the one list serves both directions). A struct whose keys
+// were renamed keeps reading the old ones with
+//
+//   static constexpr std::array<std::pair<const char*, const char*>, 1> kJsonAliases{
+//       {{"old_key", "new_key"}}};
+//
+// Fields may be
 // numbers, bools, strings, paths, std::arrays and vectors of numbers, enums with a name table,
 // and structs that list their own fields. toJson writes every field. fromJson starts from the
 // values already there (the defaults), takes the keys present, and throws
@@ -51,7 +57,9 @@ inline double shortestDouble(float value) {
   if (!std::isfinite(value)) return value;
   std::array<char, 32> text{};
   const auto end = std::to_chars(text.data(), text.data() + text.size(), value).ptr;
-  return std::stod(std::string(text.data(), end));
+  double decimal = value;
+  std::from_chars(text.data(), end, decimal);  // not stod: that one follows the locale
+  return decimal;
 }
 
 template <class T>
@@ -150,8 +158,21 @@ nlohmann::json toJson(const T& object) {
 }
 
 template <HasFields T>
-void fromJson(const nlohmann::json& json, T& object, const std::string& path) {
-  if (!json.is_object()) detail::fail(path, "expected a JSON object");
+void fromJson(const nlohmann::json& given, T& object, const std::string& path) {
+  if (!given.is_object()) detail::fail(path, "expected a JSON object");
+  nlohmann::json renamed;
+  if constexpr (requires { T::kJsonAliases; }) {
+    renamed = given;
+    for (const auto& [old_key, new_key] : T::kJsonAliases) {
+      if (!renamed.contains(old_key)) continue;
+      if (renamed.contains(new_key))
+        detail::fail(detail::child(path, old_key),
+                     std::string("given with its new name ") + new_key);
+      renamed[new_key] = renamed[old_key];
+      renamed.erase(old_key);
+    }
+  }
+  const nlohmann::json& json = renamed.is_null() ? given : renamed;
   size_t known = 0;
   T::fields(object, [&](const char* key, auto& value, auto&&... names) {
     const auto it = json.find(key);
@@ -163,7 +184,8 @@ void fromJson(const nlohmann::json& json, T& object, const std::string& path) {
       detail::readEnum(*it, value, names..., detail::child(path, key));
   });
   if (known == json.size()) return;
-  for (const auto& [key, value] : json.items()) {
+  for (auto it = json.begin(); it != json.end(); ++it) {
+    const std::string& key = it.key();
     bool listed = false;
     T::fields(object, [&](const char* name, auto&, auto&&...) { listed = listed || key == name; });
     if (!listed) detail::fail(detail::child(path, key.c_str()), "unknown option");

@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "gpu/ops/fusion.h"
 #include "gpu/ops/reduce.h"
 
 namespace semap::gpu::reference {
@@ -30,7 +31,7 @@ struct FusionView {
   std::vector<uint8_t> scores;
   std::vector<float> log_table;
   uint32_t width = 0, height = 0, classes = 0;
-  float fx = 0, fy = 0, cx = 0, cy = 0, near = 1e-3f, occlusion_sigmas = 3.0f;
+  float fx = 0, fy = 0, cx = 0, cy = 0, near = kFusionNear, occlusion_sigmas = kOcclusionSigmas;
 };
 struct FusionState {
   std::vector<uint32_t> keyframe;

@@ -158,7 +158,7 @@ FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) 
   crf_current_ = false;
 
   const PinholeCamera& c = o.camera;
-  const float near = 1e-3f;  // points nearer than this (along z) count as behind the camera
+  const float near = gpu::kFusionNear;
   const Sim3 observer_from_world = world_from_keyframe_[o.keyframe].inverse();
   // Composed in double once per keyframe; a keyframe without a pose sees no fusion.
   std::vector<std::optional<Eigen::Matrix<double, 3, 4>>> transform(world_from_keyframe_.size());

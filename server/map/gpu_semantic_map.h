@@ -66,9 +66,9 @@ struct FusionStats {
 
 struct SemanticMapOptions {
   uint32_t classes = 13;
-  float score_eps = 1e-3f;        // floor of a class probability: one confident wrong CNN
-                                  // output must not veto a class forever (log(0))
-  float occlusion_sigmas = 3.0f;  // occlusion test tolerance, sigmas of inverse depth
+  float score_eps = 1e-3f;  // floor of a class probability: one confident wrong CNN
+                            // output must not veto a class forever (log(0))
+  float occlusion_sigmas = gpu::kOcclusionSigmas;  // occlusion test tolerance
 
   uint32_t block_points = 0;  // points per block; 0 = the largest the device allows
 

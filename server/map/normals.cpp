@@ -34,7 +34,7 @@ cv::Mat normalsFromInverseDepth(const cv::Mat& inverse_depth, const PinholeCamer
           outer += p * p.transpose();
           ++n;
         }
-      if (n < options.min_neighbors) continue;
+      if (n < options.min_neighbours) continue;
       const Eigen::Vector3d mean = sum / n;
       const Eigen::Matrix3d covariance = outer / n - mean * mean.transpose();
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);

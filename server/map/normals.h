@@ -4,24 +4,28 @@
 // is turned towards the camera. The CRF's smoothness kernel compares these normals.
 #pragma once
 
+#include <array>
 #include <opencv2/core.hpp>
+#include <utility>
 
 #include "core/camera.h"
 
 namespace semap::map {
 
 struct NormalOptions {
-  int radius_px = 2;      // window half size: (2r + 1)^2 pixels
-  int min_neighbors = 6;  // valid pixels needed in the window for a plane
+  int radius_px = 2;       // window half size: (2r + 1)^2 pixels
+  int min_neighbours = 6;  // valid pixels needed in the window for a plane
   // A neighbour whose depth differs from the centre's by more than this fraction belongs to
   // another surface and is left out, so normals do not bend over depth edges.
   double max_depth_step = 0.05;
 
+  static constexpr std::array<std::pair<const char*, const char*>, 1> kJsonAliases{
+      {{"min_neighbors", "min_neighbours"}}};  // the spelling before the code took one
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>
   static void fields(Self& self, Visit&& visit) {
     visit("radius_px", self.radius_px);
-    visit("min_neighbors", self.min_neighbors);
+    visit("min_neighbours", self.min_neighbours);
     visit("max_depth_step", self.max_depth_step);
   }
 };

@@ -89,7 +89,7 @@ void DepthMap::observePixel(const StereoPair& pair, int x, int y, float mean_ide
   if (!h.valid) {
     if (h.failures >= o.blacklist_after || !hasGradient(x, y)) return;
     const StereoResult result = searchEpipolar(
-        pair, x, y, 0.0f, mean_idepth, o.max_idepth_relative * mean_idepth, o.stereo, &match);
+        pair, x, y, {0.0f, mean_idepth, o.max_idepth_relative * mean_idepth}, o.stereo, &match);
     if (result == StereoResult::kNoMatch) ++h.failures;
     if (result != StereoResult::kMatched || match.variance > o.max_variance) return;
     h = {match.idepth,       match.variance, match.idepth, match.variance,
@@ -103,7 +103,7 @@ void DepthMap::observePixel(const StereoPair& pair, int x, int y, float mean_ide
   const float low = std::max(0.0f, h.idepth_smoothed - 2 * sd);
   const float high = h.idepth_smoothed + 2 * sd;
   const StereoResult result =
-      searchEpipolar(pair, x, y, low, h.idepth_smoothed, high, o.stereo, &match);
+      searchEpipolar(pair, x, y, {low, h.idepth_smoothed, high}, o.stereo, &match);
   if (result == StereoResult::kBadGeometry || result == StereoResult::kOutOfImage) return;
   const bool matched = result == StereoResult::kMatched;
   if (!matched ||
@@ -124,10 +124,10 @@ void DepthMap::observePixel(const StereoPair& pair, int x, int y, float mean_ide
   ++stats.updated;
 }
 
-ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyframe, float gain,
-                               float offset) {
+ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyframe,
+                               AffineBrightness brightness) {
   const StereoPair pair(keyframe_->grey(), keyframe_->pyramid.level(0).intensity_gradient,
-                        frame.grey(), keyframe_->camera(), frame_from_keyframe, gain, offset);
+                        frame.grey(), keyframe_->camera(), frame_from_keyframe, brightness);
   const float mean_idepth = meanIdepth();
   ObserveStats total;
   std::mutex total_mutex;

@@ -117,10 +117,10 @@ class DepthMap {
   // Sets one hypothesis (sparse seeds from the two-view initialiser).
   void seed(int x, int y, float idepth, float variance);
 
-  // Refines the map with `frame` (pose frame_from_keyframe, depth units of this map,
-  // brightness frame = gain * keyframe + offset).
-  ObserveStats observe(const Frame& frame, const SE3& frame_from_keyframe, float gain = 1.0f,
-                       float offset = 0.0f);
+  // Refines the map with `frame` (pose frame_from_keyframe, depth units of this map, the
+  // frame's brightness against the keyframe).
+  ObserveStats observe(const Frame& frame, const SE3& frame_from_keyframe,
+                       AffineBrightness brightness = {});
   // Fills holes, removes outliers, and computes the smoothed layer.
   void regularise();
   // The next keyframe's map: every valid hypothesis moved into `new_keyframe`

@@ -49,8 +49,7 @@ float idepthAt(const StereoPair& pair, const Eigen::Vector3f& a, const Eigen::Ve
 
 StereoPair::StereoPair(const cv::Mat& keyframe_grey_, const cv::Mat& keyframe_gradient_,
                        const cv::Mat& frame_grey_, const PinholeCamera& camera_,
-                       const SE3& frame_from_keyframe, float brightness_gain,
-                       float brightness_offset)
+                       const SE3& frame_from_keyframe, AffineBrightness brightness_)
     : keyframe_grey(keyframe_grey_),
       keyframe_gradient(keyframe_gradient_),
       frame_grey(frame_grey_),
@@ -58,16 +57,14 @@ StereoPair::StereoPair(const cv::Mat& keyframe_grey_, const cv::Mat& keyframe_gr
       rotation(frame_from_keyframe.rotationMatrix().cast<float>()),
       translation(frame_from_keyframe.translation().cast<float>()),
       frame_centre(frame_from_keyframe.inverse().translation().cast<float>()),
-      gain(brightness_gain),
-      offset(brightness_offset) {}
+      brightness(brightness_) {}
 
 // Long because it is one pass of the stereo search, run for every pixel of every depth update:
 // the steps read top to bottom in the order of the maths, and a dozen intermediate values
 // (the epipolar direction, the reference samples, the search segment, the errors) flow
 // from each step to the next.
-StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idepth,
-                            float prior_idepth, float max_idepth, const StereoOptions& options,
-                            StereoMatch* match) {
+StereoResult searchEpipolar(const StereoPair& pair, int u, int v, InverseDepthRange range,
+                            const StereoOptions& options, StereoMatch* match) {
   const PinholeCamera& cam = pair.camera;
   const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
   const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
@@ -94,7 +91,7 @@ StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idep
     const Eigen::Vector2f p(static_cast<float>(u) + (k - kHalfSamples) * epipolar.x(),
                             static_cast<float>(v) + (k - kHalfSamples) * epipolar.y());
     if (!inside(pair.keyframe_grey, p)) return StereoResult::kOutOfImage;
-    reference[k] = pair.gain * sampleBilinear(pair.keyframe_grey, p.x(), p.y()) + pair.offset;
+    reference[k] = pair.brightness.apply(sampleBilinear(pair.keyframe_grey, p.x(), p.y()));
   }
 
   // The keyframe ray in the frame: a point of inverse depth d is at a + t d (homogeneous).
@@ -102,13 +99,13 @@ StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idep
                             1.0f);
   const Eigen::Vector3f a = pair.rotation * ray;
   const Eigen::Vector3f& t = pair.translation;
-  if (t.z() < 0) max_idepth = std::min(max_idepth, 0.99f * (a.z() - kMinDepth) / -t.z());
-  prior_idepth = std::clamp(prior_idepth, min_idepth, max_idepth);
-  if (!(max_idepth > min_idepth) || a.z() + t.z() * min_idepth < kMinDepth)
+  if (t.z() < 0) range.max = std::min(range.max, 0.99f * (a.z() - kMinDepth) / -t.z());
+  range.prior = std::clamp(range.prior, range.min, range.max);
+  if (!(range.max > range.min) || a.z() + t.z() * range.min < kMinDepth)
     return StereoResult::kNoMatch;
 
-  Eigen::Vector2f far_end = project(cam, a + t * min_idepth);
-  Eigen::Vector2f near_end = project(cam, a + t * max_idepth);
+  Eigen::Vector2f far_end = project(cam, a + t * range.min);
+  Eigen::Vector2f near_end = project(cam, a + t * range.max);
   Eigen::Vector2f line = near_end - far_end;
   float length = line.norm();
   if (!(length > 1e-3f) || !std::isfinite(length)) return StereoResult::kBadGeometry;
@@ -116,7 +113,7 @@ StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idep
   const bool cropped = length > options.max_search_length_px;
   if (cropped) {
     // Keep the stretch centred on the prior, inside the range.
-    const float prior_at = (project(cam, a + t * prior_idepth) - far_end).dot(direction);
+    const float prior_at = (project(cam, a + t * range.prior) - far_end).dot(direction);
     const float start = std::clamp(prior_at - 0.5f * options.max_search_length_px, 0.0f,
                                    length - options.max_search_length_px);
     far_end += start * direction;
@@ -125,8 +122,8 @@ StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idep
 
   // The keyframe's one-pixel step along its line, seen in the frame (at the prior depth).
   const Eigen::Vector3f ray_next = ray + Eigen::Vector3f(epipolar.x() / fx, epipolar.y() / fy, 0);
-  const Eigen::Vector2f step = project(cam, pair.rotation * ray_next + t * prior_idepth) -
-                               project(cam, a + t * prior_idepth);
+  const Eigen::Vector2f step =
+      project(cam, pair.rotation * ray_next + t * range.prior) - project(cam, a + t * range.prior);
   const float rescale = step.norm();
   if (!(rescale < options.max_rescale && rescale * options.max_rescale > 1.0f))
     return StereoResult::kBadGeometry;

@@ -9,6 +9,7 @@
 
 #include "core/camera.h"
 #include "core/transform.h"
+#include "slam/affine_brightness.h"
 
 namespace semap::slam {
 
@@ -66,7 +67,7 @@ struct StereoMatch {
 struct StereoPair {
   StereoPair(const cv::Mat& keyframe_grey, const cv::Mat& keyframe_gradient,
              const cv::Mat& frame_grey, const PinholeCamera& camera, const SE3& frame_from_keyframe,
-             float brightness_gain = 1.0f, float brightness_offset = 0.0f);
+             AffineBrightness brightness = {});
 
   const cv::Mat& keyframe_grey;      // CV_32F
   const cv::Mat& keyframe_gradient;  // CV_32FC3 (I, gx, gy)
@@ -75,13 +76,18 @@ struct StereoPair {
   Eigen::Matrix3f rotation;      // frame_from_keyframe
   Eigen::Vector3f translation;   // frame_from_keyframe, in keyframe depth units
   Eigen::Vector3f frame_centre;  // the frame's optical centre in keyframe coordinates
-  float gain, offset;            // frame intensity = gain * keyframe intensity + offset
+  AffineBrightness brightness;   // of the frame against the keyframe
 };
 
-// Searches the match of keyframe pixel (u, v), whose inverse depth lies in
-// [min_idepth, max_idepth] and is expected near prior_idepth.
-StereoResult searchEpipolar(const StereoPair& pair, int u, int v, float min_idepth,
-                            float prior_idepth, float max_idepth, const StereoOptions& options,
-                            StereoMatch* match);
+// Where a pixel's inverse depth may lie, and where it is expected.
+struct InverseDepthRange {
+  float min = 0;
+  float prior = 0;  // min <= prior <= max
+  float max = 0;
+};
+
+// Searches the match of keyframe pixel (u, v), whose inverse depth lies in `range`.
+StereoResult searchEpipolar(const StereoPair& pair, int u, int v, InverseDepthRange range,
+                            const StereoOptions& options, StereoMatch* match);
 
 }  // namespace semap::slam

@@ -95,12 +95,12 @@ Vector6d photometricJacobian(const Eigen::Vector3d& p, double gx, double gy, dou
 }
 
 TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
-                        const SE3& initial_frame_from_keyframe, float initial_gain,
-                        float initial_offset, const TrackerOptions& options) {
+                        const SE3& initial_frame_from_keyframe, AffineBrightness initial,
+                        const TrackerOptions& options) {
   TrackingResult result;
   SE3 pose = initial_frame_from_keyframe;
-  float gain = options.affine_brightness ? initial_gain : 1.0f;
-  float offset = options.affine_brightness ? initial_offset : 0.0f;
+  float gain = options.affine_brightness ? initial.gain : 1.0f;
+  float offset = options.affine_brightness ? initial.offset : 0.0f;
   const int parameters = options.affine_brightness ? kParameters : 6;
   result.valid = true;
 
@@ -154,8 +154,7 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
   if (!(gain < options.max_gain_change && gain * options.max_gain_change > 1.0f))
     result.valid = false;
   result.frame_from_keyframe = pose;
-  result.gain = gain;
-  result.offset = offset;
+  result.brightness = {gain, offset};
   return result;
 }
 

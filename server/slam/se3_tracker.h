@@ -8,6 +8,7 @@
 #include <array>
 
 #include "core/transform.h"
+#include "slam/affine_brightness.h"
 #include "slam/frame.h"
 #include "slam/tracking_reference.h"
 
@@ -55,7 +56,7 @@ struct TrackerOptions {
 
 struct TrackingResult {
   SE3 frame_from_keyframe;
-  float gain = 1, offset = 0;
+  AffineBrightness brightness;
   // Share of the points inside the frame whose residual is small for the keyframe's own
   // structure: |r| <= huber x image noise + good_gradient_factor x the point's keyframe
   // gradient (what a fraction of a pixel of misalignment explains). The quality used for
@@ -71,8 +72,8 @@ struct TrackingResult {
 };
 
 TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
-                        const SE3& initial_frame_from_keyframe, float initial_gain,
-                        float initial_offset, const TrackerOptions& options);
+                        const SE3& initial_frame_from_keyframe, AffineBrightness initial,
+                        const TrackerOptions& options);
 
 // The 1 x 6 Jacobian of a pixel coordinate-weighted residual g . pi(exp(x) * p) at x = 0:
 // for a frame point p (frame coordinates), image gradient (gx, gy) and focal lengths.

@@ -31,7 +31,7 @@ struct MappingJob {
   int keyframe = -1;      // kTrack: tracked against; kRelocalise: the keyframe found
   int new_keyframe = -1;  // id for a keyframe this step creates
   SE3 keyframe_from_frame;
-  float gain = 1, offset = 0;
+  AffineBrightness brightness;                    // of the frame against the keyframe
   bool refine = false;                            // update the depth map with this frame
   std::shared_ptr<const TwoViewResult> two_view;  // kInitialise from features
 };
@@ -125,7 +125,7 @@ struct SlamSystem::Impl {
   int init_frame = -1, keyframes_since_init = 0;
   SE3 raw_previous, raw_before_previous;  // raw_world_from_frame of the last two poses
   bool have_previous = false, have_velocity = false;
-  float gain = 1, offset = 0;
+  AffineBrightness brightness;  // of the last well-tracked frame
   std::vector<FrameRecord> records;
   std::map<int, OrbFeatures> keyframe_features;  // by keyframe id, for relocalisation
   int lost_streak = 0;                           // frames relocalisation has failed on
@@ -217,8 +217,7 @@ struct SlamSystem::Impl {
     keyframes_since_init = 1;
     mode = Mode::kTracking;
     pending_keyframe_seq = -1;
-    gain = 1;
-    offset = 0;
+    brightness = {};
     forgetMotion(SE3());
     FrameRecord& r = record(*keyframe_frame);
     r.state = TrackingState::kOk;
@@ -292,14 +291,14 @@ struct SlamSystem::Impl {
                               ? raw_previous * (raw_before_previous.inverse() * raw_previous)
                               : raw_previous;
     TrackingResult result =
-        trackSE3(*reference, *frame, raw_guess.inverse() * reference->raw_world_from_keyframe, gain,
-                 offset, options.tracker);
+        trackSE3(*reference, *frame, raw_guess.inverse() * reference->raw_world_from_keyframe,
+                 brightness, options.tracker);
     TrackingState state = classify(result);
     if (state == TrackingState::kLost && have_velocity) {
       // The motion model can mislead after a sudden stop: try standing still.
       result =
           trackSE3(*reference, *frame, raw_previous.inverse() * reference->raw_world_from_keyframe,
-                   gain, offset, options.tracker);
+                   brightness, options.tracker);
       state = classify(result);
     }
     if (log::enabled(log::Level::Debug))
@@ -307,7 +306,7 @@ struct SlamSystem::Impl {
                               std::to_string(reference->keyframe_id) + " quality " +
                               std::to_string(result.quality) + " usage " +
                               std::to_string(result.usage) + " gain " +
-                              std::to_string(result.gain) + " points " +
+                              std::to_string(result.brightness.gain) + " points " +
                               std::to_string(result.points));
     if (state == TrackingState::kLost) {
       lose(frame);
@@ -315,16 +314,12 @@ struct SlamSystem::Impl {
     }
     const SE3 keyframe_from_frame = result.frame_from_keyframe.inverse();
     rememberPose(reference->raw_world_from_keyframe * keyframe_from_frame);
-    if (state == TrackingState::kOk) {
-      gain = result.gain;
-      offset = result.offset;
-    }
+    if (state == TrackingState::kOk) brightness = result.brightness;
 
     MappingJob job{JobKind::kTrack, next_seq, frame};
     job.keyframe = reference->keyframe_id;
     job.keyframe_from_frame = keyframe_from_frame;
-    job.gain = result.gain;
-    job.offset = result.offset;
+    job.brightness = result.brightness;
     job.refine = state == TrackingState::kOk;
     if (state == TrackingState::kOk && version >= pending_keyframe_seq) {
       const double distance = keyframe_from_frame.translation().norm() * reference->mean_idepth;
@@ -394,7 +389,7 @@ struct SlamSystem::Impl {
     for (const ReferencePtr& candidate : candidates) {
       const TrackingResult result =
           trackSE3(*candidate, *frame, raw_previous.inverse() * candidate->raw_world_from_keyframe,
-                   1.0f, 0.0f, options.tracker);
+                   {}, options.tracker);
       if (classify(result) == TrackingState::kOk) {
         relocaliseAt(frame, *candidate, result);
         return;
@@ -444,8 +439,8 @@ struct SlamSystem::Impl {
         std::min(placements.size(), static_cast<size_t>(options.relocalisation_feature_tries));
     for (size_t i = 0; i < tries; ++i) {
       const auto& [placement, keyframe] = placements[i];
-      const TrackingResult result = trackSE3(
-          *keyframe->reference, *frame, placement.frame_from_keyframe, 1.0f, 0.0f, options.tracker);
+      const TrackingResult result = trackSE3(*keyframe->reference, *frame,
+                                             placement.frame_from_keyframe, {}, options.tracker);
       if (log::enabled(log::Level::Debug))
         log::debug("track", "frame " + std::to_string(frame->index) +
                                 " placed by features in keyframe " + std::to_string(keyframe->id) +
@@ -471,8 +466,7 @@ struct SlamSystem::Impl {
     sendJob(std::move(job));
     mode = Mode::kTracking;
     lost_streak = 0;
-    gain = result.gain;
-    offset = result.offset;
+    brightness = result.brightness;
     forgetMotion(candidate.raw_world_from_keyframe * keyframe_from_frame);
     {
       std::lock_guard lock(stats_mutex);
@@ -562,7 +556,7 @@ struct SlamSystem::Impl {
       raw_world_from_keyframe[current_keyframe] =
           raw_world_from_keyframe.at(job.keyframe) * job.keyframe_from_frame;
     } else if (job.refine) {
-      depth->observe(*job.frame, current_from_frame.inverse(), job.gain, job.offset);
+      depth->observe(*job.frame, current_from_frame.inverse(), job.brightness);
       depth->regularise();
     }
   }

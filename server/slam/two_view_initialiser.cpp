@@ -9,6 +9,7 @@
 #include <opencv2/video/tracking.hpp>
 #include <optional>
 
+#include "core/median.h"
 #include "slam/track_bundle_adjustment.h"
 
 namespace semap::slam {
@@ -22,13 +23,6 @@ cv::Mat greyBytes(const Frame& frame) {
 
 Eigen::Vector3d bearing(const PinholeCamera& c, const cv::Point2f& p) {
   return Eigen::Vector3d((p.x - c.cx) / c.fx, (p.y - c.cy) / c.fy, 1.0).normalized();
-}
-
-double median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
 }
 
 // The tracks of `previous` that pyramidal Lucas-Kanade follows into `grey` and back to

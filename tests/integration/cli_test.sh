@@ -120,7 +120,7 @@ for p in "element vertex 2000" "property uchar label" "property float confidence
   expect_contains "$header" "$p" "crf output header has '$p'"
 done
 expect_exit 0 "crf --reference" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_ref.ply" --reference
-printf '{"iterations": 2, "normalization": "after", "max_neighbors": 0}' > "$tmp/crf.json"
+printf '{"iterations": 2, "normalisation": "after", "max_neighbours": 0}' > "$tmp/crf.json"
 expect_exit 0 "crf --options" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes2.ply" --options "$tmp/crf.json"
 expect_contains "$out" '"iterations": 2' "crf uses the options file"
 printf '{"iteratons": 2}' > "$tmp/bad.json"

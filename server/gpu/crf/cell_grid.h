@@ -67,8 +67,8 @@ inline uint32_t sampleIndex(uint32_t t, uint32_t total, uint32_t samples) {
   return (2 * t + 1) * whole + ((2 * t + 1) * rest) / twice;
 }
 
-// Largest max_neighbors that sampleIndex's 32-bit arithmetic allows.
-inline constexpr int kMaxSampledNeighbors = 1024;
+// Largest max_neighbours that sampleIndex's 32-bit arithmetic allows.
+inline constexpr int kMaxSampledNeighbours = 1024;
 
 // Calls visit(e) for the positions e of grid.order that a row tests: sampleIndex(t, total,
 // samples) for t = 0 .. samples - 1 among the candidates in range order (all of them when

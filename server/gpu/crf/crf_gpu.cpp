@@ -19,7 +19,7 @@ struct IteratePush {
 };
 
 // The longest row: graphs from the host are sliced for it.
-uint32_t maxRow(const NeighborGraph& g) {
+uint32_t maxRow(const NeighbourGraph& g) {
   uint32_t longest = 1;
   for (size_t i = 0; i + 1 < g.offset.size(); ++i)
     longest = std::max(longest, g.offset[i + 1] - g.offset[i]);
@@ -42,7 +42,7 @@ CrfGpu::CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_
   // The update for the graphs CrfGraphBuilderGpu makes with these options (slotted when
   // capped), compiled now rather than in the first run (a shader compile: tenths of a second).
   const auto stride = static_cast<uint32_t>(
-      options_.radius_sigmas > 0 && options_.max_neighbors > 0 ? options_.max_neighbors : 0);
+      options_.radius_sigmas > 0 && options_.max_neighbours > 0 ? options_.max_neighbours : 0);
   pipeline(stride, stride);
 }
 
@@ -59,8 +59,8 @@ const Pipeline& CrfGpu::pipeline(uint32_t stride1, uint32_t stride2) {
   return *slot;
 }
 
-std::vector<float> CrfGpu::run(const CrfInput& in, const NeighborGraph& smoothness,
-                               const NeighborGraph& semantic, CrfTimings* timings) {
+std::vector<float> CrfGpu::run(const CrfInput& in, const NeighbourGraph& smoothness,
+                               const NeighbourGraph& semantic, CrfTimings* timings) {
   const size_t n = in.size();
   if (smoothness.offset.size() != n + 1 || semantic.offset.size() != n + 1)
     throw std::invalid_argument("crf: neighbour graphs do not match the input");

@@ -1,7 +1,7 @@
 // The 3-D dense CRF's mean-field iterations on the GPU (shaders/crf_iterate.comp): the two
 // kernels' neighbour graphs stay in device memory, and every iteration is one gather-only
 // dispatch reading Q and writing the next Q (ping-pong buffers, no atomics). The graphs come
-// from CrfGraphBuilderGpu (crf_graph_gpu.h) or buildNeighborGraph (crf_reference.h).
+// from CrfGraphBuilderGpu (crf_graph_gpu.h) or buildNeighbourGraph (crf_reference.h).
 #pragma once
 
 #include <map>
@@ -30,9 +30,9 @@ class CrfGpu {
  public:
   // `edge_array_bytes` lowers the per-slice edge array limit below the device's (0 = none).
   CrfGpu(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes = 0);
-  // Q after options.iterations updates; N x classes. Graphs as from buildNeighborGraph.
-  std::vector<float> run(const CrfInput& input, const NeighborGraph& smoothness,
-                         const NeighborGraph& semantic, CrfTimings* timings = nullptr);
+  // Q after options.iterations updates; N x classes. Graphs as from buildNeighbourGraph.
+  std::vector<float> run(const CrfInput& input, const NeighbourGraph& smoothness,
+                         const NeighbourGraph& semantic, CrfTimings* timings = nullptr);
   // Graphs sliced alike (as CrfGraphBuilderGpu makes them for the same options and limit).
   std::vector<float> run(const CrfInput& input, const DeviceGraph& smoothness,
                          const DeviceGraph& semantic, CrfTimings* timings = nullptr);

@@ -17,7 +17,7 @@ namespace {
 // Must match `Push` in shaders/crf_graph.comp.
 struct GraphPush {
   uint32_t first, count;  // the slice's points (gpu/crf/device_graph.h)
-  uint32_t keep, normalization;
+  uint32_t keep, normalisation;
   float radius2, cell, inv_2_theta_p2, inv_2_theta_g2;
   float mean_scale;  // "mean": points / sum of all rows' kernel sums (set before MODE 2)
 };
@@ -25,15 +25,15 @@ struct GraphPush {
 // One point per thread; threads loop over many candidates, so small workgroups balance.
 constexpr uint32_t kWorkgroupSize = 64;
 
-uint32_t normalizationCode(Normalization n) {
+uint32_t normalisationCode(Normalisation n) {
   switch (n) {
-    case Normalization::None:
+    case Normalisation::None:
       return 0;
-    case Normalization::Symmetric:
+    case Normalisation::Symmetric:
       return 1;
-    case Normalization::After:
+    case Normalisation::After:
       return 2;
-    case Normalization::Mean:
+    case Normalisation::Mean:
       return 3;
   }
   return 0;
@@ -107,7 +107,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   graph.row_scale =
       Buffer(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device, "crf_graph.row_scale");
   const uint64_t limit = edgeArrayLimit(context_.info(), edge_array_bytes_);
-  const uint32_t slice_points = slicePoints(n, o.max_neighbors, limit);
+  const uint32_t slice_points = slicePoints(n, o.max_neighbours, limit);
   std::vector<SplitArray> rows;
   for (size_t begin = 0; begin < n; begin += slice_points) {
     rows.emplace_back(context_, std::min<size_t>(slice_points, n - begin) + 1, 4,
@@ -121,15 +121,15 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   float mean_scale = 0;  // for "mean", once the kernel sums are known
   double count_ms = 0;   // device time of the count pass (rows without a cap)
   double fill_ms = 0;    // device time of a first submission of the fill passes
-  const bool strongest = o.neighbor_sampling == NeighborSampling::Strongest;
+  const bool strongest = o.neighbour_sampling == NeighbourSampling::Strongest;
   const Pipeline& count_pass = pipeline(0, features, strongest);
   const uint32_t wg = count_pass.specialization(0);  // its workgroup size
   auto push = [&](size_t slice) {
     const auto first = static_cast<uint32_t>(slice * slice_points);
     return GraphPush{first,
                      static_cast<uint32_t>(std::min<size_t>(slice_points, n - first)),
-                     static_cast<uint32_t>(o.max_neighbors),
-                     normalizationCode(o.normalization),
+                     static_cast<uint32_t>(o.max_neighbours),
+                     normalisationCode(o.normalisation),
                      grid.radius * grid.radius,
                      grid.cell,
                      static_cast<float>(1.0 / (2 * theta_p * theta_p)),
@@ -149,7 +149,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   };
   // With a cap of K, each row is written once into its K slots and stays there (a slotted
   // slice); without, a count pass and a scan size the rows first.
-  const auto keep = static_cast<uint32_t>(o.max_neighbors);
+  const auto keep = static_cast<uint32_t>(o.max_neighbours);
   Recorder filling(context_);
   filling.timestamp("start");
   if (keep > 0) {
@@ -183,7 +183,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
     for (size_t k = 0; k < rows.size(); ++k) {
       if (4ull * edges[k] > limit)
         throw std::invalid_argument("crf graph on the GPU: " + std::to_string(edges[k]) +
-                                    " edges exceed one storage binding; cap max_neighbors");
+                                    " edges exceed one storage binding; cap max_neighbours");
       const uint64_t bytes = std::max<uint64_t>(16, 4ull * edges[k]);
       graph.slices.push_back(GraphSlice{
           static_cast<uint32_t>(k * slice_points), static_cast<uint32_t>(rows[k].size() - 1),
@@ -199,7 +199,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   filling.timestamp("fill");
   // Every slice's rows and degrees first: the symmetric normalisation reads neighbours', the
   // mean one all of them.
-  if (o.normalization == Normalization::Mean && n > 0) {
+  if (o.normalisation == Normalisation::Mean && n > 0) {
     filling.submitAndWait();
     fill_ms = filling.totalMs();
     std::vector<float> degrees(n);

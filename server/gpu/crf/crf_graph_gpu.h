@@ -3,7 +3,7 @@
 // every row into its K slots (ReduceOp counts the edges); without, a count pass over every
 // point's candidates, ScanOp for the row offsets, and a fill pass. Then a pass that
 // normalises. The cell grid and its table are made on the host (one sort). The graph equals
-// buildNeighborGraph's: the same neighbours in the same order, weights to float rounding of exp
+// buildNeighbourGraph's: the same neighbours in the same order, weights to float rounding of exp
 // (so with "strongest" a near-tie at the K-th place may fall the other way).
 #pragma once
 

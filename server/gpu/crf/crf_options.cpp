@@ -32,8 +32,8 @@ void CrfOptions::validate(int classes) const {
   positive(theta_n, "theta_n");
   positive(theta_s, "theta_s");
   if (!(radius_sigmas >= 0)) throw std::invalid_argument("crf options: radius_sigmas must be >= 0");
-  if (max_neighbors < 0 || max_neighbors > 1024)
-    throw std::invalid_argument("crf options: max_neighbors must be in [0, 1024]");
+  if (max_neighbours < 0 || max_neighbours > 1024)
+    throw std::invalid_argument("crf options: max_neighbours must be in [0, 1024]");
   if (!compat.empty()) {
     if (static_cast<int>(compat.size()) != classes)
       throw std::invalid_argument("crf options: compat must be " + std::to_string(classes) + " x " +

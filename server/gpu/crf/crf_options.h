@@ -26,8 +26,8 @@
 
 namespace semap::gpu::crf {
 
-// How max_neighbors picks the neighbours it keeps.
-enum class NeighborSampling {
+// How max_neighbours picks the neighbours it keeps.
+enum class NeighbourSampling {
   Strongest,   // the K largest kernel values (densecrf-style truncation); on a dense cloud
                // these are the nearest few centimetres, so large kernels lose their reach
   Stratified,  // K candidates spread evenly in candidate order (gpu/crf/cell_grid.h), those
@@ -35,7 +35,7 @@ enum class NeighborSampling {
                // estimate of the full sum over the radius at O(K) cost
 };
 
-enum class Normalization {
+enum class Normalisation {
   None,       // exactly the paper's sum over j != i
   Symmetric,  // k(i, j) / sqrt(d_i d_j), d_i = sum_j k(i, j)
   After,      // each filtered sum divided by sum_j k(i, j)
@@ -53,12 +53,12 @@ struct CrfOptions {
   double theta_s = 0.3;  // its bandwidth on class-probability vectors
   std::vector<std::vector<double>> compat;  // M x M for kernel 2; empty = Potts
   double radius_sigmas = 3;                 // neighbours within this many theta_p; 0 = every point
-  // K per point and kernel (see neighbor_sampling); 0 = all. On the 400 k-point room cloud
+  // K per point and kernel (see neighbour_sampling); 0 = all. On the 400 k-point room cloud
   // ("after", w = 5) 32 keeps 96.7 % right against 96.9 % for 64, at half the graph and
   // iteration time.
-  int max_neighbors = 32;
-  NeighborSampling neighbor_sampling = NeighborSampling::Stratified;
-  Normalization normalization = Normalization::Mean;
+  int max_neighbours = 32;
+  NeighbourSampling neighbour_sampling = NeighbourSampling::Stratified;
+  Normalisation normalisation = Normalisation::Mean;
 
   // Throws std::invalid_argument naming the field; `classes` checks compat's size.
   void validate(int classes) const;
@@ -69,13 +69,19 @@ struct CrfOptions {
   // Missing keys keep their defaults; an unknown key is an error.
   static CrfOptions fromJson(const nlohmann::json& json);
 
-  static constexpr std::array<std::pair<NeighborSampling, const char*>, 2> kSamplingNames{
-      {{NeighborSampling::Strongest, "strongest"}, {NeighborSampling::Stratified, "stratified"}}};
-  static constexpr std::array<std::pair<Normalization, const char*>, 4> kNormalizationNames{
-      {{Normalization::None, "none"},
-       {Normalization::Symmetric, "symmetric"},
-       {Normalization::After, "after"},
-       {Normalization::Mean, "mean"}}};
+  static constexpr std::array<std::pair<NeighbourSampling, const char*>, 2> kSamplingNames{
+      {{NeighbourSampling::Strongest, "strongest"}, {NeighbourSampling::Stratified, "stratified"}}};
+  static constexpr std::array<std::pair<Normalisation, const char*>, 4> kNormalisationNames{
+      {{Normalisation::None, "none"},
+       {Normalisation::Symmetric, "symmetric"},
+       {Normalisation::After, "after"},
+       {Normalisation::Mean, "mean"}}};
+  // The keys as they were spelt before the code took one spelling: files written by hand
+  // (and the anchors' scripts) keep working.
+  static constexpr std::array<std::pair<const char*, const char*>, 3> kJsonAliases{
+      {{"max_neighbors", "max_neighbours"},
+       {"neighbor_sampling", "neighbour_sampling"},
+       {"normalization", "normalisation"}}};
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>
   static void fields(Self& self, Visit&& visit) {
@@ -88,9 +94,9 @@ struct CrfOptions {
     visit("theta_s", self.theta_s);
     visit("compat", self.compat);
     visit("radius_sigmas", self.radius_sigmas);
-    visit("max_neighbors", self.max_neighbors);
-    visit("neighbor_sampling", self.neighbor_sampling, kSamplingNames);
-    visit("normalization", self.normalization, kNormalizationNames);
+    visit("max_neighbours", self.max_neighbours);
+    visit("neighbour_sampling", self.neighbour_sampling, kSamplingNames);
+    visit("normalisation", self.normalisation, kNormalisationNames);
   }
   // The same from a JSON file; throws std::runtime_error naming the file and the problem.
   static CrfOptions fromFile(const std::string& file);

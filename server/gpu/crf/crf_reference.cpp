@@ -43,13 +43,13 @@ void check(const CrfInput& in) {
 
 }  // namespace
 
-NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int kernel) {
+NeighbourGraph buildNeighbourGraph(const CrfInput& in, const CrfOptions& o, int kernel) {
   check(in);
   const KernelParams k = paramsOf(o, kernel);
   const size_t n = in.size();
   std::vector<std::vector<std::pair<float, uint32_t>>> lists(n);
-  const auto keep = static_cast<uint32_t>(o.max_neighbors);
-  const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
+  const auto keep = static_cast<uint32_t>(o.max_neighbours);
+  const bool stratified = o.neighbour_sampling == NeighbourSampling::Stratified && keep > 0;
   if (k.radius > 0) {
     const CellGrid grid = buildCellGrid(in.position, k.radius);
     parallelFor(n, [&](size_t begin, size_t end) {
@@ -83,17 +83,17 @@ NeighborGraph buildNeighborGraph(const CrfInput& in, const CrfOptions& o, int ke
   return finalizeGraph(lists, o);
 }
 
-NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
-                            const CrfOptions& o) {
+NeighbourGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
+                             const CrfOptions& o) {
   const size_t n = lists.size();
-  const size_t keep = static_cast<size_t>(o.max_neighbors);
-  const bool stratified = o.neighbor_sampling == NeighborSampling::Stratified && keep > 0;
-  NeighborGraph g;
+  const size_t keep = static_cast<size_t>(o.max_neighbours);
+  const bool stratified = o.neighbour_sampling == NeighbourSampling::Stratified && keep > 0;
+  NeighbourGraph g;
   g.offset.assign(n + 1, 0);
   for (size_t i = 0; i < n; ++i) {
     auto& l = lists[i];
     const bool cap = keep > 0 && l.size() > keep;
-    if (keep > 0 && o.neighbor_sampling == NeighborSampling::Strongest) {
+    if (keep > 0 && o.neighbour_sampling == NeighbourSampling::Strongest) {
       if (cap) {
         std::partial_sort(l.begin(), l.begin() + keep, l.end(), [](const auto& a, const auto& b) {
           return a.first != b.first ? a.first > b.first : a.second < b.second;
@@ -125,16 +125,16 @@ NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>
       g.weight[g.offset[i] + e] = lists[i][e].first;
       degree[i] += lists[i][e].first;
     }
-  if (o.normalization == Normalization::Symmetric) {
+  if (o.normalisation == Normalisation::Symmetric) {
     for (size_t i = 0; i < n; ++i)
       for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e) {
         const double d = degree[i] * degree[g.index[e]];
         g.weight[e] = d > 0 ? static_cast<float>(g.weight[e] / std::sqrt(d)) : 0.0f;
       }
-  } else if (o.normalization == Normalization::After) {
+  } else if (o.normalisation == Normalisation::After) {
     for (size_t i = 0; i < n; ++i)
       g.row_scale[i] = degree[i] > 0 ? static_cast<float>(1.0 / degree[i]) : 0.0f;
-  } else if (o.normalization == Normalization::Mean && n > 0) {
+  } else if (o.normalisation == Normalisation::Mean && n > 0) {
     double sum = 0;
     for (double d : degree) sum += d;
     const float scale = sum > 0 ? static_cast<float>(n / sum) : 0.0f;
@@ -144,7 +144,7 @@ NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>
 }
 
 std::vector<float> meanField(const CrfInput& in, const CrfOptions& o,
-                             const NeighborGraph& smoothness, const NeighborGraph& semantic) {
+                             const NeighbourGraph& smoothness, const NeighbourGraph& semantic) {
   check(in);
   o.validate(in.classes);
   const size_t n = in.size();
@@ -194,7 +194,7 @@ std::vector<float> meanField(const CrfInput& in, const CrfOptions& o,
 }
 
 std::vector<float> meanField(const CrfInput& in, const CrfOptions& o) {
-  return meanField(in, o, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+  return meanField(in, o, buildNeighbourGraph(in, o, 1), buildNeighbourGraph(in, o, 2));
 }
 
 std::vector<double> meanFieldBruteForce(const CrfInput& in, const CrfOptions& o) {
@@ -217,13 +217,13 @@ std::vector<double> meanFieldBruteForce(const CrfInput& in, const CrfOptions& o)
   for (size_t i = 0; i < n; ++i) mean1 += d1[i] / n, mean2 += d2[i] / n;
   for (size_t i = 0; i < n; ++i)
     for (size_t j = 0; j < n; ++j) {
-      if (o.normalization == Normalization::Mean) {
+      if (o.normalisation == Normalisation::Mean) {
         a[i * n + j] /= mean1;
         b[i * n + j] /= mean2;
-      } else if (o.normalization == Normalization::Symmetric) {
+      } else if (o.normalisation == Normalisation::Symmetric) {
         a[i * n + j] /= std::sqrt(d1[i] * d1[j]);
         b[i * n + j] /= std::sqrt(d2[i] * d2[j]);
-      } else if (o.normalization == Normalization::After) {
+      } else if (o.normalisation == Normalisation::After) {
         a[i * n + j] /= d1[i];
         b[i * n + j] /= d2[i];
       }

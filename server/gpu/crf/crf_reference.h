@@ -30,7 +30,7 @@ struct CrfInput {
 // offset[i+1]) with their kernel values (normalisation applied where it is per edge). Rows
 // are in candidate order (cell_grid.h), or ascending index order without truncation and
 // for "strongest".
-struct NeighborGraph {
+struct NeighbourGraph {
   std::vector<uint32_t> offset;  // size N + 1
   std::vector<uint32_t> index;
   std::vector<float> weight;
@@ -39,31 +39,31 @@ struct NeighborGraph {
 
 // Kernel `kernel` (1 or 2) of `options` (bandwidths resolved) over `input`: the points within
 // radius_sigmas * theta_p of each point (every other point when radius_sigmas is 0), capped
-// to max_neighbors. Stratified: when a point has more candidates (cell_grid.h) than that,
-// max_neighbors of them spread evenly in candidate order, those within the radius kept with
-// their kernel value scaled by candidates / max_neighbors (an unbiased estimate of the sum
-// over the radius, found without visiting the others). Strongest: the max_neighbors largest
+// to max_neighbours. Stratified: when a point has more candidates (cell_grid.h) than that,
+// max_neighbours of them spread evenly in candidate order, those within the radius kept with
+// their kernel value scaled by candidates / max_neighbours (an unbiased estimate of the sum
+// over the radius, found without visiting the others). Strongest: the max_neighbours largest
 // kernel values within the radius (ties to the lower index).
-NeighborGraph buildNeighborGraph(const CrfInput& input, const CrfOptions& options, int kernel);
+NeighbourGraph buildNeighbourGraph(const CrfInput& input, const CrfOptions& options, int kernel);
 
 // Both kernels' graphs.
 struct CrfGraph {
-  NeighborGraph smoothness, semantic;
+  NeighbourGraph smoothness, semantic;
 };
 
 // Turns per-point lists (kernel value, neighbour) into the graph: caps lists longer than
-// max_neighbors — to the strongest, or stratified (lists of every other point in index
+// max_neighbours — to the strongest, or stratified (lists of every other point in index
 // order, as without a radius) — and applies the normalisation.
-NeighborGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
-                            const CrfOptions& options);
+NeighbourGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
+                             const CrfOptions& options);
 
 // Q after options.iterations updates over the two graphs; N x classes, rows sum to 1.
 std::vector<float> meanField(const CrfInput& input, const CrfOptions& options,
-                             const NeighborGraph& smoothness, const NeighborGraph& semantic);
+                             const NeighbourGraph& smoothness, const NeighbourGraph& semantic);
 std::vector<float> meanField(const CrfInput& input, const CrfOptions& options);
 
 // The exact update with every j != i in double precision, O(N^2) per iteration: for small N.
-// Honours options.normalization; ignores radius_sigmas and max_neighbors.
+// Honours options.normalisation; ignores radius_sigmas and max_neighbours.
 std::vector<double> meanFieldBruteForce(const CrfInput& input, const CrfOptions& options);
 
 }  // namespace semap::gpu::crf

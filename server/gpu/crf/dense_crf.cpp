@@ -95,8 +95,8 @@ std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
     r.edges[0] = g1.edges, r.edges[1] = g2.edges;
     q_sorted = iterations_.run(sorted, g1, g2, &timings);
   } else {
-    const NeighborGraph g1 = buildNeighborGraph(sorted, options_, 1);
-    const NeighborGraph g2 = buildNeighborGraph(sorted, options_, 2);
+    const NeighbourGraph g1 = buildNeighbourGraph(sorted, options_, 1);
+    const NeighbourGraph g2 = buildNeighbourGraph(sorted, options_, 2);
     r.graph_ms = msSince(graph_start);
     r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
     q_sorted = iterations_.run(sorted, g1, g2, &timings);

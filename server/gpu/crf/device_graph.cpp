@@ -16,15 +16,15 @@ uint64_t edgeArrayLimit(const DeviceInfo& device, uint64_t override_bytes) {
   return limit;
 }
 
-uint32_t slicePoints(size_t points, int max_neighbors, uint64_t limit) {
+uint32_t slicePoints(size_t points, int max_neighbours, uint64_t limit) {
   const uint64_t all = std::max<uint64_t>(points, 1);
-  if (max_neighbors <= 0) return static_cast<uint32_t>(all);
-  const uint64_t fit = limit / (4ull * static_cast<uint64_t>(max_neighbors));
+  if (max_neighbours <= 0) return static_cast<uint32_t>(all);
+  const uint64_t fit = limit / (4ull * static_cast<uint64_t>(max_neighbours));
   if (fit == 0) throw std::invalid_argument("crf: an edge array cannot hold one point's row");
   return static_cast<uint32_t>(std::min(all, fit));
 }
 
-DeviceGraph DeviceGraph::upload(Context& context, const NeighborGraph& g, uint32_t slice_points) {
+DeviceGraph DeviceGraph::upload(Context& context, const NeighbourGraph& g, uint32_t slice_points) {
   const size_t n = g.offset.empty() ? 0 : g.offset.size() - 1;
   DeviceGraph d;
   d.row_scale = uploadBuffer(context, g.row_scale, "crf.row_scale");
@@ -47,8 +47,8 @@ DeviceGraph DeviceGraph::upload(Context& context, const NeighborGraph& g, uint32
   return d;
 }
 
-NeighborGraph DeviceGraph::download() const {
-  NeighborGraph g;
+NeighbourGraph DeviceGraph::download() const {
+  NeighbourGraph g;
   const size_t n = points();
   g.offset.assign(n + 1, 0);
   g.index.resize(edges);

@@ -35,16 +35,16 @@ struct DeviceGraph {
   uint64_t edges = 0;
 
   size_t points() const { return slices.empty() ? 0 : slices.back().begin + slices.back().count; }
-  static DeviceGraph upload(Context& context, const NeighborGraph& graph, uint32_t slice_points);
-  NeighborGraph download() const;
+  static DeviceGraph upload(Context& context, const NeighbourGraph& graph, uint32_t slice_points);
+  NeighbourGraph download() const;
 };
 
 // The largest byte size of one edge array: the device's binding and allocation limits, or
 // `override_bytes` when that is lower (tests use it to exercise many slices); 0 = none.
 uint64_t edgeArrayLimit(const DeviceInfo& device, uint64_t override_bytes);
 
-// Points per slice when a point keeps at most `max_neighbors` neighbours (0: no cap, so one
+// Points per slice when a point keeps at most `max_neighbours` neighbours (0: no cap, so one
 // slice, checked against the limit once the edges are counted).
-uint32_t slicePoints(size_t points, int max_neighbors, uint64_t edge_array_limit);
+uint32_t slicePoints(size_t points, int max_neighbours, uint64_t edge_array_limit);
 
 }  // namespace semap::gpu::crf

@@ -45,6 +45,11 @@ struct FusionRun {
 std::vector<FusionRun> fusionRuns(std::span<const uint32_t> keyframe_of_point,
                                   std::span<const float> transforms, uint32_t first = 0);
 
+// Points nearer than this along z count as behind the observing camera.
+inline constexpr float kFusionNear = 1e-3f;
+// Tolerance of the occlusion test, in sigmas of the observer's inverse depth.
+inline constexpr float kOcclusionSigmas = 3.0f;
+
 // The observing keyframe.
 struct FusionObservation {
   const Buffer* inverse_depth = nullptr;        // float per pixel; <= 0 where unknown
@@ -53,8 +58,8 @@ struct FusionObservation {
   const Buffer* log_table = nullptr;  // 256 floats: log(max(q / 255, eps)); see logScoreTable
   uint32_t width = 0, height = 0, classes = 0;
   float fx = 0, fy = 0, cx = 0, cy = 0;
-  float near = 1e-3f;             // points nearer than this along z count as behind
-  float occlusion_sigmas = 3.0f;  // tolerance of the occlusion test, in sigmas of inverse depth
+  float near = kFusionNear;
+  float occlusion_sigmas = kOcclusionSigmas;
 };
 
 // log(max(q / 255, eps)) for q = 0..255: the only logarithms fusion uses, so the GPU and the

@@ -128,11 +128,11 @@ TEST(CrfCellGrid, SampledRowSumsEstimateTheFullOnes) {
     in.probability.push_back(0.5f), in.probability.push_back(0.5f);
   }
   CrfOptions o;
-  o.theta_pn = 0.05, o.theta_ps = 0.05, o.radius_sigmas = 3, o.normalization = Normalization::None;
-  o.max_neighbors = 0;
-  const NeighborGraph full = buildNeighborGraph(in, o, 1);
-  o.max_neighbors = 32;
-  const NeighborGraph sampled = buildNeighborGraph(in, o, 1);
+  o.theta_pn = 0.05, o.theta_ps = 0.05, o.radius_sigmas = 3, o.normalisation = Normalisation::None;
+  o.max_neighbours = 0;
+  const NeighbourGraph full = buildNeighbourGraph(in, o, 1);
+  o.max_neighbours = 32;
+  const NeighbourGraph sampled = buildNeighbourGraph(in, o, 1);
   double full_sum = 0, sampled_sum = 0, row_error = 0;
   for (size_t i = 0; i < in.size(); ++i) {
     double a = 0, b = 0;

@@ -37,14 +37,14 @@ CrfInput twoPlanes(size_t n, uint32_t seed) {
   return in;
 }
 
-class ExactWithoutTruncation : public ::testing::TestWithParam<Normalization> {};
+class ExactWithoutTruncation : public ::testing::TestWithParam<Normalisation> {};
 
 TEST_P(ExactWithoutTruncation, MatchesBruteForce) {
   const CrfInput in = twoPlanes(400, 3);
   CrfOptions o;
-  o.theta_pn = 0.1, o.theta_ps = 0.3, o.radius_sigmas = 0, o.max_neighbors = 0;
-  o.normalization = GetParam();
-  if (GetParam() == Normalization::None) o.w1 = 0.05, o.w2 = 0.05;  // sums over 400 points
+  o.theta_pn = 0.1, o.theta_ps = 0.3, o.radius_sigmas = 0, o.max_neighbours = 0;
+  o.normalisation = GetParam();
+  if (GetParam() == Normalisation::None) o.w1 = 0.05, o.w2 = 0.05;  // sums over 400 points
   o.compat = {{0, 1, 2}, {1, 0, 1}, {2, 1, 0}};
   const std::vector<float> q = meanField(in, o);
   const std::vector<double> exact = meanFieldBruteForce(in, o);
@@ -55,15 +55,15 @@ TEST_P(ExactWithoutTruncation, MatchesBruteForce) {
     EXPECT_NEAR(q[3 * i] + q[3 * i + 1] + q[3 * i + 2], 1.f, 1e-5);
 }
 
-INSTANTIATE_TEST_SUITE_P(Normalizations, ExactWithoutTruncation,
-                         ::testing::Values(Normalization::None, Normalization::Symmetric,
-                                           Normalization::After, Normalization::Mean));
+INSTANTIATE_TEST_SUITE_P(Normalisations, ExactWithoutTruncation,
+                         ::testing::Values(Normalisation::None, Normalisation::Symmetric,
+                                           Normalisation::After, Normalisation::Mean));
 
 TEST(CrfReference, TruncatedKernelStaysCloseAndSmooths) {
   const CrfInput in = twoPlanes(1500, 4);
   CrfOptions o;
-  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbors = 0;
-  o.normalization = Normalization::After;
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbours = 0;
+  o.normalisation = Normalisation::After;
   const std::vector<float> truncated = meanField(in, o);
   CrfOptions full = o;
   full.radius_sigmas = 0;
@@ -86,11 +86,11 @@ TEST(CrfReference, TruncatedKernelStaysCloseAndSmooths) {
 TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
   const CrfInput in = twoPlanes(300, 5);
   CrfOptions o;
-  o.theta_pn = 0.2, o.theta_ps = 0.2, o.radius_sigmas = 0, o.max_neighbors = 8;
-  o.neighbor_sampling = NeighborSampling::Strongest;
-  const NeighborGraph capped = buildNeighborGraph(in, o, 1);
-  o.max_neighbors = 0;
-  const NeighborGraph all = buildNeighborGraph(in, o, 1);
+  o.theta_pn = 0.2, o.theta_ps = 0.2, o.radius_sigmas = 0, o.max_neighbours = 8;
+  o.neighbour_sampling = NeighbourSampling::Strongest;
+  const NeighbourGraph capped = buildNeighbourGraph(in, o, 1);
+  o.max_neighbours = 0;
+  const NeighbourGraph all = buildNeighbourGraph(in, o, 1);
   ASSERT_EQ(capped.offset.back(), 300u * 8);
   ASSERT_EQ(all.offset.back(), 300u * 299);
   for (size_t i = 0; i < 300; i += 37) {
@@ -109,15 +109,15 @@ TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
   }
 }
 
-class CrfGpuTest : public test::GpuTest, public ::testing::WithParamInterface<Normalization> {};
+class CrfGpuTest : public test::GpuTest, public ::testing::WithParamInterface<Normalisation> {};
 
 TEST_P(CrfGpuTest, IterationsMatchTheReference) {
   const CrfInput in = twoPlanes(3000, 6);
   CrfOptions o;
-  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbors = 32;
-  o.normalization = GetParam();
-  if (GetParam() == Normalization::Symmetric) o.compat = {{0, 1, 2}, {1, 0, 1}, {2, 1, 0}};
-  const NeighborGraph g1 = buildNeighborGraph(in, o, 1), g2 = buildNeighborGraph(in, o, 2);
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 3, o.max_neighbours = 32;
+  o.normalisation = GetParam();
+  if (GetParam() == Normalisation::Symmetric) o.compat = {{0, 1, 2}, {1, 0, 1}, {2, 1, 0}};
+  const NeighbourGraph g1 = buildNeighbourGraph(in, o, 1), g2 = buildNeighbourGraph(in, o, 2);
   const std::vector<float> reference = meanField(in, o, g1, g2);
   CrfTimings timings;
   const std::vector<float> gpu = CrfGpu(context(), in.classes, o).run(in, g1, g2, &timings);
@@ -137,18 +137,18 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
                     cloud.probability};
   CrfGraphBuilderGpu builder(context());
   for (int keep : {16, 0})
-    for (Normalization normalization :
-         {Normalization::After, Normalization::Symmetric, Normalization::Mean}) {
+    for (Normalisation normalisation :
+         {Normalisation::After, Normalisation::Symmetric, Normalisation::Mean}) {
       CrfOptions o;
-      o.max_neighbors = keep;
-      o.normalization = normalization;
+      o.max_neighbours = keep;
+      o.normalisation = normalisation;
       o = o.resolved(cloud.median_depth *
                      (keep == 0 ? 0.3 : 1.0));  // all neighbours: a smaller radius
       for (int kernel : {1, 2}) {
         SCOPED_TRACE("keep " + std::to_string(keep) + " kernel " + std::to_string(kernel));
-        const NeighborGraph cpu = buildNeighborGraph(in, o, kernel);
+        const NeighbourGraph cpu = buildNeighbourGraph(in, o, kernel);
         double gpu_ms = 0;
-        const NeighborGraph gpu = builder.build(in, o, kernel, &gpu_ms).download();
+        const NeighbourGraph gpu = builder.build(in, o, kernel, &gpu_ms).download();
         ASSERT_EQ(gpu.offset, cpu.offset);
         ASSERT_EQ(gpu.index, cpu.index);
         double worst = 0;
@@ -164,12 +164,12 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
   // "Strongest": the same rows, but for near-ties at the K-th place (GPU and C++ exp round
   // differently), and Q the same.
   CrfOptions o;
-  o.max_neighbors = 16;
-  o.neighbor_sampling = NeighborSampling::Strongest;
+  o.max_neighbours = 16;
+  o.neighbour_sampling = NeighbourSampling::Strongest;
   o = o.resolved(cloud.median_depth * 0.5);
   for (int kernel : {1, 2}) {
-    const NeighborGraph cpu = buildNeighborGraph(in, o, kernel);
-    const NeighborGraph gpu = builder.build(in, o, kernel).download();
+    const NeighbourGraph cpu = buildNeighbourGraph(in, o, kernel);
+    const NeighbourGraph gpu = builder.build(in, o, kernel).download();
     ASSERT_EQ(gpu.offset, cpu.offset);
     size_t differing = 0;
     for (size_t i = 0; i + 1 < cpu.offset.size(); ++i)
@@ -195,11 +195,11 @@ TEST_F(CrfGpuExactTest, CleansANoisyRoomCloud) {
   const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
                     cloud.probability};
   CrfOptions strong;
-  strong.normalization = Normalization::After, strong.w1 = 5, strong.w2 = 5;
+  strong.normalisation = Normalisation::After, strong.w1 = 5, strong.w2 = 5;
   const CrfOptions o = strong.resolved(cloud.median_depth);
   const std::vector<float> q =
       CrfGpu(context(), in.classes, o)
-          .run(in, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+          .run(in, buildNeighbourGraph(in, o, 1), buildNeighbourGraph(in, o, 2));
   const std::vector<float> q_defaults =
       DenseCrf(context(), in.classes, CrfOptions{}.resolved(cloud.median_depth)).run(in);
   auto accuracy = [&](const std::vector<float>& p) {
@@ -222,11 +222,11 @@ TEST_F(CrfGpuExactTest, CleansANoisyRoomCloud) {
 TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
   const CrfInput in = twoPlanes(3000, 7);
   CrfOptions o;
-  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 0, o.max_neighbors = 0;
+  o.theta_pn = 0.05, o.theta_ps = 0.15, o.radius_sigmas = 0, o.max_neighbours = 0;
   o.w1 = 0.01, o.w2 = 0.01;  // each point sums over 2999 others
   const std::vector<float> gpu =
       CrfGpu(context(), in.classes, o)
-          .run(in, buildNeighborGraph(in, o, 1), buildNeighborGraph(in, o, 2));
+          .run(in, buildNeighbourGraph(in, o, 1), buildNeighbourGraph(in, o, 2));
   const std::vector<double> exact = meanFieldBruteForce(in, o);
   double worst = 0;
   for (size_t i = 0; i < gpu.size(); ++i) worst = std::max(worst, std::abs(gpu[i] - exact[i]));
@@ -238,7 +238,7 @@ TEST_F(CrfGpuExactTest, DenseCrfReordersAndRestoresThePoints) {
   // summation, so DenseCrf's Q, back in the input's order, equals the reference's.
   const CrfInput in = twoPlanes(4000, 8);
   CrfOptions o;
-  o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbors = 0;
+  o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbours = 0;
   DenseCrfReport report;
   const std::vector<float> q = DenseCrf(context(), in.classes, o).run(in, &report);
   const std::vector<float> reference = meanField(in, o);
@@ -259,17 +259,17 @@ TEST_F(CrfGpuExactTest, SlicedGraphsGiveTheSameResult) {
   // Edge arrays limited to 64 KiB: 512 points per slice at K = 32, so 3000 points make six
   // slices. The graph, downloaded, is the reference's; Q equals the one-slice run.
   const CrfInput in = twoPlanes(3000, 9);
-  for (Normalization normalization : {Normalization::Symmetric, Normalization::After}) {
+  for (Normalisation normalisation : {Normalisation::Symmetric, Normalisation::After}) {
     CrfOptions o;
-    o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbors = 32;
-    o.normalization = normalization;
+    o.theta_pn = 0.05, o.theta_ps = 0.1, o.radius_sigmas = 3, o.max_neighbours = 32;
+    o.normalisation = normalisation;
     constexpr uint64_t kLimit = 64 * 1024;
-    EXPECT_EQ(slicePoints(in.size(), o.max_neighbors, kLimit), 512u);
+    EXPECT_EQ(slicePoints(in.size(), o.max_neighbours, kLimit), 512u);
     CrfGraphBuilderGpu sliced_builder(context(), kLimit);
     const DeviceGraph sliced = sliced_builder.build(in, o, 2);
     EXPECT_EQ(sliced.slices.size(), 6u);
-    const NeighborGraph reference = buildNeighborGraph(in, o, 2);
-    const NeighborGraph downloaded = sliced.download();
+    const NeighbourGraph reference = buildNeighbourGraph(in, o, 2);
+    const NeighbourGraph downloaded = sliced.download();
     EXPECT_EQ(downloaded.offset, reference.offset);
     EXPECT_EQ(downloaded.index, reference.index);
     const std::vector<float> whole = DenseCrf(context(), in.classes, o).run(in);
@@ -279,7 +279,7 @@ TEST_F(CrfGpuExactTest, SlicedGraphsGiveTheSameResult) {
       worst = std::max(worst, double(std::abs(whole[i] - parts[i])));
     EXPECT_LT(worst, 1e-6);
     // Host graphs ("strongest") are sliced on upload the same way.
-    o.neighbor_sampling = NeighborSampling::Strongest;
+    o.neighbour_sampling = NeighbourSampling::Strongest;
     const std::vector<float> strongest = DenseCrf(context(), in.classes, o).run(in);
     const std::vector<float> strongest_parts = DenseCrf(context(), in.classes, o, kLimit).run(in);
     worst = 0;
@@ -289,23 +289,23 @@ TEST_F(CrfGpuExactTest, SlicedGraphsGiveTheSameResult) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Normalizations, CrfGpuTest,
-                         ::testing::Values(Normalization::None, Normalization::Symmetric,
-                                           Normalization::After, Normalization::Mean));
+INSTANTIATE_TEST_SUITE_P(Normalisations, CrfGpuTest,
+                         ::testing::Values(Normalisation::None, Normalisation::Symmetric,
+                                           Normalisation::After, Normalisation::Mean));
 
 TEST(CrfOptions, JsonIsStrict) {
   CrfOptions o = CrfOptions::fromJson({{"iterations", 3},
-                                       {"normalization", "symmetric"},
+                                       {"normalisation", "symmetric"},
                                        {"compat", {{0, 1}, {1, 0}}},
-                                       {"neighbor_sampling", "strongest"}});
-  EXPECT_EQ(o.neighbor_sampling, NeighborSampling::Strongest);
-  EXPECT_THROW(CrfOptions::fromJson({{"neighbor_sampling", "random"}}), std::invalid_argument);
+                                       {"neighbour_sampling", "strongest"}});
+  EXPECT_EQ(o.neighbour_sampling, NeighbourSampling::Strongest);
+  EXPECT_THROW(CrfOptions::fromJson({{"neighbour_sampling", "random"}}), std::invalid_argument);
   EXPECT_EQ(o.iterations, 3);
-  EXPECT_EQ(o.normalization, Normalization::Symmetric);
+  EXPECT_EQ(o.normalisation, Normalisation::Symmetric);
   EXPECT_NO_THROW(o.validate(2));
   EXPECT_THROW(o.validate(3), std::invalid_argument);  // compat is 2 x 2
   EXPECT_THROW(CrfOptions::fromJson({{"iteratons", 3}}), std::invalid_argument);
-  EXPECT_THROW(CrfOptions::fromJson({{"normalization", "sideways"}}), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"normalisation", "sideways"}}), std::invalid_argument);
   EXPECT_THROW(CrfOptions::fromJson({{"w1", "heavy"}}), std::invalid_argument);
   CrfOptions asym;
   asym.compat = {{0, 1}, {2, 0}};
@@ -316,7 +316,7 @@ TEST(CrfOptions, JsonIsStrict) {
   jagged.compat = {{2, 1, 2}, {1, 0, 1}, {2}};
   EXPECT_THROW(jagged.validate(3), std::invalid_argument);
   EXPECT_THROW(CrfOptions::fromJson({{"iterations", 1e40}}), std::invalid_argument);
-  EXPECT_THROW(CrfOptions::fromJson({{"max_neighbors", 2.5}}), std::invalid_argument);
+  EXPECT_THROW(CrfOptions::fromJson({{"max_neighbours", 2.5}}), std::invalid_argument);
   const CrfOptions resolved = CrfOptions{}.resolved(3.0);
   EXPECT_NEAR(resolved.theta_pn, 0.21, 1e-12);
   EXPECT_EQ(CrfOptions::fromJson(resolved.toJson()).theta_ps, resolved.theta_ps);

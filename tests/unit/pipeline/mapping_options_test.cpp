@@ -33,8 +33,8 @@ nlohmann::json changed(const nlohmann::json& json, const std::string& key) {
   // Strings: enums get another of their names, the rest any text.
   if (key == "crf") return json == "final" ? "off" : "final";
   if (key == "periodic_crf_scope") return json == "changed" ? "whole" : "changed";
-  if (key == "normalization") return json == "mean" ? "symmetric" : "mean";
-  if (key == "neighbor_sampling") return json == "stratified" ? "strongest" : "stratified";
+  if (key == "normalisation") return json == "mean" ? "symmetric" : "mean";
+  if (key == "neighbour_sampling") return json == "stratified" ? "strongest" : "stratified";
   return json.get<std::string>() + "-x";
 }
 
@@ -92,6 +92,23 @@ TEST(MappingOptions, ABadFileIsRefusedNamingTheKey) {
   EXPECT_NE(errorOf({{"run", {{"slam", {{"ok_quality", 2.0}}}}}}).find("qualities"),
             std::string::npos);
   EXPECT_NE(errorOf({{"crf_every", 0}}).find("crf_every"), std::string::npos);
+}
+
+TEST(MappingOptions, TheCrfKeysSpeltTheOldWayStillRead) {
+  const MappingOptions o = MappingOptions::fromJson({{"crf_options",
+                                                      {{"normalization", "symmetric"},
+                                                       {"max_neighbors", 16},
+                                                       {"neighbor_sampling", "strongest"}}}});
+  EXPECT_EQ(o.crf_options.normalisation, gpu::crf::Normalisation::Symmetric);
+  EXPECT_EQ(o.crf_options.max_neighbours, 16);
+  EXPECT_EQ(o.crf_options.neighbour_sampling, gpu::crf::NeighbourSampling::Strongest);
+  EXPECT_EQ(gpu::crf::CrfOptions::fromJson({{"normalization", "none"}}).normalisation,
+            gpu::crf::Normalisation::None);
+  EXPECT_EQ(errorOf({{"crf_options", {{"normalization", "none"}, {"normalisation", "mean"}}}}),
+            "crf_options.normalization: given with its new name normalisation");
+  // Written with the one spelling.
+  EXPECT_TRUE(o.toJson()["crf_options"].contains("max_neighbours"));
+  EXPECT_FALSE(o.toJson()["crf_options"].contains("max_neighbors"));
 }
 
 }  // namespace

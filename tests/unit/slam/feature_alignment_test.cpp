@@ -58,7 +58,7 @@ TEST(FeatureAlignment, PlacesAFrameInAKeyframeWithoutAPriorPose) {
   EXPECT_LT((p.frame_from_keyframe.translation() - t_true).norm(), 0.05 * t_true.norm());
 
   const TrackingResult tracked =
-      trackSE3(*keyframe->reference, *view.frame, p.frame_from_keyframe, 1.0f, 0.0f, {});
+      trackSE3(*keyframe->reference, *view.frame, p.frame_from_keyframe, {}, {});
   EXPECT_TRUE(tracked.valid);
   EXPECT_GT(tracked.quality, 0.8f);
   EXPECT_LT(

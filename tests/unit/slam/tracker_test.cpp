@@ -44,7 +44,7 @@ TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
   for (int target : {2, 5, 8}) {
     const synthetic::RenderedView other = views.view(target);
     const SE3 truth = other.world_from_camera.inverse() * key.world_from_camera;
-    const TrackingResult r = trackSE3(*reference, *other.frame, SE3(), 1, 0, TrackerOptions{});
+    const TrackingResult r = trackSE3(*reference, *other.frame, SE3(), {}, TrackerOptions{});
     const SE3 error = r.frame_from_keyframe * truth.inverse();
     EXPECT_TRUE(r.valid);
     EXPECT_LT(rotationAngle(error.rotation()), 1e-3) << "frame " << target;
