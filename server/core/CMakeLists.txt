@@ -1,7 +1,8 @@
 # core: what every module may use — version, logging, transforms (SE3/Sim3), the pinhole
-# camera with distortion and its rectifier, image pyramids, class sets, queues.
+# camera with distortion, its calibration (presets, files) and its rectifier, image pyramids,
+# class sets, queues, JSON helpers.
 configure_file(version.h.in "${CMAKE_BINARY_DIR}/generated/core/version.h" @ONLY)
-add_library(semap_core log.cpp json_number.cpp latency.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp
+add_library(semap_core log.cpp calibration.cpp json_number.cpp latency.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp
   paths.cpp atomic_file.cpp rectifier.cpp image_pyramid.cpp)
 target_compile_definitions(semap_core PRIVATE SEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"

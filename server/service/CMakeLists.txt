@@ -3,5 +3,5 @@
 # subscribers.
 add_library(semap_service send_queue.cpp map_relay.cpp worker_process.cpp session_manager.cpp)
 target_link_libraries(semap_service PUBLIC semap_stream semap_store semap_proto semap_core
-  PRIVATE semap_slam semap_semantics)
+  PRIVATE semap_semantics)
 semap_target_defaults(semap_service)

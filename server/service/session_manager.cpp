@@ -6,12 +6,12 @@
 #include <set>
 
 #include "core/atomic_file.h"
+#include "core/calibration.h"
 #include "core/class_set.h"
 #include "core/log.h"
 #include "semantics/model_manifest.h"
 #include "service/api_error.h"
 #include "service/api_paths.h"
-#include "slam/calibration.h"
 
 namespace semap::service {
 namespace fs = std::filesystem;
@@ -265,15 +265,15 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
       writeFileAtomically(dir / "calib.json", c);
       job.calibration = (dir / "calib.json").string();
     } else {
-      const auto presets = slam::calibrationPresets();
+      const auto presets = calibrationPresets();
       if (std::find(presets.begin(), presets.end(), c) == presets.end())
         throw ApiError(400, "bad_calibration",
                        "calibration must be a JSON object or a preset (tum-fr1, tum-fr2, tum-fr3)");
       job.calibration = c;
     }
     try {
-      slam::resolveCalibration(job.calibration, job.input, probe.at("width").get<int>(),
-                               probe.at("height").get<int>());
+      resolveCalibration(job.calibration, job.input, probe.at("width").get<int>(),
+                         probe.at("height").get<int>());
     } catch (const std::exception& e) {
       throw ApiError(400, "bad_calibration", e.what());
     }

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "slam/calibration.h"
+#include "core/calibration.h"
 #include "slam/slam_system.h"
 
 namespace semap::slam {

@@ -7,8 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/calibration.h"
 #include "core/rectifier.h"
-#include "slam/calibration.h"
 #include "slam/frame_source.h"
 #include "support/temp_dir.h"
 

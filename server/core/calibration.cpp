@@ -1,10 +1,10 @@
-#include "slam/calibration.h"
+#include "core/calibration.h"
 
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-namespace semap::slam {
+namespace semap {
 namespace {
 
 namespace fs = std::filesystem;
@@ -96,4 +96,4 @@ Calibration resolveCalibration(const std::string& spec, const fs::path& input, i
   return c;
 }
 
-}  // namespace semap::slam
+}  // namespace semap

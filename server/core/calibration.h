@@ -9,7 +9,7 @@
 
 #include "core/camera.h"
 
-namespace semap::slam {
+namespace semap {
 
 struct Calibration {
   PinholeCamera camera;
@@ -28,4 +28,4 @@ std::vector<std::string> calibrationPresets();
 Calibration resolveCalibration(const std::string& spec, const std::filesystem::path& input,
                                int width, int height);
 
-}  // namespace semap::slam
+}  // namespace semap
