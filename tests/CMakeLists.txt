@@ -50,7 +50,7 @@ semap_add_gtest(gpu_tests
   LIBS semap_gpu semap_shaders semap_synth)
 semap_add_gtest(net_tests THREADED
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
-          unit/net/client_limits_test.cpp unit/net/forwarded_test.cpp
+          unit/net/client_limits_test.cpp unit/net/forwarded_test.cpp unit/net/upload_parameters_test.cpp
   LIBS semap_net Boost::headers)
 
 semap_add_gtest(core_tests

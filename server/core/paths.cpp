@@ -1,5 +1,7 @@
 #include "core/paths.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -28,6 +30,13 @@ std::string indexedFrameName(int index) {
   char name[16];
   std::snprintf(name, sizeof name, "%06d", index);
   return name;
+}
+
+bool isPlainName(std::string_view name) {
+  if (name.empty() || name.size() > 64 || name.front() == '.') return false;
+  return std::all_of(name.begin(), name.end(), [](unsigned char c) {
+    return std::isalnum(c) || c == '-' || c == '_' || c == '.';
+  });
 }
 
 }  // namespace semap

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace semap {
@@ -19,5 +20,9 @@ std::vector<std::filesystem::path> modelSearchPath();
 // Frame `index` of a video as a file stem: six digits ("000042"), as `semap synth` names
 // its images.
 std::string indexedFrameName(int index);
+
+// A name from a request (a model, a session id) that is safe as a file name: 1-64 letters,
+// digits, '-', '_' or '.', not starting with '.', so never a path.
+bool isPlainName(std::string_view name);
 
 }  // namespace semap

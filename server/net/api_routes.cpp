@@ -5,9 +5,9 @@
 #include <nlohmann/json.hpp>
 
 #include "net/router.h"
+#include "net/upload_parameters.h"
 #include "net/url.h"
 #include "net/websocket_session.h"
-#include "service/api_error.h"
 #include "service/api_paths.h"
 #include "service/map_relay.h"
 #include "service/session_manager.h"
@@ -17,6 +17,30 @@ namespace {
 
 using service::kModelsPath;
 using service::kSessionsPath;
+
+// The API's answer to a refusal of the service: the HTTP status of its kind.
+HttpReply refusalReply(const service::Refusal& refusal) {
+  using service::RefusalKind;
+  int status = 400;
+  switch (refusal.kind()) {
+    case RefusalKind::BadInput:
+      status = 400;
+      break;
+    case RefusalKind::NotFound:
+      status = 404;
+      break;
+    case RefusalKind::Conflict:
+      status = 409;
+      break;
+    case RefusalKind::Busy:
+      status = 503;
+      break;
+    case RefusalKind::OutOfSpace:
+      status = 507;
+      break;
+  }
+  return HttpReply::error(status, refusal.code(), refusal.what());
+}
 
 HttpReply methodNotAllowed(std::string_view allow) {
   HttpReply reply = HttpReply::error(405, "method_not_allowed", "allowed: " + std::string(allow));
@@ -135,8 +159,8 @@ std::optional<HttpReply> Router::checkUpload(const HttpRequest& request, uint64_
           "the upload is larger than the limit of " + std::to_string(max_bytes) + " bytes");
     try {
       options_.sessions->makeRoom(bytes);
-    } catch (const service::ApiError& e) {
-      return HttpReply::error(e.status(), e.code(), e.what());
+    } catch (const service::Refusal& e) {
+      return refusalReply(e);
     }
   }
   if (!parseQuery(splitTarget(request.target).query))
@@ -152,20 +176,27 @@ HttpReply Router::finishUpload(const HttpRequest& request,
       parseQuery(splitTarget(request.target).query).value_or(std::map<std::string, std::string>{});
   parameters.erase("token");
   // Parameters may come as headers too: X-Semap-Name, X-Semap-Calibration, ...
-  for (const char* name :
-       {"name", "calibration", "classes", "model", "crf", "crf_every", "max_frames"}) {
+  for (const char* name : kUploadParameters) {
     std::string header = std::string("X-Semap-") + name;
     std::replace(header.begin(), header.end(), '_', '-');
     if (const auto value = request.header(header); value && !parameters.contains(name))
       parameters[name] = std::string(*value);
   }
+  service::UploadRequest upload;
   try {
-    const nlohmann::json session = options_.sessions->createFromUpload(body, parameters);
+    upload = parseUploadParameters(parameters);
+  } catch (const BadUploadParameter& e) {
+    std::error_code ec;
+    std::filesystem::remove(body, ec);
+    return HttpReply::error(400, e.code, e.what());
+  }
+  try {
+    const nlohmann::json session = options_.sessions->createFromUpload(body, upload);
     HttpReply reply = HttpReply::json(201, session);
     reply.headers.emplace_back("Location", service::sessionPath(session["id"].get<std::string>()));
     return reply;
-  } catch (const service::ApiError& e) {
-    return HttpReply::error(e.status(), e.code(), e.what());
+  } catch (const service::Refusal& e) {
+    return refusalReply(e);
   }
 }
 
@@ -255,8 +286,8 @@ HttpReply Router::handleApi(const HttpRequest& request, std::string_view path,
       reply.headers.emplace_back("Content-Disposition",
                                  "attachment; filename=\"" + session->id + "-" + download + "\"");
     return reply;
-  } catch (const service::ApiError& e) {
-    return HttpReply::error(e.status(), e.code(), e.what());
+  } catch (const service::Refusal& e) {
+    return refusalReply(e);
   }
 }
 

@@ -7,11 +7,11 @@
 
 #include "core/atomic_file.h"
 #include "core/calibration.h"
-#include "core/class_set.h"
 #include "core/log.h"
+#include "core/paths.h"
 #include "semantics/model_manifest.h"
-#include "service/api_error.h"
 #include "service/api_paths.h"
+#include "service/refusal.h"
 
 namespace semap::service {
 namespace fs = std::filesystem;
@@ -28,9 +28,6 @@ namespace {
 
 // Progress reaches the catalog at most this often (status messages come 4 times a second).
 constexpr double kSaveIntervalS = 1.0;
-
-const std::set<std::string> kParameters = {"name", "calibration", "classes",   "model",
-                                           "crf",  "crf_every",   "max_frames"};
 
 std::string newId() {
   static std::mutex mutex;
@@ -60,32 +57,6 @@ nlohmann::json progressJson(const proto::SessionStatus& s) {
           {"points", s.points()},
           {"fps", fps},
           {"warnings", warnings}};
-}
-
-int intParameter(const std::map<std::string, std::string>& p, const std::string& name, int fallback,
-                 int minimum) {
-  const auto it = p.find(name);
-  if (it == p.end()) return fallback;
-  size_t used = 0;
-  int value = 0;
-  try {
-    value = std::stoi(it->second, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != it->second.size() || used == 0 || value < minimum)
-    throw ApiError(400, "bad_parameter",
-                   name + " must be an integer of at least " + std::to_string(minimum));
-  return value;
-}
-
-// A model or class-set name from a request: a plain name, never a path.
-bool isPlainName(const std::string& name) {
-  if (name.empty() || name.size() > 64 || name.front() == '.') return false;
-  for (char c : name)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
-      return false;
-  return true;
 }
 
 // The upload's extension from the name the user gave ("clip.mp4" -> ".mp4"), so that tools
@@ -204,7 +175,7 @@ void SessionManager::startDemo() {
 }
 
 nlohmann::json SessionManager::createFromUpload(const fs::path& file,
-                                                const std::map<std::string, std::string>& p) {
+                                                const UploadRequest& request) {
   struct RemoveOnError {
     fs::path path;
     ~RemoveOnError() {
@@ -212,36 +183,25 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
       if (!path.empty()) fs::remove_all(path, ec);
     }
   } upload{file};
-  for (const auto& [key, value] : p)
-    if (!kParameters.contains(key))
-      throw ApiError(400, "bad_parameter", "unknown parameter '" + key + "'");
   std::error_code ec;
   if (fs::file_size(file, ec) == 0 || ec)
-    throw ApiError(400, "empty_body", "the request body is empty: send the video as the body");
+    throw Refusal(RefusalKind::BadInput, "empty_body",
+                  "the request body is empty: send the video as the body");
   makeRoom(0);  // the upload is in the data directory already (its size may not have been known)
 
   stream::Job job;
   job.id = newId();
-  job.name = p.contains("name") ? p.at("name") : "upload " + job.id;
+  job.name = request.name.empty() ? "upload " + job.id : request.name;
   job.device = options_.device;
-  if (p.contains("crf")) {
-    job.crf = p.at("crf");
-    if (job.crf != "final" && job.crf != "periodic" && job.crf != "off")
-      throw ApiError(400, "bad_parameter", "crf must be final, periodic or off");
-  }
-  job.crf_every = intParameter(p, "crf_every", job.crf_every, 1);
-  job.max_frames = intParameter(p, "max_frames", 0, 0);
-  if (p.contains("classes")) {
-    job.classes = p.at("classes");
-    if (!builtinClassSet(job.classes))
-      throw ApiError(400, "bad_parameter", "unknown class set '" + job.classes + "'");
-  }
-  job.model = p.contains("model") ? p.at("model") : semantics::kDefaultModel;
-  if (!isPlainName(job.model)) throw ApiError(400, "bad_parameter", "model must be a model's name");
+  if (!request.crf.empty()) job.crf = request.crf;
+  if (request.crf_every > 0) job.crf_every = request.crf_every;
+  job.max_frames = request.max_frames;
+  job.classes = request.classes;
+  job.model = request.model.empty() ? semantics::kDefaultModel : request.model;
   try {
     semantics::findModel(job.model);
   } catch (const std::exception& e) {
-    throw ApiError(400, "unknown_model", e.what());
+    throw Refusal(RefusalKind::BadInput, "unknown_model", e.what());
   }
 
   nlohmann::json probe;
@@ -249,8 +209,8 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
     probe = nlohmann::json::parse(runHelper(
         options_.executable, {"worker", "--probe", file.string()}, options_.probe_timeout_s));
   } catch (const std::exception& e) {
-    throw ApiError(400, "not_a_video",
-                   std::string("the upload is not a video semap can read: ") + e.what());
+    throw Refusal(RefusalKind::BadInput, "not_a_video",
+                  std::string("the upload is not a video semap can read: ") + e.what());
   }
 
   const fs::path dir = sessionDir(job.id);
@@ -259,23 +219,18 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   job.input = dir / ("upload" + uploadExtension(job.name));
   fs::rename(file, job.input);
   upload.path.clear();
-  if (p.contains("calibration")) {
-    const std::string& c = p.at("calibration");
-    if (!c.empty() && c.front() == '{') {
-      writeFileAtomically(dir / "calib.json", c);
+  if (!request.calibration.empty()) {
+    if (request.calibration.front() == '{') {
+      writeFileAtomically(dir / "calib.json", request.calibration);
       job.calibration = (dir / "calib.json").string();
     } else {
-      const auto presets = calibrationPresets();
-      if (std::find(presets.begin(), presets.end(), c) == presets.end())
-        throw ApiError(400, "bad_calibration",
-                       "calibration must be a JSON object or a preset (tum-fr1, tum-fr2, tum-fr3)");
-      job.calibration = c;
+      job.calibration = request.calibration;  // a preset (net checked the name)
     }
     try {
       resolveCalibration(job.calibration, job.input, probe.at("width").get<int>(),
                          probe.at("height").get<int>());
     } catch (const std::exception& e) {
-      throw ApiError(400, "bad_calibration", e.what());
+      throw Refusal(RefusalKind::BadInput, "bad_calibration", e.what());
     }
   }
   job.validate();
@@ -284,9 +239,10 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   store::SessionRecord record = queuedRecord(job);
   record.progress = {{"frames_read", 0}, {"frames_total", probe.value("frames", 0)}};
   std::lock_guard lock(mutex_);
-  if (stopping_) throw ApiError(503, "stopping", "the server is stopping");
+  if (stopping_) throw Refusal(RefusalKind::Busy, "stopping", "the server is stopping");
   if (static_cast<int>(queue_.size()) >= options_.max_queued)
-    throw ApiError(503, "queue_full", "too many sessions are waiting; try again later");
+    throw Refusal(RefusalKind::Busy, "queue_full",
+                  "too many sessions are waiting; try again later");
   catalog_.insert(record);
   session_dir.path.clear();
   log::info("sessions", "session " + job.id + " queued: " + job.name);
@@ -596,10 +552,10 @@ void SessionManager::makeRoom(uint64_t bytes) {
       freeable += failed.back().second;
     }
   if (used - std::min(used, freeable) + bytes > quota)
-    throw ApiError(507, "insufficient_storage",
-                   "the data directory holds " + std::to_string(used) + " bytes of its " +
-                       std::to_string(quota) + "-byte quota, too little for " +
-                       std::to_string(bytes) + " more; delete sessions to make room");
+    throw Refusal(RefusalKind::OutOfSpace, "insufficient_storage",
+                  "the data directory holds " + std::to_string(used) + " bytes of its " +
+                      std::to_string(quota) + "-byte quota, too little for " +
+                      std::to_string(bytes) + " more; delete sessions to make room");
   for (const auto& [id, size] : failed) {
     if (used + bytes <= quota) break;
     log::info("sessions", "disk quota: removing failed session " + id + " (" +
@@ -612,12 +568,12 @@ void SessionManager::makeRoom(uint64_t bytes) {
 nlohmann::json SessionManager::resume(const std::string& id) {
   std::lock_guard lock(mutex_);
   std::optional<store::SessionRecord> record = catalog_.get(id);
-  if (!record) throw ApiError(404, "not_found", "no session " + id);
+  if (!record) throw Refusal(RefusalKind::NotFound, "not_found", "no session " + id);
   if (record->state != store::SessionState::Interrupted &&
       record->state != store::SessionState::Failed)
-    throw ApiError(409, "not_resumable",
-                   "only an interrupted or failed session can resume; this one is " +
-                       std::string(store::stateName(record->state)));
+    throw Refusal(RefusalKind::Conflict, "not_resumable",
+                  "only an interrupted or failed session can resume; this one is " +
+                      std::string(store::stateName(record->state)));
   record->progress = {{"frames_read", 0},
                       {"frames_total", record->progress.value("frames_total", 0)}};
   record->error.clear();

@@ -22,6 +22,8 @@
 #include <vector>
 
 #include "service/map_relay.h"
+#include "service/refusal.h"
+#include "service/upload_request.h"
 #include "service/worker_process.h"
 #include "store/catalog.h"
 #include "stream/job.h"
@@ -55,13 +57,12 @@ class SessionManager {
   // Where an upload's body is written while it arrives (a fresh name under uploads/).
   std::filesystem::path newUploadFile();
   // Makes room for `bytes` more under the disk quota (removing failed sessions, oldest
-  // first); throws ApiError 507 when the quota cannot be kept. No-op without a quota.
+  // first); throws Refusal (OutOfSpace) when the quota cannot be kept. No-op without a quota.
   void makeRoom(uint64_t bytes);
-  // Checks the received file and the parameters (name, calibration, classes, model, crf,
-  // crf_every, max_frames) and queues a session; returns its status. Throws ApiError (4xx)
-  // for bad input; the file is removed then.
-  nlohmann::json createFromUpload(const std::filesystem::path& file,
-                                  const std::map<std::string, std::string>& parameters);
+  // Checks the received file against the request (the model is there, the video opens, the
+  // calibration fits it) and queues a session; returns its status. Throws Refusal (BadInput,
+  // Busy, OutOfSpace); the file is removed then.
+  nlohmann::json createFromUpload(const std::filesystem::path& file, const UploadRequest& request);
 
   std::vector<nlohmann::json> list() const;
   // The segmentation models on the model search path: {"default": name, "models": [{"name",
@@ -71,7 +72,8 @@ class SessionManager {
   std::optional<nlohmann::json> status(const std::string& id) const;
   // Stops the session's worker if it runs and deletes its files. False if unknown.
   bool remove(const std::string& id);
-  // Queues an interrupted or failed session again from its upload. Throws ApiError.
+  // Queues an interrupted or failed session again from its upload. Throws Refusal (NotFound,
+  // Conflict, Busy).
   nlohmann::json resume(const std::string& id);
   // A file of the session: "map.ply", "map.drc", "trajectory.txt", "keyframes.txt",
   // "report.json", "eval.json", "keyframes/<k>/image", "keyframes/<k>/segmentation".
