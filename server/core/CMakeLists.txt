@@ -7,7 +7,9 @@ add_library(semap_core log.cpp calibration.cpp json_number.cpp latency.cpp trans
 target_compile_definitions(semap_core PRIVATE SEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
                                              "${CMAKE_BINARY_DIR}/generated")
+# Only the OpenCV parts core uses (matrices, remapping, undistortion); modules that decode
+# images or video, or run networks, link those parts themselves.
 target_link_libraries(semap_core PUBLIC Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json
-  ${OpenCV_LIBS})
+  opencv_core opencv_imgproc opencv_calib3d)
 target_include_directories(semap_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 semap_target_defaults(semap_core)
