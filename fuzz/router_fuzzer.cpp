@@ -37,14 +37,15 @@ void writeFile(const fs::path& file, const std::string& bytes) {
   std::ofstream(file, std::ios::binary) << bytes;
 }
 
-void addSession(const fs::path& data_dir, const std::string& id, const std::string& state) {
+void addSession(const fs::path& data_dir, const std::string& id, store::SessionState state) {
   store::Catalog catalog(data_dir / "semap.db");
   store::SessionRecord record;
   record.id = id;
   record.name = "clip " + id + ".mp4";
   record.state = state;
   record.created_at = record.updated_at = 1.7e9;
-  if (state == "failed") record.error = "the upload is not a video semap can read";
+  if (state == store::SessionState::Failed)
+    record.error = "the upload is not a video semap can read";
   catalog.insert(record);
   const fs::path dir = data_dir / "sessions" / id;
   for (const char* name : {"map.ply", "map.drc", "trajectory.txt", "keyframes.txt"})
@@ -87,8 +88,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   writeFile(world->web_root / "assets" / "app.js", "console.log('semap')");
   writeFile(world->root / "secret.txt", "not to be served");
   fs::create_directories(world->data_dir);
-  addSession(world->data_dir, "0123456789ab", "done");
-  addSession(world->data_dir, "ba9876543210", "failed");
+  addSession(world->data_dir, "0123456789ab", store::SessionState::Done);
+  addSession(world->data_dir, "ba9876543210", store::SessionState::Failed);
 
   service::ManagerOptions options;
   options.data_dir = world->data_dir;
