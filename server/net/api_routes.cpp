@@ -18,28 +18,25 @@ namespace {
 using service::kModelsPath;
 using service::kSessionsPath;
 
-// The API's answer to a refusal of the service: the HTTP status of its kind.
-HttpReply refusalReply(const service::Refusal& refusal) {
-  using service::RefusalKind;
-  int status = 400;
-  switch (refusal.kind()) {
-    case RefusalKind::BadInput:
-      status = 400;
-      break;
-    case RefusalKind::NotFound:
-      status = 404;
-      break;
-    case RefusalKind::Conflict:
-      status = 409;
-      break;
-    case RefusalKind::Busy:
-      status = 503;
-      break;
-    case RefusalKind::OutOfSpace:
-      status = 507;
-      break;
+// The HTTP status of a refusal of the service.
+int httpStatus(service::RefusalKind kind) {
+  switch (kind) {
+    case service::RefusalKind::BadInput:
+      return 400;
+    case service::RefusalKind::NotFound:
+      return 404;
+    case service::RefusalKind::Conflict:
+      return 409;
+    case service::RefusalKind::Busy:
+      return 503;
+    case service::RefusalKind::OutOfSpace:
+      return 507;
   }
-  return HttpReply::error(status, refusal.code(), refusal.what());
+  return 500;
+}
+
+HttpReply refusalReply(const service::Refusal& refusal) {
+  return HttpReply::error(httpStatus(refusal.kind()), refusal.code(), refusal.what());
 }
 
 HttpReply methodNotAllowed(std::string_view allow) {

@@ -68,7 +68,10 @@ export function frameMap(
   // The orbit turns about the bulk's middle in depth.
   const [near, far] = range(coords[2]);
   const middle = (near + far) / 2;
-  const extent = Math.hypot(...coords.map((c) => range(c)[1] - range(c)[0]));
+  const extent = Math.hypot(...coords.map((c) => {
+    const [lo, hi] = range(c);
+    return hi - lo;
+  }));
   const distance = Math.max(middle - camera[2], extent * 0.05, 1e-3);
 
   const position = new THREE.Vector3();

@@ -104,7 +104,7 @@ export class ProgressiveDraw {
   // Draws the next slice of a still image offscreen (the first time, what the canvas shows),
   // shows it now and then, and asks for the next slice.
   private refine(generation: number): void {
-    if (generation !== this.generation || this.stale || this.imageShare >= 1) return;
+    if (generation !== this.generation || this.imageShare >= 1) return;
     this.renderer.setRenderTarget(this.offscreen.target);
     if (!this.offscreenHolds) this.drawShare(0, this.imageShare, true);
     else this.drawShare(this.imageShare, this.budget.refined(this.imageShare, this.totalPoints()), true);

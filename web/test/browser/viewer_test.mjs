@@ -49,16 +49,24 @@ async function stopServer(server) {
   await exited;
 }
 
-// Pixels of the canvas that differ from the background colour.
-async function paintedPixels(page) {
-  return page.evaluate(() => {
+// In the page, before its scripts (and again after every reload): the map canvas's pixels,
+// r g b a, read through a 2-D copy (WebGL's own buffer is not readable from here).
+function installCanvasReader() {
+  window.mapCanvasData = () => {
     const canvas = document.querySelector('[data-testid="map-canvas"]');
     const copy = document.createElement('canvas');
     copy.width = canvas.width;
     copy.height = canvas.height;
     const ctx = copy.getContext('2d');
     ctx.drawImage(canvas, 0, 0);
-    const data = ctx.getImageData(0, 0, copy.width, copy.height).data;
+    return ctx.getImageData(0, 0, copy.width, copy.height).data;
+  };
+}
+
+// Pixels of the canvas that differ from the background colour.
+async function paintedPixels(page) {
+  return page.evaluate(() => {
+    const data = window.mapCanvasData();
     let painted = 0;
     for (let i = 0; i < data.length; i += 4)
       if (Math.abs(data[i] - 0x14) + Math.abs(data[i + 1] - 0x18) + Math.abs(data[i + 2] - 0x1d) > 24) painted += 1;
@@ -67,17 +75,7 @@ async function paintedPixels(page) {
 }
 
 // The canvas's pixels, r g b a.
-async function canvasPixels(page) {
-  return page.evaluate(() => {
-    const canvas = document.querySelector('[data-testid="map-canvas"]');
-    const copy = document.createElement('canvas');
-    copy.width = canvas.width;
-    copy.height = canvas.height;
-    const ctx = copy.getContext('2d');
-    ctx.drawImage(canvas, 0, 0);
-    return Array.from(ctx.getImageData(0, 0, copy.width, copy.height).data);
-  });
-}
+const canvasPixels = (page) => page.evaluate(() => Array.from(window.mapCanvasData()));
 
 // The map's projected box as a share of the canvas: the 1st to 99th percentiles of its points'
 // projections on each image axis (a stray point does not count), clipped to the canvas.
@@ -122,6 +120,7 @@ try {
     args: ['--no-sandbox', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
   });
   const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await page.addInitScript(installCanvasReader);
   const errors = [];
   let outage = false; // while the server is away, failed requests are expected
   page.on('pageerror', (e) => errors.push(String(e)));
