@@ -9,6 +9,7 @@
 
 #include "app/command.h"
 #include "app/map_outputs.h"
+#include "app/session_segmenter.h"
 #include "pipeline/mapping_session.h"
 
 namespace semap::app {
@@ -31,7 +32,8 @@ int benchMap(MapBenchOptions o) {
   const slam::SlamRun slam_only = slam::runSlam(o.mapping.run);
   const double slam_s = secondsSince(slam_start);
   const Clock::time_point map_start = Clock::now();
-  const pipeline::MappingResult r = pipeline::runMapping(o.mapping);
+  const pipeline::MappingResult r =
+      pipeline::runMapping(o.mapping, makeSessionSegmenter(o.mapping));
   const double map_s = secondsSince(map_start);
   const int frames = r.slam.frames_read;
   const double map_fps = map_s > 0 ? frames / map_s : 0.0;

@@ -15,6 +15,7 @@
 
 #include "app/command.h"
 #include "app/map_outputs.h"
+#include "app/session_segmenter.h"
 #include "core/atomic_file.h"
 #include "core/class_set.h"
 #include "eval/keyframe_depth.h"
@@ -245,7 +246,8 @@ int runMapEval(const MapEvalArgs& a) {
   const pipeline::SavedMap m = pipeline::readSavedMap(a.map_dir);
   fs::path labels = a.gt;
   if (fs::is_directory(labels / "labels")) labels /= "labels";
-  const pipeline::MapEvaluation e = pipeline::evaluateSavedMap(m, labels, a.model);
+  const pipeline::MapEvaluation e =
+      pipeline::evaluateSavedMap(m, labels, *savedMapSegmenter(m, a.model).segmenter);
   if (!a.quiet) std::cerr << e.table(m.classes);
   const fs::path output = fs::path(a.map_dir) / "eval.json";
   writeFileAtomically(output, e.toJson(m.classes).dump(2) + "\n");

@@ -14,6 +14,7 @@
 
 #include "app/command.h"
 #include "app/map_outputs.h"
+#include "app/session_segmenter.h"
 #include "pipeline/mapping_session.h"
 #include "semantics/model_manifest.h"
 
@@ -28,19 +29,6 @@ struct MapArgs {
   bool print_options = false;
   bool quiet = false;
 };
-
-// Runs `load` for option `name` while the command line is parsed: what it throws is a usage
-// error naming the option (exit 2), as a bad flag is.
-template <class Load>
-auto loadingOption(const char* name, Load load) {
-  return [name, load](const std::string& file) {
-    try {
-      load(file);
-    } catch (const std::exception& e) {
-      throw CLI::ValidationError(name, e.what());
-    }
-  };
-}
 
 // A CLI11 transformer from an enum's name table (pipeline/mapping_options.h).
 template <class E, size_t N>
@@ -61,8 +49,8 @@ int runMapCommand(MapArgs args) {
   // Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
   // written as usual, with a warning.
   o.run.stop = &stopOnSignals();
-  const pipeline::MappingResult result =
-      pipeline::runMapping(o, nullptr, frameProgress("semap map", args.quiet));
+  const pipeline::MappingResult result = pipeline::runMapping(
+      o, makeSessionSegmenter(o), nullptr, frameProgress("semap map", args.quiet));
   if (!args.quiet) std::cerr << "\n";
   if (result.slam.calibration.assumed)
     std::cerr << "semap map: WARNING: no calibration given or found; "

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "app/command.h"
+#include "app/serve_options.h"
 #include "core/log.h"
 #include "core/version.h"
 #include "gpu/context.h"
@@ -23,17 +24,9 @@ namespace semap::app {
 namespace fs = std::filesystem;
 namespace {
 
-struct ServeOptions {
-  net::ServerOptions server;
-  service::ManagerOptions sessions;
-  std::string data_dir = "data";
-  std::string web_dir;  // empty: see defaultWebDir()
-  std::string device;
-  std::string token;  // empty: $SEMAP_TOKEN, else none
-  double worker_memory_gib = 0;
-  double worker_hours = 0;
-  size_t max_subscribers = 256;
-  std::vector<std::string> allowed_origins;
+struct ServeArgs {
+  ServeOptions options;
+  bool print_options = false;
 };
 
 // The viewer build: $SEMAP_WEB_DIR, else an installed share/semap/web beside the binary,
@@ -71,29 +64,31 @@ nlohmann::json probeDevice(const std::string& selector) {
   }
 }
 
-int runServe(ServeOptions options) {
+int runServe(ServeArgs args) {
+  ServeOptions& options = args.options;
+  if (args.print_options) {
+    std::cout << options.toJson().dump(2) << std::endl;
+    return kExitOk;
+  }
   options.server.handle_signals = true;
-  options.server.validate();
-  const fs::path data_dir = fs::absolute(options.data_dir);
+  options.validate();
+  service::ManagerOptions& m = options.sessions;
+  const fs::path data_dir = fs::absolute(m.data_dir);
   prepareDataDir(data_dir);
   const fs::path web_dir = options.web_dir.empty() ? defaultWebDir() : fs::path(options.web_dir);
   if (!fs::is_regular_file(web_dir / "index.html"))
     log::warn("serve", "no viewer build at " + web_dir.string() +
                            " (run scripts/build.sh); '/' shows a placeholder");
 
-  const nlohmann::json device = probeDevice(options.device);
+  const nlohmann::json device = probeDevice(m.device);
   const bool device_ok = !device.contains("error");
   if (options.token.empty())
     if (const char* env = std::getenv("SEMAP_TOKEN"); env != nullptr) options.token = env;
 
-  service::ManagerOptions& m = options.sessions;
   m.data_dir = data_dir;
   std::error_code ec;
   m.executable = fs::read_symlink("/proc/self/exe", ec);
   if (ec) throw std::runtime_error("cannot find the semap executable: " + ec.message());
-  m.device = options.device;
-  m.worker.memory_bytes = static_cast<uint64_t>(options.worker_memory_gib * (1ull << 30));
-  m.worker.max_seconds = options.worker_hours * 3600;
   service::SessionManager sessions(m, kVersion);
   net::Router router({.web_root = web_dir,
                       .sessions = &sessions,
@@ -120,23 +115,30 @@ int runServe(ServeOptions options) {
 }  // namespace
 
 Command addServeCommand(CLI::App& root) {
-  auto options = std::make_shared<ServeOptions>();
-  options->sessions.demo = true;
-  // A worker that runs for half a day or takes more than 16 GiB of address space is stuck or
-  // runaway; VGA clips map at tens of frames per second in well under 2 GiB.
-  options->worker_hours = 12;
-  options->worker_memory_gib = 16;
+  auto args = std::make_shared<ServeArgs>();
+  ServeOptions* options = &args->options;
   CLI::App* app = root.add_subcommand("serve", "Run the mapping server and its browser viewer");
   addVersionFlag(*app);
+  app->add_option_function<std::string>(
+         "--options",
+         loadingOption(
+             "--options",
+             [args](const std::string& file) { args->options = ServeOptions::fromFile(file); }),
+         "Every option from a JSON file (what --print-options writes); flags given too "
+         "override it")
+      ->trigger_on_parse()
+      ->check(CLI::ExistingFile);
+  app->add_flag("--print-options", args->print_options,
+                "Print every option as JSON (what --options reads) and exit");
   app->add_option("--host", options->server.host, "Address to listen on")->capture_default_str();
   app->add_option("--port", options->server.port, "TCP port (0 = any free port)")
       ->capture_default_str()
       ->check(CLI::Range(0, 65535));
-  app->add_option("--data", options->data_dir, "Data directory (catalog, uploads, maps)")
+  app->add_option("--data", options->sessions.data_dir, "Data directory (catalog, uploads, maps)")
       ->capture_default_str();
   app->add_option("--web", options->web_dir,
                   "Directory of the built viewer (default: $SEMAP_WEB_DIR or web/dist)");
-  app->add_option("--device", options->device,
+  app->add_option("--device", options->sessions.device,
                   "Vulkan device: an index or part of its name (default: $SEMAP_VK_DEVICE, "
                   "else the best GPU, else lavapipe)");
   app->add_option("--io-threads", options->server.io_threads, "Threads serving connections")
@@ -191,13 +193,17 @@ Command addServeCommand(CLI::App& root) {
                   "Sessions waiting at most; more uploads are refused with 503")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  app->add_option("--worker-memory", options->worker_memory_gib,
-                  "Address-space limit of a worker, GiB (0 = none)")
-      ->capture_default_str()
+  service::WorkerLimits& worker = options->sessions.worker;
+  app->add_option_function<double>(
+         "--worker-memory",
+         [&worker](double gib) { worker.memory_bytes = static_cast<uint64_t>(gib * (1ull << 30)); },
+         "Address-space limit of a worker, GiB (0 = none)")
+      ->default_str(CLI::detail::to_string(worker.memory_bytes >> 30))
       ->check(CLI::NonNegativeNumber);
-  app->add_option("--worker-hours", options->worker_hours,
-                  "Wall-time limit of a worker, hours (0 = none)")
-      ->capture_default_str()
+  app->add_option_function<double>(
+         "--worker-hours", [&worker](double hours) { worker.max_seconds = hours * 3600; },
+         "Wall-time limit of a worker, hours (0 = none)")
+      ->default_str(CLI::detail::to_string(worker.max_seconds / 3600))
       ->check(CLI::NonNegativeNumber);
   app->add_flag("--demo,!--no-demo", options->sessions.demo,
                 "Render and map a synthetic demo room on first start")
@@ -206,7 +212,7 @@ Command addServeCommand(CLI::App& root) {
                   "Frames of the demo sequence (320 x 240)")
       ->capture_default_str()
       ->check(CLI::Range(10, 100000));
-  return {"serve", app, [options] { return runServe(*options); }};
+  return {"serve", app, [args] { return runServe(*args); }};
 }
 
 }  // namespace semap::app

@@ -20,6 +20,7 @@
 
 #include "app/command.h"
 #include "app/map_outputs.h"
+#include "app/session_segmenter.h"
 #include "core/log.h"
 #include "slam/frame_source.h"
 #include "stream/frame_channel.h"
@@ -107,7 +108,7 @@ int runWorker(const WorkerArgs& args) {
         stream::StreamPublisherOptions{.preview_dir = dir / "previews"});
     fs::create_directories(dir / "previews");
     const pipeline::MappingResult result =
-        pipeline::runMapping(o, publisher.get(), [&](int read, int total) {
+        pipeline::runMapping(o, makeSessionSegmenter(o), publisher.get(), [&](int read, int total) {
           publisher->progress(read, total);
           if (read >= 10) fault.reached("decoding");
         });

@@ -45,6 +45,21 @@ void addVersionFlag(CLI::App& app);
 // 50 frames and at the end (nothing when `quiet`); total < 0 means unknown.
 std::function<void(int, int)> frameProgress(std::string prefix, bool quiet);
 
+// The callback of an option that loads a file (--options FILE): runs `load` on the file; what
+// it throws is a usage error naming the option (exit 2), as a bad flag is. Registered with
+// trigger_on_parse(), it runs where the option stands, before the other options are stored,
+// so that the flags given with it override the file's values.
+template <class Load>
+auto loadingOption(const char* name, Load load) {
+  return [name, load](const std::string& file) {
+    try {
+      load(file);
+    } catch (const std::exception& e) {
+      throw CLI::ValidationError(name, e.what());
+    }
+  };
+}
+
 // Makes the first SIGINT or SIGTERM set the returned flag (a long job then ends its input
 // early and keeps what it has); a second signal kills the process as usual.
 std::atomic<bool>& stopOnSignals();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "app/session_segmenter.h"
 #include "app/slam_outputs.h"
 #include "core/atomic_file.h"
 #include "map/draco_export.h"
@@ -104,8 +105,9 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   const fs::path labels =
       !options.ground_truth.empty() ? options.ground_truth : fs::path(options.run.input) / "labels";
   if (!result.points.empty() && (!options.ground_truth.empty() || fs::is_directory(labels))) {
+    const pipeline::SavedMap saved = pipeline::savedMapOf(result, options.run.input);
     const pipeline::MapEvaluation e =
-        pipeline::evaluateSavedMap(pipeline::savedMapOf(result, options.run.input), labels);
+        pipeline::evaluateSavedMap(saved, labels, *savedMapSegmenter(saved).segmenter);
     writeFileAtomically(directory / "eval.json", e.toJson(result.classes).dump(2) + "\n");
     out.report["evaluation"] = evaluationSummary(e);
     out.summary["evaluation"] = out.report["evaluation"];

@@ -25,6 +25,7 @@
 #include <cmath>
 #include <concepts>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -189,6 +190,22 @@ void fromJson(const nlohmann::json& given, T& object, const std::string& path) {
     bool listed = false;
     T::fields(object, [&](const char* name, auto&, auto&&...) { listed = listed || key == name; });
     if (!listed) detail::fail(detail::child(path, key.c_str()), "unknown option");
+  }
+}
+
+// `parse(json)` on the JSON document in `file`, for a struct's fromFile. What it throws (the
+// file unreadable, not JSON, an option refused) comes back as std::runtime_error naming the
+// file.
+template <class Parse>
+auto fromFile(const std::filesystem::path& file, Parse parse) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  try {
+    return parse(nlohmann::json::parse(in));
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
   }
 }
 

@@ -22,6 +22,12 @@ struct ClientLimitOptions {
   // Requests a client may make at once after a quiet spell.
   double request_burst = 200;
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("max_connections_per_client", self.max_connections_per_client);
+    visit("requests_per_second", self.requests_per_second);
+    visit("request_burst", self.request_burst);
+  }
   void validate() const;  // throws std::invalid_argument naming the bad field
 };
 

@@ -31,8 +31,21 @@ struct ServerOptions {
   // Reverse proxies (networks, "10.0.0.0/8") whose Forwarded / X-Forwarded-For headers name
   // the client for the limits and the logs (net/forwarded.h); empty = every peer is a client.
   std::vector<std::string> trusted_proxies;
-  bool handle_signals = false;  // stop on SIGINT / SIGTERM (the `serve` command sets it)
+  bool handle_signals = false;  // stop on SIGINT / SIGTERM; not saved: `serve` sets it
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("host", self.host);
+    visit("port", self.port);
+    visit("io_threads", self.io_threads);
+    visit("max_header_bytes", self.max_header_bytes);
+    visit("max_body_bytes", self.max_body_bytes);
+    visit("max_upload_bytes", self.max_upload_bytes);
+    visit("idle_timeout_s", self.idle_timeout_s);
+    visit("max_connections", self.max_connections);
+    visit("client_limits", self.client_limits);
+    visit("trusted_proxies", self.trusted_proxies);
+  }
   void validate() const;  // throws std::invalid_argument naming the bad field
 };
 

@@ -138,22 +138,15 @@ SavedMap readSavedMap(const fs::path& directory) {
 }
 
 MapEvaluation evaluateSavedMap(const SavedMap& m, const fs::path& labels_dir,
-                               const std::string& model) {
+                               semantics::Segmenter& segmenter) {
   if (!fs::is_directory(labels_dir))
     throw std::runtime_error("no ground-truth label directory at " + labels_dir.string());
   const std::set<std::string> names = labelledFrames(m.frames, labels_dir);
   if (names.empty())
     throw std::runtime_error("no frame with a pose has a label image in " + labels_dir.string() +
                              " (names as the input's frames, .png)");
-  MappingOptions options;
-  options.run.input = m.input;
-  options.model = model.empty() ? m.model : model;
-  options.simulated = options.model == "simulated";
-  if (options.simulated) options.model.clear();
-  SessionSegmenter segmenter = makeSessionSegmenter(options, &m.classes);
   const Rectifier rectifier(m.input_camera);
-  const std::map<std::string, cv::Mat> single =
-      segmentFrames(m.input, rectifier, *segmenter.segmenter, names);
+  const std::map<std::string, cv::Mat> single = segmentFrames(m.input, rectifier, segmenter, names);
   MapEvaluation e =
       evaluateMap(m.points, m.frames, rectifier, m.classes.size(), labels_dir, single);
   const fs::path motion_dir = labels_dir.parent_path() / "motion";

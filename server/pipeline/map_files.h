@@ -36,10 +36,11 @@ SavedMap savedMapOf(const MappingResult& result, const std::filesystem::path& in
 SavedMap readSavedMap(const std::filesystem::path& directory);
 
 // The map against the label images in `labels_dir` (named as the input's frames): its
-// labelled frames are segmented again with the map's own model (`model` instead, when not
-// empty), each by itself, for the single-frame row. Where motion masks lie beside the labels
+// labelled frames are segmented again by `segmenter` (the map's own model, for a fair
+// comparison: app/session_segmenter.h), each by itself, for the single-frame row. Where motion
+// masks lie beside the labels
 // (`labels_dir`/../motion, as `semap synth --traffic` writes), dynamic-point detection too.
 MapEvaluation evaluateSavedMap(const SavedMap& map, const std::filesystem::path& labels_dir,
-                               const std::string& model = {});
+                               semantics::Segmenter& segmenter);
 
 }  // namespace semap::pipeline

@@ -1,6 +1,5 @@
 #include "pipeline/mapping_options.h"
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -28,17 +27,10 @@ MappingOptions MappingOptions::fromJson(const nlohmann::json& json) {
 }
 
 MappingOptions MappingOptions::fromFile(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error("cannot read " + file.string());
-  try {
-    const nlohmann::json json = nlohmann::json::parse(in);
+  return json_fields::fromFile(file, [](const nlohmann::json& json) {
     const bool report = json.is_object() && json.contains("options") && json["options"].is_object();
     return fromJson(report ? json["options"] : json);
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(file.string() + ": " + e.what());
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(file.string() + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace semap::pipeline

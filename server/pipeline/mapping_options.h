@@ -31,8 +31,9 @@ inline constexpr std::array<std::pair<map::GpuSemanticMap::CrfScope, const char*
 
 struct MappingOptions {
   slam::SlamRunOptions run;  // input, calibration, SLAM options, frame limit
-  // The segmenter: a model name or manifest; empty = the simulated CNN where the input is a
-  // synthetic sequence (INPUT/labels and INPUT/classes.json), else semantics::kDefaultModel.
+  // The segmenter (made from these three by app/session_segmenter.h): a model name or
+  // manifest; empty = the simulated CNN where the input is a synthetic sequence
+  // (INPUT/labels and INPUT/classes.json), else semantics::kDefaultModel.
   std::string model;
   bool simulated = false;  // the simulated CNN, whatever the input (needs INPUT/labels)
   std::string classes;     // class set name or file; empty = the model's or the sequence's

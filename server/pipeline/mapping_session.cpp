@@ -15,19 +15,12 @@
 #include "core/bounded_queue.h"
 #include "gpu/context.h"
 #include "map/gpu_semantic_map.h"
-#include "semantics/dnn_segmenter.h"
-#include "semantics/model_manifest.h"
 #include "semantics/segmentation_worker.h"
-#include "synth/simulated_segmenter.h"
 
 namespace semap::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-
-bool isSyntheticSequence(const fs::path& input) {
-  return fs::is_directory(input / "labels") && fs::is_regular_file(input / "classes.json");
-}
 
 // A segmented keyframe on its way to the semantic thread, or (keyframe empty) a pose update
 // for the publisher.
@@ -359,32 +352,10 @@ class Session : public slam::SlamListener {
 
 }  // namespace
 
-SessionSegmenter makeSessionSegmenter(const MappingOptions& o, const ClassSet* classes) {
-  const fs::path input = o.run.input;
-  if (o.simulated || (o.model.empty() && isSyntheticSequence(input))) {
-    if (!fs::is_directory(input / "labels"))
-      throw std::invalid_argument("the simulated CNN needs ground-truth labels in " +
-                                  (input / "labels").string());
-    ClassSet set = classes != nullptr   ? *classes
-                   : !o.classes.empty() ? loadClassSet(o.classes)
-                                        : loadClassSet((input / "classes.json").string());
-    auto segmenter = synth::makeSimulatedSegmenter((input / "labels").string(), set);
-    return {std::move(segmenter), std::move(set), "simulated"};
-  }
-  std::string model = o.model.empty() ? semantics::kDefaultModel : o.model;
-  if (fs::exists(model)) model = fs::absolute(model).string();
-  const semantics::ModelManifest manifest = semantics::findModel(model);
-  ClassSet set = classes != nullptr  ? *classes
-                 : o.classes.empty() ? manifest.class_set
-                                     : loadClassSet(o.classes);
-  auto segmenter = semantics::makeDnnSegmenter(manifest, set);
-  return {std::move(segmenter), std::move(set), model};
-}
-
-MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher,
-                         const std::function<void(int, int)>& progress) {
+MappingResult runMapping(const MappingOptions& options, SessionSegmenter segmentation,
+                         MapPublisher* publisher, const std::function<void(int, int)>& progress) {
+  if (segmentation.segmenter == nullptr) throw std::invalid_argument("no segmenter given");
   MappingResult result;
-  SessionSegmenter segmentation = makeSessionSegmenter(options);
   options.crf_options.validate(static_cast<int>(segmentation.classes.size()));
   options.motion.validate();
   if (options.motion_views < 0 || options.motion_views > 16)

@@ -108,20 +108,19 @@ struct MappingResult {
   std::vector<std::string> warnings;
 };
 
-// The segmenter a session with `options` uses, and the class set of its map (`classes`, when
-// given, instead of the one the options name). `model` is what a later run needs to make the
-// same one: "simulated", or the model's name or absolute manifest path.
+// The segmenter a session runs on its keyframes, and the class set of its map. `model` is
+// what a later run needs to make the same one ("simulated", or the model's name or absolute
+// manifest path); report.json records it. The caller chooses (app/session_segmenter.h).
 struct SessionSegmenter {
   std::unique_ptr<semantics::Segmenter> segmenter;
   ClassSet classes;
   std::string model;
 };
-SessionSegmenter makeSessionSegmenter(const MappingOptions& options,
-                                      const ClassSet* classes = nullptr);
 
 // Throws std::runtime_error / std::invalid_argument with the reason for bad inputs.
 // `progress(frames_read, frames_total or -1)` after each frame.
-MappingResult runMapping(const MappingOptions& options, MapPublisher* publisher = nullptr,
+MappingResult runMapping(const MappingOptions& options, SessionSegmenter segmenter,
+                         MapPublisher* publisher = nullptr,
                          const std::function<void(int, int)>& progress = {});
 
 }  // namespace semap::pipeline

@@ -32,7 +32,7 @@ namespace semap::service {
 
 struct ManagerOptions {
   std::filesystem::path data_dir;
-  std::filesystem::path executable;  // the semap binary, for `semap worker`
+  std::filesystem::path executable;  // for `semap worker`; not saved: the running binary
   int max_running = 1;               // sessions processed at once
   int max_queued = 32;               // waiting sessions; more uploads get 503
   WorkerLimits worker;
@@ -44,6 +44,18 @@ struct ManagerOptions {
   // first removes failed sessions, oldest first, and is refused with 507 if that is not enough.
   uint64_t disk_quota_bytes = 0;
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("data_dir", self.data_dir);
+    visit("max_running", self.max_running);
+    visit("max_queued", self.max_queued);
+    visit("worker", self.worker);
+    visit("device", self.device);
+    visit("demo", self.demo);
+    visit("demo_frames", self.demo_frames);
+    visit("probe_timeout_s", self.probe_timeout_s);
+    visit("disk_quota_bytes", self.disk_quota_bytes);
+  }
   void validate() const;
 };
 

@@ -21,6 +21,12 @@ namespace semap::service {
 struct WorkerLimits {
   uint64_t memory_bytes = 0;  // address space (RLIMIT_AS); 0 = none
   double max_seconds = 0;     // wall time before SIGKILL; 0 = none
+
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("memory_bytes", self.memory_bytes);
+    visit("max_seconds", self.max_seconds);
+  }
 };
 
 struct WorkerExit {

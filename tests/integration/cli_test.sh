@@ -276,6 +276,34 @@ for key in '"end_to_end_fps"' '"slam_alone_fps"' '"fusion_ms_per_keyframe"' '"fr
   expect_contains "$out" "$key" "bench map prints $key"
 done
 
+# serve's options: printed whole, read back unchanged, a flag given too wins, the token never
+# printed, unknown keys and bad values refused naming their path (serve_test.sh starts a
+# server from such a file).
+expect_exit 0 "serve --print-options" -- "$semap" serve --print-options --token secret-token --worker-hours 2
+printf '%s\n' "$out" > "$tmp/serve.json"
+expect_exit 0 "the serve options have every part" -- /usr/bin/python3 -c "
+import json, sys
+o = json.load(open(sys.argv[1]))
+assert o['server']['port'] == 8080 and o['server']['client_limits']['request_burst'] == 200, o
+assert o['sessions']['demo'] is True and o['sessions']['worker']['memory_bytes'] == 16 << 30, o
+assert o['sessions']['worker']['max_seconds'] == 7200, 'the --worker-hours flag'
+assert 'token' not in json.dumps(o) and 'secret-token' not in json.dumps(o), 'the token is printed'
+" "$tmp/serve.json"
+expect_exit 0 "serve options read back" -- "$semap" serve --options "$tmp/serve.json" --print-options
+[ "$out" = "$(cat "$tmp/serve.json")" ] && pass || fail "serve --options changed the options it read"
+expect_exit 0 "a serve flag overrides the options file" -- "$semap" serve --options "$tmp/serve.json" --port 9000 --no-demo --print-options
+expect_contains "$out" '"port": 9000,' "the serve flag given with --options wins"
+expect_contains "$out" '"demo": false,' "the serve flag given with --options wins"
+printf '{"server": {"client_limits": {"burst": 3}}}' > "$tmp/serve-typo.json"
+expect_exit 2 "serve with an unknown option in the file" -- "$semap" serve --options "$tmp/serve-typo.json" --print-options
+expect_contains "$err" "server.client_limits.burst: unknown option" "the unknown serve option is named"
+printf '{"server": {"io_threads": 0}}' > "$tmp/serve-bad.json"
+expect_exit 2 "serve with a bad value in the file" -- "$semap" serve --options "$tmp/serve-bad.json" --print-options
+expect_contains "$err" "io_threads" "the bad serve value is named"
+printf '{"server": {"port": 70000}}' > "$tmp/serve-range.json"
+expect_exit 2 "serve with a port out of range in the file" -- "$semap" serve --options "$tmp/serve-range.json" --print-options
+expect_contains "$err" "server.port: integer out of range" "the port's range is checked"
+
 # The server under subscribers, small: every subscriber must end with the whole map.
 expect_exit 0 "bench serve" -- "$semap" bench serve --subscribers 4 --frames 60
 expect_contains "$out" '"subscribers_with_the_whole_map": 4' "bench serve: every subscriber got the map"

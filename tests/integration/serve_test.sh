@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `semap serve` as a user runs it: starts on a free port, answers /healthz with the Vulkan
 # device, serves the built viewer at / (checked with curl and in headless Chromium, which
-# runs the page's script), refuses path tricks, and stops cleanly on SIGTERM.
+# runs the page's script), refuses path tricks, and stops cleanly on SIGTERM. It is started
+# from the options file `serve --print-options` wrote.
 # Usage: serve_test.sh PATH/TO/semap PATH/TO/web/dist
 set -uo pipefail
 semap=$1
@@ -10,7 +11,10 @@ source "$(dirname "$0")/lib.sh"
 
 [ -f "$web/index.html" ] || { echo "FAIL: no viewer build at $web (scripts/build.sh builds it)"; exit 1; }
 
-"$semap" serve --port 0 --data "$tmp/data" --web "$web" > "$tmp/serve.out" 2> "$tmp/serve.err" &
+# Started from an options file, as a deployment would be: the port, data and viewer come from it.
+"$semap" serve --port 0 --data "$tmp/data" --web "$web" --print-options > "$tmp/serve.json" ||
+  { echo "FAIL: serve --print-options"; exit 1; }
+"$semap" serve --options "$tmp/serve.json" > "$tmp/serve.out" 2> "$tmp/serve.err" &
 pid=$!
 port=""
 for _ in $(seq 1 100); do

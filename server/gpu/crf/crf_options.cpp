@@ -1,7 +1,6 @@
 #include "gpu/crf/crf_options.h"
 
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -74,15 +73,7 @@ CrfOptions CrfOptions::fromJson(const nlohmann::json& j) {
 }
 
 CrfOptions CrfOptions::fromFile(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error("cannot read " + file);
-  try {
-    return fromJson(nlohmann::json::parse(in));
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(file + ": " + e.what());
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(file + ": " + e.what());
-  }
+  return json_fields::fromFile(file, [](const nlohmann::json& json) { return fromJson(json); });
 }
 
 }  // namespace semap::gpu::crf

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 
@@ -18,6 +19,7 @@
 #include "pipeline/map_files.h"
 #include "support/sanitizers.h"
 #include "support/sequence_cache.h"
+#include "support/simulated_segmenter.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
@@ -50,6 +52,11 @@ class MappingSessionTest : public ::testing::Test {
     delete dir_;
     dir_ = nullptr;
   }
+  // A session on a synthetic sequence, handed the simulated CNN as `semap map` would be.
+  static MappingResult runSession(const MappingOptions& o, MapPublisher* publisher = nullptr,
+                                  const std::function<void(int, int)>& progress = {}) {
+    return runMapping(o, test::simulatedSegmenter(o.run.input), publisher, progress);
+  }
   static MappingOptions options(const std::string& scene = "indoor") {
     MappingOptions o;
     o.run.input = sequences_.at(scene);
@@ -57,8 +64,9 @@ class MappingSessionTest : public ::testing::Test {
   }
   // The paper's Table 1 for a mapped scene, printed.
   static MapEvaluation evaluate(const MappingResult& r, const std::string& scene = "indoor") {
-    const MapEvaluation e =
-        evaluateSavedMap(savedMapOf(r, sequences_.at(scene)), sequences_.at(scene) / "labels");
+    const std::filesystem::path& sequence = sequences_.at(scene);
+    const MapEvaluation e = evaluateSavedMap(savedMapOf(r, sequence), sequence / "labels",
+                                             *test::simulatedSegmenter(sequence).segmenter);
     std::cout << e.table(r.classes);
     EXPECT_EQ(e.keyframes, r.keyframes_segmented);
     EXPECT_GT(e.frames, e.keyframes);  // every labelled frame with a pose, not only keyframes
@@ -93,7 +101,7 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
       (layer == LabelLayer::Crf ? crfs : fusions) += 1;
     }
   } counter;
-  const MappingResult r = runMapping(options(), &counter);
+  const MappingResult r = runSession(options(), &counter);
   EXPECT_GE(r.keyframes_segmented, 2);
   EXPECT_EQ(r.keyframes_failed, 0);
   EXPECT_EQ(counter.keyframes, r.keyframes_segmented);
@@ -115,7 +123,7 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabels) {
 
 TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreet) {
   writeSequence("outdoor", "driving", kSanitized ? 30 : 150);
-  const MappingResult r = runMapping(options("outdoor"));
+  const MappingResult r = runSession(options("outdoor"));
   EXPECT_EQ(r.classes.name, "camvid11");
   EXPECT_GE(r.keyframes_segmented, 2);
   const MapEvaluation e = evaluate(r, "outdoor");
@@ -127,7 +135,7 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreet) {
 // measures the dynamic flags against the sequence's motion masks.
 TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic) {
   writeSequence("outdoor", "driving", kSanitized ? 30 : 150, /*traffic=*/true);
-  const MappingResult r = runMapping(options("outdoor+traffic"));
+  const MappingResult r = runSession(options("outdoor+traffic"));
   const MapEvaluation e = evaluate(r, "outdoor+traffic");
   ASSERT_TRUE(e.motion.has_value());
   EXPECT_EQ(e.motion->points, r.points.size());  // every point is made at a pixel of its frame
@@ -140,7 +148,7 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic) 
 TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
   MappingOptions o = options();
   o.crf = CrfSchedule::Off;  // the CRF is covered above; fusion and geometry are the point here
-  const MappingResult a = runMapping(o), b = runMapping(o);
+  const MappingResult a = runSession(o), b = runSession(o);
   ASSERT_EQ(a.points.size(), b.points.size());
   for (size_t i = 0; i < a.points.size(); ++i) {
     ASSERT_EQ(a.points[i].position, b.points[i].position) << i;
@@ -169,7 +177,7 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   MappingOptions o = options();
   o.crf = CrfSchedule::Periodic;
   o.crf_every = 2;
-  const MappingResult r = runMapping(o, &counter);
+  const MappingResult r = runSession(o, &counter);
   EXPECT_EQ(r.crf_runs, counter.keyframes / 2 + 1);
   EXPECT_EQ(counter.crfs, r.crf_runs);
   ASSERT_EQ(r.crf_run_points.size(), static_cast<size_t>(r.crf_runs));
@@ -195,28 +203,28 @@ TEST_F(MappingSessionTest, PeriodicCrfRunsEveryFewKeyframesAndAtTheEnd) {
   for (const MappedPoint& p : r.points) changed += p.crf_label != p.label;
   EXPECT_GT(changed, 0u);  // the final run's labels, not the fused ones
 
-  const MappingResult final_only = runMapping(options());
+  const MappingResult final_only = runSession(options());
   ASSERT_EQ(final_only.points.size(), r.points.size());
   for (size_t i = 0; i < r.points.size(); ++i)
     ASSERT_EQ(final_only.points[i].crf_label, r.points[i].crf_label) << i;
 }
 
 TEST_F(MappingSessionTest, StopsCleanlyWhenAsked) {
+  // Asked from the reading loop's own progress, so the frame it stops at does not depend on
+  // how far tracking has come (frames are read faster than they are tracked).
+  constexpr int kStopAt = 30;  // after initialisation (frames 0 and 10), before the end
   std::atomic<bool> stop{false};
-  struct Stopper : MapPublisher {
-    std::atomic<bool>* stop;
-    explicit Stopper(std::atomic<bool>* s) : stop(s) {}
-    void keyframeAdded(const KeyframeChunkData&) override { *stop = true; }
-  } stopper(&stop);
   MappingOptions o = options();
   o.run.stop = &stop;
-  const MappingResult r = runMapping(o, &stopper);
-  EXPECT_TRUE(stop.load());
-  EXPECT_LT(r.slam.frames_read, kSanitized ? 60 : 150);
+  const MappingResult r = runSession(o, nullptr, [&](int read, int total) {
+    ASSERT_GT(total, kStopAt);
+    if (read == kStopAt) stop = true;
+  });
+  EXPECT_EQ(r.slam.frames_read, kStopAt);
   EXPECT_GT(r.points.size(), 0u);  // what was mapped before the stop is kept
   EXPECT_TRUE(r.crf_ran);
   ASSERT_FALSE(r.slam.warnings.empty());
-  EXPECT_NE(r.slam.warnings[0].find("stopped after"), std::string::npos);
+  EXPECT_NE(r.slam.warnings[0].find("stopped after 30 frames"), std::string::npos);
 }
 
 TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
@@ -227,7 +235,7 @@ TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
     std::filesystem::remove(copy / "labels" / (indexedFrameName(i) + ".png"));
   MappingOptions o = options();
   o.run.input = copy;
-  const MappingResult r = runMapping(o);
+  const MappingResult r = runSession(o);
   EXPECT_GT(r.keyframes_failed, 0);
   EXPECT_GT(r.keyframes_segmented, 0);
   EXPECT_GT(r.points.size(), 0u);
@@ -238,13 +246,10 @@ TEST_F(MappingSessionTest, AKeyframeThatCannotBeSegmentedIsSkippedAndCounted) {
 }
 
 TEST_F(MappingSessionTest, BadInputsAreRefused) {
-  MappingOptions o;
+  MappingOptions o = options();
   o.run.input = dir_->path() / "missing";
-  EXPECT_ANY_THROW(runMapping(o));
-  o = options();
-  o.simulated = true;
-  o.run.input = dir_->path();  // a folder without labels/
-  EXPECT_THROW(runMapping(o), std::invalid_argument);
+  EXPECT_ANY_THROW(runMapping(o, test::simulatedSegmenter(options().run.input)));
+  EXPECT_THROW(runMapping(options(), SessionSegmenter{}), std::invalid_argument);  // none given
 }
 
 }  // namespace

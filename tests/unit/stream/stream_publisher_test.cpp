@@ -10,6 +10,7 @@
 
 #include "map/draco_chunk.h"
 #include "support/sanitizers.h"
+#include "support/simulated_segmenter.h"
 #include "support/temp_dir.h"
 #include "synth/sequence_writer.h"
 
@@ -93,8 +94,9 @@ TEST(StreamPublisher, LabelUpdatesFollowTheDecodedPointOrder) {
   pipeline::MappingOptions o;
   o.run.input = dir.path() / "room";
   std::filesystem::create_directories(dir.path() / "previews");
-  const pipeline::MappingResult result = pipeline::runMapping(
-      o, &witness, [&](int read, int total) { witness.progress(read, total); });
+  const pipeline::MappingResult result =
+      pipeline::runMapping(o, test::simulatedSegmenter(o.run.input), &witness,
+                           [&](int read, int total) { witness.progress(read, total); });
   witness.finalStatus(proto::SessionStatus::DONE, "", {});
 
   // Replay as a viewer.
