@@ -1,7 +1,10 @@
 // `semap synth`: renders a synthetic sequence with ground truth (TUM RGB-D layout).
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
 
 #include "app/command.h"
 #include "synth/sequence_writer.h"
@@ -11,16 +14,29 @@ namespace semap::app {
 namespace {
 
 struct SynthArgs {
-  synth::SequenceOptions sequence;
+  synth::SequenceOptions sequence;  // its camera: 640 x 480, fx = 525 (the TUM cameras')
   std::string output;
-  int width = 640;
-  int height = 480;
-  double fov_deg = 62.7;  // horizontal; with 640 px this is fx = 525, the TUM cameras' value
+  // Given, they make a centred camera of their own, the rest from the options' camera.
+  std::optional<int> width, height;
+  std::optional<double> fov_deg;  // horizontal
+  bool print_options = false;
   bool quiet = false;
 };
 
+double horizontalFieldOfView(const PinholeCamera& camera) {
+  return 2 * std::atan(camera.width / (2 * camera.fx)) * 180 / std::numbers::pi;
+}
+
 int runSynth(SynthArgs args) {
-  args.sequence.camera = PinholeCamera::fromFieldOfView(args.width, args.height, args.fov_deg);
+  PinholeCamera& camera = args.sequence.camera;
+  if (args.width || args.height || args.fov_deg)
+    camera = PinholeCamera::fromFieldOfView(args.width.value_or(camera.width),
+                                            args.height.value_or(camera.height),
+                                            args.fov_deg.value_or(horizontalFieldOfView(camera)));
+  if (args.print_options) {
+    std::cout << args.sequence.toJson().dump(2) << std::endl;
+    return kExitOk;
+  }
   const auto summary = synth::writeSequence(args.sequence, args.output, [&](int done, int total) {
     if (!args.quiet && (done % 25 == 0 || done == total))
       std::cerr << "\rsemap synth: " << done << "/" << total << " frames" << std::flush;
@@ -45,8 +61,19 @@ Command addSynthCommand(CLI::App& root) {
   CLI::App* app = root.add_subcommand(
       "synth", "Render a synthetic sequence with ground truth (TUM RGB-D layout)");
   addVersionFlag(*app);
-  app->add_option("-o,--output", args->output, "Output directory (created; must be empty)")
-      ->required();
+  app->add_option_function<std::string>(
+         "--options",
+         loadingOption("--options",
+                       [args](const std::string& file) {
+                         args->sequence = synth::SequenceOptions::fromFile(file);
+                       }),
+         "Every option from a JSON file: what --print-options writes, or a sequence.json (its "
+         "\"options\"), to render that sequence again; flags given too override it")
+      ->trigger_on_parse()
+      ->check(CLI::ExistingFile);
+  app->add_flag("--print-options", args->print_options,
+                "Print every option as JSON (what --options reads) and exit");
+  app->add_option("-o,--output", args->output, "Output directory (created; must be empty)");
   app->add_option("--scene", s.scene, "Scene")
       ->capture_default_str()
       ->check(CLI::IsMember({"indoor", "outdoor"}));
@@ -59,13 +86,13 @@ Command addSynthCommand(CLI::App& root) {
   app->add_option("--seed", s.seed, "Seed: scene layout, textures, hand jitter")
       ->capture_default_str();
   app->add_option("--width", args->width, "Image width, pixels")
-      ->capture_default_str()
+      ->default_str(std::to_string(s.camera.width))
       ->check(CLI::Range(16, 8192));
   app->add_option("--height", args->height, "Image height, pixels")
-      ->capture_default_str()
+      ->default_str(std::to_string(s.camera.height))
       ->check(CLI::Range(16, 8192));
   app->add_option("--fov", args->fov_deg, "Horizontal field of view, degrees")
-      ->capture_default_str()
+      ->default_str(CLI::detail::to_string(std::round(horizontalFieldOfView(s.camera) * 10) / 10))
       ->check(CLI::Range(10.0, 150.0));
   app->add_flag("--traffic", s.traffic,
                 "Moving cars, people and a cyclist, with motion/*.png masks (outdoor scene)");
@@ -79,6 +106,9 @@ Command addSynthCommand(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(0.06, 0.99));
   app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  app->parse_complete_callback([args] {
+    if (!args->print_options && args->output.empty()) throw CLI::RequiredError("--output");
+  });
   return {"synth", app, [args] { return runSynth(*args); }};
 }
 

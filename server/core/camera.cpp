@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/json_fields.h"
 #include "core/json_number.h"
 
 namespace semap {
@@ -49,10 +50,7 @@ void PinholeCamera::validate() const {
     if (!std::isfinite(d)) fail("distortion coefficients must be finite");
 }
 
-nlohmann::json PinholeCamera::toJson() const {
-  return {{"width", width}, {"height", height},        {"fx", fx}, {"fy", fy}, {"cx", cx},
-          {"cy", cy},       {"distortion", distortion}};
-}
+nlohmann::json PinholeCamera::toJson() const { return json_fields::toJson(*this); }
 
 PinholeCamera PinholeCamera::fromJson(const nlohmann::json& json) {
   if (!json.is_object()) throw std::invalid_argument("camera JSON: expected an object");

@@ -20,6 +20,18 @@ struct PinholeCamera {
   // OpenCV's (k1, k2, p1, p2, k3); all zero for a rectified or synthetic camera.
   std::array<double, 5> distortion{};
 
+  // For options files (core/json_fields.h), with the keys of a calibration file (toJson).
+  template <class Self, class Visit>
+  static void fields(Self& self, Visit&& visit) {
+    visit("width", self.width);
+    visit("height", self.height);
+    visit("fx", self.fx);
+    visit("fy", self.fy);
+    visit("cx", self.cx);
+    visit("cy", self.cy);
+    visit("distortion", self.distortion);
+  }
+
   bool hasDistortion() const {
     for (double d : distortion)
       if (d != 0) return true;

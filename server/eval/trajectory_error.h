@@ -30,7 +30,7 @@ std::vector<std::pair<size_t, size_t>> associate(const std::vector<TimedPose>& e
                                                  const std::vector<TimedPose>& ground_truth,
                                                  double max_dt_s);
 
-struct TrajectoryErrorOptions {
+struct TrajectoryErrorOptions {  // not JSON: `eval traj`'s flags
   Alignment alignment = Alignment::Sim3;
   double max_dt_s = 0.02;  // association tolerance (TUM's tools use 20 ms)
   int rpe_delta = 1;       // RPE between associated poses this many apart

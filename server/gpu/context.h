@@ -21,7 +21,7 @@
 
 namespace semap::gpu {
 
-struct ContextOptions {
+struct ContextOptions {  // not JSON: its device selector is saved by its users
   // Device selector (index or name substring, see chooseDevice); empty = SEMAP_VK_DEVICE,
   // and if that is unset too, the best device (a discrete GPU, else lavapipe).
   std::string device;

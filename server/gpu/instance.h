@@ -11,7 +11,7 @@
 
 namespace semap::gpu {
 
-struct InstanceOptions {
+struct InstanceOptions {  // not JSON: a debugging switch
   // Enable VK_LAYER_KHRONOS_validation; throws if the layer is not installed. The
   // environment variable SEMAP_VK_VALIDATION=1 turns it on as well.
   bool validation = false;

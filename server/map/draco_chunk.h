@@ -33,7 +33,7 @@ struct EncodedChunk {
   std::vector<uint32_t> decoded_order;
 };
 
-struct ChunkCodecOptions {
+struct ChunkCodecOptions {  // not JSON: the stream format, fixed
   // 14 bits keep a point within 1/16384 of its keyframe's extent (docs/architecture.md §12's
   // budget).
   int position_bits = 14;

@@ -26,7 +26,7 @@ struct LabelledCloud {
   size_t size() const { return position.size(); }
 };
 
-struct DracoOptions {
+struct DracoOptions {  // not JSON: the export format, fixed
   // 14 bits keep a position within 1/16384 of the cloud's extent (0.3 mm over 5 m).
   int position_bits = 14;
   // Draco's speed 0-10: 5 halves the encode time of 0-3 for ~1.6x the size

@@ -64,7 +64,7 @@ struct FusionStats {
   double device_ms = 0;        // GPU time (0 on devices without timestamps)
 };
 
-struct SemanticMapOptions {
+struct SemanticMapOptions {  // not JSON: the session makes it
   uint32_t classes = 13;
   float score_eps = 1e-3f;  // floor of a class probability: one confident wrong CNN
                             // output must not veto a class forever (log(0))

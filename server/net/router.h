@@ -19,7 +19,7 @@ class MapRelay;
 
 namespace semap::net {
 
-struct RouterOptions {
+struct RouterOptions {  // not JSON: wiring, made from ServeOptions
   // Built viewer files (web/dist). Empty or missing: "/" serves a short page saying how to
   // build the viewer, and other static paths are 404.
   std::filesystem::path web_root;

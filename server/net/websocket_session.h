@@ -17,7 +17,7 @@
 
 namespace semap::net {
 
-struct WebSocketOptions {
+struct WebSocketOptions {                 // not JSON: fixed limits
   size_t max_queue_bytes = 64u << 20;     // per subscriber; a few seconds of a busy map
   size_t max_client_message = 64u << 10;  // clients send only small control messages
 };

@@ -11,7 +11,7 @@
 
 namespace semap::semantics {
 
-struct DnnOptions {
+struct DnnOptions {  // not JSON: `semap segment`'s flags
   // "cpu", or "vulkan" for OpenCV's Vulkan backend; a backend the OpenCV build lacks falls
   // back to the CPU with a warning.
   std::string backend = "cpu";

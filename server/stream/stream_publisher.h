@@ -24,7 +24,7 @@ namespace semap::stream {
 
 proto::Sim3 toProto(const Sim3& pose);
 
-struct StreamPublisherOptions {
+struct StreamPublisherOptions {  // not JSON: the worker makes it
   // Where keyframe previews go as files ({k}.jpg, {k}_segmentation.png); empty = nowhere.
   std::filesystem::path preview_dir;
   // Longest side of the preview sent over the stream; files keep the full size.

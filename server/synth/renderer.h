@@ -17,6 +17,12 @@ struct RenderOptions {
   float exposure_gain = 1;  // multiplies the colour (simulated auto exposure)
   unsigned threads = 0;     // 0 = one per hardware thread
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("supersampling", self.supersampling);
+    visit("exposure_gain", self.exposure_gain);
+    visit("threads", self.threads);
+  }
   void validate() const;
 };
 

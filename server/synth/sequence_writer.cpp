@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/json_fields.h"
 #include "core/log.h"
 #include "core/paths.h"
 #include "synth/trajectory.h"
@@ -71,6 +72,22 @@ void SequenceOptions::validate() const {
   camera.validate();
   render.validate();
   cnn.validate();
+}
+
+nlohmann::json SequenceOptions::toJson() const { return json_fields::toJson(*this); }
+
+SequenceOptions SequenceOptions::fromJson(const nlohmann::json& json) {
+  SequenceOptions options;
+  json_fields::fromJson(json, options);
+  options.validate();
+  return options;
+}
+
+SequenceOptions SequenceOptions::fromFile(const std::filesystem::path& file) {
+  return json_fields::fromFile(file, [](const nlohmann::json& json) {
+    const bool made = json.is_object() && json.contains("options") && json["options"].is_object();
+    return fromJson(made ? json["options"] : json);
+  });
 }
 
 namespace {
@@ -156,7 +173,9 @@ nlohmann::json sequenceMetadata(const SequenceOptions& options, const Scene& sce
                          {"video", summary.video_file},
                          {"video_codec", summary.video_codec},
                          {"trajectory_length_m", summary.trajectory_length_m},
-                         {"traffic", scene.hasTraffic()}};
+                         {"traffic", scene.hasTraffic()},
+                         // Every option: `semap synth --options sequence.json` renders it again.
+                         {"options", options.toJson()}};
   if (scene.hasTraffic()) {
     nlohmann::json movers = nlohmann::json::array();
     for (const Box& box : scene.boxes)

@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 
 #include "core/camera.h"
@@ -31,7 +32,28 @@ struct SequenceOptions {
   SimulatedCnnOptions cnn;  // for scores/ and cnn.json
   RenderOptions render;
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("scene", self.scene);
+    visit("trajectory", self.trajectory);
+    visit("traffic", self.traffic);
+    visit("frames", self.frames);
+    visit("seed", self.seed);
+    visit("camera", self.camera);
+    visit("exposure_change", self.exposure_change);
+    visit("write_video", self.write_video);
+    visit("scores_every", self.scores_every);
+    visit("cnn", self.cnn);
+    visit("render", self.render);
+  }
   void validate() const;  // throws std::invalid_argument naming the field
+  nlohmann::json toJson() const;
+  // Options saved by toJson (or any part of them: missing keys keep their defaults), checked;
+  // throws std::invalid_argument naming the key.
+  static SequenceOptions fromJson(const nlohmann::json& json);
+  // The same from a file: the options themselves, or a sequence.json holding them under
+  // "options" (to render that sequence again); throws std::runtime_error naming the file.
+  static SequenceOptions fromFile(const std::filesystem::path& file);
 };
 
 struct SequenceSummary {

@@ -20,6 +20,13 @@ struct SimulatedCnnOptions {
   double confusion = 0.8;      // extra logit towards a confusable class (noise std. dev. = 1)
   uint32_t seed = 1;
 
+  template <class Self, class Visit>  // for JSON (core/json_fields.h)
+  static void fields(Self& self, Visit&& visit) {
+    visit("accuracy", self.accuracy);
+    visit("blob_size_px", self.blob_size_px);
+    visit("confusion", self.confusion);
+    visit("seed", self.seed);
+  }
   void validate() const;
 };
 

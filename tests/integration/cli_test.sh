@@ -59,6 +59,21 @@ for f in rgb.txt depth.txt groundtruth.txt calib.json classes.json sequence.json
   [ -f "$seq/$f" ] && pass || fail "synth wrote $f"
 done
 [ -f "$seq/video.mp4" ] || [ -f "$seq/video.avi" ] && pass || fail "synth wrote a video"
+# Rendered again from its sequence.json's options: the same sequence, file for file.
+expect_exit 0 "synth again from sequence.json" -- "$semap" synth --options "$seq/sequence.json" -q -o "$tmp/seq-again"
+for f in rgb/000007.png depth/000007.png labels/000007.png groundtruth.txt calib.json; do
+  cmp -s "$seq/$f" "$tmp/seq-again/$f" && pass || fail "synth from sequence.json wrote another $f"
+done
+expect_exit 0 "synth --print-options with a flag over the file" -- "$semap" synth --options "$seq/sequence.json" --fov 90 --print-options
+expect_exit 0 "synth's printed options" -- /usr/bin/python3 -c "
+import json, sys
+o = json.loads(sys.argv[1])
+assert o['frames'] == 8 and o['camera']['width'] == 160 and o['camera']['height'] == 120, o
+assert abs(o['camera']['fx'] - 80) < 1e-9, 'a 90-degree field of view over 160 px is fx = 80'
+assert o['render']['supersampling'] == 2 and 'accuracy' in o['cnn'], o" "$out"
+printf '{"camera": {"fov": 90}}' > "$tmp/synth-typo.json"
+expect_exit 2 "synth with an unknown option in the file" -- "$semap" synth --options "$tmp/synth-typo.json" --print-options
+expect_contains "$err" "camera.fov: unknown option" "the unknown synth option is named"
 expect_exit 2 "synth unknown scene" -- "$semap" synth --scene moon -o "$tmp/x"
 expect_exit 2 "synth unknown trajectory" -- "$semap" synth --trajectory teleport -o "$tmp/x"
 expect_exit 2 "synth zero frames" -- "$semap" synth --frames 0 -o "$tmp/x"
