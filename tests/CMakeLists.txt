@@ -56,6 +56,7 @@ semap_add_gtest(net_tests THREADED
 semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
+          unit/core/camera_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp

@@ -1,10 +1,12 @@
 // `semap synth`: renders a synthetic sequence with ground truth (TUM RGB-D layout).
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
+#include <vector>
 
 #include "app/command.h"
 #include "synth/sequence_writer.h"
@@ -18,7 +20,8 @@ struct SynthArgs {
   std::string output;
   // Given, they make a centred camera of their own, the rest from the options' camera.
   std::optional<int> width, height;
-  std::optional<double> fov_deg;  // horizontal
+  std::optional<double> fov_deg;   // horizontal
+  std::vector<double> distortion;  // k1 [k2 [p1 p2 [k3]]], OpenCV's order; empty = keep
   bool print_options = false;
   bool quiet = false;
 };
@@ -33,6 +36,10 @@ int runSynth(SynthArgs args) {
     camera = PinholeCamera::fromFieldOfView(args.width.value_or(camera.width),
                                             args.height.value_or(camera.height),
                                             args.fov_deg.value_or(horizontalFieldOfView(camera)));
+  if (!args.distortion.empty()) {
+    camera.distortion = {};
+    std::copy(args.distortion.begin(), args.distortion.end(), camera.distortion.begin());
+  }
   if (args.print_options) {
     std::cout << args.sequence.toJson().dump(2) << std::endl;
     return kExitOk;
@@ -94,6 +101,11 @@ Command addSynthCommand(CLI::App& root) {
   app->add_option("--fov", args->fov_deg, "Horizontal field of view, degrees")
       ->default_str(CLI::detail::to_string(std::round(horizontalFieldOfView(s.camera) * 10) / 10))
       ->check(CLI::Range(10.0, 150.0));
+  app->add_option("--distortion", args->distortion,
+                  "Lens distortion, OpenCV's coefficients k1[,k2[,p1,p2[,k3]]] (written to "
+                  "calib.json); the field of view is the pinhole's, without distortion")
+      ->delimiter(',')
+      ->expected(1, 5);
   app->add_flag("--traffic", s.traffic,
                 "Moving cars, people and a cyclist, with motion/*.png masks (outdoor scene)");
   app->add_flag("--exposure-change", s.exposure_change, "Vary exposure between frames (+-20 %)");

@@ -1,5 +1,6 @@
 #include "core/camera.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -31,6 +32,40 @@ PinholeCamera PinholeCamera::scaled(double factor) const {
   c.cx = (cx + 0.5) * factor - 0.5;
   c.cy = (cy + 0.5) * factor - 0.5;
   return c;
+}
+
+Eigen::Vector2d PinholeCamera::distortNormalised(const Eigen::Vector2d& p) const {
+  const auto [k1, k2, p1, p2, k3] = distortion;
+  const double x = p.x(), y = p.y(), r2 = x * x + y * y;
+  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+          y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
+}
+
+std::optional<Eigen::Vector2d> PinholeCamera::undistortedRay(double u, double v) const {
+  const Eigen::Vector2d target((u - cx) / fx, (v - cy) / fy);
+  if (!hasDistortion()) return target;
+  const auto [k1, k2, p1, p2, k3] = distortion;
+  // Newton's method from the undistorted guess, with the model's Jacobian. Where the
+  // Jacobian's determinant is not positive the model has folded back (a wide view with strong
+  // barrel distortion): two rays meet at one pixel, and there is no answer.
+  Eigen::Vector2d p = target;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    const double x = p.x(), y = p.y(), r2 = x * x + y * y;
+    const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+    Eigen::Matrix2d jacobian;
+    jacobian << radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x,
+        2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y,
+        2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y,
+        radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+    if (!(jacobian.determinant() > 0)) return std::nullopt;
+    const Eigen::Vector2d error = distortNormalised(p) - target;
+    if (error.squaredNorm() < 1e-20) return p;
+    p -= jacobian.inverse() * error;
+    if (!p.allFinite()) return std::nullopt;
+  }
+  return std::nullopt;
 }
 
 void PinholeCamera::checkImageSize(int image_width, int image_height) const {

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 
 namespace semap {
 
@@ -50,6 +51,19 @@ struct PinholeCamera {
   Eigen::Vector3d unproject(double u, double v, double z) const {
     return {(u - cx) / fx * z, (v - cy) / fy * z, z};
   }
+
+  // The lens model on normalised coordinates (x/z, y/z): where OpenCV's radial-tangential
+  // distortion moves them.
+  Eigen::Vector2d distortNormalised(const Eigen::Vector2d& undistorted) const;
+  // The pixel of the distorted image at which the ray through normalised (x/z, y/z) lands.
+  Eigen::Vector2d distortedPixel(const Eigen::Vector2d& normalised) const {
+    const Eigen::Vector2d d = distortNormalised(normalised);
+    return {fx * d.x() + cx, fy * d.y() + cy};
+  }
+  // The inverse: the normalised ray a distorted image's pixel (u, v) sees, by fixed-point
+  // iteration to 1e-10 (nullopt where it does not converge: beyond where the model folds
+  // back). Without distortion, ((u - cx) / fx, (v - cy) / fy).
+  std::optional<Eigen::Vector2d> undistortedRay(double u, double v) const;
 
   void validate() const;  // throws std::invalid_argument naming the bad field
   // Throws std::invalid_argument unless the camera describes `width` x `height` images.

@@ -1,7 +1,8 @@
 // A CPU ray caster for the synthetic scenes: colour (2x2 supersampled), and from the ray
 // through each pixel's centre the depth, class label, surface normal and whether it sees a
 // moving box, so labels, depth and motion agree exactly at object borders. Deterministic: the
-// same scene and pose give the same bytes.
+// same scene and pose give the same bytes. A camera with lens distortion is rendered through
+// it, as a real lens shows the scene: each pixel sees the ray the distortion maps to it.
 #pragma once
 
 #include <opencv2/core.hpp>

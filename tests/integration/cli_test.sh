@@ -74,6 +74,15 @@ assert o['render']['supersampling'] == 2 and 'accuracy' in o['cnn'], o" "$out"
 printf '{"camera": {"fov": 90}}' > "$tmp/synth-typo.json"
 expect_exit 2 "synth with an unknown option in the file" -- "$semap" synth --options "$tmp/synth-typo.json" --print-options
 expect_contains "$err" "camera.fov: unknown option" "the unknown synth option is named"
+# A lens with distortion: rendered through it, written to calib.json for every command to read.
+expect_exit 0 "synth with lens distortion" -- "$semap" synth --frames 2 --width 160 --height 120 --fov 80 --distortion -0.2,0.05 --no-video -q -o "$tmp/seq-lens"
+expect_exit 0 "calib.json has the distortion" -- /usr/bin/python3 -c "
+import json, sys
+c = json.load(open(sys.argv[1]))
+assert c['distortion'] == [-0.2, 0.05, 0.0, 0.0, 0.0], c
+assert abs(c['fx'] - 80 / 0.8390996311772800) < 1e-9, c  # 80 px over tan(40 degrees)" "$tmp/seq-lens/calib.json"
+expect_exit 2 "synth with six distortion coefficients" -- "$semap" synth --distortion 1,2,3,4,5,6 -o "$tmp/x"
+expect_exit 2 "synth with a distortion that is not a number" -- "$semap" synth --distortion barrel -o "$tmp/x"
 expect_exit 2 "synth unknown scene" -- "$semap" synth --scene moon -o "$tmp/x"
 expect_exit 2 "synth unknown trajectory" -- "$semap" synth --trajectory teleport -o "$tmp/x"
 expect_exit 2 "synth zero frames" -- "$semap" synth --frames 0 -o "$tmp/x"

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "synth/scene.h"
@@ -120,6 +121,55 @@ TEST(Renderer, WarpCheckCatchesAWrongPose) {
   std::cout << "true pose: " << right_error << ", 1 degree off: " << wrong_error << "\n";
   EXPECT_GT(wrong_error, 3.0);  // above the consistency test's bound
   EXPECT_GT(wrong_error, 3 * right_error);
+}
+
+// A lens with distortion shows each point where OpenCV's model (cv::projectPoints) puts it:
+// every point the pinhole camera sees lands, in the distorted render, at a pixel with its
+// depth and label. With the distortion ignored (the pixel the pinhole puts it at), most do
+// not: the check can fail.
+TEST(Renderer, ADistortedLensShowsEachPointWhereOpenCvsModelPutsIt) {
+  const Scene scene = indoorRoom(3);
+  const PinholeCamera pinhole = PinholeCamera::fromFieldOfView(320, 240, 70);
+  PinholeCamera lens = pinhole;
+  lens.distortion = {-0.28, 0.07, 0.0008, -0.0012, 0.0};
+  const SE3 pose = makeTrajectory(scene, "handheld", 30, 3)[12];
+  const RenderedFrame straight = render(scene, pinhole, pose);
+  const RenderedFrame bent = render(scene, lens, pose);
+
+  std::vector<cv::Point3d> points;
+  std::vector<uint8_t> labels;
+  for (int y = 2; y < pinhole.height - 2; y += 3)
+    for (int x = 2; x < pinhole.width - 2; x += 3) {
+      const float z = straight.depth.at<float>(y, x);
+      if (!(z > 0) || !depthSmooth(straight.depth, x, y, z, 0.01f)) continue;
+      const Eigen::Vector3d p = pinhole.unproject(x, y, z);
+      points.emplace_back(p.x(), p.y(), p.z());
+      labels.push_back(straight.label.at<uint8_t>(y, x));
+    }
+  ASSERT_GT(points.size(), 3000u);
+  const cv::Matx33d k(lens.fx, 0, lens.cx, 0, lens.fy, lens.cy, 0, 0, 1);
+  std::vector<cv::Point2d> pixels;
+  cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k,
+                    std::vector<double>(lens.distortion.begin(), lens.distortion.end()), pixels);
+  auto agreement = [&](bool through_the_lens) {
+    size_t inside = 0, agree = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector2d straight_uv = pinhole.project({points[i].x, points[i].y, points[i].z});
+      const cv::Point2d uv =
+          through_the_lens ? pixels[i] : cv::Point2d(straight_uv.x(), straight_uv.y());
+      const int u = static_cast<int>(std::lround(uv.x)), v = static_cast<int>(std::lround(uv.y));
+      if (u < 1 || v < 1 || u >= lens.width - 1 || v >= lens.height - 1) continue;
+      ++inside;
+      const float z = bent.depth.at<float>(v, u);
+      agree += std::abs(z - points[i].z) < 0.02 * points[i].z &&
+               bent.label.at<uint8_t>(v, u) == labels[i];
+    }
+    std::cout << (through_the_lens ? "through the lens: " : "lens ignored: ") << agree << " of "
+              << inside << " points agree\n";
+    return inside > 0 ? static_cast<double>(agree) / inside : 0.0;
+  };
+  EXPECT_GT(agreement(true), 0.98);
+  EXPECT_LT(agreement(false), 0.8);
 }
 
 TEST(Renderer, DepthLabelsAndNormalsAgree) {
