@@ -77,6 +77,16 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
     out.gradient += static_cast<double>(weight * residual) * j;
   }
   out.hessian = out.hessian.selfadjointView<Eigen::Upper>();
+  if (options.affine_brightness && options.brightness_prior > 0) {
+    constexpr double kIntensity = 128;  // a gain change as the residual it makes at mid-grey
+    const double weight = options.brightness_prior * out.inside / image_variance;
+    const double gain_residual = kIntensity * (gain - 1.0);
+    out.cost += weight * (gain_residual * gain_residual + double(offset) * offset);
+    out.hessian(6, 6) += weight * kIntensity * kIntensity;
+    out.hessian(7, 7) += weight;
+    out.gradient[6] += weight * kIntensity * gain_residual;
+    out.gradient[7] += weight * offset;
+  }
   return out;
 }
 

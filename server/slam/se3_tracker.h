@@ -22,6 +22,14 @@ struct TrackerOptions {
   float pixel_noise = 4.0f;  // grey levels, per image
   float huber = 3.0f;        // on the variance-normalised residual
   bool affine_brightness = true;
+  // A prior holding the brightness to the keyframe's (gain 1, offset 0), as many residuals
+  // as this fraction of the points: a gain change g - 1 counts as a residual of
+  // (g - 1) * 128 grey levels, an offset as itself; with it, each keyframe starts from its
+  // own brightness. Without it the gain drifts where the data hardly fix it (blur and
+  // misalignment flatten the image's contrast), and tracking follows it. 0.2 ends the demo
+  // room's lost frames but costs the 640 x 480 handheld test sequence accuracy
+  // (docs/notes/slam.md): off until that is understood.
+  float brightness_prior = 0.0f;
   float lambda_initial = 0.0f;        // LM damping (relative to the diagonal) at the start
   float lambda_up = 5.0f;             // after a rejected step (from 1e-3 when zero)
   float lambda_down = 0.5f;           // after an accepted one
@@ -43,6 +51,7 @@ struct TrackerOptions {
     visit("pixel_noise", self.pixel_noise);
     visit("huber", self.huber);
     visit("affine_brightness", self.affine_brightness);
+    visit("brightness_prior", self.brightness_prior);
     visit("lambda_initial", self.lambda_initial);
     visit("lambda_up", self.lambda_up);
     visit("lambda_down", self.lambda_down);

@@ -125,7 +125,8 @@ struct SlamSystem::Impl {
   int init_frame = -1, keyframes_since_init = 0;
   SE3 raw_previous, raw_before_previous;  // raw_world_from_frame of the last two poses
   bool have_previous = false, have_velocity = false;
-  AffineBrightness brightness;  // of the last well-tracked frame
+  AffineBrightness brightness;   // of the last well-tracked frame, against its keyframe
+  int brightness_keyframe = -1;  // that keyframe
   std::vector<FrameRecord> records;
   std::map<int, OrbFeatures> keyframe_features;  // by keyframe id, for relocalisation
   int lost_streak = 0;                           // frames relocalisation has failed on
@@ -287,6 +288,12 @@ struct SlamSystem::Impl {
   void track(const FramePtr& frame) {
     const int version = referenceVersion();
     const ReferencePtr reference = board.waitFor(version);
+    if (reference->keyframe_id != brightness_keyframe) {
+      // With the prior the brightness is the keyframe's own: a new keyframe is a recent
+      // frame, its brightness the next frame's.
+      if (options.tracker.brightness_prior > 0) brightness = {};
+      brightness_keyframe = reference->keyframe_id;
+    }
     const SE3 raw_guess = have_velocity
                               ? raw_previous * (raw_before_previous.inverse() * raw_previous)
                               : raw_previous;
