@@ -1,5 +1,6 @@
 #include "slam/slam_options.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -14,6 +15,8 @@ void SlamOptions::validate() const {
   if (tracker.finest_level < 0 || tracker.coarsest_level >= kPyramidLevels ||
       tracker.finest_level > tracker.coarsest_level)
     fail("tracker levels must satisfy 0 <= finest <= coarsest < " + std::to_string(kPyramidLevels));
+  if (!(tracker.brightness_prior >= 0) || !std::isfinite(tracker.brightness_prior))
+    fail("tracker.brightness_prior must be a number >= 0");
   if (!(weak_quality > 0) || !(ok_quality >= weak_quality) || ok_quality > 1)
     fail("qualities must satisfy 0 < weak_quality <= ok_quality <= 1");
   if (!(keyframe_distance > 0) || !(keyframe_usage > 0))

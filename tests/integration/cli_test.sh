@@ -276,6 +276,9 @@ expect_contains "$err" "run.slam.trackr: unknown option" "the unknown option is 
 printf '{"motion": {"sigmas": "three"}}' > "$tmp/wrong-type.json"
 expect_exit 2 "map with an option of the wrong type" -- "$semap" map --options "$tmp/wrong-type.json" --print-options
 expect_contains "$err" "motion.sigmas: expected a number" "the wrong type is named"
+printf '{"run": {"slam": {"tracker": {"brightness_prior": -1}}}}' > "$tmp/negative-prior.json"
+expect_exit 2 "map with a negative brightness prior" -- "$semap" map --options "$tmp/negative-prior.json" --print-options
+expect_contains "$err" "brightness_prior must be a number >= 0" "the bad prior is named"
 expect_exit 0 "map without the CRF" -- "$semap" map "$sseq" -q --crf off --max-frames 30 -o "$tmp/map-nocrf"
 expect_contains "$(cat "$tmp/map-nocrf/report.json")" '"ran": false' "map --crf off skips the CRF"
 expect_exit 1 "map on a non-video file" -- "$semap" map "$tmp/fake.mp4" -q -o "$tmp/x"
