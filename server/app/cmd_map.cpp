@@ -70,18 +70,8 @@ Command addMapCommand(CLI::App& root) {
       "map", "Map a video or image folder offline: SLAM, segmentation, fusion, CRF, exports");
   addVersionFlag(*app);
   // Options from a file first, at parse time: the flags given with it override its values.
-  app->add_option_function<std::string>(
-         "--options",
-         loadingOption("--options",
-                       [args](const std::string& file) {
-                         args->mapping = pipeline::MappingOptions::fromFile(file);
-                       }),
-         "Every option from a JSON file: what --print-options writes, or a report.json (its "
-         "\"options\"), to repeat that run; flags given too override it")
-      ->trigger_on_parse()
-      ->check(CLI::ExistingFile);
-  app->add_flag("--print-options", args->print_options,
-                "Print every option as JSON (what --options reads) and exit");
+  addOptionsFileFlags(*app, args->mapping, args->print_options,
+                      ", or a report.json (its \"options\"), to repeat that run");
   app->add_option("input", args->mapping.run.input,
                   "Video file, image folder, TUM RGB-D folder or synthetic sequence");
   app->add_option("--calib", args->mapping.run.calibration,

@@ -119,17 +119,7 @@ Command addServeCommand(CLI::App& root) {
   ServeOptions* options = &args->options;
   CLI::App* app = root.add_subcommand("serve", "Run the mapping server and its browser viewer");
   addVersionFlag(*app);
-  app->add_option_function<std::string>(
-         "--options",
-         loadingOption(
-             "--options",
-             [args](const std::string& file) { args->options = ServeOptions::fromFile(file); }),
-         "Every option from a JSON file (what --print-options writes); flags given too "
-         "override it")
-      ->trigger_on_parse()
-      ->check(CLI::ExistingFile);
-  app->add_flag("--print-options", args->print_options,
-                "Print every option as JSON (what --options reads) and exit");
+  addOptionsFileFlags(*app, args->options, args->print_options);
   app->add_option("--host", options->server.host, "Address to listen on")->capture_default_str();
   app->add_option("--port", options->server.port, "TCP port (0 = any free port)")
       ->capture_default_str()

@@ -4,7 +4,6 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <numbers>
 #include <optional>
 #include <vector>
 
@@ -26,16 +25,12 @@ struct SynthArgs {
   bool quiet = false;
 };
 
-double horizontalFieldOfView(const PinholeCamera& camera) {
-  return 2 * std::atan(camera.width / (2 * camera.fx)) * 180 / std::numbers::pi;
-}
-
 int runSynth(SynthArgs args) {
   PinholeCamera& camera = args.sequence.camera;
   if (args.width || args.height || args.fov_deg)
     camera = PinholeCamera::fromFieldOfView(args.width.value_or(camera.width),
                                             args.height.value_or(camera.height),
-                                            args.fov_deg.value_or(horizontalFieldOfView(camera)));
+                                            args.fov_deg.value_or(camera.horizontalFieldOfView()));
   if (!args.distortion.empty()) {
     camera.distortion = {};
     std::copy(args.distortion.begin(), args.distortion.end(), camera.distortion.begin());
@@ -68,18 +63,8 @@ Command addSynthCommand(CLI::App& root) {
   CLI::App* app = root.add_subcommand(
       "synth", "Render a synthetic sequence with ground truth (TUM RGB-D layout)");
   addVersionFlag(*app);
-  app->add_option_function<std::string>(
-         "--options",
-         loadingOption("--options",
-                       [args](const std::string& file) {
-                         args->sequence = synth::SequenceOptions::fromFile(file);
-                       }),
-         "Every option from a JSON file: what --print-options writes, or a sequence.json (its "
-         "\"options\"), to render that sequence again; flags given too override it")
-      ->trigger_on_parse()
-      ->check(CLI::ExistingFile);
-  app->add_flag("--print-options", args->print_options,
-                "Print every option as JSON (what --options reads) and exit");
+  addOptionsFileFlags(*app, args->sequence, args->print_options,
+                      ", or a sequence.json (its \"options\"), to render that sequence again");
   app->add_option("-o,--output", args->output, "Output directory (created; must be empty)");
   app->add_option("--scene", s.scene, "Scene")
       ->capture_default_str()
@@ -99,7 +84,7 @@ Command addSynthCommand(CLI::App& root) {
       ->default_str(std::to_string(s.camera.height))
       ->check(CLI::Range(16, 8192));
   app->add_option("--fov", args->fov_deg, "Horizontal field of view, degrees")
-      ->default_str(CLI::detail::to_string(std::round(horizontalFieldOfView(s.camera) * 10) / 10))
+      ->default_str(CLI::detail::to_string(std::round(s.camera.horizontalFieldOfView() * 10) / 10))
       ->check(CLI::Range(10.0, 150.0));
   app->add_option("--distortion", args->distortion,
                   "Lens distortion, OpenCV's coefficients k1[,k2[,p1,p2[,k3]]] (written to "

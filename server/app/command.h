@@ -60,6 +60,25 @@ auto loadingOption(const char* name, Load load) {
   };
 }
 
+// Adds --options FILE (every option from a JSON file, read by Options::fromFile while the
+// command line is parsed, so that flags given too override it; `also_reads` says what other
+// file holds them) and --print-options (sets `print`). `options` and `print` must outlive the
+// parse, as every option's target does.
+template <class Options>
+void addOptionsFileFlags(CLI::App& app, Options& options, bool& print,
+                         const std::string& also_reads = {}) {
+  app.add_option_function<std::string>(
+         "--options",
+         loadingOption("--options",
+                       [&options](const std::string& file) { options = Options::fromFile(file); }),
+         "Every option from a JSON file: what --print-options writes" + also_reads +
+             "; flags given too override it")
+      ->trigger_on_parse()
+      ->check(CLI::ExistingFile);
+  app.add_flag("--print-options", print,
+               "Print every option as JSON (what --options reads) and exit");
+}
+
 // Makes the first SIGINT or SIGTERM set the returned flag (a long job then ends its input
 // early and keeps what it has); a second signal kills the process as usual.
 std::atomic<bool>& stopOnSignals();

@@ -23,6 +23,10 @@ PinholeCamera PinholeCamera::fromFieldOfView(int width, int height, double horiz
   return c;
 }
 
+double PinholeCamera::horizontalFieldOfView() const {
+  return 2 * std::atan(0.5 * width / fx) * 180.0 / std::numbers::pi;
+}
+
 PinholeCamera PinholeCamera::scaled(double factor) const {
   PinholeCamera c = *this;
   c.width = static_cast<int>(std::lround(width * factor));

@@ -43,6 +43,8 @@ struct PinholeCamera {
 
   // A camera of the given size with `horizontal_fov_deg` and the principal point centred.
   static PinholeCamera fromFieldOfView(int width, int height, double horizontal_fov_deg);
+  // Its inverse: the horizontal field of view, degrees, of the pinhole (distortion aside).
+  double horizontalFieldOfView() const;
 
   Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const {
     return {fx * p_camera.x() / p_camera.z() + cx, fy * p_camera.y() / p_camera.z() + cy};

@@ -57,6 +57,12 @@ TEST(Camera, TheRayOfADistortedPixelLandsOnIt) {
   EXPECT_NEAR(c.undistortedRay(0, 0)->y(), undistorted[0].y, 1e-3);
 }
 
+TEST(Camera, TheFieldOfViewComesBack) {
+  for (const double fov : {45.0, 62.7, 90.0})
+    EXPECT_NEAR(PinholeCamera::fromFieldOfView(640, 480, fov).horizontalFieldOfView(), fov, 1e-9);
+  EXPECT_NEAR(PinholeCamera{}.horizontalFieldOfView(), 62.72, 0.01);  // 640 px, fx = 525
+}
+
 TEST(Camera, WithoutDistortionTheRayIsThePinholes) {
   const PinholeCamera c = PinholeCamera::fromFieldOfView(320, 240, 60);
   const Eigen::Vector2d ray = *c.undistortedRay(10, 200);
