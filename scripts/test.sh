@@ -34,6 +34,16 @@ for sanitize in "${variants[@]}"; do
   echo "== building the ${sanitize:-release} build ($build_dir) at ${SECONDS} s"
   "$here/scripts/build.sh" ${sanitize:+--sanitize "$sanitize"}
   echo "== tests on the ${sanitize:-release} build ($build_dir) at ${SECONDS} s"
+  preload=${LD_PRELOAD:-}
+  if [ "$sanitize" = address,undefined ]; then
+    # Mesa's lavapipe allocates once per process (under pthread_once, while devices are
+    # enumerated) and the Vulkan loader unloads it at exit: LeakSanitizer then sees the
+    # allocation unreferenced and fails the process (seen with mesa 22.3.6-1+deb12u2 on 2
+    # cores). Loaded up front, the driver stays loaded and its pointer reachable; semap's own
+    # leaks are still reported.
+    lavapipe=$(ls /usr/lib/*/libvulkan_lvp.so 2>/dev/null | head -1 || true)
+    [ -n "$lavapipe" ] && preload="$lavapipe${preload:+:$preload}"
+  fi
   if [ "$sanitize" = thread ]; then
     # A report stops the process (the server and its workers too: the environment is
     # inherited); the suppressions cover uninstrumented system libraries only.
@@ -41,7 +51,8 @@ for sanitize in "${variants[@]}"; do
   fi
   if [ "$mode" != fuzz ]; then
     # One test per core; the few that time things or load both cores run alone (RUN_SERIAL).
-    (cd "$build_dir" && ctest --output-on-failure --timeout 900 -j "$(nproc)" -LE fuzz "$@")
+    (cd "$build_dir" && LD_PRELOAD="$preload" ctest --output-on-failure --timeout 900 \
+      -j "$(nproc)" -LE fuzz "$@")
   fi
   if [ "$mode" != suite ] && [ "$sanitize" = address,undefined ]; then
     echo "== fuzzing ($build_dir) at ${SECONDS} s"
