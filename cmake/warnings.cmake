@@ -15,7 +15,7 @@ endif()
 # with libFuzzer's coverage instrumentation; the rest (SLAM, the ray caster, the pipeline,
 # the tests) are not, so the sanitized suite runs at plain ASan speed there. Needs clang.
 set(SEMAP_FUZZ_COVERED semap_core semap_gpu semap_map semap_semantics semap_stream
-    semap_service semap_store semap_net)
+    semap_service semap_store semap_net semap_foxglove)
 if(SEMAP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "SEMAP_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), "

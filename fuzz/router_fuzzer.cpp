@@ -122,7 +122,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const net::Router& router = *world->router;
   if (boost::beast::websocket::is_upgrade(parser.get())) {
     net::HttpReply refusal;
-    if (!router.streamRelay(request, &refusal)) checkReply(refusal);
+    if (!router.streamTarget(request, &refusal).relay) checkReply(refusal);
     return 0;
   }
   if (router.isUpload(request)) {

@@ -81,6 +81,10 @@ semap_add_gtest(slam_tests
           unit/slam/feature_alignment_test.cpp unit/slam/window_bundle_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
+semap_add_gtest(foxglove_tests
+  SOURCES unit/foxglove/translator_test.cpp unit/foxglove/mcap_writer_test.cpp
+          unit/foxglove/ws_protocol_test.cpp
+  LIBS semap_foxglove)
 semap_add_gtest(service_tests THREADED
   SOURCES unit/stream/frame_channel_test.cpp unit/stream/stream_publisher_test.cpp
           unit/service/send_queue_test.cpp unit/service/map_relay_test.cpp
@@ -132,6 +136,13 @@ set_tests_properties(serve.healthz_and_static PROPERTIES TIMEOUT 300)
 # The command-line test runs SLAM, whole mapping sessions and the benchmarks: 64-98 s on the
 # release build, 218-313 s under AddressSanitizer here (a slower machine needs more).
 set_tests_properties(cli.semap PROPERTIES TIMEOUT 600)
+
+# Foxglove's own client (@foxglove/ws-protocol) on a session's /foxglove endpoint while it maps,
+# and map.mcap read with @mcap/core: the map they carry is map.ply's. In the sanitizer builds
+# too: the server's side of the protocol runs only here.
+add_test(NAME serve.foxglove
+  COMMAND node "${PROJECT_SOURCE_DIR}/web/test/foxglove/foxglove_test.mjs" "$<TARGET_FILE:semap>")
+set_tests_properties(serve.foxglove PROPERTIES TIMEOUT 600)
 
 if(SEMAP_SANITIZE)
   return()  # see the top of this file

@@ -2,7 +2,8 @@
 // (pipeline/mapping_session.h), then the files other tools read: map.ply (binary: x y z,
 // red green blue, label, confidence, crf_label, crf_confidence, keyframe, dynamic; the class names
 // in the header), map.drc (the same points in Draco), keyframes.json and keyframes/*.png (for
-// `semap eval map`), trajectory.txt and keyframes.txt (TUM),
+// `semap eval map`), trajectory.txt and keyframes.txt (TUM), map.mcap (the stream in Foxglove's
+// schemas, foxglove/mcap_recorder.h),
 // points.ply (the SLAM points alone), report.json, and — where the input has ground-truth labels —
 // eval.json with the table on stdout.
 #include <atomic>
@@ -15,8 +16,10 @@
 #include "app/command.h"
 #include "app/map_outputs.h"
 #include "app/session_segmenter.h"
+#include "foxglove/mcap_recorder.h"
 #include "pipeline/mapping_session.h"
 #include "semantics/model_manifest.h"
+#include "stream/stream_publisher.h"
 
 namespace semap::app {
 namespace {
@@ -49,14 +52,31 @@ int runMapCommand(MapArgs args) {
   // Ctrl-C (SIGINT) or SIGTERM ends the input early: the frames read so far are mapped and
   // written as usual, with a warning.
   o.run.stop = &stopOnSignals();
-  const pipeline::MappingResult result = pipeline::runMapping(
-      o, makeSessionSegmenter(o), nullptr, frameProgress("semap map", args.quiet));
+  // The stream a server would send, recorded for Foxglove (map.mcap).
+  const fs::path recording = fs::path(args.output) / "map.mcap.partial";
+  foxglove::McapRecorder recorder(recording);
+  stream::StreamPublisher publisher(
+      [&recorder](const proto::ServerMessage& m) { recorder.record(m, foxglove::nowNs()); });
+  const auto progress = frameProgress("semap map", args.quiet);
+  const pipeline::MappingResult result =
+      pipeline::runMapping(o, makeSessionSegmenter(o), &publisher, [&](int read, int total) {
+        publisher.progress(read, total);
+        progress(read, total);
+      });
   if (!args.quiet) std::cerr << "\n";
   if (result.slam.calibration.assumed)
     std::cerr << "semap map: WARNING: no calibration given or found; "
               << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
 
   const MapOutputs out = writeMapOutputs(result, o, args.output);
+  std::vector<std::string> warnings;
+  for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
+  recorder.record(publisher.statusMessage(o.run.stop->load() ? proto::SessionStatus::INTERRUPTED
+                                                             : proto::SessionStatus::DONE,
+                                          "", warnings),
+                  foxglove::nowNs());
+  recorder.close();
+  fs::rename(recording, fs::path(args.output) / "map.mcap");
   if (!args.quiet) std::cerr << out.table;
   std::cout << out.summary.dump(2) << std::endl;
   return kExitOk;

@@ -22,6 +22,7 @@
 #include "app/map_outputs.h"
 #include "app/session_segmenter.h"
 #include "core/log.h"
+#include "foxglove/mcap_recorder.h"
 #include "slam/frame_source.h"
 #include "stream/frame_channel.h"
 #include "stream/job.h"
@@ -99,8 +100,12 @@ int runWorker(const WorkerArgs& args) {
     if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames, stop_requested);
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
+    // The stream as Foxglove sees it, recorded beside the snapshot until it joins it.
+    const fs::path recording = dir / "map.mcap.partial";
+    foxglove::McapRecorder recorder(recording);
     publisher = std::make_unique<stream::StreamPublisher>(
-        [&writer, &stop_requested, &fault](const proto::ServerMessage& m) {
+        [&writer, &stop_requested, &fault, &recorder](const proto::ServerMessage& m) {
+          recorder.record(m, foxglove::nowNs());
           if (m.has_labels() && m.labels().layer() == proto::LabelUpdate::CRF) fault.reached("crf");
           // The server has gone: stop, there is no one to map for.
           if (!writer.write(m)) stop_requested = true;
@@ -115,14 +120,17 @@ int runWorker(const WorkerArgs& args) {
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);
     const MapOutputs out = writeMapOutputs(result, o, partial);
+    std::vector<std::string> warnings;
+    for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
+    const auto state =
+        stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
+    recorder.record(publisher->statusMessage(state, "", warnings), foxglove::nowNs());
+    recorder.close();
+    fs::rename(recording, partial / "map.mcap");
     fault.reached("snapshot");
     fs::remove_all(dir / "map");
     fs::rename(partial, dir / "map");
-    std::vector<std::string> warnings;
-    for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
-    publisher->finalStatus(
-        stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE, "",
-        warnings);
+    publisher->finalStatus(state, "", warnings);
     return kExitOk;
   } catch (const std::exception& e) {
     log::error("worker", e.what());

@@ -4,6 +4,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "foxglove/ws_protocol.h"
 #include "net/router.h"
 #include "net/upload_parameters.h"
 #include "net/url.h"
@@ -96,6 +97,24 @@ std::string contentTypeOf(const std::string& name) {
   if (name.ends_with("/image")) return "image/jpeg";
   if (name.ends_with("/segmentation")) return "image/png";
   return "application/octet-stream";
+}
+
+}  // namespace
+
+namespace {
+
+// Whether a WebSocket upgrade lists `subprotocol` in Sec-WebSocket-Protocol.
+bool offersSubprotocol(const HttpRequest& request, std::string_view subprotocol) {
+  std::string_view offered = request.header("Sec-WebSocket-Protocol").value_or("");
+  while (!offered.empty()) {
+    const size_t comma = offered.find(',');
+    std::string_view one = offered.substr(0, comma);
+    while (!one.empty() && one.front() == ' ') one.remove_prefix(1);
+    while (!one.empty() && one.back() == ' ') one.remove_suffix(1);
+    if (one == subprotocol) return true;
+    offered = comma == std::string_view::npos ? "" : offered.substr(comma + 1);
+  }
+  return false;
 }
 
 }  // namespace
@@ -197,24 +216,34 @@ HttpReply Router::finishUpload(const HttpRequest& request,
   }
 }
 
-std::shared_ptr<service::MapRelay> Router::streamRelay(const HttpRequest& request,
-                                                       HttpReply* refusal) const {
+Router::StreamTarget Router::streamTarget(const HttpRequest& request, HttpReply* refusal) const {
   const SplitTarget target = splitTarget(request.target);
   const std::optional<SessionPath> session = sessionPath(target.path);
-  if (options_.sessions == nullptr || !session || session->rest != "stream") {
-    *refusal = HttpReply::error(404, "not_found", "WebSocket only at /api/v1/sessions/{id}/stream");
-    return nullptr;
+  if (options_.sessions == nullptr || !session ||
+      (session->rest != "stream" && session->rest != "foxglove")) {
+    *refusal = HttpReply::error(404, "not_found",
+                                "WebSocket only at /api/v1/sessions/{id}/stream or .../foxglove");
+    return {};
+  }
+  const StreamProtocol protocol =
+      session->rest == "foxglove" ? StreamProtocol::kFoxglove : StreamProtocol::kSemap;
+  if (protocol == StreamProtocol::kFoxglove &&
+      !offersSubprotocol(request, foxglove::kSubprotocol)) {
+    *refusal = HttpReply::error(
+        400, "bad_request",
+        "a Foxglove client asks for the subprotocol " + std::string(foxglove::kSubprotocol));
+    return {};
   }
   if (auto r = checkToken(request)) {
     *refusal = *r;
-    return nullptr;
+    return {};
   }
   if (!originAllowed(request)) {
     *refusal = HttpReply::error(
         403, "forbidden_origin",
         "a page from " + std::string(request.header("Origin").value_or("")) +
             " may not open this stream (serve with --token, or --allow-origin for that site)");
-    return nullptr;
+    return {};
   }
   std::shared_ptr<service::MapRelay> relay = options_.sessions->relay(session->id);
   if (!relay) {
@@ -225,7 +254,7 @@ std::shared_ptr<service::MapRelay> Router::streamRelay(const HttpRequest& reques
                                     std::to_string(options_.max_subscribers) + " subscribers");
     relay.reset();
   }
-  return relay;
+  return {std::move(relay), protocol};
 }
 
 HttpReply Router::handleApi(const HttpRequest& request, std::string_view path,

@@ -23,6 +23,7 @@
 #include "core/version.h"
 #include "net/beast_request.h"
 #include "net/forwarded.h"
+#include "net/foxglove_session.h"
 #include "net/router.h"
 #include "net/websocket_session.h"
 
@@ -152,11 +153,15 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
     if (websocket::is_upgrade(message)) {
       HttpReply refusal;
-      std::shared_ptr<service::MapRelay> relay = router_.streamRelay(request_, &refusal);
-      if (!relay) return answerAndClose(std::move(refusal));
+      Router::StreamTarget target = router_.streamTarget(request_, &refusal);
+      if (!target.relay) return answerAndClose(std::move(refusal));
       stream_.expires_never();
-      return startWebSocket(stream_.release_socket(), header_parser_->release(), std::move(relay),
-                            {}, std::make_shared<SlotPair>(slot_, request_slot_));
+      auto slots = std::make_shared<SlotPair>(slot_, request_slot_);
+      if (target.protocol == Router::StreamProtocol::kFoxglove)
+        return startFoxgloveWebSocket(stream_.release_socket(), header_parser_->release(),
+                                      std::move(target.relay), {}, std::move(slots));
+      return startWebSocket(stream_.release_socket(), header_parser_->release(),
+                            std::move(target.relay), {}, std::move(slots));
     }
     if (router_.isUpload(request_)) return startUpload();
 

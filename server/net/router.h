@@ -55,10 +55,15 @@ class Router {
   std::filesystem::path uploadFile() const;
   HttpReply finishUpload(const HttpRequest& request, const std::filesystem::path& body) const;
 
-  // A WebSocket upgrade to GET /api/v1/sessions/{id}/stream: the session's relay, or the
-  // reply that refuses it.
-  std::shared_ptr<service::MapRelay> streamRelay(const HttpRequest& request,
-                                                 HttpReply* refusal) const;
+  // A WebSocket upgrade to GET /api/v1/sessions/{id}/stream (semap's protocol) or
+  // .../foxglove (foxglove.websocket.v1): the session's relay and the protocol, or no relay
+  // and the reply that refuses it.
+  enum class StreamProtocol { kSemap, kFoxglove };
+  struct StreamTarget {
+    std::shared_ptr<service::MapRelay> relay;
+    StreamProtocol protocol = StreamProtocol::kSemap;
+  };
+  StreamTarget streamTarget(const HttpRequest& request, HttpReply* refusal) const;
 
  private:
   HttpReply handleApi(const HttpRequest& request, std::string_view path,

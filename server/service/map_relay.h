@@ -40,6 +40,7 @@ class MapRelay {
   // Takes the state of a snapshot(); throws std::runtime_error for bytes that are not one.
   void restore(std::string_view bytes);
 
+  const std::string& sessionId() const { return session_id_; }
   size_t subscribers() const;
   uint64_t points() const;  // in the chunks held
   proto::SessionStatus status() const;

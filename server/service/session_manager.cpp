@@ -1,6 +1,7 @@
 #include "service/session_manager.h"
 
 #include <algorithm>
+#include <array>
 #include <fstream>
 #include <random>
 #include <set>
@@ -25,6 +26,11 @@ struct SessionManager::Running {
 };
 
 namespace {
+
+// The finished session's files in DIR/map that the API serves and a description lists.
+constexpr std::array<std::string_view, 7> kSnapshotFiles{
+    "map.ply",       "map.drc",     "map.mcap", "trajectory.txt",
+    "keyframes.txt", "report.json", "eval.json"};
 
 // Progress reaches the catalog at most this often (status messages come 4 times a second).
 constexpr double kSaveIntervalS = 1.0;
@@ -463,11 +469,10 @@ nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
     parameters["calibration"] = "json";
   out["parameters"] = parameters;
   nlohmann::json files = nlohmann::json::object();
-  for (const char* name :
-       {"map.ply", "map.drc", "trajectory.txt", "keyframes.txt", "report.json", "eval.json"}) {
+  for (const std::string_view name : kSnapshotFiles) {
     std::error_code ec;
     if (fs::is_regular_file(sessionDir(r.id) / "map" / name, ec))
-      files[name] = sessionFilePath(r.id, name);
+      files[std::string(name)] = sessionFilePath(r.id, name);
   }
   out["files"] = files;
   if (r.state == store::SessionState::Done && r.stats.contains("mapping"))
@@ -592,11 +597,9 @@ nlohmann::json SessionManager::resume(const std::string& id) {
 }
 
 std::optional<fs::path> SessionManager::file(const std::string& id, const std::string& name) const {
-  static const std::set<std::string> kMapFiles = {"map.ply",       "map.drc",     "trajectory.txt",
-                                                  "keyframes.txt", "report.json", "eval.json"};
   if (!isPlainName(id)) return std::nullopt;
   fs::path path;
-  if (kMapFiles.contains(name)) {
+  if (std::find(kSnapshotFiles.begin(), kSnapshotFiles.end(), name) != kSnapshotFiles.end()) {
     path = sessionDir(id) / "map" / name;
   } else if (name.starts_with("keyframes/")) {
     const std::string rest = name.substr(10);

@@ -87,7 +87,7 @@ class SessionManager {
   // Queues an interrupted or failed session again from its upload. Throws Refusal (NotFound,
   // Conflict, Busy).
   nlohmann::json resume(const std::string& id);
-  // A file of the session: "map.ply", "map.drc", "trajectory.txt", "keyframes.txt",
+  // A file of the session: "map.ply", "map.drc", "map.mcap", "trajectory.txt", "keyframes.txt",
   // "report.json", "eval.json", "keyframes/<k>/image", "keyframes/<k>/segmentation".
   // nullopt when the name is not one of them or the file is not there (yet).
   std::optional<std::filesystem::path> file(const std::string& id, const std::string& name) const;

@@ -221,8 +221,9 @@ void StreamPublisher::finalStatus(proto::SessionStatus::State state, const std::
   sendStatus(state, error, warnings);
 }
 
-void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::string& error,
-                                 const std::vector<std::string>& warnings) {
+proto::ServerMessage StreamPublisher::statusMessage(
+    proto::SessionStatus::State state, const std::string& error,
+    const std::vector<std::string>& warnings) const {
   proto::ServerMessage message;
   proto::SessionStatus& s = *message.mutable_status();
   {
@@ -246,6 +247,12 @@ void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::s
   }
   s.set_error(error);
   for (const std::string& w : warnings) s.add_warnings(w);
+  return message;
+}
+
+void StreamPublisher::sendStatus(proto::SessionStatus::State state, const std::string& error,
+                                 const std::vector<std::string>& warnings) {
+  const proto::ServerMessage message = statusMessage(state, error, warnings);
   send(message);
 }
 

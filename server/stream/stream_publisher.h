@@ -51,6 +51,9 @@ class StreamPublisher : public pipeline::MapPublisher {
   // Sends the status now, with `state` (and `error` when failed) and `warnings`.
   void finalStatus(proto::SessionStatus::State state, const std::string& error,
                    const std::vector<std::string>& warnings);
+  // The status finalStatus() would send now (for a recording that must end with it).
+  proto::ServerMessage statusMessage(proto::SessionStatus::State state, const std::string& error,
+                                     const std::vector<std::string>& warnings) const;
 
  private:
   struct Chunk {

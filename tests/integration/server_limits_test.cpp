@@ -15,12 +15,14 @@ namespace semap::test {
 namespace {
 
 // A WebSocket upgrade request as a browser on `origin` sends it, answered by plain HTTP.
-Reply upgrade(const Server& server, const std::string& target, const std::string& origin) {
+Reply upgrade(const Server& server, const std::string& target, const std::string& origin,
+              const std::string& subprotocol = "") {
   std::map<std::string, std::string> headers{{"Connection", "Upgrade"},
                                              {"Upgrade", "websocket"},
                                              {"Sec-WebSocket-Version", "13"},
                                              {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}};
   if (!origin.empty()) headers["Origin"] = origin;
+  if (!subprotocol.empty()) headers["Sec-WebSocket-Protocol"] = subprotocol;
   return server.request(http::verb::get, target, "", headers);
 }
 
@@ -123,6 +125,13 @@ TEST_F(ServerTest, WithoutATokenOnlyThisServersPagesOpenTheStream) {
   EXPECT_EQ(upgrade(server, stream, "").status, 101);  // not a browser: no Origin
   const std::string port = std::to_string(server.port());
   EXPECT_NO_THROW(Subscriber(server.port(), stream, "http://127.0.0.1:" + port));
+  // Foxglove's endpoint follows the same rules, and needs its subprotocol.
+  const std::string foxglove = "/api/v1/sessions/" + id + "/foxglove";
+  const std::string v1 = "foxglove.websocket.v1";
+  expectError(upgrade(server, foxglove, "http://evil.example", v1), 403, "Foxglove, another site");
+  EXPECT_EQ(upgrade(server, foxglove, "https://viewer.example", v1).status, 101);
+  EXPECT_EQ(upgrade(server, foxglove, "", "other, " + v1).status, 101);
+  expectError(upgrade(server, foxglove, "", "other"), 400, "Foxglove without its subprotocol");
 
   // With a token, the token is what counts.
   TempDir guarded("server-origin-token");
@@ -131,6 +140,13 @@ TEST_F(ServerTest, WithoutATokenOnlyThisServersPagesOpenTheStream) {
       upload(with_token, video_, roomQuery() + "&max_frames=5&token=s3cret").json()["id"];
   EXPECT_EQ(upgrade(with_token, "/api/v1/sessions/" + other + "/stream?token=s3cret",
                     "http://evil.example")
+                .status,
+            101);
+  const std::string other_foxglove = "/api/v1/sessions/" + other + "/foxglove";
+  expectError(upgrade(with_token, other_foxglove, "", "foxglove.websocket.v1"), 401,
+              "Foxglove without the token");
+  EXPECT_EQ(upgrade(with_token, other_foxglove + "?token=s3cret", "http://evil.example",
+                    "foxglove.websocket.v1")
                 .status,
             101);
 }
