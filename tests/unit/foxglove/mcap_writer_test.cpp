@@ -9,6 +9,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "foxglove/PointCloud.pb.h"
+#include "foxglove/mcap_recorder.h"
+#include "map/draco_chunk.h"
 #include "support/temp_dir.h"
 
 namespace semap::foxglove {
@@ -140,6 +143,73 @@ TEST(McapWriter, RefusesAPathItCannotWriteAndAChannelItDoesNotHave) {
   test::TempDir dir("mcap-bad");
   McapWriter w(dir.path() / "x.mcap");
   EXPECT_THROW(w.write(0, 1, 1, "data"), std::invalid_argument);
+}
+
+// The messages of a recording, from its chunks: (channel id, log time, data).
+std::vector<std::tuple<uint16_t, uint64_t, std::string>> messagesOf(const std::string& file) {
+  std::vector<std::tuple<uint16_t, uint64_t, std::string>> out;
+  for (const Record& r : records(file)) {
+    if (r.opcode != 0x06) continue;
+    const std::string inner = r.body.substr(40, read<uint64_t>(r.body, 32));
+    for (size_t at = 0; at < inner.size();) {
+      const auto length = read<uint64_t>(inner, at + 1);
+      const std::string body = inner.substr(at + 9, length);
+      out.emplace_back(read<uint16_t>(body, 0), read<uint64_t>(body, 6), body.substr(22));
+      at += 9 + length;
+    }
+  }
+  return out;
+}
+
+TEST(McapRecorder, WritesAKeyframesCloudAtMostOncePerIntervalAndItsLastOneAtTheEnd) {
+  test::TempDir dir("mcap-recorder");
+  map::ChunkPoints points;
+  for (int i = 0; i < 40; ++i) {
+    points.position.emplace_back(0.1f * i, 0, 1);
+    points.rgb.push_back({1, 2, 3});
+    points.label.push_back(0);
+    points.confidence.push_back(0);
+    points.dynamic.push_back(0);
+  }
+  proto::ServerMessage chunk;
+  chunk.mutable_chunk()->set_keyframe_id(4);
+  chunk.mutable_chunk()->set_revision(1);
+  chunk.mutable_chunk()->mutable_world_from_keyframe()->set_qw(1);
+  chunk.mutable_chunk()->mutable_world_from_keyframe()->set_scale(1);
+  chunk.mutable_chunk()->set_draco(map::encodeChunk(points).bytes);
+  const auto labels = [](uint8_t label) {
+    proto::ServerMessage m;
+    m.mutable_labels()->set_keyframe_id(4);
+    m.mutable_labels()->set_revision(1);
+    m.mutable_labels()->set_layer(proto::LabelUpdate::FUSED);
+    m.mutable_labels()->set_labels(std::string(40, static_cast<char>(label)));
+    return m;
+  };
+  const uint64_t s = 1000000000;
+  {
+    McapRecorder recorder(dir.path() / "r.mcap", {.cloud_interval_s = 1.0});
+    recorder.record(chunk, 10 * s);  // written: the keyframe's first cloud
+    for (uint8_t k = 1; k <= 8; ++k) recorder.record(labels(k), 10 * s + k * s / 10);  // wait
+    recorder.record(labels(9), 11 * s + s / 2);       // due: written, the latest labels
+    recorder.record(labels(10), 11 * s + s / 2 + 1);  // waits until close
+    recorder.close();
+  }
+  std::vector<std::pair<uint64_t, int>> clouds;  // log time, first point's label
+  uint64_t previous = 0;
+  for (const auto& [channel, time, data] : messagesOf(fileBytes(dir.path() / "r.mcap"))) {
+    EXPECT_GE(time, previous);
+    previous = time;
+    if (channel != 0) continue;  // the map's channel is the first
+    ::foxglove::PointCloud cloud;
+    ASSERT_TRUE(cloud.ParseFromString(data));
+    EXPECT_EQ(static_cast<uint64_t>(cloud.timestamp().seconds()) * s + cloud.timestamp().nanos(),
+              time);
+    clouds.emplace_back(time, static_cast<uint8_t>(cloud.data()[PointLayout::kLabel]));
+  }
+  ASSERT_EQ(clouds.size(), 3u);
+  EXPECT_EQ(clouds[0], std::make_pair(10 * s, 0));
+  EXPECT_EQ(clouds[1], std::make_pair(11 * s + s / 2, 9));
+  EXPECT_EQ(clouds[2], std::make_pair(11 * s + s / 2 + 1, 10));
 }
 
 }  // namespace
