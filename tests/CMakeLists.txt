@@ -139,9 +139,14 @@ set_tests_properties(cli.semap PROPERTIES TIMEOUT 600)
 
 # Foxglove's own client (@foxglove/ws-protocol) on a session's /foxglove endpoint while it maps,
 # and map.mcap read with @mcap/core: the map they carry is map.ply's. In the sanitizer builds
-# too: the server's side of the protocol runs only here.
+# too (the server's side of the protocol runs only here), without `semap map`'s own recording.
+set(foxglove_mode "")
+if(SEMAP_SANITIZE)
+  set(foxglove_mode "--live-only")
+endif()
 add_test(NAME serve.foxglove
-  COMMAND node "${PROJECT_SOURCE_DIR}/web/test/foxglove/foxglove_test.mjs" "$<TARGET_FILE:semap>")
+  COMMAND node "${PROJECT_SOURCE_DIR}/web/test/foxglove/foxglove_test.mjs" "$<TARGET_FILE:semap>"
+          ${foxglove_mode})
 set_tests_properties(serve.foxglove PROPERTIES TIMEOUT 600)
 
 if(SEMAP_SANITIZE)

@@ -7,7 +7,8 @@
 // keyframe poses of keyframes.txt. Then map.mcap, from the session's snapshot and from
 // `semap map`, read with @mcap/core: every channel with its schema, message counts and times
 // consistent with the summary, and the same map as map.ply.
-// Usage: node foxglove_test.mjs PATH/TO/semap
+// Usage: node foxglove_test.mjs PATH/TO/semap [--live-only]
+//   --live-only leaves out `semap map` (the sanitizer builds: its recording is the worker's code).
 import { execFileSync, spawn } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -21,7 +22,7 @@ const { FoxgloveClient } = wsProtocol; // CommonJS: its named exports are the de
 
 import { compareWithPly, foxgloveTypes, latestMap, readPly, typeFromDescriptorSet, worldPoints } from './foxglove_map.mjs';
 
-const [semap] = process.argv.slice(2);
+const [semap, mode] = process.argv.slice(2);
 if (!semap) throw new Error('usage: foxglove_test.mjs SEMAP');
 const tmp = mkdtempSync(join(tmpdir(), 'semap-foxglove-'));
 let failures = 0;
@@ -208,8 +209,10 @@ try {
   await checkMcap('session map.mcap', join(tmp, 'map.mcap'), ply);
 
   // `semap map` writes the same recording.
-  execFileSync(semap, ['map', join(tmp, 'clip'), '-o', join(tmp, 'offline'), '--quiet'], { stdio: 'ignore' });
-  await checkMcap('semap map\'s map.mcap', join(tmp, 'offline', 'map.mcap'), readPly(join(tmp, 'offline', 'map.ply')));
+  if (mode !== '--live-only') {
+    execFileSync(semap, ['map', join(tmp, 'clip'), '-o', join(tmp, 'offline'), '--quiet'], { stdio: 'ignore' });
+    await checkMcap('semap map\'s map.mcap', join(tmp, 'offline', 'map.mcap'), readPly(join(tmp, 'offline', 'map.ply')));
+  }
 } catch (e) {
   check(false, `no exception (${e.stack ?? e})`);
 } finally {
