@@ -29,6 +29,7 @@ Command addSynthCommand(CLI::App& root);
 Command addSegmentCommand(CLI::App& root);
 Command addCrfCommand(CLI::App& root);
 Command addSlamCommand(CLI::App& root);
+Command addCalibrateCommand(CLI::App& root);
 Command addMapCommand(CLI::App& root);
 Command addWorkerCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);

@@ -49,6 +49,7 @@ int runMain(int argc, char** argv) {
   commands.push_back(addDevicesCommand(root));
   commands.push_back(addSynthCommand(root));
   commands.push_back(addSlamCommand(root));
+  commands.push_back(addCalibrateCommand(root));
   commands.push_back(addMapCommand(root));
   commands.push_back(addWorkerCommand(root));
   commands.push_back(addSegmentCommand(root));

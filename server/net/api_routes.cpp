@@ -36,6 +36,20 @@ int httpStatus(service::RefusalKind kind) {
   return 500;
 }
 
+// Whether a WebSocket upgrade lists `subprotocol` in Sec-WebSocket-Protocol.
+bool offersSubprotocol(const HttpRequest& request, std::string_view subprotocol) {
+  std::string_view offered = request.header("Sec-WebSocket-Protocol").value_or("");
+  while (!offered.empty()) {
+    const size_t comma = offered.find(',');
+    std::string_view one = offered.substr(0, comma);
+    while (!one.empty() && one.front() == ' ') one.remove_prefix(1);
+    while (!one.empty() && one.back() == ' ') one.remove_suffix(1);
+    if (one == subprotocol) return true;
+    offered = comma == std::string_view::npos ? "" : offered.substr(comma + 1);
+  }
+  return false;
+}
+
 HttpReply refusalReply(const service::Refusal& refusal) {
   return HttpReply::error(httpStatus(refusal.kind()), refusal.code(), refusal.what());
 }
@@ -97,24 +111,6 @@ std::string contentTypeOf(const std::string& name) {
   if (name.ends_with("/image")) return "image/jpeg";
   if (name.ends_with("/segmentation")) return "image/png";
   return "application/octet-stream";
-}
-
-}  // namespace
-
-namespace {
-
-// Whether a WebSocket upgrade lists `subprotocol` in Sec-WebSocket-Protocol.
-bool offersSubprotocol(const HttpRequest& request, std::string_view subprotocol) {
-  std::string_view offered = request.header("Sec-WebSocket-Protocol").value_or("");
-  while (!offered.empty()) {
-    const size_t comma = offered.find(',');
-    std::string_view one = offered.substr(0, comma);
-    while (!one.empty() && one.front() == ' ') one.remove_prefix(1);
-    while (!one.empty() && one.back() == ' ') one.remove_suffix(1);
-    if (one == subprotocol) return true;
-    offered = comma == std::string_view::npos ? "" : offered.substr(comma + 1);
-  }
-  return false;
 }
 
 }  // namespace

@@ -102,7 +102,11 @@ Scene sceneByName(const std::string& name, uint32_t seed, bool traffic) {
     return indoorRoom(seed);
   }
   if (name == "outdoor") return outdoorStreet(seed, traffic);
-  throw std::invalid_argument("unknown scene '" + name + "' (known: indoor, outdoor)");
+  if (name == "board") {
+    if (traffic) throw std::invalid_argument("the board scene has no traffic (outdoor has)");
+    return calibrationBoard(seed);
+  }
+  throw std::invalid_argument("unknown scene '" + name + "' (known: indoor, outdoor, board)");
 }
 
 }  // namespace semap::synth

@@ -75,8 +75,14 @@ Scene indoorRoom(uint32_t seed);  // nyu13: a furnished room
 // camvid11: a street with buildings, parked cars, people. With `traffic`, cars drive ahead of
 // and towards the camera, people walk and a cyclist rides; the rest of the scene is the same.
 Scene outdoorStreet(uint32_t seed, bool traffic = false);
-// "indoor" or "outdoor"; throws std::invalid_argument listing the names otherwise, or for
-// traffic in a scene that has none.
+// A printed calibration board in a room (for `semap calibrate`): kBoardColumns x kBoardRows
+// squares of kBoardSquareM, so (columns - 1) x (rows - 1) inner corners, at the world origin
+// facing -y. Its classes are nyu13's, most of them absent.
+inline constexpr int kBoardColumns = 10, kBoardRows = 8;
+inline constexpr float kBoardSquareM = 0.04f;
+Scene calibrationBoard(uint32_t seed);
+// "indoor", "outdoor" or "board"; throws std::invalid_argument listing the names otherwise, or
+// for traffic in a scene that has none.
 Scene sceneByName(const std::string& name, uint32_t seed, bool traffic = false);
 
 }  // namespace semap::synth

@@ -201,4 +201,31 @@ Scene outdoorStreet(uint32_t seed, bool traffic) {
   return scene;
 }
 
+Scene calibrationBoard(uint32_t seed) {
+  Scene scene;
+  scene.name = "board";
+  scene.classes = *builtinClassSet("nyu13");
+  SceneBuilder b(scene, seed);
+  const uint16_t wall = b.material("wall", {0.7f, 0.68f, 0.62f}, Pattern::Tiles, 0.9f, 0.35f);
+  const uint16_t floor = b.material("floor", {0.55f, 0.38f, 0.22f}, Pattern::Planks, 1.2f);
+  const uint16_t white = b.material("painting", {0.92f, 0.92f, 0.92f}, Pattern::Noise, 1.0f, 0.0f);
+  const uint16_t squares =
+      b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Checker, kBoardSquareM, 0.9f);
+
+  // A room round the board, for a background like a real one's.
+  Box room;
+  room.center = V(0, 1.0f, 0.3f);
+  room.half_size = V(2.5f, 2.5f, 1.5f);
+  room.face_material = {wall, wall, wall, wall, floor, wall};
+  room.inward = true;
+  scene.addBox(room);
+  // The board faces -y at the origin (where the checker's squares line up with the face's
+  // edges), on white card with a margin the corner detector needs.
+  const V squares_half(kBoardColumns * kBoardSquareM / 2, 0.001f, kBoardRows * kBoardSquareM / 2);
+  scene.addBox(V(0, 0, 0), squares_half, squares);
+  scene.addBox(V(0, 0.008f, 0), squares_half + V(2.5f, 0, 2.5f) * kBoardSquareM + V(0, 0.004f, 0),
+               white);
+  return scene;
+}
+
 }  // namespace semap::synth

@@ -85,6 +85,11 @@ Eigen::Vector3f shadeMaterial(const Material& m, float u, float v) {
       pattern = 0.4f * noise + 0.6f * (fine > 0.6f ? 1.0f : 0.2f);
       break;
     }
+    case Pattern::Checker:
+      pattern = (static_cast<int64_t>(std::floor(su)) + static_cast<int64_t>(std::floor(sv))) % 2
+                    ? 1.0f
+                    : 0.0f;
+      break;
   }
   const float modulation =
       (1.0f - m.contrast) + m.contrast * 2.0f * std::clamp(pattern, 0.0f, 1.0f);

@@ -16,6 +16,7 @@ enum class Pattern : uint8_t {
   Tiles,    // a grid of tiles with grout lines (walls, pavements)
   Stripes,  // regular stripes (books, fences)
   Speckle,  // fine high-contrast speckles (objects, foliage)
+  Checker,  // squares of feature_m, no noise: a calibration board (aligned to u = v = 0)
 };
 
 struct Material {

@@ -83,10 +83,26 @@ SE3 loopPose(const Stage& s, const Tremor& tremor, int i, int frames) {
   return lookAt(eye, target);
 }
 
+// Waving a camera at the calibration board (the origin, facing -y), as one does to calibrate:
+// 0.45-0.75 m away, swinging round it and over and under it, rolling, and aiming off its
+// centre so that it crosses the image's edges, where the lens distorts most.
+SE3 boardPose(double t) {
+  const auto wave = [t](double hz, double phase) { return std::sin(kTwoPi * hz * t + phase); };
+  const double azimuth = 0.6 * wave(0.13, 0), elevation = 0.4 * wave(0.19, 1);
+  const double distance = 0.6 + 0.15 * wave(0.07, 2), roll = 0.3 * wave(0.11, 3);
+  const Vector3d eye =
+      distance * Vector3d(std::sin(azimuth) * std::cos(elevation),
+                          -std::cos(azimuth) * std::cos(elevation), std::sin(elevation));
+  const Vector3d target(0.12 * wave(0.23, 4), 0, 0.09 * wave(0.29, 5));
+  const SE3 upright = lookAt(eye, target);
+  return upright *
+         SE3(Eigen::Quaterniond(Eigen::AngleAxisd(roll, Vector3d::UnitZ())), Vector3d::Zero());
+}
+
 }  // namespace
 
 std::vector<std::string> trajectoryNames() {
-  return {"handheld", "loop", "outward_loop", "rotation_start", "fast", "driving"};
+  return {"handheld", "loop", "outward_loop", "rotation_start", "fast", "driving", "board"};
 }
 
 SE3 lookAt(const Vector3d& eye, const Vector3d& target) {
@@ -135,10 +151,14 @@ std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int
       const Vector3d eye(-0.6 + 0.15 * std::sin(kTwoPi * 0.1 * t), -5.0 + 3.0 * t, 1.5);
       const double yaw = std::numbers::pi / 2 + 0.05 * std::sin(kTwoPi * 0.07 * t);
       poses.push_back(lookAt(eye, eye + Vector3d(10 * std::cos(yaw), 10 * std::sin(yaw), -0.3)));
+    } else if (name == "board") {
+      if (scene.name != "board")
+        throw std::invalid_argument("trajectory 'board' needs the board scene");
+      poses.push_back(boardPose(t));
     } else {
       throw std::invalid_argument(
           "unknown trajectory '" + name +
-          "' (known: handheld, loop, outward_loop, rotation_start, fast, driving)");
+          "' (known: handheld, loop, outward_loop, rotation_start, fast, driving, board)");
     }
   }
   return poses;

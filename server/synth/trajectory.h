@@ -21,6 +21,7 @@ inline constexpr double kFramesPerSecond = 30.0;
 // rotation_start: like handheld, but the first 20 % is pure rotation (no translation).
 // fast: handheld at three times the speed.
 // driving: forward along the street (outdoor scene only).
+// board: waved in front of the calibration board (board scene only).
 std::vector<std::string> trajectoryNames();
 
 // Throws std::invalid_argument for an unknown name, frames < 1, or a trajectory that does

@@ -8,7 +8,7 @@ source "$(dirname "$0")/lib.sh"
 expect_exit 0 "--version" -- "$semap" --version
 expect_contains "$out" "0." "--version prints the version"
 version=$out
-for cmd in serve map slam synth segment crf eval "eval traj" "eval depth" "eval labels" "eval map" bench "bench segment" "bench map" "bench serve" worker devices; do
+for cmd in serve map slam calibrate synth segment crf eval "eval traj" "eval depth" "eval labels" "eval map" bench "bench segment" "bench map" "bench serve" worker devices; do
   expect_exit 0 "$cmd --help" -- "$semap" $cmd --help
   expect_exit 0 "$cmd --version" -- "$semap" $cmd --version
   expect_contains "$out" "$version" "$cmd --version"
@@ -161,6 +161,16 @@ expect_exit 1 "crf with a NaN" -- "$semap" crf "$tmp/nan.ply" -o "$tmp/x.ply"
 printf 'not a ply\n' > "$tmp/garbage.ply"
 expect_exit 1 "crf on garbage" -- "$semap" crf "$tmp/garbage.ply" -o "$tmp/x.ply"
 expect_contains "$err" "not a PLY file" "crf names the garbage"
+
+# calibrate: a rendered board clip to a calib.json that semap reads; a clip without one fails.
+expect_exit 0 "synth a board clip" -- "$semap" synth --scene board --trajectory board --frames 45 --width 320 --height 240 --fov 70 --distortion -0.2 --no-video -q -o "$tmp/board"
+expect_exit 0 "calibrate from the board clip" -- "$semap" calibrate "$tmp/board/rgb" --board 9x7 --square 0.04 -q -o "$tmp/board-calib.json"
+expect_contains "$out" '"rms_px"' "calibrate prints the reprojection error"
+expect_contains "$(cat "$tmp/board-calib.json")" '"distortion"' "calibrate writes the lens distortion"
+expect_exit 0 "slam reads the calibrated camera" -- "$semap" slam "$tmp/board/rgb" --calib "$tmp/board-calib.json" --max-frames 2 -q -o "$tmp/board-slam"
+expect_exit 1 "calibrate a clip without the board" -- "$semap" calibrate "$seq/rgb" --board 9x7 -q -o "$tmp/x.json"
+expect_contains "$err" "found in 0 of" "calibrate says the board was not found"
+expect_exit 2 "calibrate with a malformed board" -- "$semap" calibrate "$seq/rgb" --board 9by7 -o "$tmp/x.json"
 
 # slam: a small synthetic sequence end to end, then inputs that must fail in one clear line.
 sseq="$tmp/slam-seq"
