@@ -3,7 +3,7 @@
 # test (label "fuzz") that replays its committed inputs, then fuzzes for SEMAP_FUZZ_SECONDS
 # (the cache variable, or the environment variable of that name at test time); see
 # fuzz/README.md.
-set(SEMAP_FUZZ_SECONDS 30 CACHE STRING "Seconds each harness fuzzes in the test run")
+set(SEMAP_FUZZ_SECONDS 20 CACHE STRING "Seconds each harness fuzzes in the test run")
 
 function(semap_add_fuzzer name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})

@@ -3,7 +3,7 @@
 # integration tests, the viewer's unit tests, the real server on loopback, headless
 # Chromium, the style check. The suite runs on the release build, then on an
 # AddressSanitizer + UndefinedBehaviorSanitizer build, which also replays every libFuzzer
-# harness's corpus (fuzz/) and fuzzes each for SEMAP_FUZZ_SECONDS (30); its threaded part
+# harness's corpus (fuzz/) and fuzzes each for SEMAP_FUZZ_SECONDS (20); its threaded part
 # (tests/CMakeLists.txt) runs on a ThreadSanitizer build.
 #
 # Usage: scripts/test.sh [--fast | --sanitize address,undefined|thread | --fuzz] [ctest arguments]
