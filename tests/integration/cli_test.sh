@@ -163,7 +163,7 @@ expect_exit 1 "crf on garbage" -- "$semap" crf "$tmp/garbage.ply" -o "$tmp/x.ply
 expect_contains "$err" "not a PLY file" "crf names the garbage"
 
 # calibrate: a rendered board clip to a calib.json that semap reads; a clip without one fails.
-expect_exit 0 "synth a board clip" -- "$semap" synth --scene board --trajectory board --frames 45 --width 320 --height 240 --fov 70 --distortion -0.2 --no-video -q -o "$tmp/board"
+expect_exit 0 "synth a board clip" -- "$semap" synth --scene board --trajectory board --frames 30 --width 320 --height 240 --fov 70 --distortion -0.2 --no-video -q -o "$tmp/board"
 expect_exit 0 "calibrate from the board clip" -- "$semap" calibrate "$tmp/board/rgb" --board 9x7 --square 0.04 -q -o "$tmp/board-calib.json"
 expect_contains "$out" '"rms_px"' "calibrate prints the reprojection error"
 expect_contains "$(cat "$tmp/board-calib.json")" '"distortion"' "calibrate writes the lens distortion"
