@@ -147,6 +147,7 @@ async function refreshDownloads(id: string): Promise<void> {
   };
   link('download-ply', 'map.ply');
   link('download-drc', 'map.drc');
+  link('download-mcap', 'map.mcap');
   link('download-trajectory', 'trajectory.txt');
 }
 

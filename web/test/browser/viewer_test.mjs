@@ -188,17 +188,26 @@ try {
   await page.check('[data-testid="show-dynamic"]');
   check((await pointCount(page)) === shown, 'showing them again brings them back');
 
-  for (const [id, file] of [['download-ply', 'map.ply'], ['download-drc', 'map.drc'], ['download-trajectory', 'trajectory.txt']]) {
+  // Each download button gives the server's file: the same length and checksum (computed where
+  // the bytes are, so that megabytes do not cross into the test as numbers).
+  const checksum = (bytes) => {
+    let h = 2166136261;
+    for (let i = 0; i < bytes.length; ++i) h = Math.imul(h ^ bytes[i], 16777619) >>> 0;
+    return `${bytes.length}/${h}`;
+  };
+  for (const [id, file] of [['download-ply', 'map.ply'], ['download-drc', 'map.drc'], ['download-mcap', 'map.mcap'],
+    ['download-trajectory', 'trajectory.txt']]) {
     const href = await page.getAttribute(`[data-testid="${id}"]`, 'href');
     const fromPage = await page.evaluate(async (url) => {
       const r = await fetch(url);
-      return r.ok ? Array.from(new Uint8Array(await r.arrayBuffer())) : null;
+      if (!r.ok) return null;
+      const bytes = new Uint8Array(await r.arrayBuffer()); // the same FNV-1a as `checksum`
+      let h = 2166136261;
+      for (let i = 0; i < bytes.length; ++i) h = Math.imul(h ^ bytes[i], 16777619) >>> 0;
+      return `${bytes.length}/${h}`;
     }, href);
-    const direct = new Uint8Array(await (await fetch(`http://127.0.0.1:${port}/api/v1/sessions/${session.id}/${file}`)).arrayBuffer());
-    check(
-      href?.endsWith(`/${file}`) && fromPage && fromPage.length === direct.length && fromPage.every((b, i) => b === direct[i]),
-      `the ${file} button gives the server's file (${direct.length} bytes)`,
-    );
+    const direct = checksum(new Uint8Array(await (await fetch(`http://127.0.0.1:${port}/api/v1/sessions/${session.id}/${file}`)).arrayBuffer()));
+    check(href?.endsWith(`/${file}`) && fromPage === direct, `the ${file} button gives the server's file (${direct} length/checksum)`);
   }
   await page.selectOption('[data-testid="color-mode"]', 'label');
   await page.waitForTimeout(SETTLED_MS);
