@@ -53,8 +53,7 @@ int runMapCommand(MapArgs args) {
   // written as usual, with a warning.
   o.run.stop = &stopOnSignals();
   // The stream a server would send, recorded for Foxglove (map.mcap).
-  const fs::path recording = fs::path(args.output) / "map.mcap.partial";
-  foxglove::McapRecorder recorder(recording);
+  foxglove::McapRecorder recorder(fs::path(args.output) / "map.mcap.partial");
   stream::StreamPublisher publisher(
       [&recorder](const proto::ServerMessage& m) { recorder.record(m, foxglove::nowNs()); });
   const auto progress = frameProgress("semap map", args.quiet);
@@ -69,14 +68,10 @@ int runMapCommand(MapArgs args) {
               << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
 
   const MapOutputs out = writeMapOutputs(result, o, args.output);
-  std::vector<std::string> warnings;
-  for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
-  recorder.record(publisher.statusMessage(o.run.stop->load() ? proto::SessionStatus::INTERRUPTED
-                                                             : proto::SessionStatus::DONE,
-                                          "", warnings),
-                  foxglove::nowNs());
-  recorder.close();
-  fs::rename(recording, fs::path(args.output) / "map.mcap");
+  const auto state =
+      o.run.stop->load() ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
+  recorder.finish(publisher.statusMessage(state, "", out.warnings),
+                  fs::path(args.output) / "map.mcap");
   if (!args.quiet) std::cerr << out.table;
   std::cout << out.summary.dump(2) << std::endl;
   return kExitOk;

@@ -101,8 +101,7 @@ int runWorker(const WorkerArgs& args) {
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
     // The stream as Foxglove sees it, recorded beside the snapshot until it joins it.
-    const fs::path recording = dir / "map.mcap.partial";
-    foxglove::McapRecorder recorder(recording);
+    foxglove::McapRecorder recorder(dir / "map.mcap.partial");
     publisher = std::make_unique<stream::StreamPublisher>(
         [&writer, &stop_requested, &fault, &recorder](const proto::ServerMessage& m) {
           recorder.record(m, foxglove::nowNs());
@@ -120,17 +119,13 @@ int runWorker(const WorkerArgs& args) {
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);
     const MapOutputs out = writeMapOutputs(result, o, partial);
-    std::vector<std::string> warnings;
-    for (const auto& w : out.report["warnings"]) warnings.push_back(w.get<std::string>());
     const auto state =
         stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
-    recorder.record(publisher->statusMessage(state, "", warnings), foxglove::nowNs());
-    recorder.close();
-    fs::rename(recording, partial / "map.mcap");
+    recorder.finish(publisher->statusMessage(state, "", out.warnings), partial / "map.mcap");
     fault.reached("snapshot");
     fs::remove_all(dir / "map");
     fs::rename(partial, dir / "map");
-    publisher->finalStatus(state, "", warnings);
+    publisher->finalStatus(state, "", out.warnings);
     return kExitOk;
   } catch (const std::exception& e) {
     log::error("worker", e.what());

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "pipeline/map_evaluation.h"
 #include "pipeline/mapping_session.h"
@@ -13,9 +14,10 @@
 namespace semap::app {
 
 struct MapOutputs {
-  nlohmann::json report;   // as written to report.json
-  nlohmann::json summary;  // the short form `semap map` prints
-  std::string table;       // the evaluation table; empty without ground truth
+  nlohmann::json report;              // as written to report.json
+  std::vector<std::string> warnings;  // report.json's, for the session's final status
+  nlohmann::json summary;             // the short form `semap map` prints
+  std::string table;                  // the evaluation table; empty without ground truth
 };
 
 // Each stage's latency (count, mean, percentiles): segmentation, fusion and keyframe-to-map

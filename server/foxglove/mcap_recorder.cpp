@@ -1,13 +1,12 @@
 #include "foxglove/mcap_recorder.h"
 
-#include <chrono>
-
 #include "foxglove/PointCloud.pb.h"
+#include "foxglove/clock.h"
 
 namespace semap::foxglove {
 
 McapRecorder::McapRecorder(const std::filesystem::path& path, McapRecorderOptions options)
-    : options_(options), writer_(path) {
+    : options_(options), path_(path), writer_(path) {
   std::map<std::string_view, uint16_t> schema_ids;  // channels of one schema share it
   for (const ChannelInfo& c : channels()) {
     auto [it, added] = schema_ids.emplace(c.schema_name, 0);
@@ -37,6 +36,13 @@ void McapRecorder::close() {
   writer_.close();
 }
 
+void McapRecorder::finish(const proto::ServerMessage& last_status,
+                          const std::filesystem::path& destination) {
+  record(last_status, nowNs());
+  close();
+  std::filesystem::rename(path_, destination);
+}
+
 void McapRecorder::write(const Message& m) {
   writer_.write(channel_ids_[static_cast<size_t>(m.channel)], m.time_ns, m.time_ns, m.payload);
 }
@@ -55,8 +61,7 @@ void McapRecorder::writeWaitingClouds(uint64_t now_ns, bool all) {
       // rise through the file and the cloud's own time is its log time.
       ::foxglove::PointCloud restamped;
       restamped.ParseFromString(cloud.payload);
-      restamped.mutable_timestamp()->set_seconds(static_cast<int64_t>(now_ns / 1000000000u));
-      restamped.mutable_timestamp()->set_nanos(static_cast<int32_t>(now_ns % 1000000000u));
+      setTimestamp(restamped.mutable_timestamp(), now_ns);
       cloud.payload = restamped.SerializeAsString();
       cloud.time_ns = now_ns;
     }
@@ -64,12 +69,6 @@ void McapRecorder::writeWaitingClouds(uint64_t now_ns, bool all) {
     cloud_written_[it->first] = now_ns;
     it = waiting_.erase(it);
   }
-}
-
-uint64_t nowNs() {
-  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                   std::chrono::system_clock::now().time_since_epoch())
-                                   .count());
 }
 
 }  // namespace semap::foxglove

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 
+#include "foxglove/clock.h"
 #include "foxglove/mcap_writer.h"
 #include "foxglove/translator.h"
 
@@ -33,6 +34,9 @@ class McapRecorder {
   // Writes the clouds still waiting, then ends the file; throws std::runtime_error if it
   // could not be written.
   void close();
+  // Records the session's last status, closes the file and moves it to `destination` (the
+  // snapshot it joins).
+  void finish(const proto::ServerMessage& last_status, const std::filesystem::path& destination);
   uint64_t messages() const { return writer_.messages(); }
 
  private:
@@ -42,6 +46,7 @@ class McapRecorder {
   void writeWaitingClouds(uint64_t now_ns, bool all);
 
   McapRecorderOptions options_;
+  std::filesystem::path path_;
   McapWriter writer_;
   bool closed_ = false;
   Translator translator_;
@@ -50,8 +55,5 @@ class McapRecorder {
   std::map<uint32_t, uint64_t> cloud_written_;  // by keyframe: when its cloud was last written
   uint64_t last_time_ns_ = 0;
 };
-
-// Nanoseconds since the Unix epoch: the clock of live messages and recordings.
-uint64_t nowNs();
 
 }  // namespace semap::foxglove

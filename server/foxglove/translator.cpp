@@ -1,5 +1,7 @@
 #include "foxglove/translator.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -8,6 +10,7 @@
 #include "foxglove/FrameTransforms.pb.h"
 #include "foxglove/PointCloud.pb.h"
 #include "foxglove/SceneUpdate.pb.h"
+#include "foxglove/clock.h"
 
 namespace semap::foxglove {
 namespace {
@@ -20,14 +23,9 @@ Sim3 sim3Of(const proto::Sim3& p) {
               p.scale());
 }
 
-void setTime(google::protobuf::Timestamp* t, uint64_t time_ns) {
-  t->set_seconds(static_cast<int64_t>(time_ns / 1000000000u));
-  t->set_nanos(static_cast<int32_t>(time_ns % 1000000000u));
-}
-
 void setTransform(::foxglove::FrameTransform* t, std::string_view child, const Sim3& pose,
                   uint64_t time_ns) {
-  setTime(t->mutable_timestamp(), time_ns);
+  setTimestamp(t->mutable_timestamp(), time_ns);
   t->set_parent_frame_id(std::string(kWorldFrame));
   t->set_child_frame_id(std::string(child));
   t->mutable_translation()->set_x(pose.translation().x());
@@ -60,21 +58,13 @@ void setColor(::foxglove::Color* c, double r, double g, double b) {
   c->set_a(1);
 }
 
-const char* stateName(proto::SessionStatus::State state) {
-  switch (state) {
-    case proto::SessionStatus::QUEUED:
-      return "queued";
-    case proto::SessionStatus::RUNNING:
-      return "running";
-    case proto::SessionStatus::DONE:
-      return "done";
-    case proto::SessionStatus::FAILED:
-      return "failed";
-    case proto::SessionStatus::INTERRUPTED:
-      return "interrupted";
-    default:
-      return "queued";
-  }
+// "running" for RUNNING: the wire enum's own names, lower case (a status not yet set is queued).
+std::string stateName(proto::SessionStatus::State state) {
+  if (state == proto::SessionStatus::STATE_UNSPECIFIED) return "queued";
+  std::string name = proto::SessionStatus::State_Name(state);
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return name;
 }
 
 // The image format CompressedImage names ("jpeg", "png") from a MIME type.
@@ -195,7 +185,7 @@ void Translator::onPreview(const proto::FramePreview& p, uint64_t time_ns,
                            std::vector<Message>& out) {
   const auto image = [&](const std::string& bytes, Channel channel) {
     ::foxglove::CompressedImage m;
-    setTime(m.mutable_timestamp(), time_ns);
+    setTimestamp(m.mutable_timestamp(), time_ns);
     m.set_frame_id(keyframeFrame(p.keyframe_id()));
     m.set_data(bytes);
     m.set_format(formatOf(p.mime_type()));
@@ -213,7 +203,7 @@ Message Translator::cloudOf(uint32_t id, Chunk& chunk, uint64_t time_ns) const {
   using Type = ::foxglove::PackedElementField;
   using L = PointLayout;
   ::foxglove::PointCloud cloud;
-  setTime(cloud.mutable_timestamp(), time_ns);
+  setTimestamp(cloud.mutable_timestamp(), time_ns);
   cloud.set_frame_id(keyframeFrame(id));
   cloud.mutable_pose()->mutable_orientation()->set_w(1);
   cloud.set_point_stride(L::kStride);
@@ -265,7 +255,7 @@ Message Translator::transforms(uint64_t time_ns) const {
 Message Translator::scene(uint64_t time_ns) const {
   ::foxglove::SceneUpdate update;
   ::foxglove::SceneEntity& path = *update.add_entities();
-  setTime(path.mutable_timestamp(), time_ns);
+  setTimestamp(path.mutable_timestamp(), time_ns);
   path.set_frame_id(std::string(kWorldFrame));
   path.set_id("keyframe_path");
   ::foxglove::LinePrimitive& line = *path.add_lines();
@@ -280,7 +270,7 @@ Message Translator::scene(uint64_t time_ns) const {
   const proto::Camera& camera = hello_.camera();
   if (cameraPose() && camera.fx() > 0 && camera.fy() > 0) {
     ::foxglove::SceneEntity& frustum = *update.add_entities();
-    setTime(frustum.mutable_timestamp(), time_ns);
+    setTimestamp(frustum.mutable_timestamp(), time_ns);
     frustum.set_frame_id(std::string(kCameraFrame));
     frustum.set_id("camera_frustum");
     frustum.set_frame_locked(true);

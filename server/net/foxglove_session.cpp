@@ -4,7 +4,7 @@
 #include <map>
 #include <string>
 
-#include "foxglove/mcap_recorder.h"
+#include "foxglove/clock.h"
 #include "foxglove/translator.h"
 #include "foxglove/ws_protocol.h"
 #include "net/queued_websocket.h"

@@ -9,12 +9,14 @@
 // view. Last, a 2 M-point map: thinned while dragged, then refined over frames that each stay
 // under 100 ms with clicks handled promptly, whole within 5 s and the same as drawn at once.
 // Usage: node viewer_test.mjs PATH/TO/semap PATH/TO/web/dist [ARTEFACT_DIR]
-import { execFileSync, spawn } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 
 import { chromium } from 'playwright-core';
+
+import { startServer as startSemap, stopServer } from '../support/semap_server.mjs';
 
 const [semap, web, artefacts = join(process.cwd(), 'test-artifacts')] = process.argv.slice(2);
 if (!semap || !web) throw new Error('usage: viewer_test.mjs SEMAP WEB_DIST');
@@ -28,26 +30,8 @@ const check = (ok, what) => {
   if (!ok) failures += 1;
 };
 
-function startServer(port = 0) {
-  const server = spawn(semap, ['serve', '--port', String(port), '--data', join(tmp, 'data'), '--web', web, '--no-demo'], {
-    stdio: ['ignore', 'pipe', 'inherit'],
-  });
-  return new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/listening on http:\/\/127\.0\.0\.1:(\d+)\//);
-      if (m) resolve({ server, port: Number(m[1]) });
-    });
-    server.on('exit', (code) => reject(new Error(`server exited with ${code}`)));
-  });
-}
-
-async function stopServer(server) {
-  const exited = new Promise((r) => server.once('exit', r));
-  server.kill('SIGTERM');
-  await exited;
-}
+const startServer = (port = 0) =>
+  startSemap(semap, ['--port', String(port), '--data', join(tmp, 'data'), '--web', web, '--no-demo']);
 
 // In the page, before its scripts (and again after every reload): the map canvas's pixels,
 // r g b a, read through a 2-D copy (WebGL's own buffer is not readable from here).

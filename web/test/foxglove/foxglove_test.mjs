@@ -9,7 +9,7 @@
 // consistent with the summary, and the same map as map.ply.
 // Usage: node foxglove_test.mjs PATH/TO/semap [--live-only]
 //   --live-only leaves out `semap map` (the sanitizer builds: its recording is the worker's code).
-import { execFileSync, spawn } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -20,6 +20,7 @@ import WebSocket from 'ws';
 
 const { FoxgloveClient } = wsProtocol; // CommonJS: its named exports are the default's
 
+import { startServer, stopServer } from '../support/semap_server.mjs';
 import { compareWithPly, foxgloveTypes, latestMap, readPly, typeFromDescriptorSet, worldPoints } from './foxglove_map.mjs';
 
 const [semap, mode] = process.argv.slice(2);
@@ -38,19 +39,6 @@ const SCHEMAS = { '/semap/map': 'foxglove.PointCloud', '/tf': 'foxglove.FrameTra
 function decode(schema, bytes) {
   if (schema === 'semap.Status') return JSON.parse(new TextDecoder().decode(bytes));
   return types(schema).decode(bytes);
-}
-
-function startServer() {
-  const server = spawn(semap, ['serve', '--port', '0', '--data', join(tmp, 'data'), '--no-demo'], { stdio: ['ignore', 'pipe', 'inherit'] });
-  return new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/listening on http:\/\/127\.0\.0\.1:(\d+)\//);
-      if (m) resolve({ server, port: Number(m[1]) });
-    });
-    server.on('exit', (code) => reject(new Error(`server exited with ${code}`)));
-  });
 }
 
 // A Foxglove client subscribed to every channel; `received` holds each decoded message in order.
@@ -151,7 +139,7 @@ try {
   execFileSync(semap, ['synth', '--scene', 'indoor', '--trajectory', 'loop', '-o', join(tmp, 'clip'), '--frames', '90', '--width', '320',
     '--height', '240', '-q'], { stdio: 'ignore' });
   let port;
-  ({ server, port } = await startServer());
+  ({ server, port } = await startServer(semap, ['--port', '0', '--data', join(tmp, 'data'), '--no-demo']));
   const base = `http://127.0.0.1:${port}`;
   const calibration = readFileSync(join(tmp, 'clip', 'calib.json'), 'utf8');
   const upload = await fetch(`${base}/api/v1/sessions?name=clip.mp4&calibration=${encodeURIComponent(calibration)}`, {
@@ -216,11 +204,7 @@ try {
 } catch (e) {
   check(false, `no exception (${e.stack ?? e})`);
 } finally {
-  if (server) {
-    const exited = new Promise((r) => server.once('exit', r));
-    server.kill('SIGTERM');
-    await exited;
-  }
+  if (server) await stopServer(server);
   rmSync(tmp, { recursive: true, force: true });
 }
 console.log(failures ? `${failures} check(s) failed` : 'all checks passed');
