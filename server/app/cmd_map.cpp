@@ -70,7 +70,7 @@ int runMapCommand(MapArgs args) {
   const MapOutputs out = writeMapOutputs(result, o, args.output);
   const auto state =
       o.run.stop->load() ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
-  recorder.finish(publisher.statusMessage(state, "", out.warnings),
+  recorder.finish(publisher.statusMessage(state, "", out.warnings()),
                   fs::path(args.output) / "map.mcap");
   if (!args.quiet) std::cerr << out.table;
   std::cout << out.summary.dump(2) << std::endl;

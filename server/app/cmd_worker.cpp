@@ -121,11 +121,12 @@ int runWorker(const WorkerArgs& args) {
     const MapOutputs out = writeMapOutputs(result, o, partial);
     const auto state =
         stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
-    recorder.finish(publisher->statusMessage(state, "", out.warnings), partial / "map.mcap");
+    const std::vector<std::string> warnings = out.warnings();
+    recorder.finish(publisher->statusMessage(state, "", warnings), partial / "map.mcap");
     fault.reached("snapshot");
     fs::remove_all(dir / "map");
     fs::rename(partial, dir / "map");
-    publisher->finalStatus(state, "", out.warnings);
+    publisher->finalStatus(state, "", warnings);
     return kExitOk;
   } catch (const std::exception& e) {
     log::error("worker", e.what());

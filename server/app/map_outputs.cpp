@@ -96,7 +96,6 @@ MapOutputs writeMapOutputs(const pipeline::MappingResult& result,
   else
     map::writeDraco(directory / "map.drc", labelledCloud(result), result.classes);
   out.report["warnings"] = warnings;
-  out.warnings = warnings.get<std::vector<std::string>>();
   out.report["mapping"] = mappingReport(result, options);
   // Every option of the run, SLAM's included: `semap map --options report.json` repeats it.
   out.report["options"] = options.toJson();

@@ -14,10 +14,14 @@
 namespace semap::app {
 
 struct MapOutputs {
-  nlohmann::json report;              // as written to report.json
-  std::vector<std::string> warnings;  // report.json's, for the session's final status
-  nlohmann::json summary;             // the short form `semap map` prints
-  std::string table;                  // the evaluation table; empty without ground truth
+  nlohmann::json report;   // as written to report.json
+  nlohmann::json summary;  // the short form `semap map` prints
+  std::string table;       // the evaluation table; empty without ground truth
+
+  // report.json's warnings, for the session's final status.
+  std::vector<std::string> warnings() const {
+    return report["warnings"].get<std::vector<std::string>>();
+  }
 };
 
 // Each stage's latency (count, mean, percentiles): segmentation, fusion and keyframe-to-map

@@ -1,6 +1,8 @@
 #include "slam/board_calibration.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
