@@ -56,7 +56,7 @@ semap_add_gtest(net_tests THREADED
 semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
-          unit/core/camera_test.cpp
+          unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
@@ -90,6 +90,7 @@ semap_add_gtest(foxglove_tests
   LIBS semap_foxglove)
 semap_add_gtest(service_tests THREADED
   SOURCES unit/stream/frame_channel_test.cpp unit/stream/stream_publisher_test.cpp
+          unit/stream/live_source_test.cpp
           unit/service/send_queue_test.cpp unit/service/map_relay_test.cpp
           unit/store/catalog_test.cpp
   LIBS semap_stream semap_service semap_store semap_synth)
@@ -151,6 +152,19 @@ add_test(NAME serve.foxglove
   COMMAND node "${PROJECT_SOURCE_DIR}/web/test/foxglove/foxglove_test.mjs" "$<TARGET_FILE:semap>"
           ${foxglove_mode})
 set_tests_properties(serve.foxglove PROPERTIES TIMEOUT 600)
+
+# `semap live` streaming a synthetic drive into a real server: the session's snapshots and
+# recording, latencies, ATE within 1.5x of the file's; a client killed mid-stream, refused
+# starts, a resume from the recording. Sanitizer builds leave out what depends on speed.
+set(live_mode "")
+if(SEMAP_SANITIZE)
+  set(live_mode "--no-accuracy")
+endif()
+add_test(NAME serve.live_cli
+  COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/integration/live_test.py"
+          "$<TARGET_FILE:semap>" ${live_mode})
+# Serial: it streams at the clip's own rate and measures latencies on both cores.
+set_tests_properties(serve.live_cli PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
 if(SEMAP_SANITIZE)
   return()  # see the top of this file

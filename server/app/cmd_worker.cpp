@@ -2,7 +2,9 @@
 // the session's job.json and a socket on --fd; it maps the input as `semap map` does, streams the
 // map to the server as it grows (stream/stream_publisher.h), and writes the snapshot into DIR/map
 // (built in DIR/map.partial and renamed, so a crash leaves no half snapshot). SIGTERM ends the
-// input early; what was mapped is kept and the session ends interrupted.
+// input early; what was mapped is kept and the session ends interrupted. A live session's frames
+// come from the server on the same socket (stream/live_source.h) and are recorded into the job's
+// input; the client ending the stream, or going away, ends the input and the session is done.
 //
 // `semap worker --probe FILE` prints what OpenCV sees in a file (frames, size) and fails for
 // anything it cannot decode: the server's upload check, run apart from the server.
@@ -26,6 +28,7 @@
 #include "slam/frame_source.h"
 #include "stream/frame_channel.h"
 #include "stream/job.h"
+#include "stream/live_source.h"
 #include "stream/stream_publisher.h"
 #include "synth/sequence_writer.h"
 
@@ -84,6 +87,18 @@ void synthesizeDemo(const fs::path& directory, int frames, const std::atomic<boo
   fs::rename(partial, directory);
 }
 
+// What a live session's user should know about its input, after it ended.
+std::vector<std::string> liveWarnings(const stream::LiveSource& live,
+                                      const proto::SessionStatus& status) {
+  std::vector<std::string> out = live.warnings();
+  if (status.frames_dropped() > 0)
+    out.insert(out.begin(), std::to_string(status.frames_dropped()) + " of " +
+                                std::to_string(live.stats().received) +
+                                " live frames dropped before tracking: they came faster than "
+                                "the tracker");
+  return out;
+}
+
 int runWorker(const WorkerArgs& args) {
   if (!args.probe.empty()) return runProbe(args.probe);
   if (args.job.empty() || args.fd < 0) throw std::invalid_argument("worker: give --job and --fd");
@@ -100,28 +115,48 @@ int runWorker(const WorkerArgs& args) {
     if (job.synthesize) synthesizeDemo(job.input, job.synthesize_frames, stop_requested);
     pipeline::MappingOptions o = job.mappingOptions();
     o.run.stop = &stop_requested;
+    stream::LiveClock live_clock;
     // The stream as Foxglove sees it, recorded beside the snapshot until it joins it.
     foxglove::McapRecorder recorder(dir / "map.mcap.partial");
     publisher = std::make_unique<stream::StreamPublisher>(
         [&writer, &stop_requested, &fault, &recorder](const proto::ServerMessage& m) {
-          recorder.record(m, foxglove::nowNs());
+          // One message per frame is for watching, not for the recording.
+          if (!m.has_tracked()) recorder.record(m, foxglove::nowNs());
           if (m.has_labels() && m.labels().layer() == proto::LabelUpdate::CRF) fault.reached("crf");
           // The server has gone: stop, there is no one to map for.
           if (!writer.write(m)) stop_requested = true;
         },
-        stream::StreamPublisherOptions{.preview_dir = dir / "previews"});
+        stream::StreamPublisherOptions{.preview_dir = dir / "previews",
+                                       .live_clock = job.live ? &live_clock : nullptr});
     fs::create_directories(dir / "previews");
-    const pipeline::MappingResult result =
-        pipeline::runMapping(o, makeSessionSegmenter(o), publisher.get(), [&](int read, int total) {
+    std::unique_ptr<stream::LiveSource> live;
+    if (job.live) {
+      o.run.slam.live = true;
+      live = std::make_unique<stream::LiveSource>(
+          args.fd,
+          stream::LiveSourceOptions{.size = {job.live->width, job.live->height},
+                                    .fps = job.live->fps,
+                                    .recording = job.input,
+                                    .stop = &stop_requested},
+          live_clock, [&publisher] { publisher->frameDropped(); });
+    }
+    const pipeline::MappingResult result = pipeline::runMapping(
+        o, makeSessionSegmenter(o), publisher.get(),
+        [&](int read, int total) {
           publisher->progress(read, total);
           if (read >= 10) fault.reached("decoding");
-        });
+        },
+        live.get());
+    std::vector<std::string> input_warnings;
+    if (live) input_warnings = liveWarnings(*live, publisher->statusMessage({}, "", {}).status());
+    live.reset();  // the recording is complete
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);
     const MapOutputs out = writeMapOutputs(result, o, partial);
     const auto state =
         stop_requested ? proto::SessionStatus::INTERRUPTED : proto::SessionStatus::DONE;
-    const std::vector<std::string> warnings = out.warnings();
+    std::vector<std::string> warnings = out.warnings();
+    warnings.insert(warnings.end(), input_warnings.begin(), input_warnings.end());
     recorder.finish(publisher->statusMessage(state, "", warnings), partial / "map.mcap");
     fault.reached("snapshot");
     fs::remove_all(dir / "map");

@@ -32,6 +32,7 @@ Command addSlamCommand(CLI::App& root);
 Command addCalibrateCommand(CLI::App& root);
 Command addMapCommand(CLI::App& root);
 Command addWorkerCommand(CLI::App& root);
+Command addLiveCommand(CLI::App& root);
 std::vector<Command> addBenchCommands(CLI::App& root);
 Command addSlamBench(CLI::App& bench);   // `bench slam`, registered by addBenchCommands
 Command addMapBench(CLI::App& bench);    // `bench map`, likewise

@@ -1,5 +1,5 @@
 // semap — semi-dense 3D semantic mapping from monocular SLAM. The command-line front door:
-// `semap serve | map | slam | synth | segment | crf | eval | bench | devices`.
+// `semap serve | live | map | slam | synth | calibrate | segment | crf | eval | bench | devices`.
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -52,6 +52,7 @@ int runMain(int argc, char** argv) {
   commands.push_back(addCalibrateCommand(root));
   commands.push_back(addMapCommand(root));
   commands.push_back(addWorkerCommand(root));
+  commands.push_back(addLiveCommand(root));
   commands.push_back(addSegmentCommand(root));
   commands.push_back(addCrfCommand(root));
   for (Command& c : addBenchCommands(root)) commands.push_back(std::move(c));

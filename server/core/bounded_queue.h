@@ -1,7 +1,8 @@
 // A bounded blocking queue joining pipeline stages (docs/architecture.md §3): push blocks while the
-// queue is full (backpressure, so a file source loses nothing), tryPush refuses instead (a
-// live source drops and counts), pop blocks until an item arrives or the queue is closed and
-// drained. Thread-safe; any number of producers and consumers.
+// queue is full (backpressure, so a file source loses nothing), tryPush refuses instead,
+// pushEvictingOldest makes room by dropping the oldest item (a live source, whose newest
+// frame matters most), pop blocks until an item arrives or the queue is closed and drained.
+// Thread-safe; any number of producers and consumers.
 //
 //   BoundedQueue<Keyframe> queue(8);
 //   producer:  queue.push(std::move(kf));  ...  queue.close();
@@ -41,6 +42,21 @@ class BoundedQueue {
     items_.push_back(std::move(item));
     not_empty_.notify_one();
     return true;
+  }
+
+  // Never blocks: when full, the oldest item goes to make room. Returns how many items were
+  // dropped (0 or 1), or -1 (and drops `item`) if the queue is closed.
+  int pushEvictingOldest(T item) {
+    std::lock_guard lock(mutex_);
+    if (closed_) return -1;
+    int evicted = 0;
+    if (items_.size() >= capacity_) {
+      items_.pop_front();
+      evicted = 1;
+    }
+    items_.push_back(std::move(item));
+    not_empty_.notify_one();
+    return evicted;
   }
 
   // Blocks until an item is available; nullopt once the queue is closed and empty.

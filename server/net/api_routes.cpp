@@ -110,6 +110,7 @@ std::string contentTypeOf(const std::string& name) {
   if (name.ends_with(".json")) return "application/json";
   if (name.ends_with("/image")) return "image/jpeg";
   if (name.ends_with("/segmentation")) return "image/png";
+  if (name.ends_with(".avi")) return "video/x-msvideo";
   return "application/octet-stream";
 }
 
@@ -215,14 +216,17 @@ HttpReply Router::finishUpload(const HttpRequest& request,
 Router::StreamTarget Router::streamTarget(const HttpRequest& request, HttpReply* refusal) const {
   const SplitTarget target = splitTarget(request.target);
   const std::optional<SessionPath> session = sessionPath(target.path);
-  if (options_.sessions == nullptr || !session ||
-      (session->rest != "stream" && session->rest != "foxglove")) {
-    *refusal = HttpReply::error(404, "not_found",
-                                "WebSocket only at /api/v1/sessions/{id}/stream or .../foxglove");
+  const bool live = target.path == service::kLivePath;
+  if (options_.sessions == nullptr ||
+      (!live && (!session || (session->rest != "stream" && session->rest != "foxglove")))) {
+    *refusal = HttpReply::error(
+        404, "not_found",
+        "WebSocket only at /api/v1/sessions/{id}/stream, .../foxglove or /api/v1/live");
     return {};
   }
-  const StreamProtocol protocol =
-      session->rest == "foxglove" ? StreamProtocol::kFoxglove : StreamProtocol::kSemap;
+  const StreamProtocol protocol = live                          ? StreamProtocol::kLive
+                                  : session->rest == "foxglove" ? StreamProtocol::kFoxglove
+                                                                : StreamProtocol::kSemap;
   if (protocol == StreamProtocol::kFoxglove &&
       !offersSubprotocol(request, foxglove::kSubprotocol)) {
     *refusal = HttpReply::error(
@@ -241,6 +245,7 @@ Router::StreamTarget Router::streamTarget(const HttpRequest& request, HttpReply*
             " may not open this stream (serve with --token, or --allow-origin for that site)");
     return {};
   }
+  if (live) return {nullptr, protocol, options_.sessions};
   std::shared_ptr<service::MapRelay> relay = options_.sessions->relay(session->id);
   if (!relay) {
     *refusal = HttpReply::error(404, "not_found", "no session " + session->id);

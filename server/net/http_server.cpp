@@ -24,6 +24,7 @@
 #include "net/beast_request.h"
 #include "net/forwarded.h"
 #include "net/foxglove_session.h"
+#include "net/live_session.h"
 #include "net/router.h"
 #include "net/websocket_session.h"
 
@@ -154,9 +155,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
     if (websocket::is_upgrade(message)) {
       HttpReply refusal;
       Router::StreamTarget target = router_.streamTarget(request_, &refusal);
-      if (!target.relay) return answerAndClose(std::move(refusal));
+      if (!target.accepted()) return answerAndClose(std::move(refusal));
       stream_.expires_never();
       auto slots = std::make_shared<SlotPair>(slot_, request_slot_);
+      if (target.protocol == Router::StreamProtocol::kLive)
+        return startLiveWebSocket(stream_.release_socket(), header_parser_->release(), *target.live,
+                                  {}, std::move(slots));
       if (target.protocol == Router::StreamProtocol::kFoxglove)
         return startFoxgloveWebSocket(stream_.release_socket(), header_parser_->release(),
                                       std::move(target.relay), {}, std::move(slots));

@@ -88,8 +88,18 @@ class QueuedWebSocket : public service::Subscriber, public std::enable_shared_fr
     if (!writing_) doClose();
   }
 
+  // Closes once what waits has been written (a last message that explains the close).
+  void closeWhenSent(CloseCode code, std::string reason) {
+    if (closing_) return;
+    closing_ = true;
+    close_reason_ = boost::beast::websocket::close_reason(code, reason);
+    if (!writing_) writeNext();
+  }
+
   // The connection has ended: leave the relay (the last reference then goes).
-  void finish() { relay_->unsubscribe(this); }
+  void finish() {
+    if (relay_) relay_->unsubscribe(this);
+  }
 
   bool closing() const { return closing_; }
 

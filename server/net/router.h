@@ -55,13 +55,16 @@ class Router {
   std::filesystem::path uploadFile() const;
   HttpReply finishUpload(const HttpRequest& request, const std::filesystem::path& body) const;
 
-  // A WebSocket upgrade to GET /api/v1/sessions/{id}/stream (semap's protocol) or
-  // .../foxglove (foxglove.websocket.v1): the session's relay and the protocol, or no relay
+  // A WebSocket upgrade to GET /api/v1/sessions/{id}/stream (semap's protocol),
+  // .../foxglove (foxglove.websocket.v1) or /api/v1/live (a camera that streams in): the
+  // session's relay (the live one is made by its first message) and the protocol, or neither
   // and the reply that refuses it.
-  enum class StreamProtocol { kSemap, kFoxglove };
+  enum class StreamProtocol { kSemap, kFoxglove, kLive };
   struct StreamTarget {
     std::shared_ptr<service::MapRelay> relay;
     StreamProtocol protocol = StreamProtocol::kSemap;
+    service::SessionManager* live = nullptr;  // kLive's
+    bool accepted() const { return relay != nullptr || live != nullptr; }
   };
   StreamTarget streamTarget(const HttpRequest& request, HttpReply* refusal) const;
 

@@ -65,6 +65,13 @@ class Session : public slam::SlamListener {
     worker_->submit({keyframe->frame->colour, index, keyframe->frame->name});
   }
   void mapReset() override { ++generation_; }
+  // SLAM's tracking thread.
+  void frameTracked(const slam::FrameRecord& record) override {
+    if (publisher_ != nullptr) publisher_->frameTracked(record);
+  }
+  void frameDropped() override {
+    if (publisher_ != nullptr) publisher_->frameDropped();
+  }
   // SLAM's graph thread. Only the publisher hears of it before the end: fusion keeps the
   // tracking poses (see the header).
   void posesUpdated(const std::vector<slam::KeyframePose>& poses) override {
@@ -287,8 +294,8 @@ class Session : public slam::SlamListener {
     const cv::Mat labels = semantics::argmaxLabels(prepared.task.scores);
     result_.keyframe_labels.push_back({kf.id, kf.frame->index, kf.frame->name, labels});
     if (publisher_ != nullptr) {
-      publisher_->keyframeAdded(
-          {kf.id, first, world_from_keyframe, camera, points, kf.frame->colour, labels});
+      publisher_->keyframeAdded({kf.id, first, world_from_keyframe, camera, kf.frame->timestamp,
+                                 points, kf.frame->colour, labels});
       publishLabels(LabelLayer::Fused);
     }
     if (options_.crf == CrfSchedule::Periodic && ++keyframes_since_crf_ >= options_.crf_every) {
@@ -353,7 +360,8 @@ class Session : public slam::SlamListener {
 }  // namespace
 
 MappingResult runMapping(const MappingOptions& options, SessionSegmenter segmentation,
-                         MapPublisher* publisher, const std::function<void(int, int)>& progress) {
+                         MapPublisher* publisher, const std::function<void(int, int)>& progress,
+                         slam::FrameSource* source) {
   if (segmentation.segmenter == nullptr) throw std::invalid_argument("no segmenter given");
   MappingResult result;
   options.crf_options.validate(static_cast<int>(segmentation.classes.size()));
@@ -362,7 +370,7 @@ MappingResult runMapping(const MappingOptions& options, SessionSegmenter segment
     throw std::invalid_argument("motion_views must be in [0, 16]");
   if (publisher != nullptr) publisher->started(segmentation.classes);
   Session session(options, publisher, std::move(segmentation), result);
-  result.slam = slam::runSlam(options.run, progress, &session);
+  result.slam = slam::runSlam(options.run, progress, &session, source);
   session.finish();
   session.complete(*result.slam.system);
   return result;

@@ -44,16 +44,22 @@ struct KeyframeChunkData {
   uint64_t first = 0;        // map index of its first point; its points are [first, first + size)
   Sim3 world_from_keyframe;  // the pose fusion placed it with
   PinholeCamera camera;      // rectified
+  double timestamp = 0;      // its frame's (a live frame's capture time)
   std::span<const map::MapPoint> points;  // in the keyframe's own frame
   cv::Mat image;                          // CV_8UC3 BGR, the rectified keyframe image
   cv::Mat labels;                         // CV_8U, the CNN's argmax labels of that image
 };
 
 // What a session tells the outside while it runs (the worker streams it to the server).
-// Called from the semantic thread, in order; the spans are valid during the call only.
+// Called from the semantic thread, in order, except frameTracked; the spans are valid during
+// the call only.
 class MapPublisher {
  public:
   virtual ~MapPublisher() = default;
+  // A frame went through the tracker (SLAM's tracking thread, as it happens).
+  virtual void frameTracked(const slam::FrameRecord& /*record*/) {}
+  // A live frame was dropped before tracking (it came while the tracker was behind).
+  virtual void frameDropped() {}
   // Before anything else: the classes the map's labels index.
   virtual void started(const ClassSet& /*classes*/) {}
   // A keyframe's points joined the map and its scores were fused; labelsUpdated(Fused) follows.
@@ -118,9 +124,11 @@ struct SessionSegmenter {
 };
 
 // Throws std::runtime_error / std::invalid_argument with the reason for bad inputs.
-// `progress(frames_read, frames_total or -1)` after each frame.
+// `progress(frames_read, frames_total or -1)` after each frame. `source` (not owned) replaces
+// the input options.run names (a live camera; see slam::runSlam).
 MappingResult runMapping(const MappingOptions& options, SessionSegmenter segmenter,
                          MapPublisher* publisher = nullptr,
-                         const std::function<void(int, int)>& progress = {});
+                         const std::function<void(int, int)>& progress = {},
+                         slam::FrameSource* source = nullptr);
 
 }  // namespace semap::pipeline

@@ -9,6 +9,7 @@ namespace semap::service {
 
 inline constexpr std::string_view kSessionsPath = "/api/v1/sessions";
 inline constexpr std::string_view kModelsPath = "/api/v1/models";
+inline constexpr std::string_view kLivePath = "/api/v1/live";  // a WebSocket: net/live_session.h
 
 // /api/v1/sessions/{id}
 inline std::string sessionPath(std::string_view id) {

@@ -28,6 +28,8 @@ std::string MapRelay::keyOf(const proto::ServerMessage& m) {
       return "poses";
     case proto::ServerMessage::kPreview:
       return "preview";
+    case proto::ServerMessage::kTracked:
+      return "tracked";
     case proto::ServerMessage::kChunk:
       return "chunk/" + std::to_string(m.chunk().keyframe_id());
     case proto::ServerMessage::kLabels:

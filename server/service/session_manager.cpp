@@ -22,6 +22,7 @@ struct SessionManager::Running {
   proto::SessionStatus last_status;
   bool reported_failure = false;
   bool deleted = false;
+  bool live = false;  // a live camera's: outside max_running, under max_live
   double last_saved = 0;
 };
 
@@ -31,6 +32,9 @@ namespace {
 constexpr std::array<std::string_view, 7> kSnapshotFiles{
     "map.ply",       "map.drc",     "map.mcap", "trajectory.txt",
     "keyframes.txt", "report.json", "eval.json"};
+
+// A live session's frames as its worker recorded them (served with the snapshot's files).
+constexpr std::string_view kLiveRecording = "live.avi";
 
 // Progress reaches the catalog at most this often (status messages come 4 times a second).
 constexpr double kSaveIntervalS = 1.0;
@@ -56,13 +60,23 @@ nlohmann::json progressJson(const proto::SessionStatus& s) {
   for (const proto::StageRate& r : s.rates()) fps[r.stage()] = r.fps();
   nlohmann::json warnings = nlohmann::json::array();
   for (const std::string& w : s.warnings()) warnings.push_back(w);
-  return {{"frames_read", s.frames_read()},
-          {"frames_total", s.frames_total()},
-          {"frames_tracked", s.frames_tracked()},
-          {"keyframes", s.keyframes()},
-          {"points", s.points()},
-          {"fps", fps},
-          {"warnings", warnings}};
+  nlohmann::json out = {{"frames_read", s.frames_read()},
+                        {"frames_total", s.frames_total()},
+                        {"frames_tracked", s.frames_tracked()},
+                        {"keyframes", s.keyframes()},
+                        {"points", s.points()},
+                        {"fps", fps},
+                        {"warnings", warnings}};
+  if (!s.tracking().empty()) out["tracking"] = s.tracking();
+  // A live session's.
+  if (s.frames_dropped() > 0) out["frames_dropped"] = s.frames_dropped();
+  if (s.latencies_size() > 0) {
+    nlohmann::json& latency = out["latency_ms"];
+    for (const proto::StageLatency& l : s.latencies())
+      latency[l.stage()] = {
+          {"median_ms", l.median_ms()}, {"p95_ms", l.p95_ms()}, {"samples", l.samples()}};
+  }
+  return out;
 }
 
 // The upload's extension from the name the user gave ("clip.mp4" -> ".mp4"), so that tools
@@ -109,6 +123,8 @@ void ManagerOptions::validate() const {
   if (max_running < 1 || max_running > 64)
     throw std::invalid_argument("sessions: max_running must be in [1, 64]");
   if (max_queued < 0) throw std::invalid_argument("sessions: max_queued must not be negative");
+  if (max_live < 0 || max_live > 64)
+    throw std::invalid_argument("sessions: max_live must be in [0, 64]");
   if (worker.max_seconds < 0) throw std::invalid_argument("sessions: negative worker time limit");
   if (demo_frames < 10) throw std::invalid_argument("sessions: demo_frames below 10");
 }
@@ -195,21 +211,7 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
                   "the request body is empty: send the video as the body");
   makeRoom(0);  // the upload is in the data directory already (its size may not have been known)
 
-  stream::Job job;
-  job.id = newId();
-  job.name = request.name.empty() ? "upload " + job.id : request.name;
-  job.device = options_.device;
-  if (!request.crf.empty()) job.crf = request.crf;
-  if (request.crf_every > 0) job.crf_every = request.crf_every;
-  job.max_frames = request.max_frames;
-  job.classes = request.classes;
-  job.model = request.model.empty() ? semantics::kDefaultModel : request.model;
-  try {
-    semantics::findModel(job.model);
-  } catch (const std::exception& e) {
-    throw Refusal(RefusalKind::BadInput, "unknown_model", e.what());
-  }
-
+  stream::Job job = newJob(request, "upload");
   nlohmann::json probe;
   try {
     probe = nlohmann::json::parse(runHelper(
@@ -225,20 +227,8 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   job.input = dir / ("upload" + uploadExtension(job.name));
   fs::rename(file, job.input);
   upload.path.clear();
-  if (!request.calibration.empty()) {
-    if (request.calibration.front() == '{') {
-      writeFileAtomically(dir / "calib.json", request.calibration);
-      job.calibration = (dir / "calib.json").string();
-    } else {
-      job.calibration = request.calibration;  // a preset (net checked the name)
-    }
-    try {
-      resolveCalibration(job.calibration, job.input, probe.at("width").get<int>(),
-                         probe.at("height").get<int>());
-    } catch (const std::exception& e) {
-      throw Refusal(RefusalKind::BadInput, "bad_calibration", e.what());
-    }
-  }
+  setCalibration(job, request.calibration, probe.at("width").get<int>(),
+                 probe.at("height").get<int>());
   job.validate();
   writeFileAtomically(dir / "job.json", job.toJson().dump(2));
 
@@ -256,6 +246,87 @@ nlohmann::json SessionManager::createFromUpload(const fs::path& file,
   return describe(record);
 }
 
+stream::Job SessionManager::newJob(const UploadRequest& request, const std::string& kind) const {
+  stream::Job job;
+  job.id = newId();
+  job.name = request.name.empty() ? kind + " " + job.id : request.name;
+  job.device = options_.device;
+  if (!request.crf.empty()) job.crf = request.crf;
+  if (request.crf_every > 0) job.crf_every = request.crf_every;
+  job.max_frames = request.max_frames;
+  job.classes = request.classes;
+  job.model = request.model.empty() ? semantics::kDefaultModel : request.model;
+  try {
+    semantics::findModel(job.model);
+  } catch (const std::exception& e) {
+    throw Refusal(RefusalKind::BadInput, "unknown_model", e.what());
+  }
+  return job;
+}
+
+void SessionManager::setCalibration(stream::Job& job, const std::string& calibration, int width,
+                                    int height) const {
+  if (calibration.empty()) return;
+  if (calibration.front() == '{') {
+    const fs::path file = sessionDir(job.id) / "calib.json";
+    writeFileAtomically(file, calibration);
+    job.calibration = file.string();
+  } else {
+    job.calibration = calibration;  // a preset (net checked the name)
+  }
+  try {
+    resolveCalibration(job.calibration, job.input, width, height);
+  } catch (const std::exception& e) {
+    throw Refusal(RefusalKind::BadInput, "bad_calibration", e.what());
+  }
+}
+
+LiveSession SessionManager::startLive(const LiveRequest& request) {
+  stream::Job job = newJob(request.session, "live");
+  job.live = stream::Job::Live{request.width, request.height, request.fps > 0 ? request.fps : 15};
+  const fs::path dir = sessionDir(job.id);
+  fs::create_directories(dir);
+  struct RemoveOnError {
+    fs::path path;
+    ~RemoveOnError() {
+      std::error_code ec;
+      if (!path.empty()) fs::remove_all(path, ec);
+    }
+  } session_dir{dir};
+  job.input = dir / kLiveRecording;  // the worker records the frames here
+  setCalibration(job, request.session.calibration, request.width, request.height);
+  try {
+    job.validate();
+  } catch (const std::invalid_argument& e) {
+    throw Refusal(RefusalKind::BadInput, "bad_live_start", e.what());
+  }
+  writeFileAtomically(dir / "job.json", job.toJson().dump(2));
+
+  std::lock_guard lock(mutex_);
+  if (stopping_) throw Refusal(RefusalKind::Busy, "stopping", "the server is stopping");
+  const auto live = std::count_if(running_.begin(), running_.end(),
+                                  [](const auto& entry) { return entry.second->live; });
+  if (live >= options_.max_live)
+    throw Refusal(RefusalKind::Busy, "too_many_live",
+                  "the server maps " + std::to_string(live) +
+                      " live cameras already, its limit; try again when one has finished");
+  finished_.clear();
+  store::SessionRecord record = queuedRecord(job);
+  catalog_.insert(record);
+  session_dir.path.clear();
+  log::info("sessions", "live session " + job.id + " started: " + job.name);
+  startLocked(job.id);
+  const auto it = running_.find(job.id);
+  if (it == running_.end())
+    throw Refusal(RefusalKind::Busy, "worker_failed", "the session's worker could not start");
+  it->second->live = true;
+  try {
+    return {job.id, relayLocked(job.id), it->second->worker->input()};
+  } catch (const std::exception& e) {
+    throw Refusal(RefusalKind::Busy, "worker_failed", e.what());
+  }
+}
+
 void SessionManager::queueLocked(const std::string& id) {
   // Workers that ended are destroyed here, never on their own threads (onExit runs on one).
   finished_.clear();
@@ -265,8 +336,11 @@ void SessionManager::queueLocked(const std::string& id) {
 }
 
 void SessionManager::scheduleLocked() {
-  while (!stopping_ && !queue_.empty() &&
-         static_cast<int>(running_.size()) < options_.max_running) {
+  const auto files = [&] {
+    return std::count_if(running_.begin(), running_.end(),
+                         [](const auto& entry) { return !entry.second->live; });
+  };
+  while (!stopping_ && !queue_.empty() && files() < options_.max_running) {
     const std::string id = queue_.front();
     queue_.pop_front();
     startLocked(id);
@@ -331,6 +405,16 @@ void SessionManager::publishStatus(const store::SessionRecord& record,
     }
   if (p.contains("warnings"))
     for (const auto& w : p["warnings"]) s.add_warnings(w.get<std::string>());
+  s.set_tracking(p.value("tracking", ""));
+  s.set_frames_dropped(p.value("frames_dropped", uint64_t{0}));
+  if (p.contains("latency_ms"))
+    for (const auto& [stage, l] : p["latency_ms"].items()) {
+      proto::StageLatency& latency = *s.add_latencies();
+      latency.set_stage(stage);
+      latency.set_median_ms(l.value("median_ms", 0.0));
+      latency.set_p95_ms(l.value("p95_ms", 0.0));
+      latency.set_samples(l.value("samples", 0u));
+    }
   s.set_error(record.error);
   relay->publish(m);
 }
@@ -460,6 +544,9 @@ nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
     out[key] = progress.value(key, 0);
   out["fps"] = progress.value("fps", nlohmann::json::object());
   out["warnings"] = progress.value("warnings", nlohmann::json::array());
+  for (const char* key : {"tracking", "frames_dropped", "latency_ms"})
+    if (progress.contains(key)) out[key] = progress[key];
+  out["live"] = r.job.contains("live");
   nlohmann::json parameters = r.job;
   parameters.erase("input");
   parameters.erase("id");
@@ -474,6 +561,11 @@ nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
     if (fs::is_regular_file(sessionDir(r.id) / "map" / name, ec))
       files[std::string(name)] = sessionFilePath(r.id, name);
   }
+  std::error_code ec;
+  // While the worker records it, the video is not whole yet.
+  if (r.state != store::SessionState::Running &&
+      fs::is_regular_file(sessionDir(r.id) / kLiveRecording, ec))
+    files[std::string(kLiveRecording)] = sessionFilePath(r.id, kLiveRecording);
   out["files"] = files;
   if (r.state == store::SessionState::Done && r.stats.contains("mapping"))
     out["points"] = r.stats["mapping"].value("map_points", out["points"].get<uint64_t>());
@@ -579,6 +671,7 @@ nlohmann::json SessionManager::resume(const std::string& id) {
     throw Refusal(RefusalKind::Conflict, "not_resumable",
                   "only an interrupted or failed session can resume; this one is " +
                       std::string(store::stateName(record->state)));
+  resumeFromRecording(*record);
   record->progress = {{"frames_read", 0},
                       {"frames_total", record->progress.value("frames_total", 0)}};
   record->error.clear();
@@ -596,11 +689,25 @@ nlohmann::json SessionManager::resume(const std::string& id) {
   return describe(*record);
 }
 
+void SessionManager::resumeFromRecording(store::SessionRecord& record) {
+  stream::Job job = stream::Job::fromJson(record.job);
+  if (!job.live) return;
+  std::error_code ec;
+  if (!fs::is_regular_file(job.input, ec) || fs::file_size(job.input, ec) == 0)
+    throw Refusal(RefusalKind::Conflict, "not_resumable",
+                  "the live session recorded no frames to map again");
+  job.live.reset();  // its frames are a file now
+  writeFileAtomically(sessionDir(job.id) / "job.json", job.toJson().dump(2));
+  record.job = job.toJson();
+}
+
 std::optional<fs::path> SessionManager::file(const std::string& id, const std::string& name) const {
   if (!isPlainName(id)) return std::nullopt;
   fs::path path;
   if (std::find(kSnapshotFiles.begin(), kSnapshotFiles.end(), name) != kSnapshotFiles.end()) {
     path = sessionDir(id) / "map" / name;
+  } else if (name == kLiveRecording) {
+    path = sessionDir(id) / kLiveRecording;
   } else if (name.starts_with("keyframes/")) {
     const std::string rest = name.substr(10);
     const size_t slash = rest.find('/');
@@ -617,7 +724,9 @@ std::optional<fs::path> SessionManager::file(const std::string& id, const std::s
   } else {
     return std::nullopt;
   }
-  if (!catalog_.get(id)) return std::nullopt;
+  const std::optional<store::SessionRecord> record = catalog_.get(id);
+  if (!record) return std::nullopt;
+  if (name == kLiveRecording && record->state == store::SessionState::Running) return std::nullopt;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return std::nullopt;
   return path;

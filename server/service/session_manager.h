@@ -6,7 +6,8 @@
 // queued again. Thread-safe.
 //
 // Data directory: semap.db, uploads/ (bodies being received), sessions/<id>/ with job.json,
-// the upload, calib.json when given, worker.log, previews/ (keyframe images as they come) and
+// the upload (a live session's recorded frames: live.avi and live.avi.txt), calib.json when
+// given, worker.log, previews/ (keyframe images as they come) and
 // map/ (the snapshot, renamed into place complete), and demo/ (the built-in demo sequence).
 #pragma once
 
@@ -35,6 +36,8 @@ struct ManagerOptions {
   std::filesystem::path executable;  // for `semap worker`; not saved: the running binary
   int max_running = 1;               // sessions processed at once
   int max_queued = 32;               // waiting sessions; more uploads get 503
+  // Live sessions at once, besides max_running (a camera cannot wait in the queue); more get 503.
+  int max_live = 1;
   WorkerLimits worker;
   std::string device;           // Vulkan device for the workers
   bool demo = false;            // render and map a synthetic demo sequence when there is none yet
@@ -49,6 +52,7 @@ struct ManagerOptions {
     visit("data_dir", self.data_dir);
     visit("max_running", self.max_running);
     visit("max_queued", self.max_queued);
+    visit("max_live", self.max_live);
     visit("worker", self.worker);
     visit("device", self.device);
     visit("demo", self.demo);
@@ -57,6 +61,20 @@ struct ManagerOptions {
     visit("disk_quota_bytes", self.disk_quota_bytes);
   }
   void validate() const;
+};
+
+// A live camera's session (GET /api/v1/live): the request's parameters and the frame size.
+struct LiveRequest {
+  UploadRequest session;  // max_frames applies as to a file
+  int width = 0, height = 0;
+  double fps = 0;  // nominal; 0: 15
+};
+
+// A started live session: its stream, and the way to its worker for the camera's frames.
+struct LiveSession {
+  std::string id;
+  std::shared_ptr<MapRelay> relay;
+  std::shared_ptr<WorkerInput> input;
 };
 
 class SessionManager {
@@ -76,6 +94,11 @@ class SessionManager {
   // Busy, OutOfSpace); the file is removed then.
   nlohmann::json createFromUpload(const std::filesystem::path& file, const UploadRequest& request);
 
+  // Starts a live session at once: its worker records and maps the frames sent to
+  // LiveSession::input, and the session finishes (its map so far) when the input ends.
+  // Throws Refusal (BadInput for the model, calibration or size; Busy past max_live).
+  LiveSession startLive(const LiveRequest& request);
+
   std::vector<nlohmann::json> list() const;
   // The segmentation models on the model search path: {"default": name, "models": [{"name",
   // "usable": true, "class_set", "format", "input": "480xauto"} or {"name", "usable": false,
@@ -88,7 +111,8 @@ class SessionManager {
   // Conflict, Busy).
   nlohmann::json resume(const std::string& id);
   // A file of the session: "map.ply", "map.drc", "map.mcap", "trajectory.txt", "keyframes.txt",
-  // "report.json", "eval.json", "keyframes/<k>/image", "keyframes/<k>/segmentation".
+  // "report.json", "eval.json", "keyframes/<k>/image", "keyframes/<k>/segmentation", and a live
+  // session's "live.avi" (its frames as recorded) once it no longer runs.
   // nullopt when the name is not one of them or the file is not there (yet).
   std::optional<std::filesystem::path> file(const std::string& id, const std::string& name) const;
   std::shared_ptr<MapRelay> relay(const std::string& id) const;
@@ -104,6 +128,14 @@ class SessionManager {
   struct Running;
   std::filesystem::path sessionDir(const std::string& id) const;
   void startDemo();
+  // A new job from the request's parameters (the model checked); `kind` names it by default.
+  stream::Job newJob(const UploadRequest& request, const std::string& kind) const;
+  // Sets the job's calibration (a JSON one becomes the session's calib.json), checked against
+  // the frame size; throws Refusal (BadInput).
+  void setCalibration(stream::Job& job, const std::string& calibration, int width,
+                      int height) const;
+  // A live session resumes from the video its worker recorded; throws Refusal without one.
+  void resumeFromRecording(store::SessionRecord& record);
   void removeLocked(const std::string& id);
   void queueLocked(const std::string& id);
   void scheduleLocked();

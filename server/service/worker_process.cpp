@@ -157,7 +157,11 @@ void WorkerProcess::run() {
       break;
     }
   }
-  ::close(socket_);
+  {
+    std::lock_guard lock(input_mutex_);  // input() must not duplicate a closed descriptor
+    ::close(socket_);
+    socket_ = -1;
+  }
   int status = 0;
   while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
   }
@@ -174,6 +178,15 @@ WorkerProcess::~WorkerProcess() {
   }
   kill();
   thread_.join();
+}
+
+std::shared_ptr<WorkerInput> WorkerProcess::input() {
+  std::lock_guard lock(input_mutex_);
+  if (!input_) {
+    if (socket_ < 0) throw std::runtime_error("the worker has already exited");
+    input_ = std::make_shared<WorkerInput>(socket_);
+  }
+  return input_;
 }
 
 void WorkerProcess::terminate() {

@@ -10,11 +10,14 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "semap.pb.h"
+#include "service/worker_input.h"
 
 namespace semap::service {
 
@@ -51,6 +54,8 @@ class WorkerProcess {
   WorkerProcess(const WorkerProcess&) = delete;
   WorkerProcess& operator=(const WorkerProcess&) = delete;
 
+  // The way to send the worker messages (a live session's frames); made on first use.
+  std::shared_ptr<WorkerInput> input();
   void terminate();  // SIGTERM: the worker keeps what it mapped and exits
   void kill();       // SIGKILL
   pid_t pid() const { return pid_.load(); }
@@ -64,6 +69,8 @@ class WorkerProcess {
   std::atomic<pid_t> pid_{0};
   std::atomic<bool> kill_requested_{false};
   int socket_ = -1;
+  std::mutex input_mutex_;
+  std::shared_ptr<WorkerInput> input_;
   std::thread thread_;
 };
 

@@ -22,6 +22,7 @@ void SlamOptions::validate() const {
   if (!(keyframe_distance > 0) || !(keyframe_usage > 0))
     fail("keyframe_distance and keyframe_usage must be positive");
   if (queue_capacity < 1) fail("queue_capacity must be at least 1");
+  if (live_queue < 1) fail("live_queue must be at least 1");
   if (relocalisation_candidates < 0 || relocalisation_feature_keyframes < 0 ||
       relocalisation_feature_tries < 0)
     fail("relocalisation counts must not be negative");

@@ -47,9 +47,14 @@ struct SlamOptions {
   int relocalisation_feature_tries = 2;
   int relocalisation_feature_interval = 3;
   // Bounded queues between the threads (frames). For file sources they block (nothing is
-  // dropped); a live source drops frames when the tracker's queue is full.
+  // dropped). A live source's frames wait for the tracker at most `live_queue` deep: when the
+  // tracker is behind, the oldest is dropped, so the pose it reports is of a recent frame.
+  // Live, the tracker also takes the newest depth map there is instead of waiting for the one
+  // a frame behind, and a tracked frame that finds `live_queue` frames waiting for the depth
+  // filter is not used to refine depth (keyframes always go).
   int queue_capacity = 8;
   bool live = false;
+  int live_queue = 2;
   uint32_t seed = 1;  // random initialisation
 
   void validate() const;  // throws std::invalid_argument naming the field
@@ -76,6 +81,7 @@ struct SlamOptions {
     visit("relocalisation_feature_interval", self.relocalisation_feature_interval);
     visit("queue_capacity", self.queue_capacity);
     visit("live", self.live);
+    visit("live_queue", self.live_queue);
     visit("seed", self.seed);
   }
 };

@@ -9,11 +9,13 @@
 namespace semap::slam {
 
 SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress,
-                SlamListener* listener) {
+                SlamListener* listener, FrameSource* given_source) {
   using Clock = std::chrono::steady_clock;
   const Clock::time_point start = Clock::now();
   SlamRun run;
-  std::unique_ptr<FrameSource> source = openFrameSource(options.input);
+  std::unique_ptr<FrameSource> opened;
+  if (given_source == nullptr) opened = openFrameSource(options.input);
+  FrameSource* source = given_source != nullptr ? given_source : opened.get();
   run.source = source->description();
   const cv::Size size = source->frameSize();
   run.calibration = resolveCalibration(options.calibration, options.input, size.width, size.height);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/calibration.h"
+#include "slam/frame_source.h"
 #include "slam/slam_system.h"
 
 namespace semap::slam {
@@ -45,10 +46,12 @@ struct SlamRun {
   std::unique_ptr<SlamSystem> system;    // finished
 };
 
-// `progress(frames_read, frames_total or -1)` after each frame. Throws std::runtime_error or
-// std::invalid_argument with the reason for bad inputs.
+// `progress(frames_read, frames_total or -1)` after each frame. `source` (not owned) replaces
+// the one options.input names (a live camera); the calibration is still resolved against
+// options.input. Throws std::runtime_error or std::invalid_argument with the reason for bad
+// inputs.
 SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress = {},
-                SlamListener* listener = nullptr);
+                SlamListener* listener = nullptr, FrameSource* source = nullptr);
 
 // A keyframe's semi-dense points that passed the filter, in its own frame.
 struct KeyframePoint {

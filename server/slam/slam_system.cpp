@@ -52,6 +52,17 @@ class ReferenceBoard {
     references_.erase(references_.begin(), references_.lower_bound(version));
     return references_.at(version);
   }
+  // Blocks until `version` or a later one exists; returns the newest and its version, and
+  // forgets the older ones (a live tracker takes what mapping has, however far behind).
+  std::pair<int, ReferencePtr> waitForNewest(int version) {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] {
+      return failed_ || (!references_.empty() && references_.rbegin()->first >= version);
+    });
+    if (failed_) throw std::runtime_error("slam: the mapping thread stopped");
+    references_.erase(references_.begin(), std::prev(references_.end()));
+    return *references_.rbegin();
+  }
   void fail() {
     std::lock_guard lock(mutex_);
     failed_ = true;
@@ -90,8 +101,9 @@ struct SlamSystem::Impl {
       : camera(camera_),
         options(options_),
         listener(listener_),
-        input(static_cast<size_t>(options_.queue_capacity)),
-        mapping_queue(static_cast<size_t>(options_.queue_capacity)),
+        input(static_cast<size_t>(options_.live ? options_.live_queue : options_.queue_capacity)),
+        mapping_queue(
+            static_cast<size_t>(options_.live ? options_.live_queue : options_.queue_capacity)),
         graph_queue(static_cast<size_t>(options_.queue_capacity)),
         initialiser(options_.initialiser),
         optimiser(options_.optimiser) {}
@@ -210,6 +222,14 @@ struct SlamSystem::Impl {
   }
 
   void sendJob(MappingJob job) {
+    // Live, a frame that only refines the depth map is skipped when mapping is behind (its
+    // pose stands; the next frames refine): the tracker never waits for the depth filter.
+    if (options.live && job.kind == JobKind::kTrack && job.new_keyframe < 0 &&
+        !mapping_queue.tryPush(job)) {
+      std::lock_guard lock(stats_mutex);
+      ++stats.frames_not_mapped;
+      return;
+    }
     if (!mapping_queue.push(std::move(job))) throw std::runtime_error("slam: mapping queue closed");
   }
 
@@ -224,6 +244,7 @@ struct SlamSystem::Impl {
     r.state = TrackingState::kOk;
     r.keyframe = next_keyframe_id - 1;
     r.quality = r.usage = 1;
+    r.raw_world_from_frame = raw_previous;
     publishRecord(r);
   }
 
@@ -285,9 +306,17 @@ struct SlamSystem::Impl {
 
   int referenceVersion() const { return std::max(next_seq - 2, sync_seq); }
 
-  void track(const FramePtr& frame) {
+  // The depth map to track against and its version. A file source waits for the one a fixed
+  // lag behind (the same input gives the same map); a live one takes the newest there is,
+  // waiting only for a new map or a relocalisation to be in it.
+  std::pair<int, ReferencePtr> reference() {
+    if (options.live) return board.waitForNewest(sync_seq);
     const int version = referenceVersion();
-    const ReferencePtr reference = board.waitFor(version);
+    return {version, board.waitFor(version)};
+  }
+
+  void track(const FramePtr& frame) {
+    const auto [version, reference] = this->reference();
     if (reference->keyframe_id != brightness_keyframe) {
       // With the prior the brightness is the keyframe's own: a new keyframe is a recent
       // frame, its brightness the next frame's.
@@ -345,6 +374,7 @@ struct SlamSystem::Impl {
     r.state = state;
     r.keyframe = reference->keyframe_id;
     r.keyframe_from_frame = keyframe_from_frame;
+    r.raw_world_from_frame = raw_previous;
     r.quality = result.quality;
     r.usage = result.usage;
     publishRecord(r);
@@ -382,8 +412,7 @@ struct SlamSystem::Impl {
   }
 
   void relocalise(const FramePtr& frame) {
-    const int version = referenceVersion();
-    const ReferencePtr current = board.waitFor(version);
+    const auto [version, current] = reference();
     std::vector<ReferencePtr> candidates;
     if (current) candidates.push_back(current);
     {
@@ -483,6 +512,7 @@ struct SlamSystem::Impl {
     r.state = TrackingState::kRelocalised;
     r.keyframe = candidate.keyframe_id;
     r.keyframe_from_frame = keyframe_from_frame;
+    r.raw_world_from_frame = raw_previous;
     r.quality = result.quality;
     r.usage = result.usage;
     publishRecord(r);
@@ -669,13 +699,18 @@ void SlamSystem::addFrame(FramePtr frame) {
     std::lock_guard lock(impl_->stats_mutex);
     ++impl_->stats.frames_in;
   }
-  const bool accepted = impl_->options.live ? impl_->input.tryPush(std::move(frame))
-                                            : impl_->input.push(std::move(frame));
-  if (!accepted) {
+  const int dropped = impl_->options.live ? impl_->input.pushEvictingOldest(std::move(frame))
+                                          : (impl_->input.push(std::move(frame)) ? 0 : -1);
+  if (dropped < 0) {
     std::lock_guard lock(impl_->error_mutex);
     if (impl_->error) std::rethrow_exception(impl_->error);
-    std::lock_guard stats_lock(impl_->stats_mutex);
-    ++impl_->stats.frames_dropped;
+  }
+  if (dropped != 0) {
+    {
+      std::lock_guard stats_lock(impl_->stats_mutex);
+      ++impl_->stats.frames_dropped;
+    }
+    if (impl_->listener != nullptr) impl_->listener->frameDropped();
   }
 }
 

@@ -42,6 +42,8 @@ struct FrameRecord {
   TrackingState state = TrackingState::kInitialising;
   int keyframe = -1;  // the keyframe the pose is relative to; -1 without pose
   SE3 keyframe_from_frame;
+  // The tracking-chained pose (the frame of Keyframe::raw_world_from_keyframe), when it has one.
+  SE3 raw_world_from_frame;
   float quality = 0, usage = 0;
   bool hasPose() const { return keyframe >= 0; }
 };
@@ -54,6 +56,7 @@ struct StageTiming {
 
 struct SlamStats {
   int frames_in = 0, frames_dropped = 0, frames_tracked = 0, frames_lost = 0;
+  int frames_not_mapped = 0;  // live: tracked, but mapping was behind (no depth refinement)
   int keyframes = 0, relocalisations = 0, resets = 0, initialisation_attempts = 0;
   StageTiming tracking, mapping, graph, initialisation;
   OptimiserStats optimiser;
@@ -64,6 +67,8 @@ class SlamListener {
  public:
   virtual ~SlamListener() = default;
   virtual void frameTracked(const FrameRecord& /*record*/) {}
+  // A live source's frame was pushed out before the tracker saw it (addFrame's thread).
+  virtual void frameDropped() {}
   virtual void keyframeFinalised(const KeyframePtr& /*keyframe*/, const KeyframePose& /*pose*/) {}
   virtual void posesUpdated(const std::vector<KeyframePose>& /*poses*/) {}
   virtual void mapReset() {}
@@ -78,7 +83,8 @@ class SlamSystem {
   SlamSystem& operator=(const SlamSystem&) = delete;
 
   // Frames must come in order with the camera's size (rectified). A file source blocks
-  // here when the tracker is behind; a live one (options.live) drops the frame instead.
+  // here when the tracker is behind; a live one (options.live) drops its oldest waiting frame
+  // instead (counted in SlamStats::frames_dropped).
   void addFrame(FramePtr frame);
   // Ends the input, drains every stage, finalises the last keyframe, joins the threads.
   // Rethrows the first error a stage hit.

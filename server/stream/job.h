@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "pipeline/mapping_session.h"
@@ -26,6 +27,13 @@ struct Job {
   // Render a synthetic indoor sequence into `input` first, unless one is there (the demo).
   bool synthesize = false;
   int synthesize_frames = 200;  // the demo's length: mapped within a minute on two cores
+  // A live session: frames come from the worker's socket (stream/live_source.h) and are
+  // recorded into `input`, from which the session can later be resumed as a file.
+  struct Live {
+    int width = 0, height = 0;
+    double fps = 15;  // nominal, for the recording
+  };
+  std::optional<Live> live;
 
   nlohmann::json toJson() const;
   // Throws std::invalid_argument naming the bad field.

@@ -79,6 +79,7 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
   chunk.first = c.first;
   chunk.size = c.points.size();
   chunk.world_from_keyframe = c.world_from_keyframe;
+  chunk.timestamp = c.timestamp;
   for (const map::MapPoint& p : c.points) {
     chunk.points.position.push_back(p.position);
     chunk.points.rgb.push_back(p.rgb);
@@ -89,8 +90,42 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
     std::lock_guard lock(mutex_);
     points_ += c.points.size();
     ++keyframes_;
+    if (options_.live_clock != nullptr)
+      keyframe_latency_.add(options_.live_clock->millisecondsSince(c.timestamp));
   }
   sendPreview(c);
+}
+
+void StreamPublisher::frameTracked(const slam::FrameRecord& record) {
+  proto::ServerMessage message;
+  proto::TrackedFrame& out = *message.mutable_tracked();
+  out.set_frame_index(static_cast<uint64_t>(record.index));
+  out.set_t_s(record.timestamp);
+  out.set_tracking(slam::stateName(record.state));
+  if (record.hasPose()) {
+    out.set_has_pose(true);
+    *out.mutable_world_from_camera() = toProto(Sim3(record.raw_world_from_frame));
+    out.set_keyframe_id(static_cast<uint32_t>(record.keyframe));
+  }
+  {
+    std::lock_guard lock(mutex_);
+    // The initialiser tracks its buffered frames again once it has a map: count each once.
+    const auto index = static_cast<size_t>(std::max(record.index, 0));
+    if (posed_.size() <= index) posed_.resize(index + 1, false);
+    if (record.hasPose() && !posed_[index]) {
+      posed_[index] = true;
+      ++frames_tracked_;
+      if (options_.live_clock != nullptr)
+        pose_latency_.add(options_.live_clock->millisecondsSince(record.timestamp));
+    }
+    tracking_ = out.tracking();
+  }
+  send(message);
+}
+
+void StreamPublisher::frameDropped() {
+  std::lock_guard lock(mutex_);
+  ++frames_dropped_;
 }
 
 void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
@@ -119,6 +154,7 @@ void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint
   *out.mutable_world_from_keyframe() = toProto(chunk.world_from_keyframe);
   out.set_draco(std::move(encoded.bytes));
   out.set_point_count(static_cast<uint32_t>(chunk.size));
+  out.set_t_s(chunk.timestamp);
   send(message);
 }
 
@@ -230,7 +266,18 @@ proto::ServerMessage StreamPublisher::statusMessage(
     std::lock_guard lock(mutex_);
     s.set_state(state);
     s.set_frames_read(static_cast<uint64_t>(frames_read_));
-    s.set_frames_tracked(static_cast<uint64_t>(frames_read_));
+    s.set_frames_tracked(static_cast<uint64_t>(frames_tracked_));
+    s.set_tracking(tracking_);
+    s.set_frames_dropped(frames_dropped_);
+    for (const auto& [stage, samples] :
+         {std::pair{"pose", &pose_latency_}, std::pair{"keyframe", &keyframe_latency_}}) {
+      if (samples->count() == 0) continue;
+      proto::StageLatency& latency = *s.add_latencies();
+      latency.set_stage(stage);
+      latency.set_median_ms(samples->percentile(50));
+      latency.set_p95_ms(samples->percentile(95));
+      latency.set_samples(static_cast<uint32_t>(samples->count()));
+    }
     s.set_frames_total(frames_total_ > 0 ? static_cast<uint64_t>(frames_total_) : 0);
     s.set_keyframes(static_cast<uint32_t>(keyframes_));
     s.set_points(points_);

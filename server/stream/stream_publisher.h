@@ -16,9 +16,11 @@
 #include <vector>
 
 #include "core/class_set.h"
+#include "core/latency.h"
 #include "map/draco_chunk.h"
 #include "pipeline/mapping_session.h"
 #include "semap.pb.h"
+#include "stream/live_clock.h"
 
 namespace semap::stream {
 
@@ -32,6 +34,8 @@ struct StreamPublisherOptions {  // not JSON: the worker makes it
   // Progress messages at most this often (the last one always goes).
   double status_interval_s = 0.25;
   map::ChunkCodecOptions codec;
+  // A live session's: latencies from capture (pose, keyframe) go into the status.
+  const LiveClock* live_clock = nullptr;
 };
 
 class StreamPublisher : public pipeline::MapPublisher {
@@ -45,6 +49,9 @@ class StreamPublisher : public pipeline::MapPublisher {
                      std::span<const float> confidences) override;
   void posesUpdated(const std::vector<slam::KeyframePose>& poses) override;
   void mapReset() override;
+  // A TrackedFrame per frame, and the status's tracking state and count.
+  void frameTracked(const slam::FrameRecord& record) override;
+  void frameDropped() override;
 
   // Frames read so far and in all (-1: unknown). Sends a status now and then.
   void progress(int frames_read, int frames_total);
@@ -62,6 +69,7 @@ class StreamPublisher : public pipeline::MapPublisher {
     std::vector<uint32_t> decoded_order;  // empty until the chunk is sent
     map::ChunkPoints points;              // until the chunk is sent
     Sim3 world_from_keyframe;
+    double timestamp = 0;
     std::string sent_labels[2], sent_confidences[2];  // by layer, decoded order
   };
   void sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
@@ -78,8 +86,12 @@ class StreamPublisher : public pipeline::MapPublisher {
   std::map<int, Chunk> chunks_;  // by keyframe id; the semantic thread's
   bool hello_sent_ = false;
 
-  mutable std::mutex mutex_;  // the status counters below
-  int frames_read_ = 0, frames_total_ = -1;
+  mutable std::mutex mutex_;                                      // the status counters below
+  int frames_read_ = 0, frames_total_ = -1, frames_tracked_ = 0;  // tracked: with a pose
+  uint64_t frames_dropped_ = 0;
+  std::vector<bool> posed_;  // by frame index: tracked with a pose (frames_tracked_ counts them)
+  std::string tracking_;
+  LatencySamples pose_latency_, keyframe_latency_;  // with a live clock
   uint64_t points_ = 0;
   size_t keyframes_ = 0;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();

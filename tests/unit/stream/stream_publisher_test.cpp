@@ -176,3 +176,62 @@ TEST(StreamPublisher, LabelUpdatesFollowTheDecodedPointOrder) {
 
 }  // namespace
 }  // namespace semap::stream
+
+namespace semap::stream {
+namespace {
+
+slam::FrameRecord record(int index, double t, slam::TrackingState state, int keyframe) {
+  slam::FrameRecord r;
+  r.index = index;
+  r.timestamp = t;
+  r.state = state;
+  r.keyframe = keyframe;
+  r.raw_world_from_frame = SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(index, 0, 0));
+  return r;
+}
+
+TEST(StreamPublisher, EveryFrameIsSentAsTrackedAndCountedOnceWithItsPose) {
+  std::vector<proto::ServerMessage> messages;
+  LiveClock clock;
+  StreamPublisher publisher([&](const proto::ServerMessage& m) { messages.push_back(m); },
+                            {.live_clock = &clock});
+  using slam::TrackingState;
+  const double now = LiveClock::now();
+  clock.arrived(now - 1.0, now - 1.0);  // the client's clock is this one
+  publisher.frameTracked(record(0, now - 1.0, TrackingState::kInitialising, -1));
+  publisher.frameTracked(record(1, now - 0.9, TrackingState::kInitialising, -1));
+  // Initialised: the initialiser's frames are tracked again, then the next ones.
+  publisher.frameTracked(record(0, now - 1.0, TrackingState::kOk, 0));
+  publisher.frameTracked(record(1, now - 0.9, TrackingState::kOk, 0));
+  publisher.frameTracked(record(1, now - 0.9, TrackingState::kOk, 0));
+  publisher.frameTracked(record(2, now - 0.8, TrackingState::kLost, -1));
+  publisher.frameDropped();
+  publisher.frameTracked(record(4, now - 0.6, TrackingState::kWeak, 0));
+
+  ASSERT_EQ(messages.size(), 7u);
+  const proto::TrackedFrame& first = messages[0].tracked();
+  EXPECT_EQ(first.frame_index(), 0u);
+  EXPECT_EQ(first.tracking(), "initialising");
+  EXPECT_FALSE(first.has_pose());
+  const proto::TrackedFrame& last = messages.back().tracked();
+  EXPECT_EQ(last.frame_index(), 4u);
+  EXPECT_DOUBLE_EQ(last.t_s(), now - 0.6);
+  EXPECT_TRUE(last.has_pose());
+  EXPECT_EQ(last.tracking(), "weak");
+  EXPECT_DOUBLE_EQ(last.world_from_camera().tx(), 4.0);
+
+  const proto::SessionStatus status =
+      publisher.statusMessage(proto::SessionStatus::RUNNING, "", {}).status();
+  EXPECT_EQ(status.frames_tracked(), 3u);  // frames 0, 1 and 4 have a pose
+  EXPECT_EQ(status.frames_dropped(), 1u);
+  EXPECT_EQ(status.tracking(), "weak");
+  ASSERT_EQ(status.latencies_size(), 1u);  // no keyframe yet
+  EXPECT_EQ(status.latencies(0).stage(), "pose");
+  EXPECT_EQ(status.latencies(0).samples(), 3u);
+  // Each was measured when its pose came, a second or less after its capture.
+  EXPECT_GT(status.latencies(0).median_ms(), 500.0);
+  EXPECT_LT(status.latencies(0).p95_ms(), 1500.0);
+}
+
+}  // namespace
+}  // namespace semap::stream
