@@ -199,6 +199,14 @@ add_test(NAME web.viewer_in_chromium
 set_tests_properties(web.viewer_in_chromium PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
+# The viewer's live camera in headless Chromium with a fake camera playing a synthetic drive: the
+# map grows while frames come, Stop finishes the session, its ATE within 1.5x of the file's.
+add_test(NAME web.live_camera_in_chromium
+  COMMAND node "${PROJECT_SOURCE_DIR}/web/test/browser/live_camera_test.mjs" "$<TARGET_FILE:semap>"
+          "${PROJECT_SOURCE_DIR}/web/dist")
+# Serial: the page sends at the rate the server keeps up with on both cores.
+set_tests_properties(web.live_camera_in_chromium PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
 # The viewer's unit tests (Vitest), run where scripts/install-deps.sh put node_modules.
 add_test(NAME web.unit COMMAND npm test --silent
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}/web")

@@ -9,7 +9,8 @@ with --by-image, from the picture itself: each recorded frame is matched to the 
 sequence frame (grey, 80x60, sum of squared differences), as for a browser's fake camera,
 which starts and loops where it likes. Then `semap eval traj` (Sim3 alignment) on the pairs.
 
-usage: live_trajectory.py SEMAP SESSION_DIR SEQUENCE_DIR [--by-image]   prints the eval JSON
+usage: live_trajectory.py SEMAP SESSION_DIR SEQUENCE_DIR [--by-image]   prints the eval JSON,
+with "sequence_in_order": whether the recorded frames are the sequence's in order
 """
 import bisect
 import json
@@ -67,7 +68,10 @@ def main():
          os.path.join(session_dir, "map", "trajectory.txt"), "--align", "sim3", "--json", "-"],
         check=True, capture_output=True, text=True)
     os.unlink(gt.name)
-    print(json.dumps(json.loads(result.stdout)))
+    out = json.loads(result.stdout)
+    order = [q for _, q in frames]
+    out["sequence_in_order"] = all(a <= b for a, b in zip(order, order[1:]))
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

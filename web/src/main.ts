@@ -1,8 +1,9 @@
-// The viewer: sessions, uploads, and the live map of the selected session.
+// The viewer: sessions, uploads, a live camera, and the live map of the selected session.
 import { listModels, listSessions, sessionStatus, type SessionSummary, uploadVideo, withToken } from './api';
 import { calibrationParameter } from './calibration';
 import { type ColorMode, unpackRgb } from './colors';
 import { DracoClient } from './draco_client';
+import { LiveCamera } from './live_camera';
 import { describeDevice, fetchHealth } from './health';
 import { layerIndex, MapModel } from './map_model';
 import { MapView } from './map_view';
@@ -26,6 +27,7 @@ const view = new MapView(byId<HTMLCanvasElement>('map-canvas'), model);
 const draco = new DracoClient();
 let stream: SessionStream | null = null;
 let selected: string | null = null;
+let live: { camera: LiveCamera | null; session: string | null } = { camera: null, session: null };
 let previewUrls: string[] = [];
 
 async function showHealth(): Promise<void> {
@@ -151,10 +153,13 @@ async function refreshDownloads(id: string): Promise<void> {
   link('download-trajectory', 'trajectory.txt');
 }
 
-function select(id: string, name: string): void {
+// Shows session `id`; its messages come from its stream, or (`fromLive`) from the live camera's
+// own socket.
+function select(id: string, name: string, fromLive = false): void {
   if (selected === id) return;
   selected = id;
   stream?.close();
+  stream = null;
   model.reset();
   model.hidden.clear();
   view.clear();
@@ -162,8 +167,9 @@ function select(id: string, name: string): void {
   updateCounts();
   byId('session-name').textContent = name;
   byId('session-state').textContent = '…';
-  for (const a of ['download-ply', 'download-drc', 'download-trajectory']) byId(a).removeAttribute('href');
+  for (const a of ['download-ply', 'download-drc', 'download-mcap', 'download-trajectory']) byId(a).removeAttribute('href');
   void refreshDownloads(id);
+  if (fromLive) return void refreshSessions();
   stream = new SessionStream(id, {
     message: handleMessage,
     connection: (state, reason) => {
@@ -211,13 +217,10 @@ function numberField(id: string): number | undefined {
   return v === '' ? undefined : Number(v);
 }
 
-async function upload(file: File): Promise<void> {
-  const message = byId('upload-message');
-  const bar = byId<HTMLProgressElement>('upload-progress');
-  message.classList.remove('error');
-  let calibration: string | undefined;
+// The form's calibration, or null (with the reason shown) when it is incomplete.
+function formCalibration(message: HTMLElement): string | undefined | null {
   try {
-    calibration = calibrationParameter({
+    return calibrationParameter({
       preset: byId<HTMLSelectElement>('calib-preset').value,
       width: numberField('calib-width'),
       height: numberField('calib-height'),
@@ -229,8 +232,16 @@ async function upload(file: File): Promise<void> {
   } catch (error) {
     message.textContent = error instanceof Error ? error.message : String(error);
     message.classList.add('error');
-    return;
+    return null;
   }
+}
+
+async function upload(file: File): Promise<void> {
+  const message = byId('upload-message');
+  const bar = byId<HTMLProgressElement>('upload-progress');
+  message.classList.remove('error');
+  const calibration = formCalibration(message);
+  if (calibration === null) return;
   bar.hidden = false;
   bar.value = 0;
   message.textContent = `uploading ${file.name}…`;
@@ -257,7 +268,60 @@ async function upload(file: File): Promise<void> {
   }
 }
 
+// ---- the live camera ----
+
+async function startLive(): Promise<void> {
+  const message = byId('upload-message');
+  message.classList.remove('error');
+  const calibration = formCalibration(message);
+  if (calibration === null || live.camera) return;
+  const video = byId<HTMLVideoElement>('live-video');
+  const status = byId('live-status');
+  byId('live-start').hidden = true;
+  byId('live-stop').hidden = false;
+  video.hidden = false;
+  status.textContent = 'starting the camera…';
+  try {
+    live = { camera: null, session: null };
+    live.camera = await LiveCamera.start(
+      video,
+      { calibration, classes: byId<HTMLSelectElement>('classes').value, model: byId<HTMLSelectElement>('model').value },
+      {
+        message: async (m) => {
+          if (m.hello?.sessionId && !live.session) {
+            live.session = m.hello.sessionId;
+            select(live.session, 'live camera', true);
+          }
+          // The map shown is the live one until the user picks another session.
+          if (live.session && selected === live.session) await handleMessage(m);
+        },
+        progress: (state, sent, tracked, latencyMs) => {
+          status.textContent = `${state}: ${sent} frames sent, ${tracked} tracked` +
+            (latencyMs === null ? '' : `, pose ${Math.round(latencyMs)} ms after capture`);
+        },
+        ended: (reason) => endLive(reason),
+      },
+    );
+  } catch (error) {
+    endLive(error instanceof Error ? error.message : String(error));
+    message.textContent = status.textContent;
+    message.classList.add('error');
+  }
+}
+
+function endLive(reason: string): void {
+  live.camera?.stop();
+  live.camera = null;
+  byId('live-start').hidden = false;
+  byId('live-stop').hidden = true;
+  byId('live-video').hidden = true;
+  byId('live-status').textContent = reason;
+  void refreshSessions();
+}
+
 function setUpControls(): void {
+  byId('live-start').onclick = () => void startLive();
+  byId('live-stop').onclick = () => live.camera?.stop();
   const input = byId<HTMLInputElement>('upload-input');
   input.onchange = () => {
     const file = input.files?.[0];

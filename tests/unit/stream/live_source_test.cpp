@@ -171,8 +171,10 @@ TEST_F(LiveSourceTest, RefusesFramesItCannotUseAndSaysSo) {
   EXPECT_FALSE(stats.ended);
   const std::vector<std::string> warnings = source.warnings();
   ASSERT_EQ(warnings.size(), 2u);
-  EXPECT_NE(warnings[0].find("2 live frames refused, the first for a raw frame of 3072 bytes, not 12288 (64x48 RGBA)"),
-            std::string::npos)
+  EXPECT_NE(
+      warnings[0].find(
+          "2 live frames refused, the first for a raw frame of 3072 bytes, not 12288 (64x48 RGBA)"),
+      std::string::npos)
       << warnings[0];
   EXPECT_NE(warnings[1].find("went away"), std::string::npos);
 }
