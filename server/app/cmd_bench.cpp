@@ -600,6 +600,7 @@ std::vector<Command> addBenchCommands(CLI::App& root) {
   return {addSlamBench(*bench),
           addMapBench(*bench),
           addServeBench(*bench),
+          addLiveBench(*bench),
           addPlyBench(*bench),
           addCrfBench(*bench),
           addFusionBench(*bench),

@@ -23,6 +23,7 @@
 #include <thread>
 
 #include "app/command.h"
+#include "app/loopback_server.h"
 #include "core/version.h"
 #include "map/draco_chunk.h"
 #include "net/http_server.h"
@@ -286,22 +287,12 @@ int benchServe(const ServeBenchOptions& o) {
   const std::string video((std::istreambuf_iterator<char>(video_in)), {});
   const std::string calibration((std::istreambuf_iterator<char>(calib_in)), {});
 
-  service::ManagerOptions m;
-  m.data_dir = data / "server";
-  m.executable = fs::read_symlink("/proc/self/exe");
-  service::SessionManager sessions(m, kVersion);
-  net::Router router({.sessions = &sessions}, [] { return nlohmann::json{{"status", "ok"}}; });
-  // The benchmark's own subscribers all come from loopback: no per-client limits.
-  net::HttpServer server(
-      {.host = "127.0.0.1",
-       .port = 0,
-       .client_limits = {.max_connections_per_client = 0, .requests_per_second = 0}},
-      router);
-  server.start();
-  const uint16_t port = server.port();
+  auto server = std::make_unique<LoopbackServer>(data / "server");
+  service::SessionManager& sessions = server->sessions();
+  const uint16_t port = server->port();
   if (o.soak_minutes > 0) {
     const int rc = benchSoak(o, sessions, port, video, calibration);
-    server.stop();
+    server.reset();
     if (o.data_dir.empty()) fs::remove_all(data);
     return rc;
   }
@@ -319,7 +310,7 @@ int benchServe(const ServeBenchOptions& o) {
     bytes += r.bytes;
     messages += r.messages;
   }
-  server.stop();
+  server.reset();
   std::cout << nlohmann::json{
                    {"benchmark", "serve"},
                    {"frames", o.frames},

@@ -38,6 +38,7 @@ Command addSlamBench(CLI::App& bench);   // `bench slam`, registered by addBench
 Command addMapBench(CLI::App& bench);    // `bench map`, likewise
 Command addServeBench(CLI::App& bench);  // `bench serve`, likewise
 Command addPlyBench(CLI::App& bench);    // `bench ply`, likewise
+Command addLiveBench(CLI::App& bench);   // `bench live`, likewise
 std::vector<Command> addEvalCommands(CLI::App& root);
 
 // Adds --version to a subcommand, so `semap <cmd> --version` works like `semap --version`.

@@ -20,11 +20,15 @@ struct Grid {
   float range = 1;  // the largest extent of the points' box
   uint32_t max_cell = 1;
 
+  // Draco's own quantisation, operation for operation in float (draco::Quantizer): an input
+  // point's cell is the value Draco stores for it.
   Eigen::Vector3i cell(const Eigen::Vector3f& p) const {
-    const float scale = static_cast<float>(max_cell) / range;
+    const float inverse_delta = static_cast<float>(max_cell) / range;
     Eigen::Vector3i c;
-    for (int k = 0; k < 3; ++k)
-      c[k] = static_cast<int>(std::lround(static_cast<double>(p[k] - origin[k]) * scale));
+    for (int k = 0; k < 3; ++k) {
+      const float value = (p[k] - origin[k]) * inverse_delta;
+      c[k] = static_cast<int>(std::floor(value + 0.5f));
+    }
     return c;
   }
   static uint64_t key(const Eigen::Vector3i& c) {
@@ -48,9 +52,13 @@ Grid gridFor(const ChunkPoints& points, int bits) {
   return grid;
 }
 
-// Matches decoded points to input points: same cell (or a neighbouring one, for a value that
-// rounded the other way), preferring the same colour, label and dynamic flag; each input point
-// used once.
+// Matches decoded points to input points. Each decoded point is first matched within its own
+// cell (where its input point is, Draco's quantisation being replicated) to a point of the same
+// colour, label and dynamic flag; only the points left then look in the neighbouring cells (a
+// value whose dequantised position rounds into the next cell), preferring the same attributes.
+// Matching neighbours in the same
+// pass let a point take another's input of the same attributes, and in large flat-coloured
+// regions chains of such steals left a point with none. Each input point is used once.
 std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& decoded,
                                    const Grid& grid) {
   std::unordered_map<uint64_t, std::vector<uint32_t>> by_cell;
@@ -58,32 +66,44 @@ std::vector<uint32_t> matchDecoded(const ChunkPoints& input, const ChunkPoints& 
   for (uint32_t i = 0; i < input.size(); ++i)
     by_cell[Grid::key(grid.cell(input.position[i]))].push_back(i);
   std::vector<bool> used(input.size(), false);
-  std::vector<uint32_t> order(decoded.size());
-  for (size_t d = 0; d < decoded.size(); ++d) {
-    const Eigen::Vector3i c = grid.cell(decoded.position[d]);
+  constexpr uint32_t kNone = ~0u;
+  std::vector<uint32_t> order(decoded.size(), kNone);
+  const auto bestIn = [&](size_t d, const Eigen::Vector3i& cell, int* best_score) {
     int64_t best = -1;
-    int best_score = -1;
-    for (int dz = 0; dz <= 2 && best_score < 3; ++dz)
-      for (int dy = 0; dy <= 2 && best_score < 3; ++dy)
-        for (int dx = 0; dx <= 2 && best_score < 3; ++dx) {
-          // Visit the cell itself first (offset 0), then its neighbours (+1, -1).
-          const Eigen::Vector3i offset((dx == 2 ? -1 : dx), (dy == 2 ? -1 : dy),
-                                       (dz == 2 ? -1 : dz));
-          const auto it = by_cell.find(Grid::key(c + offset));
-          if (it == by_cell.end()) continue;
-          for (uint32_t i : it->second) {
-            if (used[i]) continue;
-            const int score = (input.rgb[i] == decoded.rgb[d]) +
-                              (input.label[i] == decoded.label[d]) +
-                              (input.dynamic[i] == decoded.dynamic[d]);
-            if (score > best_score) best = i, best_score = score;
-            if (score == 3) break;
-          }
-        }
-    if (best < 0) throw std::runtime_error("draco chunk: a decoded point matches no input point");
-    used[static_cast<size_t>(best)] = true;
-    order[d] = static_cast<uint32_t>(best);
-  }
+    const auto it = by_cell.find(Grid::key(cell));
+    if (it == by_cell.end()) return best;
+    for (uint32_t i : it->second) {
+      if (used[i]) continue;
+      const int score = (input.rgb[i] == decoded.rgb[d]) + (input.label[i] == decoded.label[d]) +
+                        (input.dynamic[i] == decoded.dynamic[d]);
+      if (score > *best_score) best = i, *best_score = score;
+      if (score == 3) break;
+    }
+    return best;
+  };
+  for (const bool neighbours : {false, true})
+    for (size_t d = 0; d < decoded.size(); ++d) {
+      if (order[d] != kNone) continue;
+      const Eigen::Vector3i c = grid.cell(decoded.position[d]);
+      int64_t best = -1;
+      int best_score = -1;
+      if (!neighbours) {
+        best = bestIn(d, c, &best_score);
+        if (best_score < 3) continue;  // perhaps another's: decided once the exact ones are
+      } else {
+        for (int dz = -1; dz <= 1 && best_score < 3; ++dz)
+          for (int dy = -1; dy <= 1 && best_score < 3; ++dy)
+            for (int dx = -1; dx <= 1 && best_score < 3; ++dx) {
+              const int64_t i = bestIn(d, c + Eigen::Vector3i(dx, dy, dz), &best_score);
+              if (i >= 0) best = i;
+            }
+        if (best < 0)
+          throw std::runtime_error("draco chunk: a decoded point matches no input point");
+      }
+      if (best < 0) continue;
+      used[static_cast<size_t>(best)] = true;
+      order[d] = static_cast<uint32_t>(best);
+    }
   return order;
 }
 

@@ -57,6 +57,34 @@ TEST(DracoChunk, DecodedOrderMapsEveryDecodedPointToItsInput) {
             << " bytes per point\n";
 }
 
+// The road just in front of a 640x480 camera in a keyframe whose map spans metres: pixels a
+// fraction of a quantisation cell apart, all of one colour and label. Each decoded point must
+// still find its own input point (a greedy match across neighbouring cells once failed here).
+TEST(DracoChunk, DenseFlatColouredPointsAllFindTheirInput) {
+  ChunkPoints p;
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 200; ++x) {
+      p.position.emplace_back(-0.08f + x * 1.5e-4f, -0.01f + y * 1.1e-4f, 0.14f + y * 2.3e-5f);
+      p.rgb.push_back({90, 90, 90});
+      p.label.push_back(3);
+      p.confidence.push_back(200);
+      p.dynamic.push_back(0);
+    }
+  p.position.emplace_back(5.0f, 2.0f, 10.0f);  // the map's far end: cells of 0.6 mm
+  p.rgb.push_back({90, 90, 90}), p.label.push_back(3), p.confidence.push_back(200);
+  p.dynamic.push_back(0);
+  const EncodedChunk encoded = encodeChunk(p);
+  const ChunkPoints decoded = decodeChunk(encoded.bytes);
+  ASSERT_EQ(encoded.decoded_order.size(), p.size());
+  const float cell = 10.2f / 16383;
+  float worst = 0;
+  for (size_t d = 0; d < decoded.size(); ++d)
+    worst = std::max(worst, (decoded.position[d] - p.position[encoded.decoded_order[d]])
+                                .cwiseAbs()
+                                .maxCoeff());
+  EXPECT_LE(worst, 1.5f * cell);
+}
+
 TEST(DracoChunk, LabelsInDecodedOrderFollowThePoints) {
   const ChunkPoints input = randomChunk(3000, 2, 0);
   const EncodedChunk encoded = encodeChunk(input);
