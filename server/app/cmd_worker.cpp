@@ -132,6 +132,7 @@ int runWorker(const WorkerArgs& args) {
     std::unique_ptr<stream::LiveSource> live;
     if (job.live) {
       o.run.slam.live = true;
+      o.motion_waits_for_next = false;  // latency: docs/architecture.md §3
       live = std::make_unique<stream::LiveSource>(
           args.fd,
           stream::LiveSourceOptions{.size = {job.live->width, job.live->height},

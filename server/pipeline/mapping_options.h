@@ -48,6 +48,10 @@ struct MappingOptions {
   // Moving points: each keyframe's points are checked against the inverse depth of this many
   // keyframes before it (map/motion_check.h); 0 = every point static.
   int motion_views = 3;
+  // A keyframe joins the map once the next one can show which of its points moved (a car
+  // ahead of the camera is seen through only from later keyframes). False, as for a live
+  // camera: at once, checked against the keyframes before it only, a keyframe interval sooner.
+  bool motion_waits_for_next = true;
   map::MotionCheckOptions motion;
   gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
   slam::PointFilter points;
@@ -69,6 +73,7 @@ struct MappingOptions {
     visit("periodic_crf_scope", self.periodic_crf_scope, kCrfScopeNames);
     visit("fusion_history", self.fusion_history);
     visit("motion_views", self.motion_views);
+    visit("motion_waits_for_next", self.motion_waits_for_next);
     visit("motion", self.motion);
     visit("crf_options", self.crf_options);
     visit("points", self.points);

@@ -233,6 +233,7 @@ class Session : public slam::SlamListener {
     slam::inverseDepthImages(kf, &next.view.inverse_depth, &next.view.sigma);
     next.milliseconds = millisecondsSince(start);
     // A keyframe's points enter the map once the next keyframe can show which of them moved.
+    if (!options_.motion_waits_for_next) return insert(next, nullptr);
     if (waiting_) insert(*waiting_, &next.view);
     waiting_ = std::move(next);
   }
