@@ -183,6 +183,10 @@ Command addServeCommand(CLI::App& root) {
                   "Sessions waiting at most; more uploads are refused with 503")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--max-live", options->sessions.max_live,
+                  "Live camera sessions at once, besides --max-running (0: none)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 64));
   service::WorkerLimits& worker = options->sessions.worker;
   app->add_option_function<double>(
          "--worker-memory",

@@ -660,12 +660,14 @@ struct SlamSystem::Impl {
         if (listener) listener->mapReset();
         continue;
       }
+      // The keyframe goes on before the optimiser takes it (the window bundle and the pose
+      // graph take up to a second at 640x480): the pipeline fuses with the tracking-chained
+      // pose, and the optimised ones follow in posesUpdated.
+      if (listener)
+        listener->keyframeFinalised(keyframe,
+                                    {keyframe->id, Sim3(keyframe->raw_world_from_keyframe), 0});
       const std::vector<KeyframePose> changed = optimiser.addKeyframe(keyframe);
-      if (listener) {
-        for (const KeyframePose& pose : changed)
-          if (pose.id == keyframe->id) listener->keyframeFinalised(keyframe, pose);
-        if (changed.size() > 1) listener->posesUpdated(changed);
-      }
+      if (listener && changed.size() > 1) listener->posesUpdated(changed);
       std::lock_guard lock(stats_mutex);
       stats.graph.total_ms += millisecondsSince(start);
       ++stats.graph.count;

@@ -79,9 +79,8 @@ TEST(DracoChunk, DenseFlatColouredPointsAllFindTheirInput) {
   const float cell = 10.2f / 16383;
   float worst = 0;
   for (size_t d = 0; d < decoded.size(); ++d)
-    worst = std::max(worst, (decoded.position[d] - p.position[encoded.decoded_order[d]])
-                                .cwiseAbs()
-                                .maxCoeff());
+    worst = std::max(
+        worst, (decoded.position[d] - p.position[encoded.decoded_order[d]]).cwiseAbs().maxCoeff());
   EXPECT_LE(worst, 1.5f * cell);
 }
 
