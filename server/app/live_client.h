@@ -30,7 +30,7 @@ struct LiveClientOptions {  // not JSON: one command's flags
   ServerAddress server;
   std::string token;  // bearer token, when the server has one
   proto::LiveStart start;
-  int jpeg_quality = 90;
+  int jpeg_quality = 95;  // SLAM at low resolution suffers from compression
 };
 
 struct LiveReport {

@@ -100,6 +100,9 @@ std::vector<Message> Translator::translate(const proto::ServerMessage& m, uint64
     case proto::ServerMessage::kPreview:
       onPreview(m.preview(), time_ns, out);
       break;
+    case proto::ServerMessage::kTracked:
+      onTracked(m.tracked(), time_ns, out);
+      break;
     case proto::ServerMessage::kReset:
       // The chunks' frames stay in the tree; the scene drawn from them goes.
       chunks_.clear();
@@ -179,6 +182,18 @@ void Translator::onPoses(const proto::PoseUpdate& p, uint64_t time_ns, std::vect
   }
   scene_ = scene(time_ns);
   out.push_back(*scene_);
+}
+
+// The camera as each frame is tracked: one transform, world -> camera (the tracking-chained
+// pose); a late subscriber gets it with the rest of the tree.
+void Translator::onTracked(const proto::TrackedFrame& t, uint64_t time_ns,
+                           std::vector<Message>& out) {
+  if (!t.has_pose()) return;
+  world_from_camera_ = sim3Of(t.world_from_camera());
+  transforms_ = transforms(time_ns);
+  ::foxglove::FrameTransforms m;
+  setTransform(m.add_transforms(), kCameraFrame, *world_from_camera_, time_ns);
+  out.push_back({Channel::kTransforms, time_ns, m.SerializeAsString()});
 }
 
 void Translator::onPreview(const proto::FramePreview& p, uint64_t time_ns,

@@ -60,6 +60,7 @@ class Translator {
   void onLabels(const proto::LabelUpdate& labels, uint64_t time_ns, std::vector<Message>& out);
   void onPoses(const proto::PoseUpdate& poses, uint64_t time_ns, std::vector<Message>& out);
   void onPreview(const proto::FramePreview& preview, uint64_t time_ns, std::vector<Message>& out);
+  void onTracked(const proto::TrackedFrame& tracked, uint64_t time_ns, std::vector<Message>& out);
 
   proto::Hello hello_;
   proto::SessionStatus status_;

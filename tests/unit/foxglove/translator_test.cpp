@@ -185,6 +185,30 @@ TEST(FoxgloveTranslator, APoseUpdateMovesFramesAndANewScaleRedrawsItsCloud) {
   EXPECT_EQ(on(out, Channel::kMap)[0]->key, 2u);
 }
 
+TEST(FoxgloveTranslator, EachTrackedFrameMovesTheCameraFrame) {
+  Translator t;
+  t.translate(chunkMessage(1, 1, somePoints(20, 3), 1.0), 1);
+  proto::ServerMessage tracked;
+  tracked.mutable_tracked()->set_frame_index(7);
+  tracked.mutable_tracked()->set_tracking("initialising");
+  EXPECT_TRUE(t.translate(tracked, 2).empty());  // no pose yet
+  tracked.mutable_tracked()->set_tracking("ok");
+  tracked.mutable_tracked()->set_has_pose(true);
+  *tracked.mutable_tracked()->mutable_world_from_camera() = pose(3.0, 1.0);
+  const std::vector<Message> out = t.translate(tracked, 3);
+  ASSERT_EQ(out.size(), 1u);
+  ::foxglove::FrameTransforms tf;
+  ASSERT_TRUE(tf.ParseFromString(on(out, Channel::kTransforms).at(0)->payload));
+  ASSERT_EQ(tf.transforms_size(), 1);
+  EXPECT_EQ(tf.transforms(0).child_frame_id(), "camera");
+  EXPECT_DOUBLE_EQ(tf.transforms(0).translation().x(), 3.0);
+  // A late subscriber's tree has the camera where it was last tracked.
+  ::foxglove::FrameTransforms tree;
+  ASSERT_TRUE(tree.ParseFromString(on(t.current(), Channel::kTransforms).at(0)->payload));
+  ASSERT_EQ(tree.transforms_size(), 2);
+  EXPECT_DOUBLE_EQ(tree.transforms(1).translation().x(), 3.0);
+}
+
 TEST(FoxgloveTranslator, TheCurrentStateHoldsEachChannelsLatestAndAResetEmptiesTheMap) {
   Translator t;
   proto::ServerMessage hello;
