@@ -44,27 +44,11 @@ struct LiveArgs {
 class CameraFeed {
  public:
   explicit CameraFeed(const std::string& source, double speed) : speed_(speed) {
-    const bool device =
-        source.starts_with("/dev/video") ||
-        (!source.empty() && source.find_first_not_of("0123456789") == std::string::npos);
-    if (device || source.find("://") != std::string::npos) {
-      const bool opened =
-          source.starts_with("/dev/") || source.find("://") != std::string::npos
-              ? capture_.open(source, source.starts_with("/dev/") ? cv::CAP_V4L2 : cv::CAP_FFMPEG)
-              : capture_.open(std::stoi(source), cv::CAP_V4L2);
-      if (!opened) throw std::runtime_error("camera '" + source + "': cannot be opened");
-      size_ = {static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH)),
-               static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT))};
-      fps_ = capture_.get(cv::CAP_PROP_FPS);
-      return;
+    if (isCamera(source)) {
+      openCamera(source);
+    } else {
+      openFile(source);
     }
-    file_ = slam::openFrameSource(source);
-    size_ = file_->frameSize();
-    // Its rate, for the recording: from its first two frames (kept for next()).
-    for (int i = 0; i < 2; ++i)
-      if (std::optional<slam::InputFrame> f = file_->next()) ahead_.push_back(std::move(*f));
-    if (ahead_.size() == 2 && ahead_[1].timestamp > ahead_[0].timestamp)
-      fps_ = 1.0 / (ahead_[1].timestamp - ahead_[0].timestamp);
   }
 
   cv::Size size() const { return size_; }
@@ -95,6 +79,34 @@ class CameraFeed {
   }
 
  private:
+  // A V4L2 device (/dev/videoN or its number) or a network stream: frames as they come.
+  static bool isCamera(const std::string& source) {
+    const bool number =
+        !source.empty() && source.find_first_not_of("0123456789") == std::string::npos;
+    return number || source.starts_with("/dev/") || source.find("://") != std::string::npos;
+  }
+
+  void openCamera(const std::string& source) {
+    const bool opened =
+        source.find("://") != std::string::npos ? capture_.open(source, cv::CAP_FFMPEG)
+        : source.starts_with("/dev/")           ? capture_.open(source, cv::CAP_V4L2)
+                                                : capture_.open(std::stoi(source), cv::CAP_V4L2);
+    if (!opened) throw std::runtime_error("camera '" + source + "': cannot be opened");
+    size_ = {static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH)),
+             static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT))};
+    fps_ = capture_.get(cv::CAP_PROP_FPS);
+  }
+
+  void openFile(const std::string& source) {
+    file_ = slam::openFrameSource(source);
+    size_ = file_->frameSize();
+    // Its rate, for the recording: from its first two frames (kept for next()).
+    for (int i = 0; i < 2; ++i)
+      if (std::optional<slam::InputFrame> f = file_->next()) ahead_.push_back(std::move(*f));
+    if (ahead_.size() == 2 && ahead_[1].timestamp > ahead_[0].timestamp)
+      fps_ = 1.0 / (ahead_[1].timestamp - ahead_[0].timestamp);
+  }
+
   double speed_;
   cv::VideoCapture capture_;
   std::unique_ptr<slam::FrameSource> file_;
