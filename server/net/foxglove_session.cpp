@@ -67,11 +67,6 @@ class FoxgloveSession : public QueuedWebSocket<FoxgloveSession> {
                std::to_string(subscription) + "/" + std::to_string(m.key));
   }
 
-  void read() {
-    ws_.async_read(incoming_,
-                   beast::bind_front_handler(&FoxgloveSession::onRead, shared_from_this()));
-  }
-
   void onRead(beast::error_code ec, size_t) {
     if (ec) return finish();
     const std::string text = beast::buffers_to_string(incoming_.data());

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <deque>
@@ -58,6 +59,23 @@ class QueuedWebSocket : public service::Subscriber, public std::enable_shared_fr
       ++streamCounters().subscribers;
       self->onAccept();
     });
+  }
+
+ public:
+  // Any thread (the relay's caller): onto the connection's strand, into the queue. The
+  // Foxglove endpoint translates instead.
+  void send(service::Bytes message, const std::string& key) override {
+    boost::asio::post(ws_.get_executor(),
+                      [self = this->shared_from_this(), message = std::move(message), key] {
+                        self->sendBinary(std::move(message), key);
+                      });
+  }
+
+ protected:
+  // The client's next message, to Derived::onRead(error, bytes) with it in incoming_.
+  void read() {
+    ws_.async_read(incoming_, [self = this->shared_from_this()](boost::beast::error_code ec,
+                                                                size_t n) { self->onRead(ec, n); });
   }
 
   void sendBinary(service::Bytes message, const std::string& key) {

@@ -26,24 +26,12 @@ class WebSocketSession : public QueuedWebSocket<WebSocketSession> {
 
   void start(http::request<http::empty_body> upgrade) { accept(std::move(upgrade)); }
 
-  // Any thread (the relay's caller): onto the connection's strand.
-  void send(service::Bytes message, const std::string& key) override {
-    asio::post(ws_.get_executor(), [self = shared_from_this(), message = std::move(message), key] {
-      self->sendBinary(std::move(message), key);
-    });
-  }
-
  private:
   friend class QueuedWebSocket<WebSocketSession>;
 
   void onAccept() {
     relay_->subscribe(shared_from_this());
     read();
-  }
-
-  void read() {
-    ws_.async_read(incoming_,
-                   beast::bind_front_handler(&WebSocketSession::onRead, shared_from_this()));
   }
 
   void onRead(beast::error_code ec, size_t) {

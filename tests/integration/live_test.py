@@ -167,13 +167,19 @@ def streamed(semap, server, sequence, data, file_ate):
           f"{file_ate * 100:.2f} cm")
 
 
-def went_away(semap, server, sequence):
-    """A client killed mid-stream: the session maps what it got and finishes."""
-    before = {s["id"] for s in json.loads(server.get("/api/v1/sessions"))["sessions"]}
+def streaming_client(semap, server, sequence):
+    """`semap live` in the background, 3 s into its stream."""
     client = subprocess.Popen([semap, "live", "--server", server.url, "--camera",
                                os.path.join(sequence, "video.mp4"), "--quiet"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(3)
+    return client
+
+
+def went_away(semap, server, sequence):
+    """A client killed mid-stream: the session maps what it got and finishes."""
+    before = {s["id"] for s in json.loads(server.get("/api/v1/sessions"))["sessions"]}
+    client = streaming_client(semap, server, sequence)
     client.kill()
     client.wait()
     ids = [s["id"] for s in json.loads(server.get("/api/v1/sessions"))["sessions"]
@@ -199,10 +205,7 @@ def refused(semap, server, sequence):
 def resumed(semap, server, sequence, data):
     """A server stop interrupts a live session; it resumes from its recording."""
     before = {s["id"] for s in json.loads(server.get("/api/v1/sessions"))["sessions"]}
-    client = subprocess.Popen([semap, "live", "--server", server.url, "--camera",
-                               os.path.join(sequence, "video.mp4"), "--quiet"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(3)
+    client = streaming_client(semap, server, sequence)
     server.stop()
     client.wait(timeout=60)
     restarted = Server(semap, data)
