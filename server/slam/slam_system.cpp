@@ -626,6 +626,8 @@ struct SlamSystem::Impl {
       std::lock_guard lock(archive_mutex);
       archive.clear();
     }
+    // The listener hears of the reset in order with the keyframes (both from this thread).
+    if (listener) listener->mapReset();
     graph_queue.push(nullptr);
   }
 
@@ -647,6 +649,13 @@ struct SlamSystem::Impl {
       std::lock_guard lock(stats_mutex);
       ++stats.keyframes;
     }
+    // The keyframe goes on now, not after the graph thread's optimiser (the window bundle and
+    // the pose graph take up to a second at 640x480, and it may still be at the previous
+    // keyframe): the pipeline fuses with the tracking-chained pose, and the optimised ones
+    // follow in posesUpdated.
+    if (listener)
+      listener->keyframeFinalised(keyframe,
+                                  {keyframe->id, Sim3(keyframe->raw_world_from_keyframe), 0});
     graph_queue.push(keyframe);
   }
 
@@ -657,15 +666,8 @@ struct SlamSystem::Impl {
       const KeyframePtr& keyframe = *item;
       if (!keyframe) {
         optimiser.reset();
-        if (listener) listener->mapReset();
         continue;
       }
-      // The keyframe goes on before the optimiser takes it (the window bundle and the pose
-      // graph take up to a second at 640x480): the pipeline fuses with the tracking-chained
-      // pose, and the optimised ones follow in posesUpdated.
-      if (listener)
-        listener->keyframeFinalised(keyframe,
-                                    {keyframe->id, Sim3(keyframe->raw_world_from_keyframe), 0});
       const std::vector<KeyframePose> changed = optimiser.addKeyframe(keyframe);
       if (listener && changed.size() > 1) listener->posesUpdated(changed);
       std::lock_guard lock(stats_mutex);

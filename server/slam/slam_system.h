@@ -69,11 +69,11 @@ class SlamListener {
   virtual void frameTracked(const FrameRecord& /*record*/) {}
   // A live source's frame was pushed out before the tracker saw it (addFrame's thread).
   virtual void frameDropped() {}
-  // A keyframe's depth is final (the graph thread, before the optimiser has it: `pose` is the
-  // tracking-chained one; the optimised poses come in posesUpdated).
+  // A keyframe's depth is final (the mapping thread, before the optimiser has it: `pose` is
+  // the tracking-chained one; the optimised poses come in posesUpdated from the graph thread).
   virtual void keyframeFinalised(const KeyframePtr& /*keyframe*/, const KeyframePose& /*pose*/) {}
   virtual void posesUpdated(const std::vector<KeyframePose>& /*poses*/) {}
-  virtual void mapReset() {}
+  virtual void mapReset() {}  // the mapping thread, in order with keyframeFinalised
 };
 
 class SlamSystem {
