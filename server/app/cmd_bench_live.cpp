@@ -86,9 +86,6 @@ nlohmann::json streamDrive(LoopbackServer& server, const fs::path& sequence, dou
     ++sent;
   }
   const LiveReport r = client.finish(600);
-  nlohmann::json server_latency = nlohmann::json::object();
-  for (const proto::StageLatency& l : r.status.latencies())
-    server_latency[l.stage()] = {{"median_ms", l.median_ms()}, {"p95_ms", l.p95_ms()}};
   nlohmann::json out = {{"fps", fps},
                         {"frames_sent", r.frames_sent},
                         {"frames_tracked", r.frames_tracked},
@@ -98,7 +95,7 @@ nlohmann::json streamDrive(LoopbackServer& server, const fs::path& sequence, dou
                         {"state", proto::SessionStatus::State_Name(r.status.state())},
                         {"capture_to_pose", latencyJson(r.pose)},
                         {"capture_to_keyframe", latencyJson(r.keyframe)},
-                        {"server_estimate", server_latency}};
+                        {"server_estimate", serverLatencies(r.status)}};
   if (!r.error.empty()) out["error"] = r.error;
   if (r.status.state() == proto::SessionStatus::DONE)
     out["trajectory"] = liveTrajectoryError(server.sessionDir(r.session_id), sequence);

@@ -137,10 +137,6 @@ std::string calibrationText(const std::string& given, const std::string& camera)
 }
 
 nlohmann::json summary(const LiveReport& r, const ServerAddress& server) {
-  nlohmann::json server_latency = nlohmann::json::object();
-  for (const proto::StageLatency& l : r.status.latencies())
-    server_latency[l.stage()] = {
-        {"median_ms", l.median_ms()}, {"p95_ms", l.p95_ms()}, {"samples", l.samples()}};
   const std::string base = "http://" + server.host + ":" + server.port + server.prefix;
   return {{"session", r.session_id},
           {"state", proto::SessionStatus::State_Name(r.status.state())},
@@ -152,7 +148,7 @@ nlohmann::json summary(const LiveReport& r, const ServerAddress& server) {
           {"keyframes", r.status.keyframes()},
           {"points", r.status.points()},
           {"latency_ms", {{"pose", r.pose.toJson()}, {"keyframe", r.keyframe.toJson()}}},
-          {"server_latency_ms", server_latency},
+          {"server_latency_ms", serverLatencies(r.status)},
           {"map", base + service::sessionFilePath(r.session_id, "map.ply")}};
 }
 

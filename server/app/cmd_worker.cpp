@@ -88,11 +88,10 @@ void synthesizeDemo(const fs::path& directory, int frames, const std::atomic<boo
 }
 
 // What a live session's user should know about its input, after it ended.
-std::vector<std::string> liveWarnings(const stream::LiveSource& live,
-                                      const proto::SessionStatus& status) {
+std::vector<std::string> liveWarnings(const stream::LiveSource& live, uint64_t dropped) {
   std::vector<std::string> out = live.warnings();
-  if (status.frames_dropped() > 0)
-    out.insert(out.begin(), std::to_string(status.frames_dropped()) + " of " +
+  if (dropped > 0)
+    out.insert(out.begin(), std::to_string(dropped) + " of " +
                                 std::to_string(live.stats().received) +
                                 " live frames dropped before tracking: they came faster than "
                                 "the tracker");
@@ -149,7 +148,7 @@ int runWorker(const WorkerArgs& args) {
         },
         live.get());
     std::vector<std::string> input_warnings;
-    if (live) input_warnings = liveWarnings(*live, publisher->statusMessage({}, "", {}).status());
+    if (live) input_warnings = liveWarnings(*live, publisher->framesDropped());
     live.reset();  // the recording is complete
     const fs::path partial = dir / "map.partial";
     fs::remove_all(partial);

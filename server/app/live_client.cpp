@@ -25,6 +25,14 @@ double unixSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+nlohmann::json serverLatencies(const proto::SessionStatus& status) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const proto::StageLatency& l : status.latencies())
+    out[l.stage()] = {
+        {"median_ms", l.median_ms()}, {"p95_ms", l.p95_ms()}, {"samples", l.samples()}};
+  return out;
+}
+
 ServerAddress ServerAddress::parse(const std::string& url) {
   const std::string scheme = "http://";
   if (!url.starts_with(scheme))

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <set>
@@ -77,5 +78,9 @@ class LiveClient {
 
 // Unix seconds now.
 double unixSeconds();
+
+// The status's latencies from capture as the server estimates them:
+// {"pose": {"median_ms", "p95_ms", "samples"}, "keyframe": {...}}.
+nlohmann::json serverLatencies(const proto::SessionStatus& status);
 
 }  // namespace semap::app

@@ -105,6 +105,16 @@ std::string uploadExtension(const std::string& name) {
   return ext;
 }
 
+// Removes a file or folder when it goes out of scope, unless `path` was cleared: what a
+// refused request had put on disk.
+struct RemoveOnError {
+  fs::path path;
+  ~RemoveOnError() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+
 // The catalog entry of a job that has just been queued.
 store::SessionRecord queuedRecord(const stream::Job& job) {
   store::SessionRecord record;
@@ -198,13 +208,7 @@ void SessionManager::startDemo() {
 
 nlohmann::json SessionManager::createFromUpload(const fs::path& file,
                                                 const UploadRequest& request) {
-  struct RemoveOnError {
-    fs::path path;
-    ~RemoveOnError() {
-      std::error_code ec;
-      if (!path.empty()) fs::remove_all(path, ec);
-    }
-  } upload{file};
+  RemoveOnError upload{file};
   std::error_code ec;
   if (fs::file_size(file, ec) == 0 || ec)
     throw Refusal(RefusalKind::BadInput, "empty_body",
@@ -286,13 +290,7 @@ LiveSession SessionManager::startLive(const LiveRequest& request) {
   job.live = stream::Job::Live{request.width, request.height, request.fps > 0 ? request.fps : 15};
   const fs::path dir = sessionDir(job.id);
   fs::create_directories(dir);
-  struct RemoveOnError {
-    fs::path path;
-    ~RemoveOnError() {
-      std::error_code ec;
-      if (!path.empty()) fs::remove_all(path, ec);
-    }
-  } session_dir{dir};
+  RemoveOnError session_dir{dir};
   job.input = dir / kLiveRecording;  // the worker records the frames here
   setCalibration(job, request.session.calibration, request.width, request.height);
   try {
@@ -304,8 +302,7 @@ LiveSession SessionManager::startLive(const LiveRequest& request) {
 
   std::lock_guard lock(mutex_);
   if (stopping_) throw Refusal(RefusalKind::Busy, "stopping", "the server is stopping");
-  const auto live = std::count_if(running_.begin(), running_.end(),
-                                  [](const auto& entry) { return entry.second->live; });
+  const int live = runningLocked(true);
   if (live >= options_.max_live)
     throw Refusal(RefusalKind::Busy, "too_many_live",
                   "the server maps " + std::to_string(live) +
@@ -327,6 +324,11 @@ LiveSession SessionManager::startLive(const LiveRequest& request) {
   }
 }
 
+int SessionManager::runningLocked(bool live) const {
+  return static_cast<int>(std::count_if(running_.begin(), running_.end(),
+                                        [live](const auto& e) { return e.second->live == live; }));
+}
+
 void SessionManager::queueLocked(const std::string& id) {
   // Workers that ended are destroyed here, never on their own threads (onExit runs on one).
   finished_.clear();
@@ -336,11 +338,7 @@ void SessionManager::queueLocked(const std::string& id) {
 }
 
 void SessionManager::scheduleLocked() {
-  const auto files = [&] {
-    return std::count_if(running_.begin(), running_.end(),
-                         [](const auto& entry) { return !entry.second->live; });
-  };
-  while (!stopping_ && !queue_.empty() && files() < options_.max_running) {
+  while (!stopping_ && !queue_.empty() && runningLocked(false) < options_.max_running) {
     const std::string id = queue_.front();
     queue_.pop_front();
     startLocked(id);

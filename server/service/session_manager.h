@@ -138,6 +138,8 @@ class SessionManager {
   void resumeFromRecording(store::SessionRecord& record);
   void removeLocked(const std::string& id);
   void queueLocked(const std::string& id);
+  // Running sessions of live cameras (`live`) or of files: each kind has its own limit.
+  int runningLocked(bool live) const;
   void scheduleLocked();
   void startLocked(const std::string& id);
   void onMessage(const std::string& id, const proto::ServerMessage& message);

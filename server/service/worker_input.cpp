@@ -36,15 +36,13 @@ bool WorkerInput::send(const proto::ClientMessage& message) {
   std::string bytes = stream::frame(message.SerializeAsString());
   std::lock_guard lock(mutex_);
   if (ended_ || broken_) return false;
-  if (is_frame && frames_waiting_ >= max_frames_) {
-    const auto oldest = std::find_if(waiting_.begin(), waiting_.end(),
-                                     [](const auto& entry) { return entry.second; });
-    waiting_.erase(oldest);
-    --frames_waiting_;
+  const auto isFrame = [](const auto& entry) { return entry.second; };
+  if (is_frame && static_cast<size_t>(std::count_if(waiting_.begin(), waiting_.end(), isFrame)) >=
+                      max_frames_) {
+    waiting_.erase(std::find_if(waiting_.begin(), waiting_.end(), isFrame));
     ++dropped_;
   }
   waiting_.emplace_back(std::move(bytes), is_frame);
-  frames_waiting_ += is_frame ? 1 : 0;
   wake_.notify_one();
   return true;
 }
@@ -68,7 +66,6 @@ void WorkerInput::writeLoop() {
       wake_.wait(lock, [&] { return ended_ || broken_ || !waiting_.empty(); });
       if (broken_ || waiting_.empty()) break;  // ended and everything sent
       bytes = std::move(waiting_.front().first);
-      frames_waiting_ -= waiting_.front().second ? 1 : 0;
       waiting_.pop_front();
     }
     for (size_t done = 0; done < bytes.size();) {

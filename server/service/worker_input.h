@@ -39,7 +39,6 @@ class WorkerInput {
   mutable std::mutex mutex_;
   std::condition_variable wake_, finished_cv_;
   std::deque<std::pair<std::string, bool>> waiting_;  // framed bytes, is a frame
-  size_t frames_waiting_ = 0;
   uint64_t dropped_ = 0;
   bool ended_ = false, broken_ = false, finished_ = false;
   std::thread writer_;

@@ -75,14 +75,16 @@ void LiveSource::readLoop() {
         break;
       }
       reader.feed({buffer.data(), static_cast<size_t>(n)});
-      while (std::optional<std::string> payload = reader.next()) {
+      bool ended = false;
+      while (!ended) {
+        const std::optional<std::string> payload = reader.next();
+        if (!payload) break;
         proto::ClientMessage message;
         if (!message.ParseFromString(*payload))
           throw std::runtime_error("a message from the server that does not parse");
-        handle(message);
-        if (stats().ended) break;
+        ended = !handle(message);
       }
-      if (stats().ended) break;
+      if (ended) break;
     }
   } catch (const std::exception& e) {
     log::error("live", e.what());
@@ -94,13 +96,13 @@ void LiveSource::readLoop() {
   frames_.close();
 }
 
-void LiveSource::handle(const proto::ClientMessage& message) {
+bool LiveSource::handle(const proto::ClientMessage& message) {
   if (message.has_live_end()) {
     std::lock_guard lock(mutex_);
     stats_.ended = true;
-    return;
+    return false;
   }
-  if (!message.has_live_frame()) return;
+  if (!message.has_live_frame()) return true;
   const proto::LiveFrame& frame = message.live_frame();
   clock_.arrived(frame.capture_s(), LiveClock::now());
   {
@@ -108,7 +110,7 @@ void LiveSource::handle(const proto::ClientMessage& message) {
     ++stats_.received;
   }
   std::optional<cv::Mat> image = decode(frame);
-  if (!image) return;
+  if (!image) return true;
   record(*image, frame);
   slam::InputFrame input{0, frame.capture_s(), std::move(*image),
                          indexedFrameName(static_cast<int>(frame.sequence()))};
@@ -119,6 +121,7 @@ void LiveSource::handle(const proto::ClientMessage& message) {
     }
     if (on_dropped_) on_dropped_();
   }
+  return true;
 }
 
 std::optional<cv::Mat> LiveSource::decode(const proto::LiveFrame& frame) {

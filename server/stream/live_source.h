@@ -68,7 +68,7 @@ class LiveSource final : public slam::FrameSource {
 
  private:
   void readLoop();
-  void handle(const proto::ClientMessage& message);
+  bool handle(const proto::ClientMessage& message);  // false once the input has ended
   std::optional<cv::Mat> decode(const proto::LiveFrame& frame);
   void record(const cv::Mat& image, const proto::LiveFrame& frame);
   void reject(const std::string& why);

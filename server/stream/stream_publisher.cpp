@@ -128,6 +128,11 @@ void StreamPublisher::frameDropped() {
   ++frames_dropped_;
 }
 
+uint64_t StreamPublisher::framesDropped() const {
+  std::lock_guard lock(mutex_);
+  return frames_dropped_;
+}
+
 void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
                                 std::span<const float> confidences) {
   map::ChunkPoints& points = chunk.points;

@@ -52,6 +52,7 @@ class StreamPublisher : public pipeline::MapPublisher {
   // A TrackedFrame per frame, and the status's tracking state and count.
   void frameTracked(const slam::FrameRecord& record) override;
   void frameDropped() override;
+  uint64_t framesDropped() const;  // so far, in all
 
   // Frames read so far and in all (-1: unknown). Sends a status now and then.
   void progress(int frames_read, int frames_total);
