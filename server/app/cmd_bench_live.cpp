@@ -91,10 +91,12 @@ nlohmann::json streamDrive(LoopbackServer& server, const fs::path& sequence, dou
                         {"frames_tracked", r.frames_tracked},
                         {"frames_dropped", r.status.frames_dropped()},
                         {"keyframes", r.status.keyframes()},
+                        {"provisional_chunks", r.provisional_chunks},
                         {"tracking_at_the_end", r.status.tracking()},
                         {"state", proto::SessionStatus::State_Name(r.status.state())},
                         {"capture_to_pose", latencyJson(r.pose)},
                         {"capture_to_keyframe", latencyJson(r.keyframe)},
+                        {"capture_to_fused", latencyJson(r.fused)},
                         {"server_estimate", serverLatencies(r.status)}};
   if (!r.error.empty()) out["error"] = r.error;
   if (r.status.state() == proto::SessionStatus::DONE)

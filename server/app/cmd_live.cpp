@@ -138,18 +138,21 @@ std::string calibrationText(const std::string& given, const std::string& camera)
 
 nlohmann::json summary(const LiveReport& r, const ServerAddress& server) {
   const std::string base = "http://" + server.host + ":" + server.port + server.prefix;
-  return {{"session", r.session_id},
-          {"state", proto::SessionStatus::State_Name(r.status.state())},
-          {"error", r.error},
-          {"frames_sent", r.frames_sent},
-          {"frames_tracked", r.frames_tracked},
-          {"frames_dropped", r.status.frames_dropped()},
-          {"frames_dropped_before_sending", r.frames_dropped_here},
-          {"keyframes", r.status.keyframes()},
-          {"points", r.status.points()},
-          {"latency_ms", {{"pose", r.pose.toJson()}, {"keyframe", r.keyframe.toJson()}}},
-          {"server_latency_ms", serverLatencies(r.status)},
-          {"map", base + service::sessionFilePath(r.session_id, "map.ply")}};
+  return {
+      {"session", r.session_id},
+      {"state", proto::SessionStatus::State_Name(r.status.state())},
+      {"error", r.error},
+      {"frames_sent", r.frames_sent},
+      {"frames_tracked", r.frames_tracked},
+      {"frames_dropped", r.status.frames_dropped()},
+      {"frames_dropped_before_sending", r.frames_dropped_here},
+      {"keyframes", r.status.keyframes()},
+      {"provisional_chunks", r.provisional_chunks},
+      {"points", r.status.points()},
+      {"latency_ms",
+       {{"pose", r.pose.toJson()}, {"keyframe", r.keyframe.toJson()}, {"fused", r.fused.toJson()}}},
+      {"server_latency_ms", serverLatencies(r.status)},
+      {"map", base + service::sessionFilePath(r.session_id, "map.ply")}};
 }
 
 void showProgress(const LiveReport& r) {

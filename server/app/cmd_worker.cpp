@@ -119,8 +119,10 @@ int runWorker(const WorkerArgs& args) {
     foxglove::McapRecorder recorder(dir / "map.mcap.partial");
     publisher = std::make_unique<stream::StreamPublisher>(
         [&writer, &stop_requested, &fault, &recorder](const proto::ServerMessage& m) {
-          // One message per frame is for watching, not for the recording.
-          if (!m.has_tracked()) recorder.record(m, foxglove::nowNs());
+          // A message per frame, and the keyframe still refined, are for watching, not for
+          // the recording.
+          if (!m.has_tracked() && !(m.has_chunk() && m.chunk().provisional()))
+            recorder.record(m, foxglove::nowNs());
           if (m.has_labels() && m.labels().layer() == proto::LabelUpdate::CRF) fault.reached("crf");
           // The server has gone: stop, there is no one to map for.
           if (!writer.write(m)) stop_requested = true;
@@ -130,8 +132,11 @@ int runWorker(const WorkerArgs& args) {
     fs::create_directories(dir / "previews");
     std::unique_ptr<stream::LiveSource> live;
     if (job.live) {
+      // Latency (docs/architecture.md §3): the keyframe being refined is shown three times a
+      // second at 15 fps, and a final one joins the map at once.
       o.run.slam.live = true;
-      o.motion_waits_for_next = false;  // latency: docs/architecture.md §3
+      o.run.slam.keyframe_snapshot_every = 5;
+      o.motion_waits_for_next = false;
       live = std::make_unique<stream::LiveSource>(
           args.fd,
           stream::LiveSourceOptions{.size = {job.live->width, job.live->height},

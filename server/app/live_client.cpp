@@ -215,8 +215,14 @@ void LiveClient::onMessage(const proto::ServerMessage& m) {
     ++report_.frames_tracked;
     report_.pose.add((now - m.tracked().t_s()) * 1000.0);
   }
-  if (m.has_chunk() && keyframes_seen_.insert(m.chunk().keyframe_id()).second)
-    report_.keyframe.add((now - m.chunk().t_s()) * 1000.0);
+  if (m.has_chunk()) {
+    const double ms = (now - m.chunk().t_s()) * 1000.0;
+    if (keyframes_seen_.insert(m.chunk().keyframe_id()).second) report_.keyframe.add(ms);
+    if (m.chunk().provisional())
+      ++report_.provisional_chunks;
+    else
+      report_.fused.add(ms);
+  }
   if (m.has_status()) report_.status = m.status();
   if (m.has_error()) report_.error = m.error().code() + ": " + m.error().message();
   changed_.notify_all();

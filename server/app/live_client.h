@@ -2,7 +2,8 @@
 // live`: a WebSocket to a server's /api/v1/live that sends a LiveStart, then JPEG frames with
 // their capture times, and reads the session's stream on an I/O thread of its own. Latencies
 // are measured on this client's clock alone: the server echoes each frame's capture time in
-// its TrackedFrame and each keyframe's in its chunk. Thread-safe.
+// its TrackedFrame and each keyframe's in its chunks (the first, which may be provisional, and
+// the fused one). Thread-safe.
 #pragma once
 
 #include <boost/system/error_code.hpp>
@@ -37,11 +38,12 @@ struct LiveClientOptions {  // not JSON: one command's flags
 struct LiveReport {
   std::string session_id;
   uint64_t frames_sent = 0;
-  uint64_t frames_tracked = 0;       // with a pose
-  uint64_t frames_dropped_here = 0;  // never sent: the network was slower than the camera
-  LatencySamples pose, keyframe;     // from capture, milliseconds
-  proto::SessionStatus status;       // the server's latest
-  std::string error;                 // an Error message or a broken connection
+  uint64_t frames_tracked = 0;           // with a pose
+  uint64_t frames_dropped_here = 0;      // never sent: the network was slower than the camera
+  uint64_t provisional_chunks = 0;       // of keyframes still refined (replaced later)
+  LatencySamples pose, keyframe, fused;  // from capture, milliseconds
+  proto::SessionStatus status;           // the server's latest
+  std::string error;                     // an Error message or a broken connection
 };
 
 class LiveClient {
@@ -80,7 +82,7 @@ class LiveClient {
 double unixSeconds();
 
 // The status's latencies from capture as the server estimates them:
-// {"pose": {"median_ms", "p95_ms", "samples"}, "keyframe": {...}}.
+// {"pose": {"median_ms", "p95_ms", "samples"}, "keyframe": {...}, "fused": {...}}.
 nlohmann::json serverLatencies(const proto::SessionStatus& status);
 
 }  // namespace semap::app

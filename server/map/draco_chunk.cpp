@@ -148,6 +148,7 @@ EncodedChunk encodeChunk(const ChunkPoints& p, const ChunkCodecOptions& o) {
     throw std::runtime_error("draco chunk: encoding failed: " + status.error_msg_string());
   EncodedChunk out;
   out.bytes.assign(buffer.data(), buffer.size());
+  if (!o.decoded_order) return out;
   const ChunkPoints decoded = decodeChunk(out.bytes);
   if (decoded.size() != n)
     throw std::runtime_error("draco chunk: " + std::to_string(decoded.size()) +

@@ -30,7 +30,7 @@ struct ChunkPoints {
 struct EncodedChunk {
   std::string bytes;
   // decoded_order[d] = the input index of the d-th decoded point; a permutation.
-  std::vector<uint32_t> decoded_order;
+  std::vector<uint32_t> decoded_order;  // empty without ChunkCodecOptions::decoded_order
 };
 
 struct ChunkCodecOptions {  // not JSON: the stream format, fixed
@@ -40,6 +40,9 @@ struct ChunkCodecOptions {  // not JSON: the stream format, fixed
   // Draco speed: 5 halves the encode time of 0-3 at ~1.6x the size (docs/notes/dependencies.md); a
   // chunk is encoded while the map grows, so time matters more than the last byte.
   int speed = 5;
+  // Decode the chunk again to find each decoded point's input point (EncodedChunk's
+  // decoded_order, which LabelUpdates need); a chunk no update refers to skips that cost.
+  bool decoded_order = true;
 };
 
 // Throws std::invalid_argument for attributes of different lengths, std::runtime_error when

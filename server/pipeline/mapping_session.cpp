@@ -22,19 +22,22 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A segmented keyframe on its way to the semantic thread, or (keyframe empty) a pose update
-// for the publisher.
+// A segmented keyframe on its way to the semantic thread, a snapshot of one still refined
+// (preview), or (keyframe empty) a pose update for the publisher.
 struct SemanticTask {
   slam::KeyframePtr keyframe;
-  ScoreMap scores;
+  std::shared_ptr<const ScoreMap> scores;
   int generation = 0;  // the SLAM map it belongs to (a reset starts a new one)
   std::vector<slam::KeyframePose> poses;
   std::chrono::steady_clock::time_point finalised;  // when SLAM finalised the keyframe
+  int snapshot = -1;  // a preview's: the keyframe's how-manieth snapshot; -1 = the final keyframe
 };
 
 // Joins the stages: it is the SLAM listener (mapping thread), the segmentation worker's
 // callback (segmentation thread) and runs the semantic thread.
 class Session : public slam::SlamListener {
+  struct Pending;
+
  public:
   Session(const MappingOptions& options, MapPublisher* publisher, SessionSegmenter segmentation,
           MappingResult& result)
@@ -55,16 +58,44 @@ class Session : public slam::SlamListener {
 
   ~Session() override { stop(); }
 
-  // SLAM's mapping thread.
-  void keyframeFinalised(const slam::KeyframePtr& keyframe, const slam::KeyframePose&) override {
-    const int index = keyframe->frame->index;
+  // SLAM's mapping thread. A keyframe is segmented once, from its first snapshot or else
+  // when it is final, and goes to the semantic thread once it is both final and segmented.
+  void keyframeSnapshot(const slam::KeyframePtr& snapshot) override {
+    const int index = snapshot->frame->index;
+    std::optional<SemanticTask> preview;
+    bool first = false;
     {
       std::lock_guard lock(mutex_);
-      pending_[index] = {keyframe, generation_.load(), std::chrono::steady_clock::now()};
+      Pending& p = pendingLocked(index, &first);
+      p.snapshot = snapshot;
+      ++p.snapshots;
+      if (p.scores) preview = previewLocked(p);
     }
-    worker_->submit({keyframe->frame->colour, index, keyframe->frame->name});
+    // The CNN starts on the image now, not once its depth is final: a second sooner in the map.
+    if (first) worker_->submit({snapshot->frame->colour, index, snapshot->frame->name});
+    if (preview) tasks_.tryPush(std::move(*preview));  // a busy semantic thread skips it
   }
-  void mapReset() override { ++generation_; }
+  void keyframeFinalised(const slam::KeyframePtr& keyframe, const slam::KeyframePose&) override {
+    const int index = keyframe->frame->index;
+    std::optional<SemanticTask> ready;
+    bool first = false;
+    {
+      std::lock_guard lock(mutex_);
+      Pending& p = pendingLocked(index, &first);
+      p.keyframe = keyframe;
+      p.finalised = std::chrono::steady_clock::now();
+      if (p.failed) pending_.erase(index);
+      if (p.scores) ready = finalLocked(index);
+    }
+    if (first) worker_->submit({keyframe->frame->colour, index, keyframe->frame->name});
+    if (ready) tasks_.push(std::move(*ready));
+  }
+  void mapReset() override {
+    ++generation_;
+    // The keyframe SLAM was refining is dropped unfinished.
+    std::lock_guard lock(mutex_);
+    std::erase_if(pending_, [](const auto& entry) { return !entry.second.keyframe; });
+  }
   // SLAM's tracking thread.
   void frameTracked(const slam::FrameRecord& record) override {
     if (publisher_ != nullptr) publisher_->frameTracked(record);
@@ -131,30 +162,54 @@ class Session : public slam::SlamListener {
 
   // The segmentation thread.
   void segmented(semantics::SegmentationWorker::Result r) {
-    Pending pending;
+    const int index = static_cast<int>(r.frame_index);
+    std::optional<SemanticTask> task;
     {
       std::lock_guard lock(mutex_);
-      const auto it = pending_.find(static_cast<int>(r.frame_index));
+      const auto it = pending_.find(index);
       if (it == pending_.end()) return;
-      pending = it->second;
-      pending_.erase(it);
-    }
-    if (!r.segmentation) {
-      std::lock_guard lock(mutex_);
-      ++result_.keyframes_failed;
-      result_.warnings.push_back("keyframe at frame " + std::to_string(r.frame_index) +
-                                 " not segmented, skipped: " + r.error);
-      return;
-    }
-    {
-      std::lock_guard lock(mutex_);
+      Pending& p = it->second;
+      if (!r.segmentation) {
+        ++result_.keyframes_failed;
+        result_.warnings.push_back("keyframe at frame " + std::to_string(r.frame_index) +
+                                   " not segmented, skipped: " + r.error);
+        if (p.keyframe)
+          pending_.erase(it);
+        else
+          p.failed = true;  // its finalisation drops it
+        return;
+      }
       result_.segmentation.add(r.segmentation->milliseconds);
+      p.scores = std::make_shared<const ScoreMap>(std::move(r.segmentation->scores));
+      if (p.keyframe)
+        task = finalLocked(index);
+      else if (p.snapshot)
+        task = previewLocked(p);
     }
-    tasks_.push({pending.keyframe,
-                 std::move(r.segmentation->scores),
-                 pending.generation,
-                 {},
-                 pending.finalised});
+    if (!task) return;
+    if (task->snapshot >= 0)
+      tasks_.tryPush(std::move(*task));
+    else
+      tasks_.push(std::move(*task));
+  }
+
+  // A keyframe on its way through segmentation; `created` says whether it is new here.
+  Pending& pendingLocked(int index, bool* created) {
+    const auto [it, inserted] = pending_.try_emplace(index);
+    if (inserted) it->second.generation = generation_.load();
+    *created = inserted;
+    return it->second;
+  }
+  SemanticTask previewLocked(const Pending& p) const {
+    return {p.snapshot, p.scores, p.generation, {}, {}, p.snapshots};
+  }
+  // The keyframe, final and segmented, leaves pending_.
+  SemanticTask finalLocked(int index) {
+    const auto it = pending_.find(index);
+    SemanticTask task{
+        it->second.keyframe, it->second.scores, it->second.generation, {}, it->second.finalised};
+    pending_.erase(it);
+    return task;
   }
 
   // The semantic thread: owns the GPU map until finish().
@@ -201,29 +256,39 @@ class Session : public slam::SlamListener {
     publisher_->labelsUpdated(layer, labels, confidences);
   }
 
+  // The semantic thread's map starts again for SLAM's map `generation`.
+  void startGeneration(int generation) {
+    map_ = makeMap();
+    colour_.clear(), keyframe_of_.clear(), depths_.clear(), dynamic_.clear();
+    history_.clear(), earlier_views_.clear();
+    waiting_.reset();
+    result_.keyframe_labels.clear();
+    generation_in_map_ = generation;
+    last_final_frame_ = -1;
+    ++result_.map_resets;
+    if (publisher_ != nullptr) publisher_->mapReset();
+  }
+
+  static bool scoresFit(const ScoreMap& scores, const PinholeCamera& camera) {
+    return scores.width == camera.width && scores.height == camera.height;
+  }
+
   void handle(const SemanticTask& task) {
     if (!task.keyframe) {
       publisher_->posesUpdated(task.poses);
       return;
     }
-    if (task.generation != generation_in_map_) {
-      map_ = makeMap();
-      colour_.clear(), keyframe_of_.clear(), depths_.clear(), dynamic_.clear();
-      history_.clear(), earlier_views_.clear();
-      waiting_.reset();
-      result_.keyframe_labels.clear();
-      generation_in_map_ = task.generation;
-      ++result_.map_resets;
-      if (publisher_ != nullptr) publisher_->mapReset();
-    }
+    if (task.snapshot >= 0) return preview(task);
+    if (task.generation != generation_in_map_) startGeneration(task.generation);
     const slam::Keyframe& kf = *task.keyframe;
     const PinholeCamera& camera = kf.frame->camera();
-    if (task.scores.width != camera.width || task.scores.height != camera.height) {
+    last_final_frame_ = std::max(last_final_frame_, kf.frame->index);
+    if (!scoresFit(*task.scores, camera)) {
       std::lock_guard lock(mutex_);
       ++result_.keyframes_failed;
       result_.warnings.push_back("keyframe at frame " + std::to_string(kf.frame->index) +
-                                 ": scores of " + std::to_string(task.scores.width) + "x" +
-                                 std::to_string(task.scores.height) + " for a " +
+                                 ": scores of " + std::to_string(task.scores->width) + "x" +
+                                 std::to_string(task.scores->height) + " for a " +
                                  std::to_string(camera.width) + "x" +
                                  std::to_string(camera.height) + " keyframe, skipped");
       return;
@@ -236,6 +301,37 @@ class Session : public slam::SlamListener {
     if (!options_.motion_waits_for_next) return insert(next, nullptr);
     if (waiting_) insert(*waiting_, &next.view);
     waiting_ = std::move(next);
+  }
+
+  // A snapshot of the keyframe SLAM refines: its points with its own labels, for the publisher.
+  // Keyframes are final in the order of their frames, so one at or before the last final
+  // frame is stale, as is a snapshot older than one already shown.
+  void preview(const SemanticTask& task) {
+    const slam::Keyframe& kf = *task.keyframe;
+    const int index = kf.frame->index;
+    if (publisher_ == nullptr || task.generation < generation_in_map_) return;
+    if (task.generation > generation_in_map_) startGeneration(task.generation);
+    if (index <= last_final_frame_ || (index == previewed_frame_ && task.snapshot <= previewed_))
+      return;
+    if (!scoresFit(*task.scores, kf.frame->camera())) return;  // the final keyframe says why
+    previewed_frame_ = index, previewed_ = task.snapshot;
+    const std::vector<slam::KeyframePoint> found = slam::keyframePoints(kf, options_.points);
+    std::vector<map::MapPoint> points;
+    std::vector<uint8_t> labels;
+    std::vector<float> confidences;
+    points.reserve(found.size()), labels.reserve(found.size()), confidences.reserve(found.size());
+    for (const slam::KeyframePoint& p : found) {
+      const int label = task.scores->argmax(p.x, p.y);
+      points.push_back({static_cast<uint32_t>(kf.id),
+                        p.position,
+                        Eigen::Vector3f::Zero(),
+                        {p.r, p.g, p.b},
+                        false});
+      labels.push_back(static_cast<uint8_t>(label));
+      confidences.push_back(task.scores->pixel(p.x, p.y)[label] / 255.0f);
+    }
+    publisher_->keyframePreviewed({kf.id, Sim3(kf.raw_world_from_keyframe), kf.frame->camera(),
+                                   kf.frame->timestamp, points, labels, confidences});
   }
 
   // A keyframe with its inverse depth, waiting for the next one.
@@ -283,7 +379,7 @@ class Session : public slam::SlamListener {
     const uint64_t first = map_->addPoints(points);
     map::GpuObservation observation =
         map_->upload({static_cast<uint32_t>(kf.id), camera, prepared.view.inverse_depth,
-                      prepared.view.sigma, prepared.task.scores});
+                      prepared.view.sigma, *prepared.task.scores});
     map_->fuse(observation);
     for (const map::GpuObservation& earlier : history_) map_->fuse(earlier, first);
     if (options_.fusion_history > 0) {
@@ -292,7 +388,7 @@ class Session : public slam::SlamListener {
     }
     result_.fusion.add(prepared.milliseconds + millisecondsSince(start));
     result_.keyframe_to_map.add(millisecondsSince(prepared.task.finalised));
-    const cv::Mat labels = semantics::argmaxLabels(prepared.task.scores);
+    const cv::Mat labels = semantics::argmaxLabels(*prepared.task.scores);
     result_.keyframe_labels.push_back({kf.id, kf.frame->index, kf.frame->name, labels});
     if (publisher_ != nullptr) {
       publisher_->keyframeAdded({kf.id, first, world_from_keyframe, camera, kf.frame->timestamp,
@@ -327,7 +423,11 @@ class Session : public slam::SlamListener {
   }
 
   struct Pending {
-    slam::KeyframePtr keyframe;
+    slam::KeyframePtr keyframe;  // once final
+    slam::KeyframePtr snapshot;  // the newest while it is refined
+    int snapshots = 0;
+    std::shared_ptr<const ScoreMap> scores;  // once segmented
+    bool failed = false;                     // not segmented
     int generation = 0;
     std::chrono::steady_clock::time_point finalised;
   };
@@ -353,9 +453,11 @@ class Session : public slam::SlamListener {
   std::vector<int> keyframe_of_;
   std::vector<float> depths_;
   std::vector<bool> dynamic_;
-  std::deque<map::GpuObservation> history_;   // the last fusion_history observations
-  std::deque<map::DepthView> earlier_views_;  // the last motion_views keyframes in the map
-  std::optional<Prepared> waiting_;           // the newest keyframe, not yet in the map
+  std::deque<map::GpuObservation> history_;    // the last fusion_history observations
+  std::deque<map::DepthView> earlier_views_;   // the last motion_views keyframes in the map
+  std::optional<Prepared> waiting_;            // the newest keyframe, not yet in the map
+  int last_final_frame_ = -1;                  // the frame of the newest final keyframe
+  int previewed_frame_ = -1, previewed_ = -1;  // the keyframe last previewed, its snapshot
 };
 
 }  // namespace

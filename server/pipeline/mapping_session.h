@@ -50,6 +50,18 @@ struct KeyframeChunkData {
   cv::Mat labels;                         // CV_8U, the CNN's argmax labels of that image
 };
 
+// The keyframe SLAM still refines, as it is now (SlamOptions::keyframe_snapshot_every): its
+// points with its own CNN labels, not fused. Shown until the keyframe joins the map.
+struct KeyframePreviewData {
+  int keyframe = -1;
+  Sim3 world_from_keyframe;               // tracking-chained
+  PinholeCamera camera;                   // rectified
+  double timestamp = 0;                   // its frame's (a live frame's capture time)
+  std::span<const map::MapPoint> points;  // in the keyframe's own frame
+  std::span<const uint8_t> labels;        // per point: the keyframe's CNN argmax
+  std::span<const float> confidences;     // per point: that class's probability
+};
+
 // What a session tells the outside while it runs (the worker streams it to the server).
 // Called from the semantic thread, in order, except frameTracked; the spans are valid during
 // the call only.
@@ -65,6 +77,9 @@ class MapPublisher {
   // A keyframe's points joined the map and its scores were fused; labelsUpdated(Fused) follows.
   // A keyframe joins when the next one arrives (the motion check needs it) or at the end.
   virtual void keyframeAdded(const KeyframeChunkData& /*chunk*/) {}
+  // The keyframe being refined, before its keyframeAdded (which replaces it): any number of
+  // times, each newer than the last, never after it joined.
+  virtual void keyframePreviewed(const KeyframePreviewData& /*preview*/) {}
   // Labels of the whole map in point order: after a keyframe's fusion, after each CRF run.
   virtual void labelsUpdated(LabelLayer /*layer*/, std::span<const uint32_t> /*labels*/,
                              std::span<const float> /*confidences*/) {}

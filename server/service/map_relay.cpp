@@ -81,6 +81,9 @@ void MapRelay::publish(const proto::ServerMessage& m) {
       break;
     case proto::ServerMessage::kChunk:
       chunks_[m.chunk().keyframe_id()] = m.chunk();
+      // A new revision carries its own labels: those of the one it replaces are gone.
+      std::erase_if(labels_,
+                    [&](const auto& l) { return l.first.first == m.chunk().keyframe_id(); });
       break;
     case proto::ServerMessage::kLabels:
       labels_[{m.labels().keyframe_id(), static_cast<int>(m.labels().layer())}] = m.labels();

@@ -23,6 +23,7 @@ void SlamOptions::validate() const {
     fail("keyframe_distance and keyframe_usage must be positive");
   if (queue_capacity < 1) fail("queue_capacity must be at least 1");
   if (live_queue < 1) fail("live_queue must be at least 1");
+  if (keyframe_snapshot_every < 0) fail("keyframe_snapshot_every must not be negative");
   if (relocalisation_candidates < 0 || relocalisation_feature_keyframes < 0 ||
       relocalisation_feature_tries < 0)
     fail("relocalisation counts must not be negative");

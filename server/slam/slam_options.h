@@ -55,6 +55,10 @@ struct SlamOptions {
   int queue_capacity = 8;
   bool live = false;
   int live_queue = 2;
+  // The keyframe being refined, shown as it grows (SlamListener::keyframeSnapshot): when it
+  // starts and after every `keyframe_snapshot_every` frames that refined its depth; 0 = never.
+  // A live session shows it so that a keyframe is in the map long before it is final.
+  int keyframe_snapshot_every = 0;
   uint32_t seed = 1;  // random initialisation
 
   void validate() const;  // throws std::invalid_argument naming the field
@@ -82,6 +86,7 @@ struct SlamOptions {
     visit("queue_capacity", self.queue_capacity);
     visit("live", self.live);
     visit("live_queue", self.live_queue);
+    visit("keyframe_snapshot_every", self.keyframe_snapshot_every);
     visit("seed", self.seed);
   }
 };

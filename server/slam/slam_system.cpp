@@ -148,6 +148,8 @@ struct SlamSystem::Impl {
   int current_keyframe = -1, current_parent = -1;
   SE3 current_parent_from_keyframe;
   std::map<int, SE3> raw_world_from_keyframe;
+  int snapshot_keyframe = -1;          // the keyframe last shown by keyframeSnapshot
+  int refinements_since_snapshot = 0;  // of its depth since then
 
   MapOptimiser optimiser;
 
@@ -538,6 +540,7 @@ struct SlamSystem::Impl {
           resetMap();
           break;
       }
+      snapshotKeyframe();
       board.publish(job->seq, depth ? TrackingReference::fromDepthMap(
                                           *depth, current_keyframe,
                                           raw_world_from_keyframe.at(current_keyframe))
@@ -595,6 +598,7 @@ struct SlamSystem::Impl {
     } else if (job.refine) {
       depth->observe(*job.frame, current_from_frame.inverse(), job.brightness);
       depth->regularise();
+      ++refinements_since_snapshot;
     }
   }
 
@@ -621,6 +625,7 @@ struct SlamSystem::Impl {
   void resetMap() {
     depth.reset();
     current_keyframe = -1;
+    snapshot_keyframe = -1;
     raw_world_from_keyframe.clear();
     {
       std::lock_guard lock(archive_mutex);
@@ -631,16 +636,32 @@ struct SlamSystem::Impl {
     graph_queue.push(nullptr);
   }
 
-  void finaliseKeyframe(int seq) {
+  // The keyframe being refined, as it is now (a copy of its depth; no tracking reference).
+  std::shared_ptr<Keyframe> currentKeyframe() const {
     auto keyframe = std::make_shared<Keyframe>();
     keyframe->id = current_keyframe;
     keyframe->frame = depth->keyframe();
     keyframe->depth = std::make_shared<const DepthMap>(*depth);
     keyframe->raw_world_from_keyframe = raw_world_from_keyframe.at(current_keyframe);
-    keyframe->reference = TrackingReference::fromDepthMap(
-        *depth, current_keyframe, keyframe->raw_world_from_keyframe, /*dense=*/true);
     keyframe->parent = current_parent;
     keyframe->parent_from_keyframe = current_parent_from_keyframe;
+    return keyframe;
+  }
+
+  // A new keyframe's first snapshot, then one every keyframe_snapshot_every refinements.
+  void snapshotKeyframe() {
+    const int every = options.keyframe_snapshot_every;
+    if (listener == nullptr || every <= 0 || !depth) return;
+    if (current_keyframe == snapshot_keyframe && refinements_since_snapshot < every) return;
+    snapshot_keyframe = current_keyframe;
+    refinements_since_snapshot = 0;
+    listener->keyframeSnapshot(currentKeyframe());
+  }
+
+  void finaliseKeyframe(int seq) {
+    const std::shared_ptr<Keyframe> keyframe = currentKeyframe();
+    keyframe->reference = TrackingReference::fromDepthMap(
+        *depth, current_keyframe, keyframe->raw_world_from_keyframe, /*dense=*/true);
     {
       std::lock_guard lock(archive_mutex);
       archive.emplace_back(seq, keyframe);

@@ -72,6 +72,10 @@ class SlamListener {
   // A keyframe's depth is final (the mapping thread, before the optimiser has it: `pose` is
   // the tracking-chained one; the optimised poses come in posesUpdated from the graph thread).
   virtual void keyframeFinalised(const KeyframePtr& /*keyframe*/, const KeyframePose& /*pose*/) {}
+  // The keyframe the depth filter refines, as it is now (the mapping thread, before that
+  // keyframe's keyframeFinalised; no tracking reference): with
+  // SlamOptions::keyframe_snapshot_every only.
+  virtual void keyframeSnapshot(const KeyframePtr& /*keyframe*/) {}
   virtual void posesUpdated(const std::vector<KeyframePose>& /*poses*/) {}
   virtual void mapReset() {}  // the mapping thread, in order with keyframeFinalised
 };

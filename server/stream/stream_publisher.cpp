@@ -54,26 +54,65 @@ void StreamPublisher::send(const proto::ServerMessage& message) {
 StreamPublisher::StreamPublisher(Sink sink, StreamPublisherOptions options)
     : sink_(std::move(sink)), options_(std::move(options)) {}
 
-void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
-  if (!hello_sent_) {
-    // What a viewer needs to read the stream: the classes, and the camera (known once SLAM
-    // has its first keyframe). The server adds its version and the session id.
-    proto::ServerMessage message;
-    proto::Hello& hello = *message.mutable_hello();
-    hello.set_class_set(classes_.name);
-    for (const ClassInfo& cls : classes_.classes) {
-      proto::ClassInfo& info = *hello.add_classes();
-      info.set_name(cls.name);
-      info.set_rgb((uint32_t{cls.rgb[0]} << 16) | (uint32_t{cls.rgb[1]} << 8) | cls.rgb[2]);
-    }
-    proto::Camera& camera = *hello.mutable_camera();
-    camera.set_width(static_cast<uint32_t>(c.camera.width));
-    camera.set_height(static_cast<uint32_t>(c.camera.height));
-    camera.set_fx(c.camera.fx), camera.set_fy(c.camera.fy);
-    camera.set_cx(c.camera.cx), camera.set_cy(c.camera.cy);
-    send(message);
-    hello_sent_ = true;
+void StreamPublisher::sendHello(const PinholeCamera& c) {
+  if (hello_sent_) return;
+  // What a viewer needs to read the stream: the classes, and the camera (known once SLAM
+  // has its first keyframe). The server adds its version and the session id.
+  proto::ServerMessage message;
+  proto::Hello& hello = *message.mutable_hello();
+  hello.set_class_set(classes_.name);
+  for (const ClassInfo& cls : classes_.classes) {
+    proto::ClassInfo& info = *hello.add_classes();
+    info.set_name(cls.name);
+    info.set_rgb((uint32_t{cls.rgb[0]} << 16) | (uint32_t{cls.rgb[1]} << 8) | cls.rgb[2]);
   }
+  proto::Camera& camera = *hello.mutable_camera();
+  camera.set_width(static_cast<uint32_t>(c.width));
+  camera.set_height(static_cast<uint32_t>(c.height));
+  camera.set_fx(c.fx), camera.set_fy(c.fy);
+  camera.set_cx(c.cx), camera.set_cy(c.cy);
+  send(message);
+  hello_sent_ = true;
+}
+
+void StreamPublisher::keyframeShown(int keyframe, double timestamp, bool fused) {
+  if (options_.live_clock == nullptr) return;
+  const double ms = options_.live_clock->millisecondsSince(timestamp);
+  std::lock_guard lock(mutex_);
+  if (shown_.insert(keyframe).second) keyframe_latency_.add(ms);
+  if (fused) fused_latency_.add(ms);
+}
+
+void StreamPublisher::keyframePreviewed(const pipeline::KeyframePreviewData& p) {
+  sendHello(p.camera);
+  map::ChunkPoints points;
+  points.position.reserve(p.points.size()), points.rgb.reserve(p.points.size());
+  for (const map::MapPoint& point : p.points) {
+    points.position.push_back(point.position);
+    points.rgb.push_back(point.rgb);
+  }
+  points.label.assign(p.labels.begin(), p.labels.end());
+  points.confidence.reserve(p.confidences.size());
+  for (const float c : p.confidences) points.confidence.push_back(confidenceByte(c));
+  points.dynamic.assign(p.points.size(), 0);
+  map::ChunkCodecOptions codec = options_.codec;
+  codec.decoded_order = false;  // no label update refers to a provisional chunk
+  map::EncodedChunk encoded = map::encodeChunk(points, codec);
+  proto::ServerMessage message;
+  proto::KeyframeChunk& out = *message.mutable_chunk();
+  out.set_keyframe_id(static_cast<uint32_t>(p.keyframe));
+  out.set_revision(++revisions_[p.keyframe]);
+  *out.mutable_world_from_keyframe() = toProto(p.world_from_keyframe);
+  out.set_draco(std::move(encoded.bytes));
+  out.set_point_count(static_cast<uint32_t>(p.points.size()));
+  out.set_t_s(p.timestamp);
+  out.set_provisional(true);
+  keyframeShown(p.keyframe, p.timestamp, false);
+  send(message);
+}
+
+void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
+  sendHello(c.camera);
   // The chunk goes out with its fused labels, from the labelsUpdated(Fused) that follows.
   Chunk chunk;
   chunk.first = c.first;
@@ -85,14 +124,14 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
     chunk.points.rgb.push_back(p.rgb);
     chunk.points.dynamic.push_back(p.dynamic ? 1 : 0);
   }
+  chunk.revision = ++revisions_[c.keyframe];
   chunks_[c.keyframe] = std::move(chunk);
   {
     std::lock_guard lock(mutex_);
     points_ += c.points.size();
     ++keyframes_;
-    if (options_.live_clock != nullptr)
-      keyframe_latency_.add(options_.live_clock->millisecondsSince(c.timestamp));
   }
+  keyframeShown(c.keyframe, c.timestamp, true);
   sendPreview(c);
 }
 
@@ -155,7 +194,7 @@ void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint
   proto::ServerMessage message;
   proto::KeyframeChunk& out = *message.mutable_chunk();
   out.set_keyframe_id(static_cast<uint32_t>(keyframe));
-  out.set_revision(1);
+  out.set_revision(chunk.revision);
   *out.mutable_world_from_keyframe() = toProto(chunk.world_from_keyframe);
   out.set_draco(std::move(encoded.bytes));
   out.set_point_count(static_cast<uint32_t>(chunk.size));
@@ -186,7 +225,7 @@ void StreamPublisher::labelsUpdated(pipeline::LabelLayer layer, std::span<const 
     proto::ServerMessage message;
     proto::LabelUpdate& out = *message.mutable_labels();
     out.set_keyframe_id(static_cast<uint32_t>(keyframe));
-    out.set_revision(1);
+    out.set_revision(chunk.revision);
     out.set_layer(index == 1 ? proto::LabelUpdate::CRF : proto::LabelUpdate::FUSED);
     out.set_labels(new_labels);
     out.set_confidences(new_confidences);
@@ -208,8 +247,10 @@ void StreamPublisher::posesUpdated(const std::vector<slam::KeyframePose>& poses)
 
 void StreamPublisher::mapReset() {
   chunks_.clear();
+  revisions_.clear();
   {
     std::lock_guard lock(mutex_);
+    shown_.clear();
     points_ = 0;
     keyframes_ = 0;
   }
@@ -275,7 +316,8 @@ proto::ServerMessage StreamPublisher::statusMessage(
     s.set_tracking(tracking_);
     s.set_frames_dropped(frames_dropped_);
     for (const auto& [stage, samples] :
-         {std::pair{"pose", &pose_latency_}, std::pair{"keyframe", &keyframe_latency_}}) {
+         {std::pair{"pose", &pose_latency_}, std::pair{"keyframe", &keyframe_latency_},
+          std::pair{"fused", &fused_latency_}}) {
       if (samples->count() == 0) continue;
       proto::StageLatency& latency = *s.add_latencies();
       latency.set_stage(stage);

@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -34,7 +35,8 @@ struct StreamPublisherOptions {  // not JSON: the worker makes it
   // Progress messages at most this often (the last one always goes).
   double status_interval_s = 0.25;
   map::ChunkCodecOptions codec;
-  // A live session's: latencies from capture (pose, keyframe) go into the status.
+  // A live session's: latencies from capture go into the status: "pose", "keyframe" (first
+  // in the map, as a preview or final) and "fused" (its fused chunk in the map).
   const LiveClock* live_clock = nullptr;
 };
 
@@ -45,6 +47,8 @@ class StreamPublisher : public pipeline::MapPublisher {
 
   void started(const ClassSet& classes) override { classes_ = classes; }
   void keyframeAdded(const pipeline::KeyframeChunkData& chunk) override;
+  // A provisional chunk (its own labels, none to follow), replaced by the next revision.
+  void keyframePreviewed(const pipeline::KeyframePreviewData& preview) override;
   void labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
                      std::span<const float> confidences) override;
   void posesUpdated(const std::vector<slam::KeyframePose>& poses) override;
@@ -71,8 +75,12 @@ class StreamPublisher : public pipeline::MapPublisher {
     map::ChunkPoints points;              // until the chunk is sent
     Sim3 world_from_keyframe;
     double timestamp = 0;
+    uint32_t revision = 0;
     std::string sent_labels[2], sent_confidences[2];  // by layer, decoded order
   };
+  void sendHello(const PinholeCamera& camera);  // once, before the first chunk
+  // A keyframe's chunk went out: its latencies, with a live clock.
+  void keyframeShown(int keyframe, double timestamp, bool fused);
   void sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
                  std::span<const float> confidences);
   void sendPreview(const pipeline::KeyframeChunkData& chunk);
@@ -84,7 +92,8 @@ class StreamPublisher : public pipeline::MapPublisher {
   std::mutex sink_mutex_;  // held only around a sink call
   ClassSet classes_;
   StreamPublisherOptions options_;
-  std::map<int, Chunk> chunks_;  // by keyframe id; the semantic thread's
+  std::map<int, Chunk> chunks_;        // by keyframe id; the semantic thread's
+  std::map<int, uint32_t> revisions_;  // by keyframe id: its last chunk's; the semantic thread's
   bool hello_sent_ = false;
 
   mutable std::mutex mutex_;                                      // the status counters below
@@ -92,7 +101,8 @@ class StreamPublisher : public pipeline::MapPublisher {
   uint64_t frames_dropped_ = 0;
   std::vector<bool> posed_;  // by frame index: tracked with a pose (frames_tracked_ counts them)
   std::string tracking_;
-  LatencySamples pose_latency_, keyframe_latency_;  // with a live clock
+  LatencySamples pose_latency_, keyframe_latency_, fused_latency_;  // with a live clock
+  std::set<int> shown_;  // keyframes in keyframe_latency_
   uint64_t points_ = 0;
   size_t keyframes_ = 0;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();

@@ -142,11 +142,17 @@ def streamed(semap, server, sequence, data, file_ate):
     tracked, dropped = report["frames_tracked"], report["frames_dropped"]
     check(tracked + dropped <= FRAMES and (tracked >= FRAMES * 0.6 or not ACCURACY),
           f"frames tracked {tracked}, dropped {dropped}")
-    for stage in ("pose", "keyframe"):
+    for stage in ("pose", "keyframe", "fused"):
         here, there = report["latency_ms"][stage], report["server_latency_ms"].get(stage, {})
         check(here["count"] > 0 and there.get("samples", 0) > 0 and here["p50_ms"] > 0,
               f"{stage} latency from capture, client {here['p50_ms']:.0f} ms median, "
               f"server {there.get('median_ms', 0):.0f} ms")
+    # The keyframe SLAM refines is in the map before it is final.
+    latency = report["latency_ms"]
+    check(report["provisional_chunks"] > 0 and
+          latency["keyframe"]["p50_ms"] < latency["fused"]["p50_ms"],
+          f"{report['provisional_chunks']} provisional chunks; a keyframe first in the map after "
+          f"{latency['keyframe']['p50_ms']:.0f} ms, fused after {latency['fused']['p50_ms']:.0f} ms")
     session = server.session(id)
     check(session["state"] == "done" and session["live"], "the REST status: done, live")
     check(session.get("frames_dropped", 0) == dropped, "the status counts the drops")

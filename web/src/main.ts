@@ -103,7 +103,13 @@ async function handleMessage(m: ServerMessage): Promise<void> {
     showStatus(m.status);
   } else if (m.chunk) {
     const decoded = await draco.decode(m.chunk.draco ?? new Uint8Array());
-    const chunk = model.addChunk(m.chunk.keyframeId ?? 0, decoded, sim3ToMatrix(m.chunk.worldFromKeyframe ?? {}));
+    const chunk = model.addChunk(
+      m.chunk.keyframeId ?? 0,
+      decoded,
+      sim3ToMatrix(m.chunk.worldFromKeyframe ?? {}),
+      m.chunk.revision ?? 0,
+      m.chunk.provisional ?? false,
+    );
     view.updateChunk(chunk);
     updateCounts();
   } else if (m.labels) {
@@ -112,6 +118,7 @@ async function handleMessage(m: ServerMessage): Promise<void> {
       layerIndex(m.labels.layer ?? 1),
       m.labels.labels ?? new Uint8Array(),
       m.labels.confidences ?? new Uint8Array(),
+      m.labels.revision ?? 0,
     );
     if (chunk) view.updateChunk(chunk);
     updateCounts();

@@ -20,6 +20,8 @@ export interface Chunk {
   dynamic: Uint8Array;
   pose: number[]; // world_from_keyframe, column-major 4x4
   size: number;
+  revision: number; // a newer chunk of the same keyframe replaces this one
+  provisional: boolean; // the keyframe SLAM still refines: its own labels, none to follow
 }
 
 export interface ClassEntry {
@@ -40,7 +42,7 @@ export class MapModel {
   // The CRF layer of a chunk holds the fused labels until a CRF update arrives.
   private readonly crfSeen = new Set<number>();
 
-  addChunk(keyframe: number, decoded: DecodedChunk, pose: number[]): Chunk {
+  addChunk(keyframe: number, decoded: DecodedChunk, pose: number[], revision = 0, provisional = false): Chunk {
     const size = decoded.label.length;
     if (decoded.positions.length !== 3 * size || decoded.rgb.length !== 3 * size || decoded.dynamic.length !== size)
       throw new Error(`chunk ${keyframe}: attributes of different lengths`);
@@ -53,16 +55,22 @@ export class MapModel {
       dynamic: decoded.dynamic,
       pose,
       size,
+      revision,
+      provisional,
     };
     this.chunks.set(keyframe, chunk);
     this.crfSeen.delete(keyframe);
     return chunk;
   }
 
-  /** Returns the chunk whose labels changed, or null for an unknown chunk or a wrong size. */
-  applyLabels(keyframe: number, layer: 0 | 1, labels: Uint8Array, confidences: Uint8Array): Chunk | null {
+  /**
+   * Returns the chunk whose labels changed, or null for an unknown chunk, one of another
+   * revision (when `revision` is given) or a wrong size.
+   */
+  applyLabels(keyframe: number, layer: 0 | 1, labels: Uint8Array, confidences: Uint8Array, revision?: number): Chunk | null {
     const chunk = this.chunks.get(keyframe);
     if (!chunk || labels.length !== chunk.size || confidences.length !== chunk.size) return null;
+    if (revision !== undefined && revision !== chunk.revision) return null;
     chunk.labels[layer] = labels;
     chunk.confidences[layer] = confidences;
     if (layer === 1) this.crfSeen.add(keyframe);

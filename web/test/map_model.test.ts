@@ -38,6 +38,19 @@ describe('MapModel', () => {
     expect(m.points()).toBe(0);
   });
 
+  it('replaces a provisional chunk with its keyframe\'s next revision and ignores stale labels', () => {
+    const m = new MapModel();
+    m.classes = [0, 1, 2].map((i) => ({ name: `c${i}`, rgb: [i, i, i] as [number, number, number] }));
+    m.addChunk(5, chunk([0, 0]), sim3ToMatrix({ qw: 1 }), 1, true);
+    expect(m.chunks.get(5)?.provisional).toBe(true);
+    const final = m.addChunk(5, chunk([1, 1, 1]), sim3ToMatrix({ qw: 1 }), 2);
+    expect(m.points()).toBe(3);
+    expect(final.provisional).toBe(false);
+    expect(m.applyLabels(5, 0, Uint8Array.from([2, 2, 2]), new Uint8Array(3), 1)).toBeNull();
+    expect(m.applyLabels(5, 0, Uint8Array.from([2, 2, 2]), new Uint8Array(3), 2)).toBe(final);
+    expect(m.counts(0)).toEqual([0, 0, 3]);
+  });
+
   it('hides and shows the points seen moving, with hidden classes', () => {
     const m = new MapModel();
     m.classes = [0, 1].map((i) => ({ name: `c${i}`, rgb: [i, i, i] as [number, number, number] }));

@@ -57,6 +57,15 @@ TEST(DracoChunk, DecodedOrderMapsEveryDecodedPointToItsInput) {
             << " bytes per point\n";
 }
 
+// A chunk no label update will refer to skips the matching: the same bytes, no order.
+TEST(DracoChunk, WithoutTheDecodedOrderTheBytesAreTheSame) {
+  const ChunkPoints input = randomChunk(5000, 2, 10);
+  const EncodedChunk ordered = encodeChunk(input);
+  const EncodedChunk unordered = encodeChunk(input, {.decoded_order = false});
+  EXPECT_TRUE(unordered.decoded_order.empty());
+  EXPECT_EQ(unordered.bytes, ordered.bytes);
+}
+
 // The road just in front of a 640x480 camera in a keyframe whose map spans metres: pixels a
 // fraction of a quantisation cell apart, all of one colour and label. Each decoded point must
 // still find its own input point (a greedy match across neighbouring cells once failed here).

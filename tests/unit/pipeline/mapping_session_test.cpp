@@ -13,6 +13,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <set>
 
 #include "core/paths.h"
 #include "pipeline/map_evaluation.h"
@@ -145,10 +146,32 @@ TEST_F(MappingSessionTest, FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic) 
   expectTheIssuesGains(e);
 }
 
+// The second run also shows the keyframes SLAM refines (as live sessions do), which must
+// change nothing: each is previewed with its own labels before it joins the map, never after.
 TEST_F(MappingSessionTest, TheSameInputGivesTheSameMap) {
+  struct Previews : MapPublisher {
+    std::set<int> added, previewed;
+    int previews = 0, late = 0, malformed = 0;
+    void keyframePreviewed(const KeyframePreviewData& p) override {
+      ++previews;
+      previewed.insert(p.keyframe);
+      late += added.contains(p.keyframe);
+      malformed += p.points.empty() || p.labels.size() != p.points.size() ||
+                   p.confidences.size() != p.points.size();
+    }
+    void keyframeAdded(const KeyframeChunkData& c) override { added.insert(c.keyframe); }
+  } previews;
   MappingOptions o = options();
   o.crf = CrfSchedule::Off;  // the CRF is covered above; fusion and geometry are the point here
-  const MappingResult a = runSession(o), b = runSession(o);
+  MappingOptions previewing = o;
+  previewing.run.slam.keyframe_snapshot_every = 3;
+  const MappingResult a = runSession(o), b = runSession(previewing, &previews);
+  std::cout << previews.previews << " previews of " << previews.previewed.size() << " of "
+            << previews.added.size() << " keyframes\n";
+  EXPECT_GT(previews.previews, 0);
+  EXPECT_EQ(previews.late, 0);
+  EXPECT_EQ(previews.malformed, 0);
+  for (const int k : previews.previewed) EXPECT_TRUE(previews.added.contains(k)) << k;
   ASSERT_EQ(a.points.size(), b.points.size());
   for (size_t i = 0; i < a.points.size(); ++i) {
     ASSERT_EQ(a.points[i].position, b.points[i].position) << i;

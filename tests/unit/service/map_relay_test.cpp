@@ -82,6 +82,27 @@ TEST(MapRelay, ALateSubscriberStartsFromTheCurrentMap) {
   EXPECT_EQ(after_reset->kinds(), (std::vector<K>{K::kHello, K::kChunk, K::kStatus}));
 }
 
+// A keyframe's provisional chunk, then its final one: a late subscriber gets the final chunk
+// alone, and no labels of the chunk it replaced.
+TEST(MapRelay, ANewRevisionOfAChunkReplacesItAndItsLabels) {
+  MapRelay relay("s1", "1.0");
+  proto::ServerMessage provisional = chunk(4, 10);
+  provisional.mutable_chunk()->set_revision(1);
+  provisional.mutable_chunk()->set_provisional(true);
+  relay.publish(provisional);
+  relay.publish(labels(4, "old"));
+  proto::ServerMessage final = chunk(4, 12);
+  final.mutable_chunk()->set_revision(2);
+  relay.publish(final);
+  auto late = std::make_shared<Recorder>();
+  relay.subscribe(late);
+  using K = proto::ServerMessage::BodyCase;
+  ASSERT_EQ(late->kinds(), (std::vector<K>{K::kHello, K::kChunk, K::kStatus}));
+  EXPECT_EQ(late->got[1].chunk().revision(), 2u);
+  EXPECT_FALSE(late->got[1].chunk().provisional());
+  EXPECT_EQ(relay.points(), 12u);
+}
+
 TEST(MapRelay, ForgetsSubscribersThatLeave) {
   MapRelay relay("s1", "1.0");
   auto a = std::make_shared<Recorder>(), b = std::make_shared<Recorder>();

@@ -233,5 +233,64 @@ TEST(StreamPublisher, EveryFrameIsSentAsTrackedAndCountedOnceWithItsPose) {
   EXPECT_LT(status.latencies(0).p95_ms(), 1500.0);
 }
 
+// A keyframe still refined goes out as provisional chunks with its own labels, each a new
+// revision; its final chunk replaces them with the next revision, and the fused labels that
+// follow name that revision. The keyframe's latency is its first appearance, "fused" its final.
+TEST(StreamPublisher, AKeyframeBeingRefinedIsProvisionalUntilItsFinalRevision) {
+  std::vector<proto::ServerMessage> messages;
+  LiveClock clock;
+  StreamPublisher publisher([&](const proto::ServerMessage& m) { messages.push_back(m); },
+                            {.live_clock = &clock});
+  publisher.started(*builtinClassSet("camvid11"));
+  const double now = LiveClock::now();
+  clock.arrived(now - 2.0, now - 2.0);
+  const PinholeCamera camera = PinholeCamera::fromFieldOfView(64, 48, 60);
+  std::vector<map::MapPoint> points;
+  for (int i = 0; i < 20; ++i)
+    points.push_back(
+        {3, Eigen::Vector3f(0.1f * i, 0, 2), Eigen::Vector3f::Zero(), {9, 9, 9}, false});
+  const std::vector<uint8_t> own(points.size(), 4);
+  const std::vector<float> probability(points.size(), 0.5f);
+  for (int snapshot = 0; snapshot < 2; ++snapshot)
+    publisher.keyframePreviewed({3, Sim3(), camera, now - 1.0, points, own, probability});
+  publisher.keyframeAdded({3, 0, Sim3(), camera, now - 1.0, points, {}, {}});
+  const std::vector<uint32_t> fused(points.size(), 7);
+  publisher.labelsUpdated(pipeline::LabelLayer::Fused, fused, probability);
+  publisher.labelsUpdated(pipeline::LabelLayer::Crf, std::vector<uint32_t>(points.size(), 8),
+                          probability);
+
+  std::vector<proto::KeyframeChunk> chunks;
+  std::vector<proto::LabelUpdate> labels;
+  for (const proto::ServerMessage& m : messages) {
+    if (m.has_chunk()) chunks.push_back(m.chunk());
+    if (m.has_labels()) labels.push_back(m.labels());
+  }
+  EXPECT_TRUE(messages.front().has_hello());
+  ASSERT_EQ(chunks.size(), 3u);
+  for (size_t k = 0; k < chunks.size(); ++k) {
+    EXPECT_EQ(chunks[k].keyframe_id(), 3u);
+    EXPECT_EQ(chunks[k].revision(), k + 1);
+    EXPECT_EQ(chunks[k].provisional(), k < 2);
+    const map::ChunkPoints decoded = map::decodeChunk(chunks[k].draco());
+    ASSERT_EQ(decoded.size(), points.size());
+    for (size_t i = 0; i < decoded.size(); ++i)
+      EXPECT_EQ(decoded.label[i], k < 2 ? 4 : 7);  // its own CNN's, then the fused ones
+  }
+  ASSERT_EQ(labels.size(), 1u);  // the CRF's; the final chunk carries the fused labels
+  EXPECT_EQ(labels[0].revision(), 3u);
+
+  const proto::SessionStatus status =
+      publisher.statusMessage(proto::SessionStatus::RUNNING, "", {}).status();
+  EXPECT_EQ(status.keyframes(), 1u);  // provisional chunks are not in the map's counts
+  EXPECT_EQ(status.points(), points.size());
+  std::map<std::string, proto::StageLatency> latency;
+  for (const proto::StageLatency& l : status.latencies()) latency[l.stage()] = l;
+  ASSERT_TRUE(latency.contains("keyframe") && latency.contains("fused"));
+  EXPECT_EQ(latency["keyframe"].samples(), 1u);  // once per keyframe, at its first chunk
+  EXPECT_EQ(latency["fused"].samples(), 1u);
+  EXPECT_GT(latency["keyframe"].median_ms(), 900.0);
+  EXPECT_GE(latency["fused"].median_ms(), latency["keyframe"].median_ms());
+}
+
 }  // namespace
 }  // namespace semap::stream
