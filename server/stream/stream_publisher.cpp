@@ -107,8 +107,8 @@ void StreamPublisher::keyframePreviewed(const pipeline::KeyframePreviewData& p) 
   out.set_point_count(static_cast<uint32_t>(p.points.size()));
   out.set_t_s(p.timestamp);
   out.set_provisional(true);
-  keyframeShown(p.keyframe, p.timestamp, false);
   send(message);
+  keyframeShown(p.keyframe, p.timestamp, false);
 }
 
 void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
@@ -131,7 +131,6 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
     points_ += c.points.size();
     ++keyframes_;
   }
-  keyframeShown(c.keyframe, c.timestamp, true);
   sendPreview(c);
 }
 
@@ -200,6 +199,7 @@ void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint
   out.set_point_count(static_cast<uint32_t>(chunk.size));
   out.set_t_s(chunk.timestamp);
   send(message);
+  keyframeShown(keyframe, chunk.timestamp, true);
 }
 
 void StreamPublisher::labelsUpdated(pipeline::LabelLayer layer, std::span<const uint32_t> labels,
