@@ -417,8 +417,10 @@ void SessionManager::publishStatus(const store::SessionRecord& record,
   relay->publish(m);
 }
 
-void SessionManager::onMessage(const std::string& id, const proto::ServerMessage& m) {
+void SessionManager::onMessage(const std::string& id, const proto::ServerMessage& message) {
   std::shared_ptr<MapRelay> relay;
+  proto::ServerMessage status;  // a status, with the server's drops added
+  const proto::ServerMessage& m = message.has_status() ? (status = message) : message;
   {
     std::lock_guard lock(mutex_);
     const auto it = running_.find(id);
@@ -426,6 +428,9 @@ void SessionManager::onMessage(const std::string& id, const proto::ServerMessage
     relay = relayLocked(id);
     if (m.has_status()) {
       Running& r = *it->second;
+      // A live session's drops: the worker's, and those of the server's own queue to it.
+      if (const uint64_t here = r.worker->inputDropped(); here > 0)
+        status.mutable_status()->set_frames_dropped(m.status().frames_dropped() + here);
       r.last_status = m.status();
       if (m.status().state() == proto::SessionStatus::FAILED) r.reported_failure = true;
       const double now = store::unixNow();

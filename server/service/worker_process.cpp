@@ -189,6 +189,11 @@ std::shared_ptr<WorkerInput> WorkerProcess::input() {
   return input_;
 }
 
+uint64_t WorkerProcess::inputDropped() const {
+  std::lock_guard lock(input_mutex_);
+  return input_ ? input_->dropped() : 0;
+}
+
 void WorkerProcess::terminate() {
   if (pid_ > 0) ::kill(pid_, SIGTERM);
 }

@@ -56,6 +56,8 @@ class WorkerProcess {
 
   // The way to send the worker messages (a live session's frames); made on first use.
   std::shared_ptr<WorkerInput> input();
+  // Frames the input pushed out before the worker read them (0 without an input).
+  uint64_t inputDropped() const;
   void terminate();  // SIGTERM: the worker keeps what it mapped and exits
   void kill();       // SIGKILL
   pid_t pid() const { return pid_.load(); }
@@ -69,7 +71,7 @@ class WorkerProcess {
   std::atomic<pid_t> pid_{0};
   std::atomic<bool> kill_requested_{false};
   int socket_ = -1;
-  std::mutex input_mutex_;
+  mutable std::mutex input_mutex_;
   std::shared_ptr<WorkerInput> input_;
   std::thread thread_;
 };

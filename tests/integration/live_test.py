@@ -164,8 +164,11 @@ def streamed(semap, server, sequence, data, file_ate):
         f.write(server.get(f"/api/v1/sessions/{id}/live.avi"))
     probe = json.loads(subprocess.run([semap, "worker", "--probe", recording], check=True,
                                       capture_output=True, text=True).stdout)
-    check(probe["frames"] == FRAMES and (probe["width"], probe["height"]) == (320, 240),
-          f"the recording holds every frame sent: {probe}")
+    # Every frame that reached the worker is recorded; the server's own queue to the worker
+    # may push some out when the worker is slow (as under a sanitizer), and counts them.
+    check(FRAMES - dropped <= probe["frames"] <= FRAMES and
+          (probe["width"], probe["height"]) == (320, 240),
+          f"the recording holds every frame sent but those dropped: {probe}, {dropped} dropped")
     error = ate(semap, os.path.join(data, "sessions", id), sequence)
     check(error["pairs"] == tracked, f"every tracked frame has a pose ({error['pairs']})")
     check(error["ate_rmse_m"] <= 1.5 * file_ate or not ACCURACY,
