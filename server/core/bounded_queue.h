@@ -60,6 +60,13 @@ class BoundedQueue {
   }
 
   // Blocks until an item is available; nullopt once the queue is closed and empty.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+  // GCC 12 at -O3 calls a moved std::variant of shared_ptrs in an optional "uninitialized" (a
+  // false positive, GCC bug 80635): the item is always a constructed one.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
   std::optional<T> pop() {
     std::unique_lock lock(mutex_);
     not_empty_.wait(lock, [&] { return closed_ || !items_.empty(); });
@@ -69,6 +76,9 @@ class BoundedQueue {
     not_full_.notify_one();
     return item;
   }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   // Wakes everyone; pushes fail from now on, pops drain what is left.
   void close() {

@@ -233,22 +233,30 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     }
   }
 
+  std::vector<PoseGraphEdge> edges;
+  int first = -1;
+  {
+    std::lock_guard lock(mutex_);
+    keyframes_[keyframe->id] = keyframe;
+    poses_[keyframe->id] = {keyframe->id, world_from_new, 0};
+    if (first_ < 0) first_ = keyframe->id;
+    edges_.insert(edges_.end(), new_edges.begin(), new_edges.end());
+    ++stats_.keyframes;
+    stats_.edges = static_cast<int>(edges_.size());
+    stats_.loop_attempts += attempts;
+    stats_.loop_closures += closures;
+    stats_.neighbour_edges += neighbours;
+    if (adjusted) ++stats_.bundle_adjustments;
+    if (closures == 0 && neighbours == 0) return {poses_[keyframe->id]};
+    ++stats_.optimisations;
+    poses = poses_, edges = edges_, first = first_;
+  }
+  // The pose graph is solved on copies, without the lock, so that readers of the poses do not
+  // wait for Ceres; only this thread (the graph stage's) changes the map, so nothing moved.
+  std::vector<KeyframePose> changed = optimiseAll(poses, edges, first, options_.max_iterations);
   std::lock_guard lock(mutex_);
-  keyframes_[keyframe->id] = keyframe;
-  poses_[keyframe->id] = {keyframe->id, world_from_new, 0};
-  if (first_ < 0) first_ = keyframe->id;
-  edges_.insert(edges_.end(), new_edges.begin(), new_edges.end());
-  ++stats_.keyframes;
-  stats_.edges = static_cast<int>(edges_.size());
-  stats_.loop_attempts += attempts;
-  stats_.loop_closures += closures;
-  stats_.neighbour_edges += neighbours;
-  if (adjusted) ++stats_.bundle_adjustments;
-  std::vector<KeyframePose> changed = {poses_[keyframe->id]};
-  if (closures == 0 && neighbours == 0) return changed;
-
-  ++stats_.optimisations;
-  return optimiseAll(poses_, edges_, first_, options_.max_iterations);
+  poses_ = std::move(poses);
+  return changed;
 }
 
 std::vector<KeyframePose> MapOptimiser::poses() const {

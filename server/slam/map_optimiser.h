@@ -105,7 +105,8 @@ class MapOptimiser {
 
   // Adds a finalised keyframe (its parent must have been added before, unless it is the
   // first) with its constraints; optimises when a loop closed. Returns the keyframes whose
-  // poses changed (their new revision).
+  // poses changed (their new revision). addKeyframe and reset come from one thread at a
+  // time; the slow parts (alignment, bundle, pose graph) run without the readers' lock.
   std::vector<KeyframePose> addKeyframe(const KeyframePtr& keyframe);
   void reset();
 

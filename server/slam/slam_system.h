@@ -1,7 +1,9 @@
-// The SLAM system of docs/architecture.md §3 and §4: a tracking thread (initialisation, SE3
-// tracking, keyframe decisions, relocalisation), a mapping thread (depth filter, keyframe creation
-// and finalisation) and a graph thread (Sim3 constraints, loop closure, pose graph), joined by
-// bounded queues.
+// The SLAM system of docs/architecture.md §3 and §4: three stages, each a class with its own
+// thread and state, joined by bounded queues of typed messages (slam/mapping_steps.h): tracking
+// (slam/tracking_stage.h: initialisation, SE3 tracking, keyframe decisions, relocalisation),
+// depth mapping (slam/depth_mapping_stage.h: depth filter, keyframe creation and finalisation)
+// and the keyframe graph (slam/keyframe_graph_stage.h: Sim3 constraints, loop closure, pose
+// graph). They share only what slam/stage_context.h holds.
 //
 // Determinism: the tracker tracks the frame it sends as mapping step s against the depth map
 // as it was after step s - 2 (a fixed lag of one frame), so tracking and mapping overlap, yet
