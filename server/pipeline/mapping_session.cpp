@@ -84,8 +84,10 @@ class Session : public slam::SlamListener {
       Pending& p = pendingLocked(index, &first);
       p.keyframe = keyframe;
       p.finalised = std::chrono::steady_clock::now();
-      if (p.failed) pending_.erase(index);
-      if (p.scores) ready = finalLocked(index);
+      if (p.failed)
+        pending_.erase(index);  // its segmentation failed (and was counted): skipped
+      else if (p.scores)
+        ready = finalLocked(index);
     }
     if (first) worker_->submit({keyframe->frame->colour, index, keyframe->frame->name});
     if (ready) tasks_.push(std::move(*ready));

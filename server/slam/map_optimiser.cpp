@@ -233,8 +233,6 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     }
   }
 
-  std::vector<PoseGraphEdge> edges;
-  int first = -1;
   {
     std::lock_guard lock(mutex_);
     keyframes_[keyframe->id] = keyframe;
@@ -249,10 +247,20 @@ std::vector<KeyframePose> MapOptimiser::addKeyframe(const KeyframePtr& keyframe)
     if (adjusted) ++stats_.bundle_adjustments;
     if (closures == 0 && neighbours == 0) return {poses_[keyframe->id]};
     ++stats_.optimisations;
+  }
+  return solvePoseGraph();
+}
+
+// On copies, without the lock, so that readers of the poses do not wait for Ceres; only the
+// thread that adds keyframes changes the map, so nothing moves meanwhile.
+std::vector<KeyframePose> MapOptimiser::solvePoseGraph() {
+  std::map<int, KeyframePose> poses;
+  std::vector<PoseGraphEdge> edges;
+  int first = -1;
+  {
+    std::lock_guard lock(mutex_);
     poses = poses_, edges = edges_, first = first_;
   }
-  // The pose graph is solved on copies, without the lock, so that readers of the poses do not
-  // wait for Ceres; only this thread (the graph stage's) changes the map, so nothing moved.
   std::vector<KeyframePose> changed = optimiseAll(poses, edges, first, options_.max_iterations);
   std::lock_guard lock(mutex_);
   poses_ = std::move(poses);

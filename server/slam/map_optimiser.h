@@ -117,6 +117,8 @@ class MapOptimiser {
   OptimiserStats stats() const;
 
  private:
+  // Optimises every pose over every edge; returns the poses (all of them, new revisions).
+  std::vector<KeyframePose> solvePoseGraph();
   bool accept(const Sim3Result& result, const Sim3& guess, double depth) const;
   // The new keyframe's parent_from_keyframe from the window bundle adjustment, or nullopt
   // where the window is too short or the solve failed or moved it implausibly far.

@@ -54,7 +54,6 @@ void TrackingStage::forgetMotion(const SE3& raw_world_from_frame) {
   have_velocity_ = false;
 }
 
-// ---- tracking thread
 void TrackingStage::run() {
   while (auto frame = input_.pop()) {
     const auto start = std::chrono::steady_clock::now();
@@ -157,7 +156,7 @@ TrackingState TrackingStage::classify(const TrackingResult& r) const {
 int TrackingStage::referenceVersion() const { return std::max(next_seq_ - 2, sync_seq_); }
 
 // The depth map to track against and its version. A file source waits for the one a fixed
-// lag behind (the same input_ gives the same map); a live one takes the newest there is,
+// lag behind (the same input gives the same map); a live one takes the newest there is,
 // waiting only for a new map or a relocalisation to be in it.
 std::pair<int, ReferencePtr> TrackingStage::reference() {
   if (options_.live) return board_.waitForNewest(sync_seq_);
@@ -168,8 +167,8 @@ std::pair<int, ReferencePtr> TrackingStage::reference() {
 void TrackingStage::track(const FramePtr& frame) {
   const auto [version, reference] = this->reference();
   if (reference->keyframe_id != brightness_keyframe_) {
-    // With the prior the brightness_ is the keyframe's own: a new keyframe is a recent
-    // frame, its brightness_ the next frame's.
+    // With the prior the brightness is the keyframe's own: a new keyframe is a recent
+    // frame, its brightness the next frame's.
     if (options_.tracker.brightness_prior > 0) brightness_ = {};
     brightness_keyframe_ = reference->keyframe_id;
   }
