@@ -34,6 +34,19 @@ cv::Mat colourLabels(const cv::Mat& labels, const ClassSet& classes) {
   return out;
 }
 
+// A chunk's points without labels: positions, colours and dynamic flags.
+map::ChunkPoints geometryOf(std::span<const map::MapPoint> points) {
+  map::ChunkPoints out;
+  out.position.reserve(points.size()), out.rgb.reserve(points.size());
+  out.dynamic.reserve(points.size());
+  for (const map::MapPoint& p : points) {
+    out.position.push_back(p.position);
+    out.rgb.push_back(p.rgb);
+    out.dynamic.push_back(p.dynamic ? 1 : 0);
+  }
+  return out;
+}
+
 }  // namespace
 
 proto::Sim3 toProto(const Sim3& pose) {
@@ -44,6 +57,21 @@ proto::Sim3 toProto(const Sim3& pose) {
   out.set_tx(t.x()), out.set_ty(t.y()), out.set_tz(t.z());
   out.set_scale(pose.scale());
   return out;
+}
+
+proto::ServerMessage StreamPublisher::chunkMessage(int keyframe, uint32_t revision,
+                                                   const Sim3& world_from_keyframe,
+                                                   std::string draco, size_t points,
+                                                   double timestamp) {
+  proto::ServerMessage message;
+  proto::KeyframeChunk& out = *message.mutable_chunk();
+  out.set_keyframe_id(static_cast<uint32_t>(keyframe));
+  out.set_revision(revision);
+  *out.mutable_world_from_keyframe() = toProto(world_from_keyframe);
+  out.set_draco(std::move(draco));
+  out.set_point_count(static_cast<uint32_t>(points));
+  out.set_t_s(timestamp);
+  return message;
 }
 
 void StreamPublisher::send(const proto::ServerMessage& message) {
@@ -85,28 +113,16 @@ void StreamPublisher::keyframeShown(int keyframe, double timestamp, bool fused) 
 
 void StreamPublisher::keyframePreviewed(const pipeline::KeyframePreviewData& p) {
   sendHello(p.camera);
-  map::ChunkPoints points;
-  points.position.reserve(p.points.size()), points.rgb.reserve(p.points.size());
-  for (const map::MapPoint& point : p.points) {
-    points.position.push_back(point.position);
-    points.rgb.push_back(point.rgb);
-  }
+  map::ChunkPoints points = geometryOf(p.points);
   points.label.assign(p.labels.begin(), p.labels.end());
   points.confidence.reserve(p.confidences.size());
   for (const float c : p.confidences) points.confidence.push_back(confidenceByte(c));
-  points.dynamic.assign(p.points.size(), 0);
   map::ChunkCodecOptions codec = options_.codec;
   codec.decoded_order = false;  // no label update refers to a provisional chunk
-  map::EncodedChunk encoded = map::encodeChunk(points, codec);
-  proto::ServerMessage message;
-  proto::KeyframeChunk& out = *message.mutable_chunk();
-  out.set_keyframe_id(static_cast<uint32_t>(p.keyframe));
-  out.set_revision(++revisions_[p.keyframe]);
-  *out.mutable_world_from_keyframe() = toProto(p.world_from_keyframe);
-  out.set_draco(std::move(encoded.bytes));
-  out.set_point_count(static_cast<uint32_t>(p.points.size()));
-  out.set_t_s(p.timestamp);
-  out.set_provisional(true);
+  proto::ServerMessage message =
+      chunkMessage(p.keyframe, ++revisions_[p.keyframe], p.world_from_keyframe,
+                   map::encodeChunk(points, codec).bytes, p.points.size(), p.timestamp);
+  message.mutable_chunk()->set_provisional(true);
   send(message);
   keyframeShown(p.keyframe, p.timestamp, false);
 }
@@ -119,11 +135,7 @@ void StreamPublisher::keyframeAdded(const pipeline::KeyframeChunkData& c) {
   chunk.size = c.points.size();
   chunk.world_from_keyframe = c.world_from_keyframe;
   chunk.timestamp = c.timestamp;
-  for (const map::MapPoint& p : c.points) {
-    chunk.points.position.push_back(p.position);
-    chunk.points.rgb.push_back(p.rgb);
-    chunk.points.dynamic.push_back(p.dynamic ? 1 : 0);
-  }
+  chunk.points = geometryOf(c.points);
   chunk.revision = ++revisions_[c.keyframe];
   chunks_[c.keyframe] = std::move(chunk);
   {
@@ -190,15 +202,8 @@ void StreamPublisher::sendChunk(int keyframe, Chunk& chunk, std::span<const uint
     sent_confidences[d] = static_cast<char>(points.confidence[chunk.decoded_order[d]]);
   }
   chunk.points = {};
-  proto::ServerMessage message;
-  proto::KeyframeChunk& out = *message.mutable_chunk();
-  out.set_keyframe_id(static_cast<uint32_t>(keyframe));
-  out.set_revision(chunk.revision);
-  *out.mutable_world_from_keyframe() = toProto(chunk.world_from_keyframe);
-  out.set_draco(std::move(encoded.bytes));
-  out.set_point_count(static_cast<uint32_t>(chunk.size));
-  out.set_t_s(chunk.timestamp);
-  send(message);
+  send(chunkMessage(keyframe, chunk.revision, chunk.world_from_keyframe, std::move(encoded.bytes),
+                    chunk.size, chunk.timestamp));
   keyframeShown(keyframe, chunk.timestamp, true);
 }
 

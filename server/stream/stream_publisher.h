@@ -79,6 +79,9 @@ class StreamPublisher : public pipeline::MapPublisher {
     std::string sent_labels[2], sent_confidences[2];  // by layer, decoded order
   };
   void sendHello(const PinholeCamera& camera);  // once, before the first chunk
+  static proto::ServerMessage chunkMessage(int keyframe, uint32_t revision,
+                                           const Sim3& world_from_keyframe, std::string draco,
+                                           size_t points, double timestamp);
   // A keyframe's chunk went out: its latencies, with a live clock.
   void keyframeShown(int keyframe, double timestamp, bool fused);
   void sendChunk(int keyframe, Chunk& chunk, std::span<const uint32_t> labels,
