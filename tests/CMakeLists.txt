@@ -98,6 +98,7 @@ semap_add_gtest(service_tests THREADED
 semap_add_gtest(pipeline_tests THREADED
   SANITIZED_FILTER "-MappingSessionTest.FusionAndTheCrfImproveTheLabelsOnAStreetWithTraffic"
   SOURCES unit/pipeline/mapping_session_test.cpp unit/pipeline/mapping_options_test.cpp
+          unit/pipeline/map_evaluation_test.cpp
   LIBS semap_pipeline semap_synth)
 
 # `semap serve` on loopback with real HTTP and WebSocket clients (tests/integration/).

@@ -64,14 +64,19 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
 }  // namespace
 
 nlohmann::json evaluationSummary(const pipeline::MapEvaluation& e) {
-  return {{"pixels", e.pixels},
-          {"frames", e.frames},
-          {"single_pixel_avg", e.single.pixel_avg},
-          {"fused_pixel_avg", e.fused.pixel_avg},
-          {"crf_pixel_avg", e.crf.pixel_avg},
-          {"single_class_avg", e.single.class_avg},
-          {"fused_class_avg", e.fused.class_avg},
-          {"crf_class_avg", e.crf.class_avg}};
+  nlohmann::json summary = {{"pixels", e.pixels},
+                            {"frames", e.frames},
+                            {"single_pixel_avg", e.single.pixel_avg},
+                            {"fused_pixel_avg", e.fused.pixel_avg},
+                            {"crf_pixel_avg", e.crf.pixel_avg},
+                            {"single_class_avg", e.single.class_avg},
+                            {"fused_class_avg", e.fused.class_avg},
+                            {"crf_class_avg", e.crf.class_avg}};
+  if (e.ceiling) {
+    summary["ceiling_pixel_avg"] = e.ceiling->pixel_avg;
+    summary["ceiling_class_avg"] = e.ceiling->class_avg;
+  }
+  return summary;
 }
 
 nlohmann::json stageLatencies(const pipeline::MappingResult& result) {

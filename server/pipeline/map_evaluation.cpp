@@ -52,6 +52,62 @@ cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFra
   return nearest;
 }
 
+constexpr int kNoValue = -1;
+
+// Per point: the value at the pixel it was made from of `dir`/<its keyframe's frame>.png,
+// read by `load` (which rectifies it); kNoValue where its keyframe has no image there (when
+// `required` is false) or the pixel lies outside. Throws std::runtime_error for a required
+// image that is missing.
+template <typename Load>
+std::vector<int> valuesAtOwnPixels(const std::vector<MappedPoint>& points,
+                                   const std::vector<EvaluatedFrame>& frames,
+                                   const Rectifier& rectifier, const fs::path& dir, Load load,
+                                   bool required = true) {
+  std::map<int, const EvaluatedFrame*> by_keyframe;
+  for (const EvaluatedFrame& f : frames)
+    if (f.keyframe >= 0) by_keyframe[f.keyframe] = &f;
+  const PinholeCamera& camera = rectifier.outputCamera();
+  std::map<int, std::pair<Sim3, cv::Mat>> images;  // by keyframe: camera_from_world, image
+  std::vector<int> values(points.size(), kNoValue);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const MappedPoint& p = points[i];
+    auto image = images.find(p.keyframe);
+    if (image == images.end()) {
+      const auto frame = by_keyframe.find(p.keyframe);
+      if (frame == by_keyframe.end())
+        throw std::runtime_error("keyframe " + std::to_string(p.keyframe) + " has no frame");
+      const fs::path file = labelFile(dir, frame->second->name);
+      const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+      if (raw.empty() && required) throw std::runtime_error("cannot read " + file.string());
+      if (!raw.empty() && raw.type() != CV_8U)
+        throw std::runtime_error(file.string() + ": not an 8-bit image");
+      image = images
+                  .emplace(p.keyframe, std::pair{frame->second->world_from_camera.inverse(),
+                                                 raw.empty() ? cv::Mat() : load(raw)})
+                  .first;
+    }
+    if (image->second.second.empty()) continue;
+    const std::optional<Projection> seen = project(p.position, image->second.first, camera);
+    if (seen) values[i] = image->second.second.at<uint8_t>(seen->pixel);
+  }
+  return values;
+}
+
+// Per point: the ground truth at the pixel it was made from in its keyframe (kNoValue where
+// that is void), when every keyframe with points has a label image; nullopt otherwise.
+std::optional<std::vector<int>> ownTruth(const std::vector<MappedPoint>& points,
+                                         const std::vector<EvaluatedFrame>& frames,
+                                         const Rectifier& rectifier, const fs::path& labels_dir) {
+  std::set<int> keyframes;
+  for (const MappedPoint& p : points) keyframes.insert(p.keyframe);
+  for (const EvaluatedFrame& f : frames)
+    if (f.keyframe >= 0 && keyframes.count(f.keyframe) &&
+        !fs::is_regular_file(labelFile(labels_dir, f.name)))
+      return std::nullopt;
+  return valuesAtOwnPixels(points, frames, rectifier, labels_dir,
+                           [&](const cv::Mat& raw) { return rectifier.rectifyLabels(raw, 255); });
+}
+
 }  // namespace
 
 nlohmann::json MotionDetection::toJson() const {
@@ -62,33 +118,17 @@ nlohmann::json MotionDetection::toJson() const {
 MotionDetection evaluateMotion(const std::vector<MappedPoint>& points,
                                const std::vector<EvaluatedFrame>& frames,
                                const Rectifier& rectifier, const fs::path& motion_dir) {
-  std::map<int, const EvaluatedFrame*> by_keyframe;
-  for (const EvaluatedFrame& f : frames)
-    if (f.keyframe >= 0) by_keyframe[f.keyframe] = &f;
-  const PinholeCamera& camera = rectifier.outputCamera();
-  std::map<int, std::pair<Sim3, cv::Mat>> masks;  // by keyframe: camera_from_world, mask
+  const std::vector<int> mask =
+      valuesAtOwnPixels(points, frames, rectifier, motion_dir,
+                        [&](const cv::Mat& raw) { return rectifier.rectifyLabels(raw, 0); });
   MotionDetection d;
-  for (const MappedPoint& p : points) {
-    auto mask = masks.find(p.keyframe);
-    if (mask == masks.end()) {
-      const auto frame = by_keyframe.find(p.keyframe);
-      if (frame == by_keyframe.end())
-        throw std::runtime_error("keyframe " + std::to_string(p.keyframe) + " has no frame");
-      const fs::path file = labelFile(motion_dir, frame->second->name);
-      const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-      if (raw.empty()) throw std::runtime_error("no motion mask " + file.string());
-      mask = masks
-                 .emplace(p.keyframe, std::pair{frame->second->world_from_camera.inverse(),
-                                                rectifier.rectifyLabels(raw, 0)})
-                 .first;
-    }
-    const std::optional<Projection> seen = project(p.position, mask->second.first, camera);
-    if (!seen) continue;
-    const bool moving = mask->second.second.at<uint8_t>(seen->pixel) != 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (mask[i] == kNoValue) continue;
+    const bool moving = mask[i] != 0;
     ++d.points;
     d.moving += moving;
-    d.flagged += p.dynamic;
-    d.correct += moving && p.dynamic;
+    d.flagged += points[i].dynamic;
+    d.correct += moving && points[i].dynamic;
   }
   return d;
 }
@@ -101,16 +141,25 @@ nlohmann::json MapEvaluation::toJson(const ClassSet& classes) const {
                         {"single", single.toJson(classes)},
                         {"fused", fused.toJson(classes)},
                         {"crf", crf.toJson(classes)}};
+  if (ceiling) out["ceiling"] = ceiling->toJson(classes);
   if (motion) out["motion"] = motion->toJson();
   return out;
 }
 
 std::string MapEvaluation::table(const ClassSet& classes) const {
+  std::vector<std::pair<const char*, const eval::LabelMetrics*>> layers = {
+      {"single", &single}, {"fused", &fused}, {"crf", &crf}};
+  if (ceiling) layers.emplace_back("ceiling", &*ceiling);
   std::string out;
   char line[200];
-  std::snprintf(line, sizeof line, "%-14s %16s %16s %16s\n", "accuracy / IoU", "single", "fused",
-                "crf");
+  auto column = [&](const std::string& text) {
+    std::snprintf(line, sizeof line, " %16s", text.c_str());
+    out += line;
+  };
+  std::snprintf(line, sizeof line, "%-14s", "accuracy / IoU");
   out += line;
+  for (const auto& [name, metrics] : layers) column(name);
+  out += "\n";
   auto cell = [](double accuracy, double iou) {
     char text[32];
     std::snprintf(text, sizeof text, "%6.1f%% %6.1f%%", 100 * accuracy, 100 * iou);
@@ -118,20 +167,24 @@ std::string MapEvaluation::table(const ClassSet& classes) const {
   };
   for (size_t c = 0; c < classes.size() && c < single.per_class.size(); ++c) {
     if (!single.present[c]) continue;
-    std::snprintf(line, sizeof line, "%-14s %16s %16s %16s\n", classes.classes[c].name.c_str(),
-                  cell(single.per_class[c], single.per_class_iou[c]).c_str(),
-                  cell(fused.per_class[c], fused.per_class_iou[c]).c_str(),
-                  cell(crf.per_class[c], crf.per_class_iou[c]).c_str());
+    std::snprintf(line, sizeof line, "%-14s", classes.classes[c].name.c_str());
     out += line;
+    for (const auto& [name, metrics] : layers)
+      column(cell(metrics->per_class[c], metrics->per_class_iou[c]));
+    out += "\n";
   }
-  auto row = [&](const char* name, double a, double b, double c) {
-    std::snprintf(line, sizeof line, "%-14s %16.1f %16.1f %16.1f\n", name, 100 * a, 100 * b,
-                  100 * c);
+  auto row = [&](const char* name, double eval::LabelMetrics::*field) {
+    std::snprintf(line, sizeof line, "%-14s", name);
     out += line;
+    for (const auto& [layer, metrics] : layers) {
+      std::snprintf(line, sizeof line, " %16.1f", 100 * (metrics->*field));
+      out += line;
+    }
+    out += "\n";
   };
-  row("class average", single.class_avg, fused.class_avg, crf.class_avg);
-  row("pixel average", single.pixel_avg, fused.pixel_avg, crf.pixel_avg);
-  row("mean IoU", single.miou, fused.miou, crf.miou);
+  row("class average", &eval::LabelMetrics::class_avg);
+  row("pixel average", &eval::LabelMetrics::pixel_avg);
+  row("mean IoU", &eval::LabelMetrics::miou);
   std::snprintf(line, sizeof line,
                 "(%llu map pixels, %llu of dynamic points, in %d frames with ground truth, %d of "
                 "them keyframes)\n",
@@ -207,7 +260,8 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
                           size_t m, const fs::path& labels_dir,
                           const std::map<std::string, cv::Mat>& single) {
   const PinholeCamera& camera = rectifier.outputCamera();
-  eval::ConfusionMatrix single_counts(m), fused(m), crf(m);
+  eval::ConfusionMatrix single_counts(m), fused(m), crf(m), ceiling(m);
+  const std::optional<std::vector<int>> own_truth = ownTruth(points, frames, rectifier, labels_dir);
   MapEvaluation e;
   for (const EvaluatedFrame& f : frames) {
     const fs::path file = labelFile(labels_dir, f.name);
@@ -239,6 +293,10 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
         single_counts.add(t, predicted.at<uint8_t>(v, u));
         fused.add(t, p.label);
         crf.add(t, p.crf_label);
+        if (own_truth) {
+          const int own = (*own_truth)[static_cast<size_t>(i)];
+          ceiling.add(t, own == kNoValue ? static_cast<uint32_t>(m) : static_cast<uint32_t>(own));
+        }
         ++e.pixels;
         if (p.dynamic) ++e.dynamic_pixels;
       }
@@ -248,6 +306,7 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
   e.single = eval::computeMetrics(single_counts);
   e.fused = eval::computeMetrics(fused);
   e.crf = eval::computeMetrics(crf);
+  if (own_truth) e.ceiling = eval::computeMetrics(ceiling);
   return e;
 }
 

@@ -40,12 +40,19 @@ struct MapEvaluation {
   uint64_t dynamic_pixels = 0;    // of those, pixels of dynamic points
   int frames = 0, keyframes = 0;  // frames with ground truth; of those, keyframes
   eval::LabelMetrics single, fused, crf;
+  // What the map's geometry allows: each point labelled with the truth at the pixel it was
+  // made from in its keyframe (wrong where that is void). The gap between it and the single
+  // frame is what no labelling of these points can close: points seen where something else
+  // is (a static point through an object the map does not hold, a moving object's points
+  // where it has gone). Only when every keyframe with points has a label image.
+  std::optional<eval::LabelMetrics> ceiling;
   std::optional<MotionDetection> motion;  // where the truth has motion masks
 
   // {"pixels", "dynamic_pixels", "frames", "keyframes", "single": {...}, "fused": {...},
-  //  "crf": {...}, "motion": {...} when measured}, each layer as eval::LabelMetrics::toJson.
+  //  "crf": {...}, "ceiling": {...} and "motion": {...} when measured}, each layer as
+  //  eval::LabelMetrics::toJson.
   nlohmann::json toJson(const ClassSet& classes) const;
-  // The three side by side: per-class accuracy and IoU, class and pixel average, mean IoU.
+  // The layers side by side: per-class accuracy and IoU, class and pixel average, mean IoU.
   std::string table(const ClassSet& classes) const;
 };
 

@@ -1,8 +1,9 @@
 """An evaluation of a `semap map` output written apart from semap's: the map's points (map.ply,
 read by meshio) projected into every labelled frame with the frame's pose (keyframes.json),
 z-buffered, against the truth (cropped as semap rectifies undistorted frames) and the single-
-frame predictions of `semap segment`. Prints JSON: pixels, and pixel accuracy of single, fused
-and CRF. Usage: project_map.py MAP_DIR LABEL_DIR SEGMENT_DIR"""
+frame predictions of `semap segment`. Prints JSON: pixels, and pixel accuracy of single, fused,
+CRF and the ceiling (each point labelled with the truth at its pixel in its own keyframe).
+Usage: project_map.py MAP_DIR LABEL_DIR SEGMENT_DIR"""
 import json
 import sys
 
@@ -28,22 +29,37 @@ def main(map_dir, label_dir, segment_dir):
     width, height = cam["width"], cam["height"]
     x0, y0 = round(raw["cx"] - cam["cx"]), round(raw["cy"] - cam["cy"])
     classes = len(doc["classes"]["classes"])
-    pixels, correct = 0, np.zeros(3)
-    for frame in doc["frames"]:
+
+    def truth_of(frame):
         truth = cv2.imread(f"{label_dir}/{frame['name']}.png", cv2.IMREAD_UNCHANGED)
-        if truth is None:
-            continue
-        truth = truth[y0:y0 + height, x0:x0 + width]
-        single = cv2.imread(f"{segment_dir}/{frame['name']}.png", cv2.IMREAD_UNCHANGED)
-        single = single[y0:y0 + height, x0:x0 + width]
+        return None if truth is None else truth[y0:y0 + height, x0:x0 + width]
+
+    def pixels_in(frame):
         r = rotation(*frame["rotation_xyzw"])
         c = (points - np.array(frame["translation"])) @ r / frame["scale"]
         z = c[:, 2]
-        seen = (z > 1e-6) & (~dynamic | (keyframe == frame["keyframe"]))
-        z_safe = np.where(seen, z, 1.0)
+        z_safe = np.where(z > 1e-6, z, 1.0)
         u = np.floor(cam["fx"] * c[:, 0] / z_safe + cam["cx"] + 0.5).astype(int)
         v = np.floor(cam["fy"] * c[:, 1] / z_safe + cam["cy"] + 0.5).astype(int)
-        seen &= (u >= 0) & (v >= 0) & (u < width) & (v < height)
+        return u, v, z, (z > 1e-6) & (u >= 0) & (v >= 0) & (u < width) & (v < height)
+
+    own_truth = np.full(len(points), classes)  # void or unknown: never right
+    for frame in doc["frames"]:
+        if frame["keyframe"] < 0:
+            continue
+        truth, mine = truth_of(frame), keyframe == frame["keyframe"]
+        u, v, _, inside = pixels_in(frame)
+        at = mine & inside
+        own_truth[at] = np.where(truth[v[at], u[at]] < classes, truth[v[at], u[at]], classes)
+    pixels, correct = 0, np.zeros(4)
+    for frame in doc["frames"]:
+        truth = truth_of(frame)
+        if truth is None:
+            continue
+        single = cv2.imread(f"{segment_dir}/{frame['name']}.png", cv2.IMREAD_UNCHANGED)
+        single = single[y0:y0 + height, x0:x0 + width]
+        u, v, z, seen = pixels_in(frame)
+        seen &= ~dynamic | (keyframe == frame["keyframe"])
         index = np.where(seen)[0]
         index = index[np.argsort(-z[index], kind="stable")]  # far first: the nearest writes last
         nearest = np.full((height, width), -1)
@@ -51,10 +67,12 @@ def main(map_dir, label_dir, segment_dir):
         hit = (nearest >= 0) & (truth < classes)
         point, t = nearest[hit], truth[hit]
         pixels += len(t)
-        correct += [(single[hit] == t).sum(), (fused[point] == t).sum(), (crf[point] == t).sum()]
+        correct += [(single[hit] == t).sum(), (fused[point] == t).sum(), (crf[point] == t).sum(),
+                    (own_truth[point] == t).sum()]
     accuracy = correct / max(pixels, 1)
     print(json.dumps({"pixels": int(pixels), "single_pixel_avg": accuracy[0],
-                      "fused_pixel_avg": accuracy[1], "crf_pixel_avg": accuracy[2]}))
+                      "fused_pixel_avg": accuracy[1], "crf_pixel_avg": accuracy[2],
+                      "ceiling_pixel_avg": accuracy[3]}))
 
 
 if __name__ == "__main__":

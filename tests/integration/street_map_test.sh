@@ -33,13 +33,18 @@ ind = json.loads(sys.argv[2])
 print(f"eval map: {e['frames']} frames ({e['keyframes']} keyframes), {e['pixels']} pixels;"
       f" single {e['single']['pixel_avg']:.4f} / {e['single']['class_avg']:.4f},"
       f" fused {e['fused']['pixel_avg']:.4f} / {e['fused']['class_avg']:.4f},"
-      f" crf {e['crf']['pixel_avg']:.4f} / {e['crf']['class_avg']:.4f}")
+      f" crf {e['crf']['pixel_avg']:.4f} / {e['crf']['class_avg']:.4f},"
+      f" ceiling {e['ceiling']['pixel_avg']:.4f} / {e['ceiling']['class_avg']:.4f}")
 problems = []
 if e["frames"] != 50: problems.append(f"{e['frames']} of 50 labelled frames evaluated")
 if e["pixels"] != ind["pixels"]: problems.append(f"pixels {e['pixels']} != {ind['pixels']}")
 for layer in ("fused", "crf"):
     if abs(e[layer]["pixel_avg"] - ind[f"{layer}_pixel_avg"]) > 1e-9:
         problems.append(f"{layer} pixel average differs from the independent one")
+# The ceiling finds each point's own pixel by projecting it through its keyframe's pose as
+# keyframes.json writes it: a point at a pixel's edge may round the other way (a few pixels).
+if abs(e["ceiling"]["pixel_avg"] - ind["ceiling_pixel_avg"]) * e["pixels"] > 5:
+    problems.append("ceiling pixel average differs from the independent one")
 # `semap segment` runs the CNN on the whole 480x360 frame, the evaluation on the 480x352
 # frame SLAM saw: the network's input differs, so the single row agrees only closely.
 if abs(e["single"]["pixel_avg"] - ind["single_pixel_avg"]) > 0.003:

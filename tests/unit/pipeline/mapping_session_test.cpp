@@ -72,6 +72,7 @@ class MappingSessionTest : public ::testing::Test {
     EXPECT_EQ(e.keyframes, r.keyframes_segmented);
     EXPECT_GT(e.frames, e.keyframes);  // every labelled frame with a pose, not only keyframes
     EXPECT_GT(e.pixels, 1000u);
+    EXPECT_TRUE(e.ceiling.has_value());  // every frame of a synthetic sequence is labelled
     return e;
   }
   static void expectTheIssuesGains(const MapEvaluation& e) {
