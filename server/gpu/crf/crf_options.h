@@ -4,18 +4,19 @@
 // left at 0 they default to a fraction of the map's reference scale (its median scene
 // depth: a monocular map has no metric scale). JSON keys are the field names.
 //
-// The defaults were chosen on semap maps of five synthetic sequences (two rooms, three
-// streets; 320 x 240, 150 frames, simulated CNN at 70 %, fusion history 4): the CRF raises
-// the fused labels' pixel average by 4.8, 5.1, 1.2, 0.9 and 0.6 points and their class
-// average by 3.6, 2.4, 0.3, 0.2 and 0.3. With w1 = 4 the streets lose 0.2-0.6 points of class
-// average instead (the smoothness kernel wipes out poles, signs and pedestrians, whose
-// points are few and mostly on silhouettes). "after" normalisation with w = 5 gains as much on
-// pixels but loses 11-24 points of class average: it divides by each point's own kernel sum,
-// so a sparse point (a small class, an edge) is pulled by its few neighbours as hard as a
-// dense one by many. On the noisy room cloud (synth/noisy_cloud.h, 35 % of the points wrong
-// in spatially correlated blobs; 200 k points) the defaults give 92.9 % right from 66.4 %
-// (w1 = 4: 94.5 %), "after" with w = 5 96.7 %, the paper-style setting (strongest
-// neighbours, no normalisation, w = 1) 80-91 %.
+// The defaults: symmetric normalisation, each kernel cut at one bandwidth, w1 = 1, w2 = 4.
+// On the densecrf anchor's room clouds (../shared/anchors/densecrf, its kernel weights and
+// bandwidths, 59.5 % right before) the exact mean field within 1-1.5 bandwidths is more
+// accurate than within 2.5 (97.2 % against 97.0 % at 100 k points), and symmetric
+// normalisation more than mean (97.2 % against 94.8 %); within one bandwidth 32 stratified
+// samples are nearly exact (97.0 % at 100 k, 97.7 % at 400 k), where within three they lose
+// 1.5 points to sampling noise (95.4 %). densecrf's own default gives 96.5 % and 97.1 %. On
+// semap maps of five synthetic sequences (two rooms, three streets, one with traffic; 320 x
+// 240, 150 frames, simulated CNN at 70 %) these defaults raise the CRF's pixel average by
+// 0.5-0.7 points over the previous ones (mean normalisation, three bandwidths, w1 = 2) and its
+// class average by 0.1-0.8 on four of them, 0.7 lower on one room; on CamVid seq15hz they are
+// within 0.2 points. A stronger smoothness kernel (w1 = 2) costs small classes: 1.5 points of
+// class average on a room. docs/notes/fusion-and-crf.md has the earlier measurements.
 #pragma once
 
 #include <array>
@@ -45,20 +46,20 @@ enum class Normalisation {
 
 struct CrfOptions {
   int iterations = 5;    // mean-field updates (densecrf's default)
-  double w1 = 2.0;       // weight of the smoothness kernel
+  double w1 = 1.0;       // weight of the smoothness kernel
   double theta_pn = 0;   // its spatial bandwidth, map units (0: 0.07 x reference scale)
   double theta_n = 0.3;  // its normal bandwidth (difference of unit normals)
   double w2 = 4.0;       // weight of the semantic kernel
   double theta_ps = 0;   // its spatial bandwidth, map units (0: 0.10 x reference scale)
   double theta_s = 0.3;  // its bandwidth on class-probability vectors
   std::vector<std::vector<double>> compat;  // M x M for kernel 2; empty = Potts
-  double radius_sigmas = 3;                 // neighbours within this many theta_p; 0 = every point
+  double radius_sigmas = 1;                 // neighbours within this many theta_p; 0 = every point
   // K per point and kernel (see neighbour_sampling); 0 = all. On the 400 k-point room cloud
-  // ("after", w = 5) 32 keeps 96.7 % right against 96.9 % for 64, at half the graph and
-  // iteration time.
+  // ("after", w = 5, three bandwidths) 32 keeps 96.7 % right against 96.9 % for 64, at half
+  // the graph and iteration time.
   int max_neighbours = 32;
   NeighbourSampling neighbour_sampling = NeighbourSampling::Stratified;
-  Normalisation normalisation = Normalisation::Mean;
+  Normalisation normalisation = Normalisation::Symmetric;
 
   // Throws std::invalid_argument naming the field; `classes` checks compat's size.
   void validate(int classes) const;

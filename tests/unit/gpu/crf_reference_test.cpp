@@ -88,6 +88,7 @@ TEST(CrfReference, NeighbourCapKeepsTheStrongest) {
   CrfOptions o;
   o.theta_pn = 0.2, o.theta_ps = 0.2, o.radius_sigmas = 0, o.max_neighbours = 8;
   o.neighbour_sampling = NeighbourSampling::Strongest;
+  o.normalisation = Normalisation::None;  // the kernel values themselves, to compare
   const NeighbourGraph capped = buildNeighbourGraph(in, o, 1);
   o.max_neighbours = 0;
   const NeighbourGraph all = buildNeighbourGraph(in, o, 1);
@@ -190,7 +191,8 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
 
 TEST_F(CrfGpuExactTest, CleansANoisyRoomCloud) {
   // 35 % of the points wrong in spatially correlated blobs: "after" with strong weights
-  // fixes most, the (map-tuned) defaults many.
+  // fixes most, the (map-tuned) defaults many (92.99 %; the earlier defaults, mean
+  // normalisation within three bandwidths and w1 = 2, 90.0 %).
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(40'000, 0.65, 2);
   const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
                     cloud.probability};
@@ -216,7 +218,7 @@ TEST_F(CrfGpuExactTest, CleansANoisyRoomCloud) {
             << " (defaults)\n";
   EXPECT_LT(before, 0.70);
   EXPECT_GE(after, 0.95);
-  EXPECT_GE(defaults, 0.88);
+  EXPECT_GE(defaults, 0.92);
 }
 
 TEST_F(CrfGpuExactTest, WithoutTruncationMatchesBruteForce) {
