@@ -178,6 +178,13 @@ add_test(NAME model.default_on_camvid
 set_tests_properties(model.default_on_camvid PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
 
+# The CRF against the reference dense CRF (the densecrf anchor) on its 100 k-point room cloud:
+# semap's default at least as accurate as densecrf's default.
+add_test(NAME crf.against_densecrf
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/integration/crf_anchor_test.sh" "$<TARGET_FILE:semap>")
+set_tests_properties(crf.against_densecrf PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+  ENVIRONMENT "SEMAP_SHARED_DIR=${SEMAP_SHARED_DIR}")
+
 # The real-street benchmark: `semap map` on CamVid's seq15hz, `semap eval map` on every labelled
 # frame checked against an independent projection (project_map.py), and a regression floor.
 add_test(NAME map.real_street
