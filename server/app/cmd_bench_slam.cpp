@@ -2,16 +2,23 @@
 // aligned again against the keyframe the full run tracked it against, from the previous
 // frame's pose) and of the whole SLAM system (three threads, reading and rectification
 // included), as JSON; the whole system again without the window bundle adjustment, as the
-// reference its cost is read against. docs/architecture.md §12's budgets at 640x480: tracking >=
-// 60, whole >= 30.
+// reference its cost is read against; the process's peak memory after the whole run, and the
+// trajectory's error (Sim3-aligned ATE) where the input has a ground truth (--gt, or the
+// groundtruth.txt of a sequence folder such as `semap synth` writes). docs/architecture.md
+// §12's budgets at 640x480: tracking >= 60, whole >= 30.
+#include <sys/resource.h>
+
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "app/command.h"
+#include "app/slam_outputs.h"
 #include "core/rectifier.h"
+#include "eval/trajectory_error.h"
 #include "slam/frame_source.h"
 #include "slam/se3_tracker.h"
 #include "slam/slam_runner.h"
@@ -21,12 +28,37 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct SlamBenchOptions {
+struct SlamBenchOptions {  // not JSON: one command's flags
   slam::SlamRunOptions run;
+  std::string ground_truth;  // TUM; empty: the input folder's groundtruth.txt, if any
 };
+
+// The process's peak resident memory so far, MB.
+double peakMemoryMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;  // kilobytes on Linux
+}
+
+// {"ate_rmse_m", "ate_percent_of_path", "pairs"} against the ground truth, or null without one.
+nlohmann::json trajectoryError(const slam::SlamSystem& system, const SlamBenchOptions& o) {
+  std::filesystem::path truth = o.ground_truth;
+  if (truth.empty()) {
+    truth = std::filesystem::path(o.run.input) / "groundtruth.txt";
+    if (!std::filesystem::is_regular_file(truth)) return nullptr;
+  }
+  const eval::TrajectoryError e =
+      eval::evaluateTrajectory(estimatedTrajectory(system), eval::readTumTrajectory(truth));
+  return {{"ate_rmse_m", e.ate_rmse_m},
+          {"ate_percent_of_path",
+           e.ground_truth_length_m > 0 ? 100 * e.ate_rmse_m / e.ground_truth_length_m : 0.0},
+          {"pairs", e.pairs},
+          {"ground_truth", truth.string()}};
+}
 
 int benchSlam(const SlamBenchOptions& o) {
   const slam::SlamRun run = slam::runSlam(o.run);
+  const double peak_memory_mb = peakMemoryMb();  // before the runs below add their own
   const slam::SlamSystem& system = *run.system;
   std::map<int, slam::ReferencePtr> references;
   for (const auto& [keyframe, pose] : system.keyframes())
@@ -81,6 +113,8 @@ int benchSlam(const SlamBenchOptions& o) {
                    {"tracking_thread_ms", stats.tracking.meanMs()},
                    {"mapping_thread_ms", stats.mapping.meanMs()},
                    {"graph_thread_ms", stats.graph.meanMs()},
+                   {"peak_memory_mb", peak_memory_mb},
+                   {"trajectory_error", trajectoryError(system, o)},
                    {"budgets", {{"tracking_only_fps", 60}, {"whole_slam_fps", 30}}},
                }
                    .dump(2)
@@ -100,6 +134,9 @@ Command addSlamBench(CLI::App& bench) {
   app->add_option("--calib", o->run.calibration, "Calibration file or preset (as `semap slam`)");
   app->add_option("--max-frames", o->run.max_frames, "Frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--gt", o->ground_truth,
+                  "Ground-truth trajectory (TUM) for the ATE; default: INPUT/groundtruth.txt")
+      ->check(CLI::ExistingFile);
   return {"bench slam", app, [o] { return benchSlam(*o); }};
 }
 

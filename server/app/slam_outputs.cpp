@@ -17,11 +17,16 @@ eval::TimedPose timed(double t, const Sim3& world_from_camera) {
 
 }  // namespace
 
+std::vector<eval::TimedPose> estimatedTrajectory(const slam::SlamSystem& system) {
+  std::vector<eval::TimedPose> trajectory;
+  for (const auto& [t, pose] : system.trajectory()) trajectory.push_back(timed(t, pose));
+  return trajectory;
+}
+
 nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
                                 const std::filesystem::path& directory) {
   const slam::SlamSystem& system = *run.system;
-  std::vector<eval::TimedPose> trajectory;
-  for (const auto& [t, pose] : system.trajectory()) trajectory.push_back(timed(t, pose));
+  const std::vector<eval::TimedPose> trajectory = estimatedTrajectory(system);
   eval::writeTumTrajectory(directory / "trajectory.txt", trajectory);
 
   std::vector<eval::TimedPose> keyframe_poses;

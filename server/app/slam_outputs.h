@@ -7,9 +7,13 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "eval/trajectory_io.h"
 #include "slam/slam_runner.h"
 
 namespace semap::app {
+
+// Every frame with a pose, as trajectory.txt holds them.
+std::vector<eval::TimedPose> estimatedTrajectory(const slam::SlamSystem& system);
 
 nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
                                 const std::filesystem::path& directory);
