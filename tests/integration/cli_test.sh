@@ -210,9 +210,13 @@ expect_exit 2 "slam with a negative bundle window" -- "$semap" slam "$sseq" --bu
 expect_exit 1 "slam on a missing input" -- "$semap" slam "$tmp/no-such-file.mp4" -q -o "$tmp/x"
 [ "$(printf '%s' "$err" | grep -c .)" -eq 1 ] && pass || fail "slam reports a bad input in one line: $err"
 expect_exit 0 "bench slam" -- "$semap" bench slam "$sseq" --max-frames 40
-for key in '"tracking_only_fps"' '"whole_slam_fps"' '"whole_slam_fps_without_bundle"' '"frames": 40'; do
+for key in '"tracking_only_fps"' '"whole_slam_fps"' '"whole_slam_fps_without_bundle"' '"frames": 40' \
+           '"peak_memory_mb"' '"ate_percent_of_path"' '"pairs": 40'; do
   expect_contains "$out" "$key" "bench slam prints $key"
 done
+expect_exit 0 "bench slam against a given ground truth" -- "$semap" bench slam "$sseq" \
+  --max-frames 20 --gt "$sseq/groundtruth.txt"
+expect_contains "$out" '"pairs": 20' "bench slam --gt associates the frames it ran"
 
 # map: the same sequence through the whole pipeline (simulated CNN picked up by itself).
 expect_exit 0 "map on a synthetic folder" -- "$semap" map "$sseq" -q -o "$tmp/map"
