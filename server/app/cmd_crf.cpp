@@ -64,28 +64,28 @@ int runCrf(const CrfArgs& a) {
   }
 
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
-  std::vector<double> label(n), confidence(n);
+  // The labels, their confidences and Q follow the input's columns in every row, made as the
+  // rows are written.
+  map::PlyAppendedColumns appended{{{"label", "uchar"}, {"confidence", "float"}}, {}};
+  for (size_t c = 0; c < m; ++c) appended.properties.push_back({"q_" + std::to_string(c), "float"});
+  appended.fill = [&](size_t first, size_t count, double* out) {
+    for (size_t i = first; i < first + count; ++i, out += m + 2) {
+      const float* row = &q[i * m];
+      const size_t best = static_cast<size_t>(std::max_element(row, row + m) - row);
+      out[0] = static_cast<double>(best);
+      out[1] = row[best];
+      std::copy_n(row, m, out + 2);
+    }
+  };
   size_t changed = 0;
   for (size_t i = 0; i < n; ++i) {
     const float* row = &q[i * m];
-    const size_t best = static_cast<size_t>(std::max_element(row, row + m) - row);
     const float* p = &in.probability[i * m];
-    changed += best != static_cast<size_t>(std::max_element(p, p + m) - p);
-    label[i] = static_cast<double>(best);
-    confidence[i] = row[best];
+    changed += std::max_element(row, row + m) - row != std::max_element(p, p + m) - p;
   }
-  std::vector<map::PlyProperty> added = {{"label", "uchar"}, {"confidence", "float"}};
-  std::vector<std::vector<double>> columns = {std::move(label), std::move(confidence)};
-  for (size_t c = 0; c < m; ++c) {
-    std::vector<double> column(n);
-    for (size_t i = 0; i < n; ++i) column[i] = q[i * m + c];
-    added.push_back({"q_" + std::to_string(c), "float"});
-    columns.push_back(std::move(column));
-  }
-  table.addColumns(std::move(added), columns);
   table.comments.push_back("semap crf: " + options.toJson().dump());
   const auto write_start = std::chrono::steady_clock::now();
-  map::writePly(a.output, table);
+  map::writePly(a.output, table, appended);
   const double write_ms = millisecondsSince(write_start);
   std::cout << nlohmann::json{{"points", n},
                               {"classes", m},

@@ -328,7 +328,7 @@ PlyTable readPly(std::istream& in, const std::string& source) {
   return table;
 }
 
-void writePly(std::ostream& out, const PlyTable& table) {
+void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended) {
   std::string header = "ply\nformat binary_little_endian 1.0\n";
   for (const std::string& c : table.comments) {
     // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
@@ -336,27 +336,35 @@ void writePly(std::ostream& out, const PlyTable& table) {
       throw std::invalid_argument("ply: a comment with a line break");
     header += "comment " + c + "\n";
   }
+  std::vector<PlyProperty> properties = table.properties;
+  properties.insert(properties.end(), appended.properties.begin(), appended.properties.end());
+  if (!appended.properties.empty() && (!appended.fill || table.properties.empty()))
+    throw std::invalid_argument("ply: appended columns need a fill and a table with rows");
   header += "element vertex " + std::to_string(table.rows()) + "\n";
-  for (const PlyProperty& p : table.properties)
-    header += "property " + p.type + " " + p.name + "\n";
+  for (const PlyProperty& p : properties) header += "property " + p.type + " " + p.name + "\n";
   header += "end_header\n";
-  const RowLayout layout(table.properties);
+  const RowLayout layout(properties);
   out.write(header.data(), static_cast<std::streamsize>(header.size()));
-  const size_t width = table.properties.size(), rows = table.rows();
+  const size_t own = table.properties.size(), extra = appended.properties.size();
+  const size_t rows = table.rows();
   const size_t slab_rows = std::max<size_t>(1, kSlabBytes / std::max<size_t>(1, layout.bytes));
   std::vector<char> slab;
+  std::vector<double> added;
   const double* value = table.values.data();
   for (size_t first = 0; first < rows; first += slab_rows) {
     const size_t count = std::min(slab_rows, rows - first);
     slab.resize(count * layout.bytes);
+    added.resize(count * extra);
+    if (extra > 0) appended.fill(first, count, added.data());
+    const double* extra_value = added.data();
     char* row = slab.data();
     for (size_t r = 0; r < count; ++r, row += layout.bytes)
-      for (size_t c = 0; c < width; ++c, ++value) {
-        if (!fits(layout.kinds[c], *value))
-          throw std::invalid_argument("ply: " + table.properties[c].name + " = " +
-                                      std::to_string(*value) + " is not a " +
-                                      table.properties[c].type);
-        encode(layout.kinds[c], *value, row + layout.offsets[c]);
+      for (size_t c = 0; c < own + extra; ++c) {
+        const double v = c < own ? *value++ : *extra_value++;
+        if (!fits(layout.kinds[c], v))
+          throw std::invalid_argument("ply: " + properties[c].name + " = " + std::to_string(v) +
+                                      " is not a " + properties[c].type);
+        encode(layout.kinds[c], v, row + layout.offsets[c]);
       }
     out.write(slab.data(), static_cast<std::streamsize>(slab.size()));
   }
@@ -368,8 +376,9 @@ std::string encodePly(const PlyTable& table) {
   return std::move(out).str();
 }
 
-void writePly(const std::filesystem::path& file, const PlyTable& table) {
-  writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table); });
+void writePly(const std::filesystem::path& file, const PlyTable& table,
+              const PlyAppendedColumns& appended) {
+  writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table, appended); });
 }
 
 }  // namespace semap::map

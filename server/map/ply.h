@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -38,12 +39,22 @@ struct PlyTable {
 PlyTable readPly(const std::filesystem::path& file);
 // The same from a stream; `source` names it in errors.
 PlyTable readPly(std::istream& in, const std::string& source);
+// Columns written after a table's own in every row, made as the rows are written (a slab at a
+// time), so that a table and its new columns are never held side by side in memory.
+struct PlyAppendedColumns {
+  std::vector<PlyProperty> properties;
+  // Writes properties.size() values for each of the `count` rows from `first`, row-major.
+  std::function<void(size_t first, size_t count, double* out)> fill;
+};
+
 // Binary little endian. Throws std::invalid_argument for a value that its property's type
 // cannot hold or a comment with a line break ('\n', or '\r' at its end).
 std::string encodePly(const PlyTable& table);
-// The same bytes onto a stream, in slabs of rows (no copy of the whole file in memory).
-void writePly(std::ostream& out, const PlyTable& table);
+// The same bytes onto a stream, in slabs of rows (no copy of the whole file in memory), with
+// `appended` columns after the table's own.
+void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended = {});
 // writePly() to a temporary name, renamed once complete.
-void writePly(const std::filesystem::path& file, const PlyTable& table);
+void writePly(const std::filesystem::path& file, const PlyTable& table,
+              const PlyAppendedColumns& appended = {});
 
 }  // namespace semap::map

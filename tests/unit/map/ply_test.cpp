@@ -142,6 +142,30 @@ TEST_F(PlyTest, EveryTypeAtItsLimitsRoundTripsAndTruncationIsNamed) {
   EXPECT_THROW(t.addColumns({{"x", "float"}}, {{1.0}}), std::invalid_argument);
   EXPECT_THROW(t.addColumns({{"x", "float"}, {"y", "float"}}, {twice}), std::invalid_argument);
   const std::string bytes = encodePly(t);
+  {  // The same columns appended as the rows are written: the same bytes.
+    PlyTable own = t;
+    own.properties.resize(8);
+    own.values.clear();
+    for (size_t r = 0; r < rows; ++r)
+      own.values.insert(own.values.end(), t.values.begin() + static_cast<long>(r * 10),
+                        t.values.begin() + static_cast<long>(r * 10 + 8));
+    size_t slabs = 0;
+    const PlyAppendedColumns appended{{{"twice", "double"}, {"label", "uchar"}},
+                                      [&](size_t first, size_t count, double* out) {
+                                        ++slabs;
+                                        for (size_t r = first; r < first + count; ++r) {
+                                          *out++ = twice[r];
+                                          *out++ = label[r];
+                                        }
+                                      }};
+    std::ostringstream streamed;
+    writePly(streamed, own, appended);
+    EXPECT_EQ(streamed.str(), bytes);
+    EXPECT_GT(slabs, 1u);
+    PlyTable empty;
+    std::ostringstream nowhere;
+    EXPECT_THROW(writePly(nowhere, empty, appended), std::invalid_argument);
+  }
   std::istringstream in(bytes);
   const PlyTable back = readPly(in, "stream");
   EXPECT_EQ(back.values, t.values);
