@@ -1,6 +1,9 @@
 // `semap crf IN.ply -o OUT.ply`: the 3-D dense CRF on a labelled point cloud. Input: x y z,
 // optional nx ny nz, prob_0 .. prob_{M-1} (rows summing to 1). Output: the same points in the
 // same order with every input property, plus label, confidence and q_0 .. q_{M-1}.
+// It runs on the best Vulkan device there is: measured faster than the C++ path on every
+// device at hand, lavapipe included (docs/benchmarks.md); the C++ path on all cores where no
+// Vulkan device is usable, or with --reference. The JSON report names which ran.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -26,6 +29,22 @@ struct CrfArgs {
   bool reference = false;
 };
 
+// The C++ path: both graphs and the iterations on all cores.
+std::vector<float> runReference(const gpu::crf::CrfInput& in, const gpu::crf::CrfOptions& options,
+                                gpu::crf::DenseCrfReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const gpu::crf::NeighbourGraph g1 = gpu::crf::buildNeighbourGraph(in, options, 1);
+  const gpu::crf::NeighbourGraph g2 = gpu::crf::buildNeighbourGraph(in, options, 2);
+  const auto t1 = std::chrono::steady_clock::now();
+  std::vector<float> q = gpu::crf::meanField(in, options, g1, g2);
+  const auto t2 = std::chrono::steady_clock::now();
+  report->graph_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  report->iterations_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  report->total_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
+  report->edges[0] = g1.index.size(), report->edges[1] = g2.index.size();
+  return q;
+}
+
 int runCrf(const CrfArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   map::PlyTable table = map::readPly(a.input);
@@ -43,24 +62,27 @@ int runCrf(const CrfArgs& a) {
   std::vector<float> q;
   std::string device = "C++ reference";
   gpu::crf::DenseCrfReport report;
-  if (a.reference) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const gpu::crf::NeighbourGraph g1 = gpu::crf::buildNeighbourGraph(in, options, 1);
-    const gpu::crf::NeighbourGraph g2 = gpu::crf::buildNeighbourGraph(in, options, 2);
-    const auto t1 = std::chrono::steady_clock::now();
-    q = gpu::crf::meanField(in, options, g1, g2);
-    const auto t2 = std::chrono::steady_clock::now();
-    report.graph_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-    report.iterations_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
-    report.total_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
-    report.edges[0] = g1.index.size(), report.edges[1] = g2.index.size();
-  } else {
+  std::unique_ptr<gpu::Context> context;
+  if (!a.reference) {
     const auto setup_start = std::chrono::steady_clock::now();
-    gpu::Context context({.device = a.device});
-    device = context.info().name;
-    gpu::crf::DenseCrf crf(context, in.classes, options);
+    try {
+      context = std::make_unique<gpu::Context>(gpu::ContextOptions{.device = a.device});
+    } catch (const std::exception& error) {
+      // Without a device asked for, no usable Vulkan device means the C++ path; a device the
+      // user named must be there.
+      if (!a.device.empty()) throw;
+      device = std::string("C++ on all cores (no Vulkan device: ") + error.what() + ")";
+    }
     setup_ms = millisecondsSince(setup_start);
+  }
+  if (context) {
+    device = context->info().name;
+    const auto setup_start = std::chrono::steady_clock::now();
+    gpu::crf::DenseCrf crf(*context, in.classes, options);
+    setup_ms += millisecondsSince(setup_start);
     q = crf.run(in, &report);
+  } else {
+    q = runReference(in, options, &report);
   }
 
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
@@ -122,8 +144,10 @@ Command addCrfCommand(CLI::App& root) {
       ->check(CLI::ExistingFile);
   app->add_option("-o,--output", a->output, "Output PLY (adds label, confidence, q_*)")->required();
   app->add_option("--options", a->options_file, "CRF options as JSON (see README)");
-  app->add_flag("--reference", a->reference, "Run the C++ reference instead of the GPU");
-  app->add_option("--device", a->device, "Vulkan device: an index or part of its name");
+  app->add_flag("--reference", a->reference, "Run the C++ path instead of the Vulkan device");
+  app->add_option("--device", a->device,
+                  "Vulkan device: an index or part of its name (default: the best device, or the "
+                  "C++ path when no Vulkan device is usable)");
   return {"crf", app, [a] { return runCrf(*a); }};
 }
 

@@ -144,6 +144,15 @@ for p in "element vertex 2000" "property uchar label" "property float confidence
   expect_contains "$header" "$p" "crf output header has '$p'"
 done
 expect_exit 0 "crf --reference" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_ref.ply" --reference
+# Without a usable Vulkan device (no driver for the loader to find), the C++ path runs and says
+# so; a device asked for by name must be there.
+expect_exit 0 "crf without a Vulkan device" -- env VK_ICD_FILENAMES=/nonexistent.json \
+  "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_cpu.ply"
+expect_contains "$out" '"device": "C++ on all cores (no Vulkan device' "crf names the C++ path"
+[ "$(tail -c 24000 "$tmp/planes_cpu.ply" | md5sum)" = "$(tail -c 24000 "$tmp/planes_ref.ply" | md5sum)" ] &&
+  pass || fail "the C++ path without a device is the --reference one"
+expect_exit 1 "crf on a named device that is not there" -- env VK_ICD_FILENAMES=/nonexistent.json \
+  "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply" --device llvmpipe
 printf '{"iterations": 2, "normalisation": "after", "max_neighbours": 0}' > "$tmp/crf.json"
 expect_exit 0 "crf --options" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes2.ply" --options "$tmp/crf.json"
 expect_contains "$out" '"iterations": 2' "crf uses the options file"
