@@ -54,15 +54,13 @@ cv::Mat nearestPoints(const std::vector<MappedPoint>& points, const EvaluatedFra
 
 constexpr int kNoValue = -1;
 
-// Per point: the value at the pixel it was made from of `dir`/<its keyframe's frame>.png,
-// read by `load` (which rectifies it); kNoValue where its keyframe has no image there (when
-// `required` is false) or the pixel lies outside. Throws std::runtime_error for a required
-// image that is missing.
+// Per point: the value of `dir`/<its keyframe's frame>.png (8-bit, read by `load`, which
+// rectifies it) at the pixel the point was made from; kNoValue where that lies outside.
+// Throws std::runtime_error naming an image that is missing or not 8-bit.
 template <typename Load>
 std::vector<int> valuesAtOwnPixels(const std::vector<MappedPoint>& points,
                                    const std::vector<EvaluatedFrame>& frames,
-                                   const Rectifier& rectifier, const fs::path& dir, Load load,
-                                   bool required = true) {
+                                   const Rectifier& rectifier, const fs::path& dir, Load load) {
   std::map<int, const EvaluatedFrame*> by_keyframe;
   for (const EvaluatedFrame& f : frames)
     if (f.keyframe >= 0) by_keyframe[f.keyframe] = &f;
@@ -78,15 +76,13 @@ std::vector<int> valuesAtOwnPixels(const std::vector<MappedPoint>& points,
         throw std::runtime_error("keyframe " + std::to_string(p.keyframe) + " has no frame");
       const fs::path file = labelFile(dir, frame->second->name);
       const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-      if (raw.empty() && required) throw std::runtime_error("cannot read " + file.string());
-      if (!raw.empty() && raw.type() != CV_8U)
-        throw std::runtime_error(file.string() + ": not an 8-bit image");
-      image = images
-                  .emplace(p.keyframe, std::pair{frame->second->world_from_camera.inverse(),
-                                                 raw.empty() ? cv::Mat() : load(raw)})
-                  .first;
+      if (raw.empty()) throw std::runtime_error("cannot read " + file.string());
+      if (raw.type() != CV_8U) throw std::runtime_error(file.string() + ": not an 8-bit image");
+      image =
+          images
+              .emplace(p.keyframe, std::pair{frame->second->world_from_camera.inverse(), load(raw)})
+              .first;
     }
-    if (image->second.second.empty()) continue;
     const std::optional<Projection> seen = project(p.position, image->second.first, camera);
     if (seen) values[i] = image->second.second.at<uint8_t>(seen->pixel);
   }
