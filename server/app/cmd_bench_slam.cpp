@@ -40,7 +40,7 @@ double peakMemoryMb() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;  // kilobytes on Linux
 }
 
-// {"ate_rmse_m", "ate_percent_of_path", "pairs"} against the ground truth, or null without one.
+// {"ate_rmse_m", "ate_percent_of_path", "pairs", "ground_truth"}, or null without a truth.
 nlohmann::json trajectoryError(const slam::SlamSystem& system, const SlamBenchOptions& o) {
   std::filesystem::path truth = o.ground_truth;
   if (truth.empty()) {
