@@ -2,9 +2,9 @@
 # The real-street benchmark (../shared/data/camvid/seq15hz: 50 labelled frames of CamVid's
 # 0016E5 drive) mapped with the default model and evaluated on every labelled frame. Checks
 # that `semap eval map` agrees with an independent projection (project_map.py), that the map
-# covers the frames, and that the labels do not fall below today's (a regression floor a
-# little under the measured figures in docs; the paper's gain over the single frame is not
-# reached on this sequence yet).
+# covers the frames, and that the labels and the geometry's ceiling do not fall below today's
+# (a regression floor a little under the measured figures in docs; the paper's gain over the
+# single frame is not reached on this sequence: docs/notes/real-street.md says why).
 # Usage: street_map_test.sh PATH/TO/semap
 set -uo pipefail
 semap=$1
@@ -52,6 +52,9 @@ if abs(e["single"]["pixel_avg"] - ind["single_pixel_avg"]) > 0.003:
 if e["pixels"] < 2_100_000: problems.append(f"coverage fell to {e['pixels']} pixels")
 if e["crf"]["pixel_avg"] < 0.875: problems.append("CRF pixel average below 87.5 %")
 if e["crf"]["class_avg"] < 0.59: problems.append("CRF class average below 59 %")
+# The geometry's own floor: labelled with the truth, the map's points give 91.0 / 74.6 today.
+if e["ceiling"]["pixel_avg"] < 0.90: problems.append("ceiling pixel average below 90 %")
+if e["ceiling"]["class_avg"] < 0.73: problems.append("ceiling class average below 73 %")
 print("\n".join(problems))
 sys.exit(1 if problems else 0)
 PY
