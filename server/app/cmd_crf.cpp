@@ -18,6 +18,7 @@
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_reference.h"
 #include "gpu/crf/dense_crf.h"
+#include "gpu/device_info.h"
 #include "map/crf_cloud.h"
 #include "map/ply.h"
 
@@ -69,8 +70,8 @@ int runCrf(const CrfArgs& a) {
       context = std::make_unique<gpu::Context>(gpu::ContextOptions{.device = a.device});
     } catch (const std::exception& error) {
       // Without a device asked for, no usable Vulkan device means the C++ path; a device the
-      // user named must be there.
-      if (!a.device.empty()) throw;
+      // user named (--device or SEMAP_VK_DEVICE) must be there.
+      if (!a.device.empty() || !gpu::deviceSelectorFromEnvironment().empty()) throw;
       device = std::string("C++ on all cores (no Vulkan device: ") + error.what() + ")";
     }
     setup_ms = millisecondsSince(setup_start);

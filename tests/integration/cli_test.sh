@@ -153,6 +153,9 @@ expect_contains "$out" '"device": "C++ on all cores (no Vulkan device' "crf name
   pass || fail "the C++ path without a device is the --reference one"
 expect_exit 1 "crf on a named device that is not there" -- env VK_ICD_FILENAMES=/nonexistent.json \
   "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply" --device llvmpipe
+expect_exit 1 "crf on a device named by SEMAP_VK_DEVICE that is not there" -- \
+  env VK_ICD_FILENAMES=/nonexistent.json SEMAP_VK_DEVICE=llvmpipe \
+  "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply"
 printf '{"iterations": 2, "normalisation": "after", "max_neighbours": 0}' > "$tmp/crf.json"
 expect_exit 0 "crf --options" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes2.ply" --options "$tmp/crf.json"
 expect_contains "$out" '"iterations": 2' "crf uses the options file"
