@@ -56,7 +56,9 @@ seed, frames, rows = sys.argv[1], int(sys.argv[2]), [r.split() for r in sys.argv
 def med(i, f=float):
     v = [f(r[i]) for r in rows if r[i] != "-"]
     return statistics.median(v) if v else float("nan")
-span = lambda i, scale=1: "-".join(sorted({f"{scale * float(r[i]):.2f}" for r in rows if r[i] != "-"}, key=float)[::max(1, len(rows) - 1)])
+def span(i, scale=1):  # "low-high" over the runs, or one value when they agree
+    v = [scale * float(r[i]) for r in rows if r[i] != "-"]
+    return "-".join(sorted({f"{min(v):.2f}", f"{max(v):.2f}"}, key=float)) if v else "-"
 print(f"| {seed} | DSO preset=2, median of {len(rows)} (range) | {med(0, int):.0f}/{frames} |"
       f" {100 * med(1):.2f} cm ({span(1, 100)}) | {med(2):.2f} % ({span(2)}) |"
       f" {frames / med(3):.1f} | | {med(4) / 1024:.0f} MB |")

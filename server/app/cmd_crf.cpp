@@ -91,21 +91,18 @@ int runCrf(const CrfArgs& a) {
   // rows are written.
   map::PlyAppendedColumns appended{{{"label", "uchar"}, {"confidence", "float"}}, {}};
   for (size_t c = 0; c < m; ++c) appended.properties.push_back({"q_" + std::to_string(c), "float"});
+  size_t changed = 0;  // labels other than the input's most probable class
   appended.fill = [&](size_t first, size_t count, double* out) {
     for (size_t i = first; i < first + count; ++i, out += m + 2) {
       const float* row = &q[i * m];
+      const float* p = &in.probability[i * m];
       const size_t best = static_cast<size_t>(std::max_element(row, row + m) - row);
+      changed += best != static_cast<size_t>(std::max_element(p, p + m) - p);
       out[0] = static_cast<double>(best);
       out[1] = row[best];
       std::copy_n(row, m, out + 2);
     }
   };
-  size_t changed = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const float* row = &q[i * m];
-    const float* p = &in.probability[i * m];
-    changed += std::max_element(row, row + m) - row != std::max_element(p, p + m) - p;
-  }
   table.comments.push_back("semap crf: " + options.toJson().dump());
   const auto write_start = std::chrono::steady_clock::now();
   map::writePly(a.output, table, appended);
