@@ -74,14 +74,15 @@ semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/pl
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
           unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp unit/map/motion_check_test.cpp
   LIBS semap_map semap_synth draco::draco)
-# The board calibration's accuracy renders 240 frames: release only (cli.semap calibrates under
-# the sanitizers too).
-semap_add_gtest(slam_tests SANITIZED_FILTER "-BoardCalibration.Recovers*"
+# The board calibration's and the self-calibration's accuracy render hundreds of frames: release
+# only (cli.semap calibrates under the sanitizers too, and the self-calibration's search runs
+# there on exact tracks).
+semap_add_gtest(slam_tests SANITIZED_FILTER "-BoardCalibration.Recovers*:SelfCalibration.Finds*"
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
           unit/slam/inputs_test.cpp unit/slam/pose_graph_test.cpp unit/slam/initialiser_test.cpp
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
           unit/slam/feature_alignment_test.cpp unit/slam/window_bundle_test.cpp
-          unit/slam/board_calibration_test.cpp
+          unit/slam/board_calibration_test.cpp unit/slam/self_calibration_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 semap_add_gtest(foxglove_tests

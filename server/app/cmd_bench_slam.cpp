@@ -100,6 +100,7 @@ int benchSlam(const SlamBenchOptions& o) {
   std::cout << nlohmann::json{
                    {"benchmark", "slam"},
                    {"input", run.source},
+                   {"calibration", run.calibration.source},
                    {"width", run.camera.width},
                    {"height", run.camera.height},
                    {"frames", run.frames_read},

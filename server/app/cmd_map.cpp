@@ -16,6 +16,7 @@
 #include "app/command.h"
 #include "app/map_outputs.h"
 #include "app/session_segmenter.h"
+#include "app/slam_outputs.h"
 #include "foxglove/mcap_recorder.h"
 #include "pipeline/mapping_session.h"
 #include "semantics/model_manifest.h"
@@ -63,9 +64,7 @@ int runMapCommand(MapArgs args) {
         progress(read, total);
       });
   if (!args.quiet) std::cerr << "\n";
-  if (result.slam.calibration.assumed)
-    std::cerr << "semap map: WARNING: no calibration given or found; "
-              << result.slam.calibration.source << ". Give --calib for a consistent map.\n";
+  reportCalibration("semap map", result.slam);
 
   const MapOutputs out = writeMapOutputs(result, o, args.output);
   const auto state =
@@ -90,8 +89,9 @@ Command addMapCommand(CLI::App& root) {
   app->add_option("input", args->mapping.run.input,
                   "Video file, image folder, TUM RGB-D folder or synthetic sequence");
   app->add_option("--calib", args->mapping.run.calibration,
-                  "Calibration: a calib.json file or a preset (tum-fr1, tum-fr2, tum-fr3); "
-                  "default: calib.json beside the input, else a 60-degree field of view");
+                  "Calibration: a calib.json file, a preset (tum-fr1, tum-fr2, tum-fr3) or "
+                  "'self' (estimate it from the video); default: calib.json beside the input, "
+                  "else self-calibration, else a 60-degree field of view");
   app->add_option("-o,--output", args->output, "Output directory (created)");
   auto* model = app->add_option("--model", args->mapping.model,
                                 "Segmentation model (name or manifest); default: the simulated "

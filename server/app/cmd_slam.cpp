@@ -29,10 +29,7 @@ int runSlamCommand(SlamArgs args) {
   fs::create_directories(args.output);
   const slam::SlamRun run = slam::runSlam(args.run, frameProgress("semap slam", args.quiet));
   if (!args.quiet) std::cerr << "\n";
-  if (run.calibration.assumed) {
-    std::cerr << "semap slam: WARNING: no calibration given or found; " << run.calibration.source
-              << ". Give --calib for a metric-consistent map.\n";
-  }
+  reportCalibration("semap slam", run);
   const nlohmann::json report = writeSlamOutputs(run, args.run.slam, args.output);
   std::cout << nlohmann::json{{"output", args.output},         {"frames", report["frames"]},
                               {"tracked", report["tracked"]},  {"keyframes", report["keyframes"]},
@@ -53,8 +50,9 @@ Command addSlamCommand(CLI::App& root) {
   app->add_option("input", args->run.input, "Video file, image folder or TUM RGB-D folder")
       ->required();
   app->add_option("--calib", args->run.calibration,
-                  "Calibration: a calib.json file or a preset (tum-fr1, tum-fr2, tum-fr3); "
-                  "default: calib.json beside the input, else a 60-degree field of view");
+                  "Calibration: a calib.json file, a preset (tum-fr1, tum-fr2, tum-fr3) or "
+                  "'self' (estimate it from the video); default: calib.json beside the input, "
+                  "else self-calibration, else a 60-degree field of view");
   app->add_option("-o,--output", args->output, "Output directory (created)")->required();
   app->add_option("--initialisation", args->run.slam.initialisation,
                   "First keyframe's depth: two-view features, or LSD-SLAM's random depth")

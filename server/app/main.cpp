@@ -1,5 +1,7 @@
 // semap — semi-dense 3D semantic mapping from monocular SLAM. The command-line front door:
 // `semap serve | live | map | slam | synth | calibrate | segment | crf | eval | bench | devices`.
+#include <glog/logging.h>
+
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -38,6 +40,9 @@ std::function<void(int, int)> frameProgress(std::string prefix, bool quiet) {
 namespace {
 
 int runMain(int argc, char** argv) {
+  // Ceres logs through glog; its warnings (a bundle step refused and retried with more
+  // damping) are not the user's business. Errors still show.
+  FLAGS_minloglevel = google::GLOG_ERROR;
   CLI::App root(
       "semap " + std::string(kVersion) + " — semi-dense 3D semantic mapping from monocular SLAM",
       "semap");

@@ -1,5 +1,7 @@
 #include "app/slam_outputs.h"
 
+#include <cmath>
+#include <iostream>
 #include <map>
 
 #include "core/atomic_file.h"
@@ -21,6 +23,17 @@ std::vector<eval::TimedPose> estimatedTrajectory(const slam::SlamSystem& system)
   std::vector<eval::TimedPose> trajectory;
   for (const auto& [t, pose] : system.trajectory()) trajectory.push_back(timed(t, pose));
   return trajectory;
+}
+
+void reportCalibration(const std::string& command, const slam::SlamRun& run) {
+  if (run.calibration.assumed)
+    std::cerr << command << ": WARNING: no calibration given or found; " << run.calibration.source
+              << ". Give --calib for a consistent map.\n";
+  else if (run.self_calibration)
+    std::cerr << command << ": camera " << run.calibration.source << " ("
+              << run.self_calibration->views << " views of the first "
+              << run.self_calibration->frames << " frames, "
+              << static_cast<int>(std::lround(run.self_calibration->seconds * 1000)) << " ms)\n";
 }
 
 nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
@@ -75,13 +88,14 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
                           {"mean_ms", t.meanMs()},
                           {"fps", t.meanMs() > 0 ? 1000.0 / t.meanMs() : 0.0}};
   };
+  nlohmann::json calibration = {{"source", run.calibration.source},
+                                {"assumed", run.calibration.assumed},
+                                {"input_camera", run.calibration.camera.toJson()},
+                                {"rectified_camera", run.camera.toJson()}};
+  if (run.self_calibration) calibration["self_calibration"] = run.self_calibration->toJson();
   const nlohmann::json report = {
       {"input", run.source},
-      {"calibration",
-       {{"source", run.calibration.source},
-        {"assumed", run.calibration.assumed},
-        {"input_camera", run.calibration.camera.toJson()},
-        {"rectified_camera", run.camera.toJson()}}},
+      {"calibration", calibration},
       {"options", options.toJson()},
       {"frames", run.frames_read},
       {"tracked", static_cast<int>(trajectory.size())},

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "eval/trajectory_io.h"
 #include "slam/slam_runner.h"
@@ -14,6 +15,10 @@ namespace semap::app {
 
 // Every frame with a pose, as trajectory.txt holds them.
 std::vector<eval::TimedPose> estimatedTrajectory(const slam::SlamSystem& system);
+
+// What a command says on stderr about the camera it mapped with: the self-calibration's estimate,
+// or a warning where the camera was assumed. `command` prefixes the line ("semap map").
+void reportCalibration(const std::string& command, const slam::SlamRun& run);
 
 nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOptions& options,
                                 const std::filesystem::path& directory);

@@ -49,6 +49,11 @@ PinholeCamera readFile(const fs::path& path) {
   }
 }
 
+std::string assumedSource() {
+  return "assumed " + std::to_string(static_cast<int>(kAssumedFieldOfViewDeg)) +
+         "-degree horizontal field of view";
+}
+
 }  // namespace
 
 std::vector<std::string> calibrationPresets() {
@@ -60,7 +65,11 @@ std::vector<std::string> calibrationPresets() {
 Calibration resolveCalibration(const std::string& spec, const fs::path& input, int width,
                                int height) {
   Calibration c;
-  if (!spec.empty()) {
+  if (spec == kSelfCalibrationSpec) {
+    c.camera = PinholeCamera::fromFieldOfView(width, height, kAssumedFieldOfViewDeg);
+    c.source = assumedSource();
+    c.assumed = true;
+  } else if (!spec.empty()) {
     bool found = false;
     for (const Preset& p : presets())
       if (spec == p.name) {
@@ -82,8 +91,7 @@ Calibration resolveCalibration(const std::string& spec, const fs::path& input, i
       c.source = "file " + (folder / "calib.json").string();
     } else {
       c.camera = PinholeCamera::fromFieldOfView(width, height, kAssumedFieldOfViewDeg);
-      c.source = "assumed " + std::to_string(static_cast<int>(kAssumedFieldOfViewDeg)) +
-                 "-degree horizontal field of view";
+      c.source = assumedSource();
       c.assumed = true;
     }
   }

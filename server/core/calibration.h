@@ -17,12 +17,16 @@ struct Calibration {
   bool assumed = false;  // no calibration was given or found
 };
 
+// The spec that asks for self-calibration even where a calib.json lies beside the input.
+inline constexpr const char* kSelfCalibrationSpec = "self";
+
 // Horizontal field of view assumed without a calibration: a typical phone or webcam lens.
 inline constexpr double kAssumedFieldOfViewDeg = 60.0;
 
 std::vector<std::string> calibrationPresets();
 
-// `spec` is empty (look beside the input, else assume), a preset name, or a JSON file path.
+// `spec` is empty (look beside the input, else assume), a preset name, a JSON file path, or
+// kSelfCalibrationSpec (assume, as if nothing were given: the caller self-calibrates).
 // Checks that the camera matches the input's `width` x `height`; throws
 // std::invalid_argument with the reason otherwise.
 Calibration resolveCalibration(const std::string& spec, const std::filesystem::path& input,

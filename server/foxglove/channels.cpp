@@ -44,6 +44,7 @@ constexpr std::string_view kStatusSchema = R"({
     "keyframes": {"type": "integer"},
     "points": {"type": "integer"},
     "tracking": {"type": "string"},
+    "calibration": {"type": "string", "description": "the camera mapped with, in words"},
     "error": {"type": "string"},
     "warnings": {"type": "array", "items": {"type": "string"}},
     "class_set": {"type": "string"},

@@ -329,6 +329,7 @@ Message Translator::status(uint64_t time_ns) const {
                          {"keyframes", status_.keyframes()},
                          {"points", status_.points()},
                          {"tracking", status_.tracking()},
+                         {"calibration", status_.calibration()},
                          {"error", status_.error()},
                          {"warnings", warnings},
                          {"class_set", hello_.class_set()},

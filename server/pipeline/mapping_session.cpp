@@ -99,6 +99,9 @@ class Session : public slam::SlamListener {
     std::erase_if(pending_, [](const auto& entry) { return !entry.second.keyframe; });
   }
   // SLAM's tracking thread.
+  void calibrated(const Calibration& calibration) override {
+    if (publisher_ != nullptr) publisher_->calibrated(calibration);
+  }
   void frameTracked(const slam::FrameRecord& record) override {
     if (publisher_ != nullptr) publisher_->frameTracked(record);
   }

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/calibration.h"
 #include "core/class_set.h"
 #include "core/latency.h"
 #include "gpu/crf/dense_crf.h"
@@ -74,6 +75,8 @@ class MapPublisher {
   virtual void frameDropped() {}
   // Before anything else: the classes the map's labels index.
   virtual void started(const ClassSet& /*classes*/) {}
+  // Before the first frame: the camera the session maps with (given, self-calibrated, assumed).
+  virtual void calibrated(const Calibration& /*calibration*/) {}
   // A keyframe's points joined the map and its scores were fused; labelsUpdated(Fused) follows.
   // A keyframe joins when the next one arrives (the motion check needs it) or at the end.
   virtual void keyframeAdded(const KeyframeChunkData& /*chunk*/) {}

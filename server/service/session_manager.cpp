@@ -68,6 +68,7 @@ nlohmann::json progressJson(const proto::SessionStatus& s) {
                         {"fps", fps},
                         {"warnings", warnings}};
   if (!s.tracking().empty()) out["tracking"] = s.tracking();
+  if (!s.calibration().empty()) out["calibration"] = s.calibration();
   // A live session's.
   if (s.frames_dropped() > 0) out["frames_dropped"] = s.frames_dropped();
   if (s.latencies_size() > 0) {
@@ -404,6 +405,7 @@ void SessionManager::publishStatus(const store::SessionRecord& record,
   if (p.contains("warnings"))
     for (const auto& w : p["warnings"]) s.add_warnings(w.get<std::string>());
   s.set_tracking(p.value("tracking", ""));
+  s.set_calibration(p.value("calibration", ""));
   s.set_frames_dropped(p.value("frames_dropped", uint64_t{0}));
   if (p.contains("latency_ms"))
     for (const auto& [stage, l] : p["latency_ms"].items()) {
@@ -547,7 +549,7 @@ nlohmann::json SessionManager::describe(const store::SessionRecord& r) const {
     out[key] = progress.value(key, 0);
   out["fps"] = progress.value("fps", nlohmann::json::object());
   out["warnings"] = progress.value("warnings", nlohmann::json::array());
-  for (const char* key : {"tracking", "frames_dropped", "latency_ms"})
+  for (const char* key : {"tracking", "calibration", "frames_dropped", "latency_ms"})
     if (progress.contains(key)) out[key] = progress[key];
   out["live"] = r.job.contains("live");
   nlohmann::json parameters = r.job;

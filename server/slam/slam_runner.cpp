@@ -7,6 +7,31 @@
 #include "slam/frame_source.h"
 
 namespace semap::slam {
+namespace {
+
+// Replaces the assumed camera by the video's own estimate where it can be had: it reads the
+// input's first frames once more, from a source of its own.
+void selfCalibrateRun(const SlamRunOptions& options, bool live, SlamRun* run) {
+  SelfCalibration estimate;
+  if (live) {
+    estimate.camera = run->calibration.camera;
+    estimate.fov_deg = estimate.camera.horizontalFieldOfView();
+    estimate.reason = "a live camera is not self-calibrated (its frames cannot be read twice)";
+  } else {
+    const std::unique_ptr<FrameSource> clip = openFrameSource(options.input);
+    estimate = selfCalibrate(*clip, run->calibration.camera, options.self_calibration);
+  }
+  if (estimate.estimated) {
+    run->calibration.camera = estimate.camera;
+    run->calibration.source = "self-calibrated from the video: " + estimate.summary();
+    run->calibration.assumed = false;
+  } else {
+    run->calibration.source += " (self-calibration failed: " + estimate.reason + ")";
+  }
+  run->self_calibration = std::move(estimate);
+}
+
+}  // namespace
 
 SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress,
                 SlamListener* listener, FrameSource* given_source) {
@@ -19,6 +44,9 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
   run.source = source->description();
   const cv::Size size = source->frameSize();
   run.calibration = resolveCalibration(options.calibration, options.input, size.width, size.height);
+  if (run.calibration.assumed && options.self_calibration.enabled)
+    selfCalibrateRun(options, given_source != nullptr, &run);
+  if (listener != nullptr) listener->calibrated(run.calibration);
   const Rectifier rectifier(run.calibration.camera);
   run.camera = rectifier.outputCamera();
   run.system = std::make_unique<SlamSystem>(run.camera, options.slam, listener);

@@ -7,18 +7,22 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/calibration.h"
 #include "slam/frame_source.h"
+#include "slam/self_calibration.h"
 #include "slam/slam_system.h"
 
 namespace semap::slam {
 
 struct SlamRunOptions {
   std::filesystem::path input;
-  std::string calibration;  // preset, file, or empty (see resolveCalibration)
+  std::string calibration;  // preset, file, "self", or empty (see resolveCalibration)
+  // Applied when the calibration is assumed (none given or found, or "self").
+  SelfCalibrationOptions self_calibration;
   SlamOptions slam;
   int max_frames = 0;  // 0 = all
   // Set from another thread to stop reading: the frames read so far are finished normally.
@@ -29,15 +33,18 @@ struct SlamRunOptions {
   static void fields(Self& self, Visit&& visit) {
     visit("input", self.input);
     visit("calibration", self.calibration);
+    visit("self_calibration", self.self_calibration);
     visit("slam", self.slam);
     visit("max_frames", self.max_frames);
   }
 };
 
 struct SlamRun {
-  Calibration calibration;  // as given or assumed (input camera)
-  PinholeCamera camera;     // rectified camera SLAM ran with
-  std::string source;       // description of the input
+  Calibration calibration;  // as given, self-calibrated or assumed (input camera)
+  // Its estimate from the video, where the calibration was not given (found or not).
+  std::optional<SelfCalibration> self_calibration;
+  PinholeCamera camera;  // rectified camera SLAM ran with
+  std::string source;    // description of the input
   int frames_read = 0;
   std::vector<std::string> frame_names;  // by frame index: InputFrame::name
   double seconds = 0;                    // wall time, reading included

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "core/calibration.h"
 #include "slam/keyframe.h"
 #include "slam/slam_options.h"
 
@@ -68,6 +69,9 @@ struct SlamStats {
 class SlamListener {
  public:
   virtual ~SlamListener() = default;
+  // Before the first frame (runSlam's thread): the camera it maps with, as given,
+  // self-calibrated or assumed.
+  virtual void calibrated(const Calibration& /*calibration*/) {}
   virtual void frameTracked(const FrameRecord& /*record*/) {}
   // A live source's frame was pushed out before the tracker saw it (addFrame's thread).
   virtual void frameDropped() {}

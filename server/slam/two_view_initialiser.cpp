@@ -6,10 +6,10 @@
 #include <numbers>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/video/tracking.hpp>
 #include <optional>
 
 #include "core/median.h"
+#include "slam/optical_flow.h"
 #include "slam/track_bundle_adjustment.h"
 
 namespace semap::slam {
@@ -23,30 +23,6 @@ cv::Mat greyBytes(const Frame& frame) {
 
 Eigen::Vector3d bearing(const PinholeCamera& c, const cv::Point2f& p) {
   return Eigen::Vector3d((p.x - c.cx) / c.fx, (p.y - c.cy) / c.fy, 1.0).normalized();
-}
-
-// The tracks of `previous` that pyramidal Lucas-Kanade follows into `grey` and back to
-// within `max_fb_px`, landing inside the image; `next` receives every track's position.
-std::vector<size_t> followedBothWays(const cv::Mat& previous_grey, const cv::Mat& grey,
-                                     const std::vector<cv::Point2f>& previous,
-                                     std::vector<cv::Point2f>* next, float max_fb_px) {
-  std::vector<cv::Point2f> back;
-  std::vector<uchar> status, back_status;
-  std::vector<float> error;
-  const cv::Size window(21, 21);  // 21 px: OpenCV's default, robust at 640x480
-  constexpr int kLevels = 3;
-  cv::calcOpticalFlowPyrLK(previous_grey, grey, previous, *next, status, error, window, kLevels);
-  cv::calcOpticalFlowPyrLK(grey, previous_grey, *next, back, back_status, error, window, kLevels);
-  std::vector<size_t> alive;
-  const float max_fb2 = max_fb_px * max_fb_px;
-  for (size_t i = 0; i < next->size(); ++i) {
-    const cv::Point2f d = back[i] - previous[i];
-    const cv::Point2f& n = (*next)[i];
-    if (!status[i] || !back_status[i] || d.dot(d) > max_fb2) continue;
-    if (n.x < 0 || n.y < 0 || n.x > grey.cols - 1 || n.y > grey.rows - 1) continue;
-    alive.push_back(i);
-  }
-  return alive;
 }
 
 // Every frame's positions of the tracks in `alive` only, in that order.

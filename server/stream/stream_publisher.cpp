@@ -303,6 +303,14 @@ void StreamPublisher::progress(int frames_read, int frames_total) {
   sendStatus(proto::SessionStatus::RUNNING, "", {});
 }
 
+void StreamPublisher::calibrated(const Calibration& calibration) {
+  {
+    std::lock_guard lock(mutex_);
+    calibration_ = calibration.source;
+  }
+  sendStatus(proto::SessionStatus::RUNNING, "", {});  // a self-calibration took a while
+}
+
 void StreamPublisher::finalStatus(proto::SessionStatus::State state, const std::string& error,
                                   const std::vector<std::string>& warnings) {
   sendStatus(state, error, warnings);
@@ -319,6 +327,7 @@ proto::ServerMessage StreamPublisher::statusMessage(
     s.set_frames_read(static_cast<uint64_t>(frames_read_));
     s.set_frames_tracked(static_cast<uint64_t>(frames_tracked_));
     s.set_tracking(tracking_);
+    s.set_calibration(calibration_);
     s.set_frames_dropped(frames_dropped_);
     for (const auto& [stage, samples] :
          {std::pair{"pose", &pose_latency_}, std::pair{"keyframe", &keyframe_latency_},

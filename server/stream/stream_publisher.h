@@ -46,6 +46,7 @@ class StreamPublisher : public pipeline::MapPublisher {
   explicit StreamPublisher(Sink sink, StreamPublisherOptions options = {});
 
   void started(const ClassSet& classes) override { classes_ = classes; }
+  void calibrated(const Calibration& calibration) override;
   void keyframeAdded(const pipeline::KeyframeChunkData& chunk) override;
   // A provisional chunk (its own labels, none to follow), replaced by the next revision.
   void keyframePreviewed(const pipeline::KeyframePreviewData& preview) override;
@@ -104,6 +105,7 @@ class StreamPublisher : public pipeline::MapPublisher {
   uint64_t frames_dropped_ = 0;
   std::vector<bool> posed_;  // by frame index: tracked with a pose (frames_tracked_ counts them)
   std::string tracking_;
+  std::string calibration_;                                         // Calibration::source
   LatencySamples pose_latency_, keyframe_latency_, fused_latency_;  // with a live clock
   std::set<int> shown_;  // keyframes in keyframe_latency_
   uint64_t points_ = 0;

@@ -192,6 +192,11 @@ for f in trajectory.txt keyframes.txt points.ply report.json; do
   [ -s "$tmp/slam/$f" ] && pass || fail "slam wrote $f"
 done
 expect_contains "$(cat "$tmp/slam/report.json")" '"states"' "slam report has per-frame states"
+# --calib self estimates the camera from the video even beside a calib.json; 8 frames are too
+# few views, so it keeps the 60-degree guess and says why, in the report and on stderr.
+expect_exit 0 "slam with self-calibration asked for" -- "$semap" slam "$seq" --calib self -q -o "$tmp/slam-self"
+expect_contains "$(cat "$tmp/slam-self/report.json")" '"self_calibration"' "the report holds the self-calibration"
+expect_contains "$err" "self-calibration failed: too short" "a clip too short to calibrate keeps the guess, saying why"
 expect_contains "$(head -c 300 "$tmp/slam/points.ply" | tr -d "\\000")" "property uchar red" "slam points are coloured PLY"
 expect_exit 0 "eval traj of the slam output" -- "$semap" eval traj --gt "$sseq/groundtruth.txt" --est "$tmp/slam/trajectory.txt"
 expect_exit 0 "eval depth of the slam output" -- "$semap" eval depth "$tmp/slam" --gt "$sseq" --json "$tmp/depth.json"

@@ -87,6 +87,7 @@ function showStatus(s: NonNullable<ServerMessage['status']>): void {
   byId<HTMLProgressElement>('session-progress').value = state === 'done' ? 1 : total > 0 ? read / total : 0;
   byId('keyframes').textContent = String(s.keyframes ?? 0);
   byId('rates').textContent = (s.rates ?? []).map((r) => `${r.stage} ${(r.fps ?? 0).toFixed(1)} fps`).join(' · ');
+  byId('calibration').textContent = s.calibration ? `Camera ${s.calibration}` : '';
   byId('warnings').replaceChildren(
     ...(s.warnings ?? []).map((w) => Object.assign(document.createElement('li'), { textContent: w })),
   );

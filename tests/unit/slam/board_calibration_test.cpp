@@ -6,39 +6,12 @@
 
 #include <gtest/gtest.h>
 
-#include "synth/renderer.h"
+#include "rendered_clip.h"
 #include "synth/scene.h"
 #include "synth/trajectory.h"
 
 namespace semap::slam {
 namespace {
-
-// Frames rendered on demand from a scene and a trajectory.
-class RenderedClip : public FrameSource {
- public:
-  RenderedClip(synth::Scene scene, const std::string& trajectory, int frames, PinholeCamera camera)
-      : scene_(std::move(scene)),
-        poses_(synth::makeTrajectory(scene_, trajectory, frames, 1)),
-        camera_(camera) {}
-  std::optional<InputFrame> next() override {
-    if (next_ >= static_cast<int>(poses_.size())) return std::nullopt;
-    InputFrame f;
-    f.index = next_;
-    f.timestamp = next_ / synth::kFramesPerSecond;
-    f.image = synth::render(scene_, camera_, poses_[static_cast<size_t>(next_)]).rgb;
-    ++next_;
-    return f;
-  }
-  int frameCount() const override { return static_cast<int>(poses_.size()); }
-  cv::Size frameSize() const override { return {camera_.width, camera_.height}; }
-  std::string description() const override { return "rendered " + scene_.name; }
-
- private:
-  synth::Scene scene_;
-  std::vector<SE3> poses_;
-  PinholeCamera camera_;
-  int next_ = 0;
-};
 
 BoardCalibrationOptions syntheticBoard() {
   BoardCalibrationOptions o;

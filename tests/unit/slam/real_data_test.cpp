@@ -39,6 +39,7 @@ TEST(RealData, CubeTracksEveryFrameWithTheDefaultFieldOfView) {
   if (!requireVisp()) return;
   SlamRunOptions options;
   options.input = vispImages() / "cube";
+  options.self_calibration.enabled = false;  // the guess itself, as this test's name says
   const SlamRun run = runSlam(options);
   EXPECT_TRUE(run.calibration.assumed);
   EXPECT_EQ(run.frames_read, 80);

@@ -142,6 +142,9 @@ try {
   const session = sessions.sessions[0];
   check(session.parameters.calibration === 'json', 'the form sent the intrinsics as calib.json');
   check(session.warnings.every((w) => !/field of view/.test(w)), 'no assumed field of view');
+  check(/^file .*calib\.json$/.test(session.calibration ?? ''), `the status names the camera (${session.calibration})`);
+  const cameraShown = await page.textContent('[data-testid="calibration"]');
+  check(cameraShown === `Camera ${session.calibration}`, `the page says which camera mapped it (${cameraShown})`);
   const shown = await pointCount(page);
   check(shown === session.points && shown > 1000, `point count shown ${shown} = server's ${session.points}`);
 
