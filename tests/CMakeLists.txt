@@ -74,10 +74,10 @@ semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/pl
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
           unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp unit/map/motion_check_test.cpp
   LIBS semap_map semap_synth draco::draco)
-# The board calibration's and the self-calibration's accuracy render hundreds of frames: release
-# only (cli.semap calibrates under the sanitizers too, and the self-calibration's search runs
-# there on exact tracks).
-semap_add_gtest(slam_tests SANITIZED_FILTER "-BoardCalibration.Recovers*:SelfCalibration.Finds*"
+# The board calibration's and the self-calibration's accuracy take minutes under the sanitizers
+# (hundreds of rendered frames, a search of some twenty bundles): release only (cli.semap
+# calibrates under them too, and the self-calibration's fallbacks run there).
+semap_add_gtest(slam_tests SANITIZED_FILTER "-BoardCalibration.Recovers*:SelfCalibration.Finds*:SelfCalibration.Recovers*"
   SOURCES unit/slam/tracker_test.cpp unit/slam/depth_filter_test.cpp unit/slam/slam_system_test.cpp
           unit/slam/inputs_test.cpp unit/slam/pose_graph_test.cpp unit/slam/initialiser_test.cpp
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp

@@ -52,6 +52,44 @@ nlohmann::json SelfCalibration::toJson() const {
 
 namespace {
 
+// The tracks of the first (`which` 0) or the second half of the views, renumbered.
+ViewTracks halfOf(const ViewTracks& tracks, int which) {
+  const int views = static_cast<int>(tracks.view_frames.size()), middle = views / 2;
+  const int first = which == 0 ? 0 : middle, end = which == 0 ? middle : views;
+  ViewTracks half;
+  half.size = tracks.size;
+  half.frames_read = tracks.frames_read;
+  half.view_frames.assign(tracks.view_frames.begin() + first, tracks.view_frames.begin() + end);
+  for (const auto& track : tracks.tracks) {
+    std::vector<std::pair<int, Eigen::Vector2d>> kept;
+    for (const auto& [view, pixel] : track)
+      if (view >= first && view < end) kept.push_back({view - first, pixel});
+    if (kept.size() >= 2) half.tracks.push_back(std::move(kept));
+  }
+  return half;
+}
+
+// How far apart the focal lengths of the clip's two halves, calibrated from `camera` apart, are
+// (0 where either half gives no bundle).
+double halvesDisagree(const ViewTracks& tracks, const PinholeCamera& camera,
+                      const SelfCalibrationOptions& options) {
+  std::vector<std::optional<LensBundleResult>> halves(2);
+  parallelFor(
+      2,
+      [&](size_t begin, size_t end) {
+        for (size_t h = begin; h < end; ++h) {
+          const ViewTracks half = halfOf(tracks, static_cast<int>(h));
+          ViewReconstruction reconstruction = reconstructViews(half, camera);
+          if (reconstruction.registered() >= options.min_views)
+            halves[h] = adjustLens(half, reconstruction, camera, options.bundle);
+        }
+      },
+      options.threads);
+  for (const auto& l : halves)
+    if (!l || l->points < options.min_points || !(l->rms_px <= options.max_rms_px)) return 0;
+  return std::abs(halves[0]->camera.fx - halves[1]->camera.fx);
+}
+
 // The search for the lens that explains the tracks best (see the header); its uncertainty
 // widened by the spread of the nearly-as-good starts. nullopt, with `failure` saying why,
 // where no start gave a bundle.
@@ -137,7 +175,11 @@ std::optional<LensBundleResult> searchLens(const ViewTracks& tracks, const Pinho
     if (placesMost(l) && l.robust_cost <= best->robust_cost * (1 + options.near_best_cost))
       spread = std::max(spread, std::abs(l.camera.fx - best->camera.fx));
   std::optional<LensBundleResult> final_bundle = bundleFrom(best->camera, options.bundle, failure);
-  if (final_bundle) final_bundle->focal_std = std::max(final_bundle->focal_std, 0.5 * spread);
+  if (!final_bundle) return final_bundle;
+  // And the two halves of the clip apart: where they disagree, the tracks pin the lens less
+  // well than their count says (their errors are not independent).
+  final_bundle->focal_std = std::max(
+      {final_bundle->focal_std, 0.5 * spread, 0.5 * halvesDisagree(tracks, best->camera, options)});
   return final_bundle;
 }
 

@@ -2,9 +2,11 @@
 // inputs that come without a calibration. Corner tracks over its first seconds
 // (slam/view_tracks.h) are reconstructed from several guessed fields of view and bundle
 // adjusted with the lens free (slam/lens_bundle.h); the start that explains the tracks best
-// gives the estimate, and its covariance the uncertainty. A video that cannot pin the lens
-// (the camera only turns, too few views, an uncertain estimate) keeps the guess, and the
-// result says why.
+// gives the estimate. Its uncertainty is the largest of the bundle's covariance, half the
+// spread of the nearly-as-good starts and half the difference between the clip's two halves
+// calibrated apart (the covariance alone trusts tracks whose errors are not independent). A video
+// that cannot pin the lens (the camera only turns, too few views, an uncertain estimate) keeps the
+// guess, and the result says why.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
