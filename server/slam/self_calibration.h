@@ -39,8 +39,10 @@ struct SelfCalibrationOptions {
   int min_points = 50;  // a bundle with fewer, or worse reprojection, diverged
   double max_rms_px = 2.0;
   // An estimate less certain than this (one standard deviation of the focal length, as a
-  // share of it) is not used.
-  double max_focal_std = 0.03;
+  // share of it) is not used. 5 %: a lens known that well still maps better than a guess that
+  // is easily 30 % off, and the halves' disagreement that widens the uncertainty is wide on
+  // small frames (9 % at 320 x 240 where the estimate was 0.4 % off).
+  double max_focal_std = 0.05;
 
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>
