@@ -145,15 +145,17 @@ std::optional<LensBundleResult> searchLens(const ViewTracks& tracks, const Pinho
       starts.back().distortion[0] = k1;
     }
   tryAll(starts);
-  // The start that explains its tracks best, among those that placed most of the views (a
-  // wrong start places fewer, and a few views are easily explained).
+  // The start that explains its tracks best (the least reprojection error over the
+  // observations it explains: a quick bundle's cost also counts the bad tracks it has not
+  // dropped yet), among those that placed most of the views (a wrong start places fewer, and
+  // a few views are easily explained).
   int most_views = 0;
   for (const LensBundleResult& l : tried) most_views = std::max(most_views, l.views);
   const auto placesMost = [&](const LensBundleResult& l) { return 4 * l.views >= 3 * most_views; };
   const auto bestTried = [&]() {
     std::optional<LensBundleResult> best;
     for (const LensBundleResult& l : tried)
-      if (placesMost(l) && (!best || l.robust_cost < best->robust_cost)) best = l;
+      if (placesMost(l) && (!best || l.rms_px < best->rms_px)) best = l;
     return best;
   };
   std::optional<LensBundleResult> best = bestTried();
@@ -172,7 +174,7 @@ std::optional<LensBundleResult> searchLens(const ViewTracks& tracks, const Pinho
   // tracks nearly as well bound the uncertainty too.
   double spread = 0;
   for (const LensBundleResult& l : tried)
-    if (placesMost(l) && l.robust_cost <= best->robust_cost * (1 + options.near_best_cost))
+    if (placesMost(l) && l.rms_px <= best->rms_px * (1 + options.near_best_cost))
       spread = std::max(spread, std::abs(l.camera.fx - best->camera.fx));
   std::optional<LensBundleResult> final_bundle = bundleFrom(best->camera, options.bundle, failure);
   if (!final_bundle) return final_bundle;
@@ -214,8 +216,10 @@ SelfCalibration selfCalibrateFromTracks(const ViewTracks& tracks, const PinholeC
   out.points = best->points;
   out.observations = best->observations;
   if (!(best->focal_std <= options.max_focal_std * best->camera.fx))
-    return fallBack("the focal length is poorly determined (" + out.summary() +
-                    "): the camera turned too little for its motion");
+    return fallBack(
+        "the focal length is poorly determined (" + out.summary() +
+        "): the video's motion does not pin the lens down (it turned too little, or two lenses "
+        "explain its tracks as well)");
   const double min_fx =
       PinholeCamera::fromFieldOfView(guess.width, guess.height, options.bundle.max_fov_deg).fx;
   const double max_fx =

@@ -33,7 +33,8 @@ struct SelfCalibrationOptions {
   int search_iterations = 40;
   unsigned threads =
       0;  // for the search's starts; 0 = every core  // of each quick bundle of the search
-  // Starts whose cost is within this share of the best's widen the reported uncertainty.
+  // Starts whose reprojection error is within this share of the best's widen the reported
+  // uncertainty.
   double near_best_cost = 0.05;
   int min_views = 6;
   int min_points = 50;  // a bundle with fewer, or worse reprojection, diverged
