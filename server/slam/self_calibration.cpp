@@ -174,7 +174,7 @@ std::optional<LensBundleResult> searchLens(const ViewTracks& tracks, const Pinho
   // tracks nearly as well bound the uncertainty too.
   double spread = 0;
   for (const LensBundleResult& l : tried)
-    if (placesMost(l) && l.rms_px <= best->rms_px * (1 + options.near_best_cost))
+    if (placesMost(l) && l.rms_px <= best->rms_px * (1 + options.near_best_error))
       spread = std::max(spread, std::abs(l.camera.fx - best->camera.fx));
   std::optional<LensBundleResult> final_bundle = bundleFrom(best->camera, options.bundle, failure);
   if (!final_bundle) return final_bundle;

@@ -4,9 +4,9 @@
 // adjusted with the lens free (slam/lens_bundle.h); the start that explains the tracks best
 // gives the estimate. Its uncertainty is the largest of the bundle's covariance, half the
 // spread of the nearly-as-good starts and half the difference between the clip's two halves
-// calibrated apart (the covariance alone trusts tracks whose errors are not independent). A video
-// that cannot pin the lens (the camera only turns, too few views, an uncertain estimate) keeps the
-// guess, and the result says why.
+// calibrated apart (the covariance alone trusts tracks whose errors are not independent). A
+// video that cannot pin the lens (the camera only turns, too few views, an uncertain
+// estimate) keeps the guess, and the result says why.
 #pragma once
 
 #include <nlohmann/json_fwd.hpp>
@@ -30,12 +30,11 @@ struct SelfCalibrationOptions {
   // Each start also with these k1 (a strong barrel distortion defeats a plain start).
   std::vector<double> start_k1 = {0, -0.2};
   std::vector<double> refine_steps = {0.04, 0.015};
-  int search_iterations = 40;
-  unsigned threads =
-      0;  // for the search's starts; 0 = every core  // of each quick bundle of the search
+  int search_iterations = 40;  // of each quick bundle of the search
+  unsigned threads = 0;        // for the search's starts; 0 = every core
   // Starts whose reprojection error is within this share of the best's widen the reported
   // uncertainty.
-  double near_best_cost = 0.05;
+  double near_best_error = 0.05;
   int min_views = 6;
   int min_points = 50;  // a bundle with fewer, or worse reprojection, diverged
   double max_rms_px = 2.0;
@@ -59,7 +58,7 @@ struct SelfCalibrationOptions {
     visit("refine_steps", self.refine_steps);
     visit("search_iterations", self.search_iterations);
     visit("threads", self.threads);
-    visit("near_best_cost", self.near_best_cost);
+    visit("near_best_error", self.near_best_error);
     visit("max_focal_std", self.max_focal_std);
   }
 };
