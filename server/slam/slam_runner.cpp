@@ -36,7 +36,7 @@ void selfCalibrateRun(const SlamRunOptions& options, bool live, SlamRun* run) {
 SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int)>& progress,
                 SlamListener* listener, FrameSource* given_source) {
   using Clock = std::chrono::steady_clock;
-  const Clock::time_point start = Clock::now();
+  Clock::time_point start = Clock::now();
   SlamRun run;
   std::unique_ptr<FrameSource> opened;
   if (given_source == nullptr) opened = openFrameSource(options.input);
@@ -44,8 +44,10 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
   run.source = source->description();
   const cv::Size size = source->frameSize();
   run.calibration = resolveCalibration(options.calibration, options.input, size.width, size.height);
-  if (run.calibration.assumed && options.self_calibration.enabled)
+  if (run.calibration.assumed && options.self_calibration.enabled) {
     selfCalibrateRun(options, given_source != nullptr, &run);
+    start = Clock::now();  // the estimate has its own seconds; the frame rate is SLAM's
+  }
   if (listener != nullptr) listener->calibrated(run.calibration);
   const Rectifier rectifier(run.calibration.camera);
   run.camera = rectifier.outputCamera();

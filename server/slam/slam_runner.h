@@ -47,10 +47,10 @@ struct SlamRun {
   std::string source;    // description of the input
   int frames_read = 0;
   std::vector<std::string> frame_names;  // by frame index: InputFrame::name
-  double seconds = 0;                    // wall time, reading included
-  double read_seconds = 0;               // decoding and rectification alone
-  std::vector<std::string> warnings;     // an input that ended early or broke mid-way
-  std::unique_ptr<SlamSystem> system;    // finished
+  double seconds = 0;       // wall time, reading included, self-calibration not (it has its own)
+  double read_seconds = 0;  // decoding and rectification alone
+  std::vector<std::string> warnings;   // an input that ended early or broke mid-way
+  std::unique_ptr<SlamSystem> system;  // finished
 };
 
 // `progress(frames_read, frames_total or -1)` after each frame. `source` (not owned) replaces

@@ -11,6 +11,7 @@
 #include "core/median.h"
 #include "slam/optical_flow.h"
 #include "slam/track_bundle_adjustment.h"
+#include "slam/two_view_geometry.h"
 
 namespace semap::slam {
 namespace {
@@ -38,14 +39,8 @@ void keepTracks(const std::vector<size_t>& alive,
 
 // recoverPose()'s rotation and translation, the translation scaled to unit length.
 SE3 unitPose(const cv::Mat& r, const cv::Mat& t) {
-  Eigen::Matrix3d rotation;
-  Eigen::Vector3d translation;
-  for (int i = 0; i < 3; ++i) {
-    translation[i] = t.at<double>(i);
-    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
-  }
-  translation.normalize();
-  return SE3(Eigen::Quaterniond(rotation), translation);
+  const SE3 pose = poseFromCv(r, t);
+  return SE3(pose.rotation(), pose.translation().normalized());
 }
 
 // A track's point in the reference frame by linear triangulation (DLT on normalised
@@ -56,17 +51,10 @@ std::optional<Eigen::Vector3d> triangulate(const Eigen::Vector3d& from, const Ei
                                            const SE3& current_from_reference,
                                            const PinholeCamera& camera, double max_reprojection_px,
                                            double min_cos_angle) {
-  const Eigen::Vector3d a = from / from.z(), b = to / to.z();
-  Eigen::Matrix4d m;
-  const Eigen::Matrix<double, 3, 4> p2 = current_from_reference.matrix().topRows<3>();
-  m.row(0) << -1, 0, a.x(), 0;
-  m.row(1) << 0, -1, a.y(), 0;
-  m.row(2) = b.x() * p2.row(2) - p2.row(0);
-  m.row(3) = b.y() * p2.row(2) - p2.row(1);
-  Eigen::JacobiSVD<Eigen::Matrix4d> svd(m, Eigen::ComputeFullV);
-  const Eigen::Vector4d h = svd.matrixV().col(3);
-  if (std::abs(h.w()) < 1e-12) return std::nullopt;
-  const Eigen::Vector3d point = h.head<3>() / h.w();
+  const std::optional<Eigen::Vector3d> found = linearTriangulation(
+      (from / from.z()).head<2>(), SE3(), (to / to.z()).head<2>(), current_from_reference);
+  if (!found) return std::nullopt;
+  const Eigen::Vector3d& point = *found;
   const Eigen::Vector3d in_current = current_from_reference * point;
   if (point.z() <= 0 || in_current.z() <= 0) return std::nullopt;
   if ((camera.project(in_current) - seen).norm() > max_reprojection_px) return std::nullopt;

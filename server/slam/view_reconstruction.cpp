@@ -1,11 +1,11 @@
 // reconstructViews (slam/lens_bundle.h): the incremental reconstruction the lens bundle starts
 // from.
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 
 #include "slam/lens_bundle.h"
+#include "slam/two_view_geometry.h"
 #include "slam/two_view_initialiser.h"
 
 namespace semap::slam {
@@ -64,22 +64,13 @@ std::optional<std::pair<int, int>> startingPair(const Normalised& rays, int view
   return best;
 }
 
-// Linear triangulation of normalised rays in two posed views, checked for depth, reprojection
-// and angle.
+// linearTriangulation, checked for depth, reprojection and angle.
 std::optional<Eigen::Vector3d> triangulate(const Eigen::Vector2d& n1, const SE3& pose1,
                                            const Eigen::Vector2d& n2, const SE3& pose2,
                                            double focal) {
-  const Eigen::Matrix<double, 3, 4> p1 = pose1.matrix().topRows<3>();
-  const Eigen::Matrix<double, 3, 4> p2 = pose2.matrix().topRows<3>();
-  Eigen::Matrix4d m;
-  m.row(0) = n1.x() * p1.row(2) - p1.row(0);
-  m.row(1) = n1.y() * p1.row(2) - p1.row(1);
-  m.row(2) = n2.x() * p2.row(2) - p2.row(0);
-  m.row(3) = n2.y() * p2.row(2) - p2.row(1);
-  const Eigen::Vector4d h =
-      Eigen::JacobiSVD<Eigen::Matrix4d>(m, Eigen::ComputeFullV).matrixV().col(3);
-  if (std::abs(h.w()) < 1e-12) return std::nullopt;
-  const Eigen::Vector3d point = h.head<3>() / h.w();
+  const std::optional<Eigen::Vector3d> found = linearTriangulation(n1, pose1, n2, pose2);
+  if (!found) return std::nullopt;
+  const Eigen::Vector3d& point = *found;
   for (const auto& [pose, seen] : {std::pair(&pose1, &n1), std::pair(&pose2, &n2)}) {
     const Eigen::Vector3d q = *pose * point;
     if (q.z() <= 0) return std::nullopt;
@@ -107,16 +98,6 @@ void triangulateNew(const Normalised& rays, double focal, ViewReconstruction* r)
     r->points[t] = triangulate(*rays[t][first], *r->camera_from_world[first], *rays[t][last],
                                *r->camera_from_world[last], focal);
   }
-}
-
-SE3 poseFromCv(const cv::Mat& rotation, const cv::Mat& translation) {
-  Eigen::Matrix3d r;
-  Eigen::Vector3d t;
-  for (int i = 0; i < 3; ++i) {
-    t[i] = translation.at<double>(i);
-    for (int j = 0; j < 3; ++j) r(i, j) = rotation.at<double>(i, j);
-  }
-  return SE3(Eigen::Quaterniond(r), t);
 }
 
 // Places `view` by PnP on the placed tracks it saw; false when too few agree.

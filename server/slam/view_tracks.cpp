@@ -11,6 +11,11 @@ namespace {
 
 constexpr int kBlack = 3;  // grey levels at or below this are no picture
 
+// A working pixel in the input's pixels (pixel centres kept).
+Eigen::Vector2d inputPixel(const cv::Point2f& p, double to_input) {
+  return {(p.x + 0.5) * to_input - 0.5, (p.y + 0.5) * to_input - 0.5};
+}
+
 struct LiveTrack {
   size_t id;             // index into ViewTracks::tracks
   cv::Point2f position;  // working pixels
@@ -34,8 +39,7 @@ void topUp(const cv::Mat& grey, const ViewTrackOptions& options, int view,
   cv::goodFeaturesToTrack(grey, corners, wanted, 0.001, options.min_corner_distance, mask);
   for (const cv::Point2f& c : corners) {
     live->push_back({out->tracks.size(), c, c});
-    out->tracks.push_back(
-        {{view, Eigen::Vector2d((c.x + 0.5) * to_input - 0.5, (c.y + 0.5) * to_input - 0.5)}});
+    out->tracks.push_back({{view, inputPixel(c, to_input)}});
   }
 }
 
@@ -86,8 +90,7 @@ ViewTracks collectViewTracks(FrameSource& source, const ViewTrackOptions& option
     out.view_frames.push_back(input->index);
     for (LiveTrack& t : live) {
       t.at_view = t.position;
-      out.tracks[t.id].push_back({view, Eigen::Vector2d((t.position.x + 0.5) * to_input - 0.5,
-                                                        (t.position.y + 0.5) * to_input - 0.5)});
+      out.tracks[t.id].push_back({view, inputPixel(t.position, to_input)});
     }
     topUp(grey, options, view, &live, &out, to_input);
     at_last_view = 0;
