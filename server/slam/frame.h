@@ -11,7 +11,8 @@
 
 namespace semap::slam {
 
-// Five levels: tracking runs coarse to fine from 1/16 to 1/2 resolution (docs/architecture.md §4).
+// Five levels: tracking runs coarse to fine from 1/16 resolution down to the coarsest level at
+// least 320 pixels wide (TrackerOptions::finest_width; docs/architecture.md §4).
 inline constexpr int kPyramidLevels = 5;
 
 struct Frame {

@@ -104,6 +104,12 @@ Vector6d photometricJacobian(const Eigen::Vector3d& p, double gx, double gy, dou
   return j;
 }
 
+int finestTrackingLevel(const TrackerOptions& options, int width) {
+  int level = 0;
+  while (level < options.coarsest_level && (width >> (level + 1)) >= options.finest_width) ++level;
+  return level;
+}
+
 TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
                         const SE3& initial_frame_from_keyframe, AffineBrightness initial,
                         const TrackerOptions& options) {
@@ -113,8 +119,9 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
   float offset = options.affine_brightness ? initial.offset : 0.0f;
   const int parameters = options.affine_brightness ? kParameters : 6;
   result.valid = true;
+  const int finest_level = finestTrackingLevel(options, frame.grey().cols);
 
-  for (int level = options.coarsest_level; level >= options.finest_level; --level) {
+  for (int level = options.coarsest_level; level >= finest_level; --level) {
     const auto& points = reference.levels[static_cast<size_t>(level)];
     const PyramidLevel& reference_level = reference.keyframe->pyramid.level(level);
     const PyramidLevel& frame_level = frame.pyramid.level(level);
@@ -154,7 +161,7 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
         lambda = lambda == 0 ? 1e-3 : lambda * options.lambda_up;
       }
     }
-    if (level == options.finest_level) {
+    if (level == finest_level) {
       result.quality = static_cast<float>(current.good) / static_cast<float>(current.inside);
       result.usage = static_cast<float>(current.inside) / static_cast<float>(points.size());
       result.mean_residual = static_cast<float>(current.meanCost());

@@ -16,7 +16,12 @@ namespace semap::slam {
 
 struct TrackerOptions {
   int coarsest_level = 4;  // 1/16 resolution
-  int finest_level = 1;    // 1/2 resolution; level 0 adds cost for little accuracy
+  // The finest level tracked is the coarsest one at least this many pixels wide: level 1
+  // (1/2 resolution) at 640 x 480, level 0 at 320 x 240. Measured on the synthetic
+  // trajectories at 320 x 240 (docs/notes/slam.md), stopping at 160 pixels lost 654 of 3600
+  // frames against 300 at level 0: the rooms' tiled walls repeat every 20 pixels there and
+  // alias at coarser levels. At 640 x 480 level 0 adds cost for little accuracy.
+  int finest_width = 320;
   // LM iterations allowed per level, finest first (LSD-SLAM's budget).
   std::array<int, kPyramidLevels> max_iterations = {5, 20, 50, 100, 100};
   float pixel_noise = 4.0f;  // grey levels, per image
@@ -26,9 +31,11 @@ struct TrackerOptions {
   // as this fraction of the points: a gain change g - 1 counts as a residual of
   // (g - 1) * 128 grey levels, an offset as itself; with it, each keyframe starts from its
   // own brightness. Without it the gain drifts where the data hardly fix it (blur and
-  // misalignment flatten the image's contrast), and tracking follows it. 0.2 ends the demo
-  // room's lost frames but costs the 640 x 480 handheld test sequence accuracy
-  // (docs/notes/slam.md): off until that is understood.
+  // misalignment flatten the image's contrast), and tracking follows it. Measured with
+  // tracking down to finest_width (docs/notes/slam.md): 0.05 cuts the frames lost on the
+  // 320 x 240 handheld, fast and outward-loop clips from 300 to 168 of 1800, but the
+  // 640 x 480 handheld test sequence's ATE rises from 0.79 % to 1.43 %, and frames of noise
+  // pass as tracked (a gain running to its bound is what rejects them): off.
   float brightness_prior = 0.0f;
   float lambda_initial = 0.0f;        // LM damping (relative to the diagonal) at the start
   float lambda_up = 5.0f;             // after a rejected step (from 1e-3 when zero)
@@ -46,7 +53,7 @@ struct TrackerOptions {
   template <class Self, class Visit>
   static void fields(Self& self, Visit&& visit) {
     visit("coarsest_level", self.coarsest_level);
-    visit("finest_level", self.finest_level);
+    visit("finest_width", self.finest_width);
     visit("max_iterations", self.max_iterations);
     visit("pixel_noise", self.pixel_noise);
     visit("huber", self.huber);
@@ -79,6 +86,9 @@ struct TrackingResult {
   int points = 0;      // inside the frame at the finest level
   bool valid = false;  // enough points at every level
 };
+
+// The finest level tracked for images `width` pixels wide (TrackerOptions::finest_width).
+int finestTrackingLevel(const TrackerOptions& options, int width);
 
 TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
                         const SE3& initial_frame_from_keyframe, AffineBrightness initial,

@@ -12,9 +12,9 @@ void SlamOptions::validate() const {
   auto fail = [](const std::string& what) { throw std::invalid_argument("slam options: " + what); };
   if (initialisation != "features" && initialisation != "random")
     fail("initialisation must be 'features' or 'random'");
-  if (tracker.finest_level < 0 || tracker.coarsest_level >= kPyramidLevels ||
-      tracker.finest_level > tracker.coarsest_level)
-    fail("tracker levels must satisfy 0 <= finest <= coarsest < " + std::to_string(kPyramidLevels));
+  if (tracker.coarsest_level < 0 || tracker.coarsest_level >= kPyramidLevels)
+    fail("tracker.coarsest_level must satisfy 0 <= level < " + std::to_string(kPyramidLevels));
+  if (tracker.finest_width < 1) fail("tracker.finest_width must be at least 1");
   if (!(tracker.brightness_prior >= 0) || !std::isfinite(tracker.brightness_prior))
     fail("tracker.brightness_prior must be a number >= 0");
   if (!(weak_quality > 0) || !(ok_quality >= weak_quality) || ok_quality > 1)

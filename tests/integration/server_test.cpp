@@ -333,6 +333,10 @@ TEST_F(ServerTest, TheDemoSessionMapsARoomOnFirstStart) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_EQ(demo["state"], "done") << demo.dump();
   EXPECT_GT(demo["points"].get<uint64_t>(), 1000u);
+  // The first map a new user sees loses no frame (it lost its last 51 while tracking stopped
+  // at 160 x 120 pixels, where the room's tiled walls alias).
+  EXPECT_EQ(demo["frames_tracked"], demo["frames_read"]) << demo.dump();
+  EXPECT_TRUE(demo["warnings"].empty()) << demo.dump();
   std::cout << "demo mapped in " << seconds << " s: " << demo["points"] << " points\n";
   const Reply eval = server.get("/api/v1/sessions/demo/eval.json");  // it has ground truth
   EXPECT_EQ(eval.status, 200);

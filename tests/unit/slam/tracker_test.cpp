@@ -53,5 +53,19 @@ TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
   }
 }
 
+// Tracking stops at the coarsest level still TrackerOptions::finest_width pixels wide.
+TEST(Se3Tracker, StopsAtTheCoarsestLevelAtLeastTheFinestWidthWide) {
+  const TrackerOptions options;  // 320 pixels, coarsest level 4
+  EXPECT_EQ(finestTrackingLevel(options, 640), 1);
+  EXPECT_EQ(finestTrackingLevel(options, 639), 0);
+  EXPECT_EQ(finestTrackingLevel(options, 480), 0);
+  EXPECT_EQ(finestTrackingLevel(options, 320), 0);
+  EXPECT_EQ(finestTrackingLevel(options, 160), 0);
+  EXPECT_EQ(finestTrackingLevel(options, 1920), 2);
+  TrackerOptions coarse;
+  coarse.finest_width = 10;
+  EXPECT_EQ(finestTrackingLevel(coarse, 1920), coarse.coarsest_level);
+}
+
 }  // namespace
 }  // namespace semap::slam
