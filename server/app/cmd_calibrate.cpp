@@ -1,6 +1,7 @@
 // `semap calibrate`: a camera's intrinsics from a clip (or image folder) of a printed
-// chessboard (slam/board_calibration.h), written as the calib.json every semap command and the
-// upload form read. The summary on stdout gives the reprojection error and the views used.
+// chessboard or ChArUco board (slam/board_calibration.h), written as the calib.json every semap
+// command and the upload form read. The summary on stdout gives the reprojection error and the
+// views used.
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -19,13 +20,15 @@ namespace fs = std::filesystem;
 struct CalibrateArgs {
   std::string input;
   std::string board = "9x6";
+  std::string charuco;  // squares; given, the board is a ChArUco board
   std::string output;
   slam::BoardCalibrationOptions options;
   bool quiet = false;
 };
 
-// "9x6" -> columns 9, rows 6.
-void parseBoard(const std::string& text, slam::BoardCalibrationOptions& o) {
+// "9x6" -> columns 9, rows 6; `what` names the flag and its unit in the message.
+void parseBoard(const std::string& text, slam::BoardCalibrationOptions& o,
+                const std::string& what = "--board is COLUMNSxROWS of inner corners, e.g. 9x6") {
   const size_t x = text.find('x');
   try {
     size_t used = 0;
@@ -34,12 +37,32 @@ void parseBoard(const std::string& text, slam::BoardCalibrationOptions& o) {
     o.rows = std::stoi(text.substr(x + 1), &used);
     if (x + 1 + used != text.size()) throw std::invalid_argument(text);
   } catch (const std::exception&) {
-    throw std::invalid_argument("--board is COLUMNSxROWS of inner corners, e.g. 9x6, not " + text);
+    throw std::invalid_argument(what + ", not " + text);
   }
 }
 
+constexpr const char* kCharucoFormat = "--charuco is COLUMNSxROWS of squares, e.g. 10x8";
+
+// A CLI check that `parse` accepts the text.
+auto acceptedBy(const std::string& what) {
+  return [what](const std::string& text) {
+    slam::BoardCalibrationOptions o;
+    try {
+      parseBoard(text, o, what);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+}
+
 int runCalibrateCommand(CalibrateArgs args) {
-  parseBoard(args.board, args.options);
+  if (args.charuco.empty()) {
+    parseBoard(args.board, args.options);
+  } else {
+    args.options.kind = slam::BoardKind::kCharuco;
+    parseBoard(args.charuco, args.options, kCharucoFormat);
+  }
   args.options.validate();
   const fs::path output = args.output.empty() ? fs::path("calib.json") : fs::path(args.output);
   const auto source = slam::openFrameSource(args.input);
@@ -64,16 +87,28 @@ int runCalibrateCommand(CalibrateArgs args) {
 
 Command addCalibrateCommand(CLI::App& root) {
   auto args = std::make_shared<CalibrateArgs>();
-  CLI::App* app = root.add_subcommand(
-      "calibrate", "Find a camera's intrinsics from a clip of a printed chessboard: calib.json");
+  CLI::App* app = root.add_subcommand("calibrate",
+                                      "Find a camera's intrinsics from a clip of a printed "
+                                      "chessboard or ChArUco board: calib.json");
   addVersionFlag(*app);
   app->add_option("input", args->input, "Video file or image folder showing the board")->required();
-  app->add_option("--board", args->board, "Inner corners, COLUMNSxROWS (not squares)")
+  CLI::Option* board =
+      app->add_option("--board", args->board,
+                      "Chessboard: inner corners, COLUMNSxROWS (not squares)")
+          ->capture_default_str()
+          ->check(acceptedBy("--board is COLUMNSxROWS of inner corners, e.g. 9x6"));
+  app->add_option("--charuco", args->charuco,
+                  "ChArUco board: squares, COLUMNSxROWS (OpenCV's squaresX x squaresY)")
+      ->check(acceptedBy(kCharucoFormat))
+      ->excludes(board);
+  app->add_option("--marker", args->options.marker_m,
+                  "ChArUco: side of a marker, metres (default three quarters of --square)");
+  app->add_option("--dictionary", args->options.dictionary,
+                  "ChArUco: OpenCV's ArUco dictionary, e.g. 4X4_50, 6X6_250, APRILTAG_36h11")
       ->capture_default_str()
-      ->check([](const std::string& text) {
-        slam::BoardCalibrationOptions o;
+      ->check([](const std::string& name) {
         try {
-          parseBoard(text, o);
+          slam::arucoDictionary(name);
         } catch (const std::invalid_argument& e) {
           return std::string(e.what());
         }

@@ -68,7 +68,7 @@ Command addSynthCommand(CLI::App& root) {
   app->add_option("-o,--output", args->output, "Output directory (created; must be empty)");
   app->add_option("--scene", s.scene, "Scene")
       ->capture_default_str()
-      ->check(CLI::IsMember({"indoor", "outdoor", "board"}));
+      ->check(CLI::IsMember({"indoor", "outdoor", "board", "charuco"}));
   app->add_option("--trajectory", s.trajectory, "Camera motion")
       ->capture_default_str()
       ->check(CLI::IsMember(synth::trajectoryNames()));

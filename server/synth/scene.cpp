@@ -106,7 +106,12 @@ Scene sceneByName(const std::string& name, uint32_t seed, bool traffic) {
     if (traffic) throw std::invalid_argument("the board scene has no traffic (outdoor has)");
     return calibrationBoard(seed);
   }
-  throw std::invalid_argument("unknown scene '" + name + "' (known: indoor, outdoor, board)");
+  if (name == "charuco") {
+    if (traffic) throw std::invalid_argument("the charuco scene has no traffic (outdoor has)");
+    return charucoBoard(seed);
+  }
+  throw std::invalid_argument("unknown scene '" + name +
+                              "' (known: indoor, outdoor, board, charuco)");
 }
 
 }  // namespace semap::synth

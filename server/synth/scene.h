@@ -81,8 +81,13 @@ Scene outdoorStreet(uint32_t seed, bool traffic = false);
 inline constexpr int kBoardColumns = 10, kBoardRows = 8;
 inline constexpr float kBoardSquareM = 0.04f;
 Scene calibrationBoard(uint32_t seed);
-// "indoor", "outdoor" or "board"; throws std::invalid_argument listing the names otherwise, or
-// for traffic in a scene that has none.
+// The same board as a ChArUco board (OpenCV's aruco module): its white squares hold markers of
+// kCharucoMarkerM from kCharucoDictionary, so a view of part of the board still calibrates.
+inline constexpr float kCharucoMarkerM = 0.03f;
+inline constexpr int kCharucoDictionary = 0;  // cv::aruco::DICT_4X4_50
+Scene charucoBoard(uint32_t seed);
+// "indoor", "outdoor", "board" or "charuco"; throws std::invalid_argument listing the names
+// otherwise, or for traffic in a scene that has none.
 Scene sceneByName(const std::string& name, uint32_t seed, bool traffic = false);
 
 }  // namespace semap::synth

@@ -1,6 +1,8 @@
 // The built-in scenes. Sizes are those of real rooms and streets, in metres; `seed` moves
 // furniture and vehicles a little and changes every texture, so seeds give different but
 // equally plausible scenes.
+#include <functional>
+#include <opencv2/aruco/charuco.hpp>
 #include <random>
 
 #include "synth/scene.h"
@@ -25,6 +27,10 @@ class SceneBuilder {
     m.contrast = contrast;
     m.seed = seed_ * 131u + static_cast<uint32_t>(scene_.materials.size()) * 977u;
     return scene_.addMaterial(m);
+  }
+
+  void setPicture(uint16_t material, std::shared_ptr<const cv::Mat> picture) {
+    scene_.materials[material].picture = std::move(picture);
   }
 
   float jitter(float amplitude) {
@@ -201,16 +207,20 @@ Scene outdoorStreet(uint32_t seed, bool traffic) {
   return scene;
 }
 
-Scene calibrationBoard(uint32_t seed) {
+namespace {
+
+// A printed board in a room: its squares' material on white card with the margin a corner
+// detector needs, kBoardColumns x kBoardRows squares of kBoardSquareM at the origin facing -y.
+Scene boardInRoom(const std::string& name, uint32_t seed,
+                  const std::function<uint16_t(SceneBuilder&)>& print) {
   Scene scene;
-  scene.name = "board";
+  scene.name = name;
   scene.classes = *builtinClassSet("nyu13");
   SceneBuilder b(scene, seed);
   const uint16_t wall = b.material("wall", {0.7f, 0.68f, 0.62f}, Pattern::Tiles, 0.9f, 0.35f);
   const uint16_t floor = b.material("floor", {0.55f, 0.38f, 0.22f}, Pattern::Planks, 1.2f);
   const uint16_t white = b.material("painting", {0.92f, 0.92f, 0.92f}, Pattern::Noise, 1.0f, 0.0f);
-  const uint16_t squares =
-      b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Checker, kBoardSquareM, 0.9f);
+  const uint16_t squares = print(b);
 
   // A room round the board, for a background like a real one's.
   Box room;
@@ -219,13 +229,36 @@ Scene calibrationBoard(uint32_t seed) {
   room.face_material = {wall, wall, wall, wall, floor, wall};
   room.inward = true;
   scene.addBox(room);
-  // The board faces -y at the origin (where the checker's squares line up with the face's
-  // edges), on white card with a margin the corner detector needs.
+  // The board's face is the box's -y side, where u runs along z and v along x from the
+  // origin, so the squares line up with the face's edges.
   const V squares_half(kBoardColumns * kBoardSquareM / 2, 0.001f, kBoardRows * kBoardSquareM / 2);
   scene.addBox(V(0, 0, 0), squares_half, squares);
   scene.addBox(V(0, 0.008f, 0), squares_half + V(2.5f, 0, 2.5f) * kBoardSquareM + V(0, 0.004f, 0),
                white);
   return scene;
+}
+
+}  // namespace
+
+Scene calibrationBoard(uint32_t seed) {
+  return boardInRoom("board", seed, [](SceneBuilder& b) {
+    return b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Checker, kBoardSquareM, 0.9f);
+  });
+}
+
+Scene charucoBoard(uint32_t seed) {
+  return boardInRoom("charuco", seed, [](SceneBuilder& b) {
+    constexpr int kPixelsPerSquare = 40;
+    const cv::Ptr<cv::aruco::CharucoBoard> board =
+        cv::aruco::CharucoBoard::create(kBoardColumns, kBoardRows, kBoardSquareM, kCharucoMarkerM,
+                                        cv::aruco::getPredefinedDictionary(kCharucoDictionary));
+    auto picture = std::make_shared<cv::Mat>();
+    board->draw(cv::Size(kBoardColumns, kBoardRows) * kPixelsPerSquare, *picture, 0, 1);
+    const uint16_t index = b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Picture,
+                                      kBoardSquareM / static_cast<float>(kPixelsPerSquare), 0.9f);
+    b.setPicture(index, std::move(picture));
+    return index;
+  });
 }
 
 }  // namespace semap::synth

@@ -25,6 +25,23 @@ float lattice(int32_t x, int32_t y, uint32_t seed) {
 
 float smooth(float t) { return t * t * (3.0f - 2.0f * t); }
 
+// The picture's grey level at (u, v), bilinear, white outside it.
+float pictureAt(const cv::Mat& picture, float metres_per_pixel, float u, float v) {
+  const float column = v / metres_per_pixel + 0.5f * static_cast<float>(picture.cols) - 0.5f;
+  const float row = -u / metres_per_pixel + 0.5f * static_cast<float>(picture.rows) - 0.5f;
+  const float c0 = std::floor(column), r0 = std::floor(row);
+  const float tc = column - c0, tr = row - r0;
+  auto at = [&](float r, float c) {
+    if (r < 0 || c < 0 || r >= static_cast<float>(picture.rows) ||
+        c >= static_cast<float>(picture.cols))
+      return 1.0f;
+    return picture.at<uint8_t>(static_cast<int>(r), static_cast<int>(c)) / 255.0f;
+  };
+  const float top = at(r0, c0) + (at(r0, c0 + 1) - at(r0, c0)) * tc;
+  const float bottom = at(r0 + 1, c0) + (at(r0 + 1, c0 + 1) - at(r0 + 1, c0)) * tc;
+  return top + (bottom - top) * tr;
+}
+
 // Octaves of detail below the pattern's largest feature: from feature_m down to feature_m/32.
 constexpr int kOctaves = 6;
 
@@ -89,6 +106,9 @@ Eigen::Vector3f shadeMaterial(const Material& m, float u, float v) {
       pattern = (static_cast<int64_t>(std::floor(su)) + static_cast<int64_t>(std::floor(sv))) % 2
                     ? 1.0f
                     : 0.0f;
+      break;
+    case Pattern::Picture:
+      pattern = m.picture ? pictureAt(*m.picture, m.feature_m, u, v) : 0.5f;
       break;
   }
   const float modulation =

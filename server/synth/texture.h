@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
 
 namespace semap::synth {
 
@@ -17,6 +19,7 @@ enum class Pattern : uint8_t {
   Stripes,  // regular stripes (books, fences)
   Speckle,  // fine high-contrast speckles (objects, foliage)
   Checker,  // squares of feature_m, no noise: a calibration board (aligned to u = v = 0)
+  Picture,  // Material::picture, feature_m metres per pixel, no noise (a printed ChArUco board)
 };
 
 struct Material {
@@ -26,6 +29,9 @@ struct Material {
   float feature_m = 0.5f;  // size of the pattern's largest features, metres
   float contrast = 0.45f;  // how much texture modulates the albedo, 0..1
   uint32_t seed = 0;       // makes two materials with the same settings differ
+  // Pattern::Picture: grey levels (CV_8U) centred on u = v = 0, its columns along v and its
+  // rows along -u (upright on a face whose u axis points up); white outside it.
+  std::shared_ptr<const cv::Mat> picture;
 };
 
 // Value noise in [0, 1] at (u, v), lattice spacing 1, deterministic in `seed`.

@@ -152,8 +152,8 @@ std::vector<SE3> makeTrajectory(const Scene& scene, const std::string& name, int
       const double yaw = std::numbers::pi / 2 + 0.05 * std::sin(kTwoPi * 0.07 * t);
       poses.push_back(lookAt(eye, eye + Vector3d(10 * std::cos(yaw), 10 * std::sin(yaw), -0.3)));
     } else if (name == "board") {
-      if (scene.name != "board")
-        throw std::invalid_argument("trajectory 'board' needs the board scene");
+      if (scene.name != "board" && scene.name != "charuco")
+        throw std::invalid_argument("trajectory 'board' needs the board or charuco scene");
       poses.push_back(boardPose(t));
     } else {
       throw std::invalid_argument(

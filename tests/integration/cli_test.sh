@@ -183,6 +183,21 @@ expect_exit 0 "slam reads the calibrated camera" -- "$semap" slam "$tmp/board/rg
 expect_exit 1 "calibrate a clip without the board" -- "$semap" calibrate "$seq/rgb" --board 9x7 -q -o "$tmp/x.json"
 expect_contains "$err" "found in 0 of" "calibrate says the board was not found"
 expect_exit 2 "calibrate with a malformed board" -- "$semap" calibrate "$seq/rgb" --board 9by7 -o "$tmp/x.json"
+# ChArUco: the rendered board's 10x8 squares with 4x4 markers; the camera is the renderer's. Every
+# frame: at 320 x 240 the markers are small, and the 8 boards of every third frame leave the
+# focal length 15 % off.
+expect_exit 0 "synth a ChArUco clip" -- "$semap" synth --scene charuco --trajectory board --frames 30 --width 320 --height 240 --fov 70 --no-video -q -o "$tmp/charuco"
+expect_exit 0 "calibrate from the ChArUco clip" -- "$semap" calibrate "$tmp/charuco/rgb" --charuco 10x8 --square 0.04 --marker 0.03 --every 1 -q -o "$tmp/charuco-calib.json"
+/usr/bin/python3 - "$tmp/charuco-calib.json" "$tmp/charuco/calib.json" <<'PY' || fail "ChArUco focal length within 1 % of the renderer's"
+import json, sys
+est, truth = (json.load(open(p)) for p in sys.argv[1:])
+assert abs(est["fx"] - truth["fx"]) < 0.01 * truth["fx"], (est["fx"], truth["fx"])
+PY
+expect_exit 1 "ChArUco with another dictionary finds no board" -- "$semap" calibrate "$tmp/charuco/rgb" --charuco 10x8 --square 0.04 --dictionary 6X6_250 -q -o "$tmp/x.json"
+expect_contains "$err" "ChArUco board 10x8 was found in 0 of 30" "calibrate names the board it looked for"
+expect_exit 2 "calibrate with an unknown dictionary" -- "$semap" calibrate "$tmp/charuco/rgb" --charuco 10x8 --dictionary 9X9 -o "$tmp/x.json"
+expect_contains "$err" "unknown ArUco dictionary '9X9'" "the unknown dictionary is named"
+expect_exit 2 "--board and --charuco together" -- "$semap" calibrate "$tmp/charuco/rgb" --charuco 10x8 --board 9x7 -o "$tmp/x.json"
 
 # slam: a small synthetic sequence end to end, then inputs that must fail in one clear line.
 sseq="$tmp/slam-seq"

@@ -1,7 +1,8 @@
 // `semap calibrate`'s core on rendered clips of the synthetic board, waved about as one does:
 // the intrinsics it finds are the renderer's, within 1 % for the focal length and the
-// principal point and 0.03 for k1, through a plain lens and a strongly distorting one; a clip
-// without a board is refused with the count of boards found.
+// principal point and 0.03 for k1, through a plain lens and a strongly distorting one, from a
+// chessboard and from a ChArUco board; a clip without a board is refused with the count of
+// boards found.
 #include "slam/board_calibration.h"
 
 #include <gtest/gtest.h>
@@ -21,9 +22,22 @@ BoardCalibrationOptions syntheticBoard() {
   return o;
 }
 
-void expectRecovers(const PinholeCamera& truth) {
-  RenderedClip clip(synth::calibrationBoard(1), "board", 120, truth);
-  const BoardCalibration c = calibrateFromBoard(clip, syntheticBoard());
+// The synthetic board as a ChArUco board: its squares, not its inner corners.
+BoardCalibrationOptions syntheticCharuco() {
+  BoardCalibrationOptions o;
+  o.kind = BoardKind::kCharuco;
+  o.columns = synth::kBoardColumns;
+  o.rows = synth::kBoardRows;
+  o.square_m = synth::kBoardSquareM;
+  o.marker_m = synth::kCharucoMarkerM;
+  return o;
+}
+
+void expectRecovers(const PinholeCamera& truth, bool charuco = false, int frames = 120) {
+  RenderedClip clip(charuco ? synth::charucoBoard(1) : synth::calibrationBoard(1), "board", frames,
+                    truth);
+  const BoardCalibration c =
+      calibrateFromBoard(clip, charuco ? syntheticCharuco() : syntheticBoard());
   std::cout << "board found in " << c.boards_found << " of " << c.frames_read << " frames, "
             << c.views_used << " views, rms " << c.rms_px << " px: fx " << c.camera.fx << " ("
             << truth.fx << "), cx " << c.camera.cx << " cy " << c.camera.cy << ", k1 "
@@ -47,6 +61,31 @@ TEST(BoardCalibration, RecoversADistortingWideLens) {
   PinholeCamera truth = PinholeCamera::fromFieldOfView(320, 240, 80);
   truth.distortion = {-0.25, 0.06, 0, 0, 0};
   expectRecovers(truth);
+}
+
+// At 640 x 480: at 320 x 240 the markers are 6 pixels wide, and through this lens the corners
+// found from them put the focal length 4 % off (docs/benchmarks.md).
+TEST(BoardCalibration, RecoversADistortingWideLensFromAChArUcoBoard) {
+  PinholeCamera truth = PinholeCamera::fromFieldOfView(640, 480, 80);
+  truth.distortion = {-0.25, 0.06, 0, 0, 0};
+  expectRecovers(truth, /*charuco=*/true, 60);
+}
+
+TEST(BoardCalibration, AChArUcoBoardNeedsAKnownDictionaryAndMarkersSmallerThanItsSquares) {
+  BoardCalibrationOptions o = syntheticCharuco();
+  EXPECT_NO_THROW(o.validate());
+  o.dictionary = "5X5_1000";
+  EXPECT_NO_THROW(o.validate());
+  o.dictionary = "DICT_4X4_50";
+  try {
+    o.validate();
+    FAIL() << "an unknown dictionary passed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("known: 4X4_50"), std::string::npos) << e.what();
+  }
+  o = syntheticCharuco();
+  o.marker_m = o.square_m;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
 TEST(BoardCalibration, AClipWithoutABoardIsRefusedSayingSo) {
