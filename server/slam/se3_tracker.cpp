@@ -19,7 +19,16 @@ struct Linearisation {
   double cost = 0;  // Huber cost, summed
   int inside = 0;   // points that landed in the frame
   int good = 0;     // of those, within the Huber threshold
+  // Sums for the correlation of keyframe (k) and frame (f) intensities over the inside points.
+  double sum_k = 0, sum_f = 0, sum_kk = 0, sum_ff = 0, sum_kf = 0;
   double meanCost() const { return inside > 0 ? cost / inside : INFINITY; }
+  double correlation() const {
+    if (inside < 2) return 0;
+    const double n = inside;
+    const double cov = sum_kf - sum_k * sum_f / n;
+    const double var_k = sum_kk - sum_k * sum_k / n, var_f = sum_ff - sum_f * sum_f / n;
+    return var_k > 0 && var_f > 0 ? cov / std::sqrt(var_k * var_f) : 0;
+  }
 };
 
 Linearisation linearise(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
@@ -68,6 +77,11 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
       weight = huber / magnitude / variance;
     }
     ++out.inside;
+    out.sum_k += point.intensity;
+    out.sum_f += sample[0];
+    out.sum_kk += double(point.intensity) * point.intensity;
+    out.sum_ff += double(sample[0]) * sample[0];
+    out.sum_kf += double(point.intensity) * sample[0];
 
     Vector8d j;
     j.head<6>() = photometricJacobian(p.cast<double>(), sample[1], sample[2], fx, fy);
@@ -166,9 +180,11 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
       result.usage = static_cast<float>(current.inside) / static_cast<float>(points.size());
       result.mean_residual = static_cast<float>(current.meanCost());
       result.points = current.inside;
+      result.correlation = static_cast<float>(current.correlation());
     }
   }
-  if (!(gain < options.max_gain_change && gain * options.max_gain_change > 1.0f))
+  if (!(gain < options.max_gain_change && gain * options.max_gain_change > 1.0f) ||
+      !(result.correlation >= options.min_correlation))
     result.valid = false;
   result.frame_from_keyframe = pose;
   result.brightness = {gain, offset};

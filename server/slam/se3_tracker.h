@@ -48,6 +48,10 @@ struct TrackerOptions {
   float max_gain_change = 2.0f;
   // Points needed at a level for a meaningful alignment.
   int min_points = 50;
+  // Below this correlation (TrackingResult::correlation) the frame does not show the
+  // keyframe's scene: frames of noise, a covered lens. Measured: 0.9-1.0 on tracked frames of
+  // the synthetic sequences, below 0.1 on uniform noise (docs/notes/slam.md).
+  float min_correlation = 0.5f;
 
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>
@@ -67,6 +71,7 @@ struct TrackerOptions {
     visit("good_gradient_factor", self.good_gradient_factor);
     visit("max_gain_change", self.max_gain_change);
     visit("min_points", self.min_points);
+    visit("min_correlation", self.min_correlation);
   }
 };
 
@@ -84,7 +89,11 @@ struct TrackingResult {
   float mean_residual = 0;  // Huber cost per point at the finest level
   int iterations = 0;
   int points = 0;      // inside the frame at the finest level
-  bool valid = false;  // enough points at every level
+  // Pearson correlation of the keyframe's point intensities with the frame's at the finest
+  // level: near 1 for a view of the same scene under any exposure, near 0 for noise.
+  float correlation = 0;
+  // Enough points at every level, a plausible gain, and at least min_correlation.
+  bool valid = false;
 };
 
 // The finest level tracked for images `width` pixels wide (TrackerOptions::finest_width).

@@ -15,6 +15,7 @@ void SlamOptions::validate() const {
   if (tracker.coarsest_level < 0 || tracker.coarsest_level >= kPyramidLevels)
     fail("tracker.coarsest_level must satisfy 0 <= level < " + std::to_string(kPyramidLevels));
   if (tracker.finest_width < 1) fail("tracker.finest_width must be at least 1");
+  if (!(tracker.min_correlation <= 1)) fail("tracker.min_correlation must be at most 1");
   if (!(tracker.brightness_prior >= 0) || !std::isfinite(tracker.brightness_prior))
     fail("tracker.brightness_prior must be a number >= 0");
   if (!(weak_quality > 0) || !(ok_quality >= weak_quality) || ok_quality > 1)

@@ -191,7 +191,8 @@ void TrackingStage::track(const FramePtr& frame) {
                             std::to_string(reference->keyframe_id) + " quality " +
                             std::to_string(result.quality) + " usage " +
                             std::to_string(result.usage) + " gain " +
-                            std::to_string(result.brightness.gain) + " points " +
+                            std::to_string(result.brightness.gain) + " correlation " +
+                            std::to_string(result.correlation) + " points " +
                             std::to_string(result.points));
   if (state == TrackingState::kLost) {
     lose(frame);

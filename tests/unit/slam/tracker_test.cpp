@@ -1,5 +1,5 @@
-// SE3 tracking on rendered frames with true depth: the known motion is recovered; the
-// analytic photometric Jacobian matches finite differences.
+// SE3 tracking on rendered frames with true depth: the known motion is recovered, a frame of
+// noise is refused; the analytic photometric Jacobian matches finite differences.
 #include <gtest/gtest.h>
 
 #include "slam/se3_tracker.h"
@@ -51,6 +51,29 @@ TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
     EXPECT_LT(error.translation().norm(), 0.01 * mean_depth) << "frame " << target;
     EXPECT_GT(r.quality, 0.8) << "frame " << target;
   }
+}
+
+// A frame of noise (a covered lens, a cut) is not the keyframe's scene, whatever brightness
+// would explain it: its intensities do not correlate with the keyframe's, a real view's do.
+TEST(Se3Tracker, AFrameOfNoiseIsNotValidAndARealViewIs) {
+  const synthetic::SyntheticViews views(10, "handheld", "indoor", /*reduced=*/true);
+  const synthetic::RenderedView key = views.view(0);
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  depth.initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(key.depth), 1e-6f);
+  depth.regularise();
+  const ReferencePtr reference = TrackingReference::fromDepthMap(depth, 0, SE3());
+  const synthetic::RenderedView other = views.view(3);
+  const TrackingResult real = trackSE3(*reference, *other.frame, SE3(), {}, TrackerOptions{});
+  EXPECT_TRUE(real.valid);
+  EXPECT_GT(real.correlation, 0.9);
+  cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
+  cv::RNG(5).fill(noise, cv::RNG::UNIFORM, 0, 255);
+  TrackerOptions held;  // the brightness held near the keyframe's, so the gain cannot tell
+  held.brightness_prior = 1.0f;
+  const TrackingResult r = trackSE3(
+      *reference, *synthetic::SyntheticViews::frameFrom(noise, 1, views.camera()), SE3(), {}, held);
+  EXPECT_FALSE(r.valid);
+  EXPECT_LT(std::abs(r.correlation), 0.2);
 }
 
 // Tracking stops at the coarsest level still TrackerOptions::finest_width pixels wide.
