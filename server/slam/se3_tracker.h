@@ -88,7 +88,7 @@ struct TrackingResult {
   float usage = 0;
   float mean_residual = 0;  // Huber cost per point at the finest level
   int iterations = 0;
-  int points = 0;      // inside the frame at the finest level
+  int points = 0;  // inside the frame at the finest level
   // Pearson correlation of the keyframe's point intensities with the frame's at the finest
   // level: near 1 for a view of the same scene under any exposure, near 0 for noise.
   float correlation = 0;

@@ -187,13 +187,12 @@ void TrackingStage::track(const FramePtr& frame) {
     state = classify(result);
   }
   if (log::enabled(log::Level::Debug))
-    log::debug("track", "frame " + std::to_string(frame->index) + " keyframe " +
-                            std::to_string(reference->keyframe_id) + " quality " +
-                            std::to_string(result.quality) + " usage " +
-                            std::to_string(result.usage) + " gain " +
-                            std::to_string(result.brightness.gain) + " correlation " +
-                            std::to_string(result.correlation) + " points " +
-                            std::to_string(result.points));
+    log::debug("track",
+               "frame " + std::to_string(frame->index) + " keyframe " +
+                   std::to_string(reference->keyframe_id) + " quality " +
+                   std::to_string(result.quality) + " usage " + std::to_string(result.usage) +
+                   " gain " + std::to_string(result.brightness.gain) + " correlation " +
+                   std::to_string(result.correlation) + " points " + std::to_string(result.points));
   if (state == TrackingState::kLost) {
     lose(frame);
     return;

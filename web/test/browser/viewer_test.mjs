@@ -226,14 +226,16 @@ try {
   check(framed >= 0.4, `the reopened map fills ${(100 * framed).toFixed(0)} % of the canvas (at least 40 %)`);
 
   // Follow the camera: a keyframe far from the map comes into view; without it, it would not.
-  const farKeyframe = async (id, x) => page.evaluate(([id, x]) => {
+  // A keyframe at `at` ([x, y, z], or x alone on the x axis).
+  const farKeyframe = async (id, at) => page.evaluate(([id, at]) => {
     const { model, view } = window.semapViewer;
     const n = 500;
+    const [x, y, z] = Array.isArray(at) ? at : [at, 0, 0];
     const c = model.addChunk(id, { positions: new Float32Array(3 * n), rgb: new Uint8Array(3 * n).fill(255),
       label: new Uint8Array(n), confidence: new Uint8Array(n), dynamic: new Uint8Array(n) },
-      [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, x, 0, 0, 1]);
+      [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, x, y, z, 1]);
     view.updateChunk(c);
-  }, [id, x]);
+  }, [id, at]);
   const newestInView = () => page.evaluate(() => new Promise((resolve) => requestAnimationFrame(() => {
     const { model, view } = window.semapViewer;
     const newest = model.chunks.get(Math.max(...model.chunks.keys()));
@@ -244,8 +246,17 @@ try {
   await farKeyframe(900000, 60);
   check(await newestInView(), 'following the camera, a keyframe 60 m away is in view');
   await page.uncheck('#follow');
-  await farKeyframe(900001, 120);
-  check(!(await newestInView()), 'not following, the next one 60 m further is not');
+  // Not following, a keyframe 60 m behind the view leaves the camera where it is. (Placed
+  // behind the camera: along the x axis it could lie in view, depending on the map's shape.)
+  const stayed = await page.evaluate(() => window.semapViewer.view.camera.position.toArray());
+  const behind = await page.evaluate(() => {
+    const { camera } = window.semapViewer.view;
+    return camera.position.clone().sub(camera.getWorldDirection(camera.position.clone()).multiplyScalar(60)).toArray();
+  });
+  await farKeyframe(900001, behind);
+  check(!(await newestInView()), 'not following, a keyframe 60 m behind the view is not in it');
+  const moved = await page.evaluate(() => window.semapViewer.view.camera.position.toArray());
+  check(moved.every((v, i) => Math.abs(v - stayed[i]) < 1e-9), 'not following, the camera stays where it was');
   await page.evaluate(() => {
     const { model, view } = window.semapViewer;
     model.reset();
