@@ -26,9 +26,12 @@ struct CalibrateArgs {
   bool quiet = false;
 };
 
+constexpr const char* kBoardFormat = "--board is COLUMNSxROWS of inner corners, e.g. 9x6";
+constexpr const char* kCharucoFormat = "--charuco is COLUMNSxROWS of squares, e.g. 10x8";
+
 // "9x6" -> columns 9, rows 6; `what` names the flag and its unit in the message.
 void parseBoard(const std::string& text, slam::BoardCalibrationOptions& o,
-                const std::string& what = "--board is COLUMNSxROWS of inner corners, e.g. 9x6") {
+                const std::string& what) {
   const size_t x = text.find('x');
   try {
     size_t used = 0;
@@ -41,9 +44,7 @@ void parseBoard(const std::string& text, slam::BoardCalibrationOptions& o,
   }
 }
 
-constexpr const char* kCharucoFormat = "--charuco is COLUMNSxROWS of squares, e.g. 10x8";
-
-// A CLI check that `parse` accepts the text.
+// A CLI check that parseBoard accepts the text.
 auto acceptedBy(const std::string& what) {
   return [what](const std::string& text) {
     slam::BoardCalibrationOptions o;
@@ -58,7 +59,7 @@ auto acceptedBy(const std::string& what) {
 
 int runCalibrateCommand(CalibrateArgs args) {
   if (args.charuco.empty()) {
-    parseBoard(args.board, args.options);
+    parseBoard(args.board, args.options, kBoardFormat);
   } else {
     args.options.kind = slam::BoardKind::kCharuco;
     parseBoard(args.charuco, args.options, kCharucoFormat);
@@ -92,11 +93,10 @@ Command addCalibrateCommand(CLI::App& root) {
                                       "chessboard or ChArUco board: calib.json");
   addVersionFlag(*app);
   app->add_option("input", args->input, "Video file or image folder showing the board")->required();
-  CLI::Option* board =
-      app->add_option("--board", args->board,
-                      "Chessboard: inner corners, COLUMNSxROWS (not squares)")
-          ->capture_default_str()
-          ->check(acceptedBy("--board is COLUMNSxROWS of inner corners, e.g. 9x6"));
+  CLI::Option* board = app->add_option("--board", args->board,
+                                       "Chessboard: inner corners, COLUMNSxROWS (not squares)")
+                           ->capture_default_str()
+                           ->check(acceptedBy(kBoardFormat));
   app->add_option("--charuco", args->charuco,
                   "ChArUco board: squares, COLUMNSxROWS (OpenCV's squaresX x squaresY)")
       ->check(acceptedBy(kCharucoFormat))

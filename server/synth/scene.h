@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <opencv2/aruco/dictionary.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -84,7 +85,7 @@ Scene calibrationBoard(uint32_t seed);
 // The same board as a ChArUco board (OpenCV's aruco module): its white squares hold markers of
 // kCharucoMarkerM from kCharucoDictionary, so a view of part of the board still calibrates.
 inline constexpr float kCharucoMarkerM = 0.03f;
-inline constexpr int kCharucoDictionary = 0;  // cv::aruco::DICT_4X4_50
+inline constexpr int kCharucoDictionary = cv::aruco::DICT_4X4_50;
 Scene charucoBoard(uint32_t seed);
 // "indoor", "outdoor", "board" or "charuco"; throws std::invalid_argument listing the names
 // otherwise, or for traffic in a scene that has none.

@@ -18,8 +18,9 @@ class SceneBuilder {
 
   // A material for class `name` of the scene's set.
   uint16_t material(const char* name, V albedo, Pattern pattern, float feature_m,
-                    float contrast = 0.45f) {
+                    float contrast = 0.45f, std::shared_ptr<const cv::Mat> picture = nullptr) {
     Material m;
+    m.picture = std::move(picture);
     m.label = scene_.classes.index(name);
     m.albedo = albedo;
     m.pattern = pattern;
@@ -27,10 +28,6 @@ class SceneBuilder {
     m.contrast = contrast;
     m.seed = seed_ * 131u + static_cast<uint32_t>(scene_.materials.size()) * 977u;
     return scene_.addMaterial(m);
-  }
-
-  void setPicture(uint16_t material, std::shared_ptr<const cv::Mat> picture) {
-    scene_.materials[material].picture = std::move(picture);
   }
 
   float jitter(float amplitude) {
@@ -254,10 +251,9 @@ Scene charucoBoard(uint32_t seed) {
                                         cv::aruco::getPredefinedDictionary(kCharucoDictionary));
     auto picture = std::make_shared<cv::Mat>();
     board->draw(cv::Size(kBoardColumns, kBoardRows) * kPixelsPerSquare, *picture, 0, 1);
-    const uint16_t index = b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Picture,
-                                      kBoardSquareM / static_cast<float>(kPixelsPerSquare), 0.9f);
-    b.setPicture(index, std::move(picture));
-    return index;
+    return b.material("painting", {0.5f, 0.5f, 0.5f}, Pattern::Picture,
+                      kBoardSquareM / static_cast<float>(kPixelsPerSquare), 0.9f,
+                      std::move(picture));
   });
 }
 
