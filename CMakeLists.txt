@@ -35,6 +35,10 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio video dnn calib3d features2d aruco)
+# The OpenCV parts semap's modules link: all but imgcodecs and videoio, which only the media
+# plugin links (server/core/media.h says why). Tests may link all of ${OpenCV_LIBS}.
+set(SEMAP_OPENCV_LIBS opencv_core opencv_imgproc opencv_video opencv_dnn opencv_calib3d
+    opencv_features2d opencv_aruco)
 find_package(Ceres 2.0 REQUIRED)
 find_package(draco 1.5 REQUIRED)
 

@@ -26,7 +26,8 @@ function(semap_add_gtest name)
   endif()
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  # Tests may read and write images with OpenCV directly (semap itself goes through core/media.h).
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} ${OpenCV_LIBS} GTest::gtest GTest::gtest_main)
   semap_target_defaults(${name})
   # A suite's files share GoogleTest, Eigen and OpenCV headers: as unity files those are
   # compiled once per suite instead of once per file.
@@ -56,7 +57,7 @@ semap_add_gtest(net_tests THREADED
 semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
-          unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp
+          unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp unit/core/media_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp

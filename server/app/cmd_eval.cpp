@@ -10,7 +10,6 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "app/command.h"
@@ -18,6 +17,7 @@
 #include "app/session_segmenter.h"
 #include "core/atomic_file.h"
 #include "core/class_set.h"
+#include "core/media.h"
 #include "eval/keyframe_depth.h"
 #include "eval/label_metrics.h"
 #include "eval/trajectory_error.h"
@@ -117,7 +117,7 @@ void readTrueDepths(const fs::path& sequence, double max_dt_s,
                                std::to_string(max_dt_s) + " s of keyframe time " +
                                std::to_string(t));
     const fs::path file = sequence / nearest->second;
-    const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat raw = media::readImage(file, cv::IMREAD_UNCHANGED);
     if (raw.empty() || raw.type() != CV_16U)
       throw std::runtime_error(file.string() + ": not a 16-bit depth image");
     raw.convertTo(keyframe.true_depth, CV_32F, kMetresPerUnit);
@@ -183,7 +183,7 @@ int runDepth(const DepthArgs& a) {
 }
 
 cv::Mat readLabels(const fs::path& file) {
-  cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat image = media::readImage(file, cv::IMREAD_UNCHANGED);
   if (image.empty()) throw std::runtime_error("cannot read label image " + file.string());
   if (image.type() != CV_8U)
     throw std::runtime_error(file.string() + ": expected an 8-bit single-channel label image");

@@ -11,7 +11,6 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <thread>
 
@@ -19,6 +18,7 @@
 #include "app/live_client.h"
 #include "core/calibration.h"
 #include "core/log.h"
+#include "core/media.h"
 #include "service/api_paths.h"
 #include "slam/frame_source.h"
 
@@ -58,7 +58,7 @@ class CameraFeed {
   std::optional<cv::Mat> next() {
     if (!file_) {
       cv::Mat image;
-      if (!capture_.read(image) || image.empty()) return std::nullopt;
+      if (!capture_->read(image) || image.empty()) return std::nullopt;
       return image;
     }
     std::optional<slam::InputFrame> f;
@@ -87,14 +87,13 @@ class CameraFeed {
   }
 
   void openCamera(const std::string& source) {
-    const bool opened =
-        source.find("://") != std::string::npos ? capture_.open(source, cv::CAP_FFMPEG)
-        : source.starts_with("/dev/")           ? capture_.open(source, cv::CAP_V4L2)
-                                                : capture_.open(std::stoi(source), cv::CAP_V4L2);
-    if (!opened) throw std::runtime_error("camera '" + source + "': cannot be opened");
-    size_ = {static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH)),
-             static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT))};
-    fps_ = capture_.get(cv::CAP_PROP_FPS);
+    capture_ = source.find("://") != std::string::npos ? media::openVideo(source, cv::CAP_FFMPEG)
+               : source.starts_with("/dev/")           ? media::openVideo(source, cv::CAP_V4L2)
+                                             : media::openCamera(std::stoi(source), cv::CAP_V4L2);
+    if (!capture_) throw std::runtime_error("camera '" + source + "': cannot be opened");
+    size_ = {static_cast<int>(capture_->get(cv::CAP_PROP_FRAME_WIDTH)),
+             static_cast<int>(capture_->get(cv::CAP_PROP_FRAME_HEIGHT))};
+    fps_ = capture_->get(cv::CAP_PROP_FPS);
   }
 
   void openFile(const std::string& source) {
@@ -108,7 +107,7 @@ class CameraFeed {
   }
 
   double speed_;
-  cv::VideoCapture capture_;
+  std::unique_ptr<media::VideoReader> capture_;  // a camera or stream; null for a file
   std::unique_ptr<slam::FrameSource> file_;
   cv::Size size_;
   std::deque<slam::InputFrame> ahead_;  // a file's frames read to learn its rate

@@ -4,9 +4,9 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "app/command.h"
+#include "core/media.h"
 #include "semantics/dnn_segmenter.h"
 
 namespace semap::app {
@@ -62,16 +62,16 @@ int runSegment(const SegmentArgs& a) {
   double total_ms = 0;
   size_t done = 0;
   for (const fs::path& file : files) {
-    const cv::Mat image = cv::imread(file.string(), cv::IMREAD_COLOR);
+    const cv::Mat image = media::readImage(file, cv::IMREAD_COLOR);
     if (image.empty()) throw std::runtime_error("cannot read image " + file.string());
     const std::string stem = file.stem().string();
     const semantics::Segmentation result =
         segmenter->segment({image, static_cast<int64_t>(done), stem});
     const cv::Mat labels = semantics::argmaxLabels(result.scores);
     const fs::path out = fs::path(a.output);
-    if (!cv::imwrite((out / (stem + ".png")).string(), labels) ||
-        !cv::imwrite((out / (stem + "_overlay.jpg")).string(),
-                     semantics::overlay(image, labels, target)))
+    if (!media::writeImage(out / (stem + ".png"), labels) ||
+        !media::writeImage(out / (stem + "_overlay.jpg"),
+                           semantics::overlay(image, labels, target)))
       throw std::runtime_error("cannot write into " + a.output);
     if (a.scores) saveNpy(result.scores, out / (stem + ".npy"));
     total_ms += result.milliseconds;

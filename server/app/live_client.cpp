@@ -8,9 +8,9 @@
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <deque>
-#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
+#include "core/media.h"
 #include "core/version.h"
 #include "service/api_paths.h"
 
@@ -152,7 +152,7 @@ bool LiveClient::send(const cv::Mat& bgr, double capture_s) {
     if (closed_) return false;
   }
   std::vector<uchar> jpeg;
-  cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
+  media::encodeImage(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
   proto::ClientMessage m;
   proto::LiveFrame& frame = *m.mutable_live_frame();
   frame.set_capture_s(capture_s);

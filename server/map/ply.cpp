@@ -1,7 +1,5 @@
 #include "map/ply.h"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/huge_pages.h"
 
 namespace semap::map {
 namespace {
@@ -174,15 +173,6 @@ void encode(Scalar s, double v, char* out) {
 constexpr size_t kMaxReservedValues = size_t{1} << 20;
 // Binary rows are read and written this many bytes at a time.
 constexpr size_t kSlabBytes = size_t{4} << 20;
-
-// Asks the kernel to back [data, data + bytes) with huge pages where it can: a big table is
-// otherwise filled one 4 KiB page fault at a time, which is most of a read's time in a VM.
-void preferHugePages(void* data, size_t bytes) {
-  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
-  const auto begin = (reinterpret_cast<uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
-  const auto end = (reinterpret_cast<uintptr_t>(data) + bytes) & ~(kHuge - 1);
-  if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-}
 
 // Bytes left in `in` from its position, or 0 when it cannot tell.
 size_t bytesLeft(std::istream& in) {

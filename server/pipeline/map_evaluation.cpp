@@ -1,10 +1,10 @@
 #include "pipeline/map_evaluation.h"
 
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <stdexcept>
 
+#include "core/media.h"
 #include "semantics/segmenter.h"
 #include "slam/frame_source.h"
 
@@ -75,7 +75,7 @@ std::vector<int> valuesAtOwnPixels(const std::vector<MappedPoint>& points,
       if (frame == by_keyframe.end())
         throw std::runtime_error("keyframe " + std::to_string(p.keyframe) + " has no frame");
       const fs::path file = labelFile(dir, frame->second->name);
-      const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+      const cv::Mat raw = media::readImage(file, cv::IMREAD_UNCHANGED);
       if (raw.empty()) throw std::runtime_error("cannot read " + file.string());
       if (raw.type() != CV_8U) throw std::runtime_error(file.string() + ": not an 8-bit image");
       image =
@@ -270,7 +270,7 @@ MapEvaluation evaluateMap(const std::vector<MappedPoint>& points,
         predicted.rows != camera.height)
       throw std::invalid_argument("evaluation: frame " + f.name +
                                   "'s CNN labels are not an 8-bit image of the camera's size");
-    const cv::Mat raw = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat raw = media::readImage(file, cv::IMREAD_UNCHANGED);
     if (raw.type() != CV_8U) throw std::runtime_error(file.string() + ": not an 8-bit label image");
     cv::Mat truth;
     try {

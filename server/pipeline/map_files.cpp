@@ -2,11 +2,11 @@
 
 #include <fstream>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
+#include "core/media.h"
 #include "map/ply.h"
 
 namespace semap::pipeline {
@@ -69,7 +69,7 @@ void writeKeyframeFiles(const MappingResult& r, const fs::path& input, const fs:
     const auto pose = pose_of.find(k.keyframe);
     if (pose == pose_of.end()) continue;
     const fs::path image = directory / "keyframes" / (k.name + ".png");
-    if (!cv::imwrite(image.string(), k.labels))
+    if (!media::writeImage(image, k.labels))
       throw std::runtime_error("cannot write " + image.string());
     nlohmann::json entry = sim3Json(pose->second);
     entry.update({{"id", k.keyframe}, {"frame", k.frame_index}, {"name", k.name}});

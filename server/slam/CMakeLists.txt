@@ -8,5 +8,5 @@ add_library(semap_slam epipolar_search.cpp depth_map.cpp tracking_reference.cpp 
   frame_source.cpp slam_runner.cpp track_bundle_adjustment.cpp optical_flow.cpp view_tracks.cpp
   view_reconstruction.cpp lens_bundle.cpp self_calibration.cpp two_view_geometry.cpp
   feature_alignment.cpp window_bundle_adjustment.cpp board_calibration.cpp)
-target_link_libraries(semap_slam PUBLIC semap_core Ceres::ceres ${OpenCV_LIBS})
+target_link_libraries(semap_slam PUBLIC semap_core Ceres::ceres ${SEMAP_OPENCV_LIBS})
 semap_target_defaults(semap_slam)

@@ -2,13 +2,12 @@
 
 #include <algorithm>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
+#include "core/media.h"
 #include "core/paths.h"
 
 namespace semap::slam {
@@ -34,13 +33,13 @@ class VideoSource final : public FrameSource {
  public:
   explicit VideoSource(const fs::path& path) : path_(path) {
     // FFmpeg, else OpenCV's own MJPEG reader; not GStreamer, which leaks on bad files.
-    if (!capture_.open(path.string(), cv::CAP_FFMPEG) &&
-        !capture_.open(path.string(), cv::CAP_OPENCV_MJPEG))
-      fail(path, "not a video OpenCV can open");
-    if (!capture_.read(first_) || first_.empty()) fail(path, "no frame could be decoded");
-    fps_ = capture_.get(cv::CAP_PROP_FPS);
+    capture_ = media::openVideo(path.string(), cv::CAP_FFMPEG);
+    if (!capture_) capture_ = media::openVideo(path.string(), cv::CAP_OPENCV_MJPEG);
+    if (!capture_) fail(path, "not a video OpenCV can open");
+    if (!capture_->read(first_) || first_.empty()) fail(path, "no frame could be decoded");
+    fps_ = capture_->get(cv::CAP_PROP_FPS);
     if (!(fps_ > 0 && fps_ < 1000)) fps_ = kDefaultFramesPerSecond;
-    count_ = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_COUNT));
+    count_ = static_cast<int>(capture_->get(cv::CAP_PROP_FRAME_COUNT));
     if (count_ <= 0) count_ = -1;
   }
 
@@ -49,7 +48,7 @@ class VideoSource final : public FrameSource {
     if (!first_.empty()) {
       image = first_;
       first_.release();
-    } else if (!capture_.read(image) || image.empty()) {
+    } else if (!capture_->read(image) || image.empty()) {
       return std::nullopt;
     }
     InputFrame f{index_, index_ / fps_, toBgr(image), indexedFrameName(index_)};
@@ -58,8 +57,8 @@ class VideoSource final : public FrameSource {
   }
   int frameCount() const override { return count_; }
   cv::Size frameSize() const override {
-    return {static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH)),
-            static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT))};
+    return {static_cast<int>(capture_->get(cv::CAP_PROP_FRAME_WIDTH)),
+            static_cast<int>(capture_->get(cv::CAP_PROP_FRAME_HEIGHT))};
   }
   std::string description() const override {
     std::ostringstream s;
@@ -69,7 +68,7 @@ class VideoSource final : public FrameSource {
 
  private:
   fs::path path_;
-  cv::VideoCapture capture_;
+  std::unique_ptr<media::VideoReader> capture_;
   cv::Mat first_;
   double fps_ = kDefaultFramesPerSecond;
   int count_ = -1, index_ = 0;
@@ -80,7 +79,7 @@ class ImageListSource final : public FrameSource {
   ImageListSource(fs::path folder, std::vector<std::pair<double, fs::path>> images,
                   std::string kind)
       : folder_(std::move(folder)), images_(std::move(images)), kind_(std::move(kind)) {
-    const cv::Mat first = cv::imread(images_.front().second.string(), cv::IMREAD_COLOR);
+    const cv::Mat first = media::readImage(images_.front().second, cv::IMREAD_COLOR);
     if (first.empty()) fail(images_.front().second, "not an image OpenCV can read");
     size_ = first.size();
   }
@@ -88,7 +87,7 @@ class ImageListSource final : public FrameSource {
   std::optional<InputFrame> next() override {
     if (index_ >= images_.size()) return std::nullopt;
     const auto& [timestamp, path] = images_[index_];
-    cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
+    cv::Mat image = media::readImage(path, cv::IMREAD_COLOR);
     if (image.empty()) fail(path, "not an image OpenCV can read");
     if (image.size() != size_) fail(path, "image size differs from the first image's");
     InputFrame f{static_cast<int>(index_), timestamp, image, path.stem().string()};

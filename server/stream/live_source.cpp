@@ -7,10 +7,10 @@
 #include <array>
 #include <cerrno>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/log.h"
+#include "core/media.h"
 #include "core/paths.h"
 #include "stream/frame_channel.h"
 
@@ -27,8 +27,9 @@ LiveSource::LiveSource(int fd, LiveSourceOptions options, LiveClock& clock,
     throw std::invalid_argument("live source: no frame size");
   if (!options_.recording.empty()) {
     const double fps = options_.fps > 0 ? options_.fps : 15;
-    if (!video_.open(options_.recording.string(), cv::CAP_OPENCV_MJPEG,
-                     cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, options_.size))
+    video_ = media::openVideoWriter(options_.recording, cv::CAP_OPENCV_MJPEG,
+                                    media::fourcc('M', 'J', 'P', 'G'), fps, options_.size);
+    if (!video_)
       throw std::runtime_error("live source: cannot write " + options_.recording.string());
     index_ = std::make_unique<std::ofstream>(options_.recording.string() + ".txt");
     *index_ << "# index capture_s sequence\n";
@@ -91,7 +92,7 @@ void LiveSource::readLoop() {
     std::lock_guard lock(mutex_);
     stats_.disconnected = true;
   }
-  if (video_.isOpened()) video_.release();
+  video_.reset();  // finishes the recording
   if (index_) index_->flush();
   frames_.close();
 }
@@ -128,9 +129,8 @@ std::optional<cv::Mat> LiveSource::decode(const proto::LiveFrame& frame) {
   cv::Mat bgr;
   if (frame.has_jpeg()) {
     const std::string& bytes = frame.jpeg();
-    const cv::Mat encoded(1, static_cast<int>(bytes.size()), CV_8U,
-                          const_cast<char*>(bytes.data()));
-    bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
+    bgr = media::decodeImage(
+        std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()), cv::IMREAD_COLOR);
     if (bgr.empty()) {
       reject("a frame that is not a JPEG or PNG image");
       return std::nullopt;
@@ -159,8 +159,8 @@ std::optional<cv::Mat> LiveSource::decode(const proto::LiveFrame& frame) {
 }
 
 void LiveSource::record(const cv::Mat& image, const proto::LiveFrame& frame) {
-  if (!video_.isOpened()) return;
-  video_.write(image);
+  if (!video_) return;
+  video_->write(image);
   *index_ << recorded_++ << ' ' << frame.capture_s() << ' ' << frame.sequence() << '\n';
 }
 

@@ -13,13 +13,13 @@
 #include <functional>
 #include <memory>
 #include <mutex>
-#include <opencv2/videoio.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "core/bounded_queue.h"
+#include "core/media.h"
 #include "semap.pb.h"
 #include "slam/frame_source.h"
 #include "stream/live_clock.h"
@@ -78,7 +78,7 @@ class LiveSource final : public slam::FrameSource {
   LiveClock& clock_;
   std::function<void()> on_dropped_;
   BoundedQueue<slam::InputFrame> frames_;
-  cv::VideoWriter video_;
+  std::unique_ptr<media::VideoWriter> video_;
   std::unique_ptr<std::ofstream> index_;  // the recording's FILE.txt
   uint64_t recorded_ = 0;
   mutable std::mutex mutex_;  // stats_, first_rejection_

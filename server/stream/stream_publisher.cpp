@@ -3,10 +3,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
+#include "core/media.h"
 
 namespace semap::stream {
 namespace {
@@ -17,7 +17,7 @@ uint8_t confidenceByte(float c) {
 
 std::string encodeImage(const std::string& extension, const cv::Mat& image) {
   std::vector<uchar> bytes;
-  if (!cv::imencode(extension, image, bytes))
+  if (!media::encodeImage(extension, image, bytes))
     throw std::runtime_error("preview: cannot encode a " + extension + " image");
   return std::string(bytes.begin(), bytes.end());
 }

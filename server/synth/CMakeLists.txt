@@ -2,7 +2,7 @@
 # CNN (and its segmenter), and the TUM-layout sequence writer.
 add_library(semap_synth texture.cpp scene.cpp scenes.cpp renderer.cpp trajectory.cpp
   simulated_cnn.cpp simulated_segmenter.cpp sequence_writer.cpp noisy_cloud.cpp)
-target_link_libraries(semap_synth PUBLIC semap_core semap_semantics ${OpenCV_LIBS})
+target_link_libraries(semap_synth PUBLIC semap_core semap_semantics ${SEMAP_OPENCV_LIBS})
 target_include_directories(semap_synth SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 semap_target_defaults(semap_synth)
 # The ray caster's inner loop (scene intersection, textures) is left uninstrumented in the

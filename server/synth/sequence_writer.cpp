@@ -5,14 +5,13 @@
 #include <cstdio>
 #include <iomanip>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <stdexcept>
 
 #include "core/atomic_file.h"
 #include "core/json_fields.h"
 #include "core/log.h"
+#include "core/media.h"
 #include "core/paths.h"
 #include "synth/trajectory.h"
 
@@ -27,7 +26,7 @@ constexpr double kDepthScale = 5000.0;
 void writeText(const fs::path& file, const std::string& text) { writeFileAtomically(file, text); }
 
 void writeImage(const fs::path& file, const cv::Mat& image) {
-  if (!cv::imwrite(file.string(), image)) throw std::runtime_error("cannot write " + file.string());
+  if (!media::writeImage(file, image)) throw std::runtime_error("cannot write " + file.string());
 }
 
 cv::Mat depthPng(const cv::Mat& depth_m) {
@@ -41,7 +40,8 @@ cv::Mat depthPng(const cv::Mat& depth_m) {
 }
 
 // Opens the best video writer this OpenCV build offers.
-cv::VideoWriter openVideo(const fs::path& directory, cv::Size size, SequenceSummary& summary) {
+std::unique_ptr<media::VideoWriter> openVideo(const fs::path& directory, cv::Size size,
+                                              SequenceSummary& summary) {
   struct Choice {
     const char* file;
     const char* fourcc;
@@ -49,11 +49,11 @@ cv::VideoWriter openVideo(const fs::path& directory, cv::Size size, SequenceSumm
   };
   for (const Choice& c :
        {Choice{"video.mp4", "avc1", "H.264"}, Choice{"video.avi", "MJPG", "MJPG"}}) {
-    cv::VideoWriter writer;
     const std::string f = c.fourcc;
-    writer.open((directory / c.file).string(), cv::CAP_FFMPEG,
-                cv::VideoWriter::fourcc(f[0], f[1], f[2], f[3]), kFramesPerSecond, size);
-    if (writer.isOpened()) {
+    std::unique_ptr<media::VideoWriter> writer =
+        media::openVideoWriter(directory / c.file, cv::CAP_FFMPEG,
+                               media::fourcc(f[0], f[1], f[2], f[3]), kFramesPerSecond, size);
+    if (writer) {
       summary.video_file = c.file;
       summary.video_codec = c.codec;
       return writer;
@@ -207,7 +207,7 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
   createDirectories(directory, traffic, options.scores_every > 0);
 
   SequenceSummary summary;
-  cv::VideoWriter video;
+  std::unique_ptr<media::VideoWriter> video;
   if (options.write_video)
     video = openVideo(directory, cv::Size(options.camera.width, options.camera.height), summary);
   std::unique_ptr<SimulatedCnn> cnn;
@@ -224,7 +224,7 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
     writeImage(directory / "depth" / (name + ".png"), depthPng(frame.depth));
     writeImage(directory / "labels" / (name + ".png"), frame.label);
     if (traffic) writeImage(directory / "motion" / (name + ".png"), frame.moving);
-    if (video.isOpened()) video.write(frame.rgb);
+    if (video) video->write(frame.rgb);
     if (cnn && i % options.scores_every == 0)
       saveNpy(cnn->predict(frame.label, i), directory / "scores" / (name + ".npy"));
     index.add(i, name, poses[i]);
@@ -232,7 +232,7 @@ SequenceSummary writeSequence(const SequenceOptions& options, const fs::path& di
       summary.trajectory_length_m += (poses[i].translation() - poses[i - 1].translation()).norm();
     if (progress) progress(i + 1, options.frames);
   }
-  video.release();
+  video.reset();  // finishes the file
   index.write(directory);
   writeText(directory / "calib.json", options.camera.toJson().dump(2) + "\n");
   writeText(directory / "classes.json", scene.classes.toJson().dump(2) + "\n");

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
+
+#include "core/media.h"
 
 namespace semap::synth {
 
@@ -15,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 cv::Mat readLabels(const fs::path& file) {
-  cv::Mat labels = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat labels = media::readImage(file, cv::IMREAD_UNCHANGED);
   if (labels.empty() || labels.type() != CV_8U)
     throw std::runtime_error("cannot read label image " + file.string());
   return labels;
