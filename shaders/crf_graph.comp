@@ -9,7 +9,7 @@
 //           (gpu/crf/device_graph.h: a slotted slice);
 //   MODE 2: normalise: "after" row scale 1 / sum, or "symmetric" k / sqrt(d_i d_j).
 // Candidates (gpu/crf/cell_grid.h): the points of the cells that i's radius sphere touches,
-// at most 25 ranges of the cell-sorted order, read from the table of i's cell — once to
+// at most 25 ranges of the cell-sorted order, found from the table of i's cell — once to
 // count them, once to walk them. Stratified: with more than `keep` of them, `keep` spread
 // evenly are tested (each standing for total / keep), otherwise all are. Either way a
 // candidate is kept when it is not i and lies within the radius. Strongest: of all
@@ -37,8 +37,9 @@ layout(std430, binding = 0) readonly buffer Positions { vec4 position[]; };
 // The point's cell (x, y, z) and, in w, its index in the cell table.
 layout(std430, binding = 1) readonly buffer Cells { ivec4 cell_of[]; };
 layout(std430, binding = 2) readonly buffer Order { uint order[]; };
-// CellGrid::bounds: per cell, 25 columns of Z_BOUNDS positions in `order`.
-layout(std430, binding = 3) readonly buffer Bounds { uint bound[]; };
+// CellGrid::first_cell: per cell, for each of its 25 neighbouring columns, that column's
+// first cell at or above z - REACH (NO_CELL if none).
+layout(std430, binding = 3) readonly buffer FirstCells { uint first_cell[]; };
 // Features in vec4 groups, padded with zeros: a neighbour's are read with few vector loads.
 layout(std430, binding = 4) readonly buffer Features { vec4 feature[]; };  // N x FEATURE_GROUPS
 // The slice's rows: MODE 0 writes counts, a scan makes them offsets from the slice's first
@@ -48,6 +49,15 @@ layout(std430, binding = 6) buffer Index { uint neighbour[]; };
 layout(std430, binding = 7) buffer Weight { float weight[]; };
 layout(std430, binding = 8) buffer Degree { float degree[]; };
 layout(std430, binding = 9) writeonly buffer RowScale { float row_scale[]; };
+// CellGrid::occupied: the non-empty cells (z, where they begin in `order`, their column),
+// then one past the last that begins at N in no column.
+struct GridCell {
+  int z;
+  uint begin;
+  uint column;
+  uint unused;
+};
+layout(std430, binding = 10) readonly buffer Occupied { GridCell occupied[]; };
 
 layout(push_constant) uniform Push {
   uint first;            // the slice's first point (gpu/crf/device_graph.h)
@@ -61,8 +71,8 @@ layout(push_constant) uniform Push {
   float mean_scale;      // "mean": points / sum of every row's kernel sum
 } pc;
 
-const int Z_BOUNDS = 2 * REACH + 2;                        // kZBounds
-const uint COLUMN_BOUNDS = (2 * REACH + 1) * (2 * REACH + 1) * Z_BOUNDS;  // kBoundsPerCell
+const uint COLUMNS = (2 * REACH + 1) * (2 * REACH + 1);  // kMaxCandidateRanges
+const uint NO_CELL = 0xffffffffu;                          // kNoCell
 const uint FEATURE_GROUPS = (FEATURES + 3) / 4;
 
 // As axisGap in gpu/crf/cell_grid.cpp.
@@ -74,32 +84,41 @@ float axisGap(float p, int c, int own) {
 }
 
 // The candidates of column (c.x + dx, c.y + dy): a range [x, y) of `order`, empty where the
-// sphere misses the column. `column` is where the column's bounds start in the cell table.
-// As one step of candidateRanges in gpu/crf/cell_grid.cpp.
-uvec2 columnRange(vec3 p, ivec3 c, int dx, int dy, uint column) {
+// sphere misses the column. `slot` is the column's entry in first_cell. As one step of
+// candidateRanges in gpu/crf/cell_grid.cpp; its walks take at most REACH and 2 REACH + 1
+// steps, so they are loops of a fixed count here.
+uvec2 columnRange(vec3 p, ivec3 c, int dx, int dy, uint slot) {
   precise float gx = axisGap(p.x, c.x + dx, c.x);
   precise float gy = axisGap(p.y, c.y + dy, c.y);
   precise float gxy = gx * gx + gy * gy;
-  if (gxy > pc.radius2) return uvec2(0, 0);
-  int low = REACH, high = REACH;  // the z cells reached, as offsets into the bounds
+  const uint first = first_cell[slot];
+  if (gxy > pc.radius2 || first == NO_CELL) return uvec2(0, 0);
+  int low = 0, high = 0;  // the z cells reached, as offsets from c.z
   for (int dz = 1; dz <= REACH; ++dz) {
     precise float gz = axisGap(p.z, c.z - dz, c.z);
     precise float d2 = gxy + gz * gz;
-    if (d2 <= pc.radius2) low = REACH - dz;
+    if (d2 <= pc.radius2) low = -dz;
   }
   for (int dz = 1; dz <= REACH; ++dz) {
     precise float gz = axisGap(p.z, c.z + dz, c.z);
     precise float d2 = gxy + gz * gz;
-    if (d2 <= pc.radius2) high = REACH + dz;
+    if (d2 <= pc.radius2) high = dz;
   }
-  return uvec2(bound[column + uint(low)], bound[column + uint(high + 1)]);
+  uint k = first;
+  const uint column = occupied[first].column;
+  for (int s = 0; s < REACH; ++s)
+    if (occupied[k].column == column && occupied[k].z < c.z + low) ++k;
+  const uint begin = occupied[k].begin;
+  for (int s = 0; s <= 2 * REACH; ++s)
+    if (occupied[k].column == column && occupied[k].z <= c.z + high) ++k;
+  return uvec2(begin, occupied[k].begin);
 }
 
 uint candidateTotal(vec3 p, ivec4 cell) {
-  uint total = 0, column = uint(cell.w) * COLUMN_BOUNDS;
+  uint total = 0, slot = uint(cell.w) * COLUMNS;
   for (int dx = -REACH; dx <= REACH; ++dx)
-    for (int dy = -REACH; dy <= REACH; ++dy, column += uint(Z_BOUNDS)) {
-      const uvec2 range = columnRange(p, cell.xyz, dx, dy, column);
+    for (int dy = -REACH; dy <= REACH; ++dy, ++slot) {
+      const uvec2 range = columnRange(p, cell.xyz, dx, dy, slot);
       total += range.y - range.x;
     }
   return total;
@@ -226,10 +245,10 @@ void walkCandidates(uint i, vec3 p, ivec4 cell, uint total, uint samples, float 
   const uint step = total / samples, step_rest = 2u * (total % samples);
   uint left = samples;
   uint start = 0;  // candidates in the columns before this one
-  uint column = uint(cell.w) * COLUMN_BOUNDS;
+  uint slot = uint(cell.w) * COLUMNS;
   for (int dx = -REACH; dx <= REACH; ++dx)
-    for (int dy = -REACH; dy <= REACH; ++dy, column += uint(Z_BOUNDS)) {
-      const uvec2 range = columnRange(p, cell.xyz, dx, dy, column);
+    for (int dy = -REACH; dy <= REACH; ++dy, ++slot) {
+      const uvec2 range = columnRange(p, cell.xyz, dx, dy, slot);
       const uint end = start + (range.y - range.x);
       for (; left > 0 && at < end; --left) {
         offer(i, p, order[range.x + (at - start)], scale);

@@ -47,7 +47,7 @@ endfunction()
 semap_add_gtest(gpu_tests
   SOURCES unit/gpu/context_test.cpp unit/gpu/buffer_test.cpp unit/gpu/split_array_test.cpp
           unit/gpu/scan_test.cpp unit/gpu/reduce_test.cpp unit/gpu/validation_test.cpp
-          unit/gpu/fusion_test.cpp unit/gpu/crf_reference_test.cpp unit/gpu/crf_cell_grid_test.cpp
+          unit/gpu/fusion_test.cpp unit/gpu/crf_reference_test.cpp unit/gpu/crf_cpu_test.cpp unit/gpu/crf_cell_grid_test.cpp
   LIBS semap_gpu semap_shaders semap_synth)
 semap_add_gtest(net_tests THREADED
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp
@@ -58,6 +58,7 @@ semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
           unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp unit/core/media_test.cpp
+          unit/core/parallel_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp

@@ -383,8 +383,26 @@ struct CrfBenchOptions {
   std::string device;
 };
 
-// The CRF on the noisy room cloud (35 % of the points wrong): graph build, GPU iterations and
-// the C++ reference's, and the labelling accuracy before and after.
+// The plain C++ reference on points in spatial order: graphs, then iterations.
+struct ReferenceCrf {
+  std::vector<float> q;  // in the points' order
+  double graph_ms = 0, iterations_ms = 0;
+};
+
+ReferenceCrf referenceCrf(const gpu::crf::CrfInput& sorted, const gpu::crf::CrfOptions& options) {
+  ReferenceCrf r;
+  gpu::crf::NeighbourGraph g1, g2;
+  r.graph_ms = wallMs([&] {
+    g1 = gpu::crf::buildNeighbourGraph(sorted, options, 1);
+    g2 = gpu::crf::buildNeighbourGraph(sorted, options, 2);
+  });
+  r.iterations_ms = wallMs([&] { r.q = gpu::crf::meanField(sorted, options, g1, g2); });
+  return r;
+}
+
+// The CRF on the noisy room cloud (35 % of the points wrong): graph build and iterations on the
+// Vulkan device, on the CPU's cores and in the plain C++ reference, which path --device auto
+// takes here, and the labelling accuracy before and after.
 int benchCrf(const CrfBenchOptions& o) {
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(o.points, 0.65, 1);
   const int room = static_cast<int>(cloud.classes.size());
@@ -418,18 +436,15 @@ int benchCrf(const CrfBenchOptions& o) {
   const synth::NoisyCloud warm_cloud = synth::noisyRoomCloud(2000, 0.65, 2);
   crf.run(input(warm_cloud), &first_report);
   const std::vector<float> q = crf.run(in, &gpu_report);
-  // The C++ reference on the same spatially ordered points: graphs, then iterations.
+  // The C++ path (what --device auto takes on a CPU implementation of Vulkan), then the
+  // plain reference on the same spatially ordered points.
+  gpu::crf::DenseCrfReport cpu_report;
+  const std::vector<float> q_cpu = gpu::crf::DenseCrf(options).run(in, &cpu_report);
   const std::vector<uint32_t> order =
       gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
-  const gpu::crf::CrfInput sorted = gpu::crf::permuted(in, order);
-  gpu::crf::NeighbourGraph g1, g2;
-  const double ref_graph_ms = wallMs([&] {
-    g1 = gpu::crf::buildNeighbourGraph(sorted, options, 1);
-    g2 = gpu::crf::buildNeighbourGraph(sorted, options, 2);
-  });
-  std::vector<float> q_ref;
-  const double ref_iterations_ms =
-      wallMs([&] { q_ref = gpu::crf::meanField(sorted, options, g1, g2); });
+  const ReferenceCrf reference = referenceCrf(gpu::crf::permuted(in, order), options);
+  const std::vector<float>& q_ref = reference.q;
+  const double ref_graph_ms = reference.graph_ms, ref_iterations_ms = reference.iterations_ms;
   auto accuracy = [&](const std::vector<float>& probabilities) {
     size_t right = 0;
     for (size_t i = 0; i < cloud.truth.size(); ++i) {
@@ -439,7 +454,9 @@ int benchCrf(const CrfBenchOptions& o) {
     return static_cast<double>(right) / cloud.truth.size();
   };
   // q is in the input's order, q_ref in the sorted one.
-  double max_diff = 0;
+  double max_diff = 0, cpu_max_diff = 0;
+  for (size_t i = 0; i < q.size(); ++i)
+    cpu_max_diff = std::max(cpu_max_diff, double(std::abs(q[i] - q_cpu[i])));
   for (size_t k = 0; k < order.size(); ++k)
     for (int c = 0; c < o.classes; ++c)
       max_diff = std::max(max_diff,
@@ -462,10 +479,19 @@ int benchCrf(const CrfBenchOptions& o) {
                               {"gpu_ms_per_iteration",
                                o.iterations ? gpu_report.iterations_ms / o.iterations : 0.0},
                               {"gpu_total_ms", gpu_report.total_ms},
+                              {"cpu_graph_ms", cpu_report.graph_ms},
+                              {"cpu_iterations_ms", cpu_report.iterations_ms},
+                              {"cpu_total_ms", cpu_report.total_ms},
+                              {"ratio_cpu_over_gpu_total",
+                               gpu_report.total_ms > 0 ? cpu_report.total_ms / gpu_report.total_ms
+                                                       : 0.0},
+                              {"auto_runs_on",
+                               gpu::crf::pathDescription(gpu::crf::CrfPath::Auto, &context.info())},
+                              {"cpu_max_abs_difference_to_gpu", cpu_max_diff},
                               {"cpu_reference_graph_ms", ref_graph_ms},
                               {"cpu_reference_iterations_ms", ref_iterations_ms},
                               {"cpu_reference_total_ms", ref_total_ms},
-                              {"ratio_cpu_over_gpu",
+                              {"ratio_cpu_reference_over_gpu",
                                gpu_report.total_ms > 0 ? ref_total_ms / gpu_report.total_ms : 0.0},
                               {"budget_ms", 2000},
                               {"accuracy_before", accuracy(in.probability)},

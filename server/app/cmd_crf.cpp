@@ -1,16 +1,19 @@
 // `semap crf IN.ply -o OUT.ply`: the 3-D dense CRF on a labelled point cloud. Input: x y z,
 // optional nx ny nz, prob_0 .. prob_{M-1} (rows summing to 1). Output: the same points in the
 // same order with every input property, plus label, confidence and q_0 .. q_{M-1}.
-// It runs on the best Vulkan device there is: measured faster than the C++ path on every
-// device at hand, lavapipe included (docs/benchmarks.md); the C++ path on all cores where no
-// Vulkan device is usable, or with --reference. The JSON report names which ran.
+// By default it runs on the best Vulkan device, or on the CPU's cores where the C++ path is
+// faster (the device is a CPU implementation such as lavapipe) or no device is usable
+// (gpu/crf/dense_crf.h: CrfPath::Auto); --device cpu or a device's name forces one, and
+// --reference runs the plain C++ reference. The JSON report names which ran.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "app/command.h"
 #include "core/latency.h"
@@ -19,6 +22,7 @@
 #include "gpu/crf/crf_reference.h"
 #include "gpu/crf/dense_crf.h"
 #include "gpu/device_info.h"
+#include "gpu/instance.h"
 #include "map/crf_cloud.h"
 #include "map/ply.h"
 
@@ -26,7 +30,7 @@ namespace semap::app {
 namespace {
 
 struct CrfArgs {
-  std::string input, output, options_file, device;
+  std::string input, output, options_file, device = "auto";
   bool reference = false;
 };
 
@@ -46,45 +50,94 @@ std::vector<float> runReference(const gpu::crf::CrfInput& in, const gpu::crf::Cr
   return q;
 }
 
+// The Vulkan device a plain Context would take (SEMAP_VK_DEVICE or the best), or none
+// with why: what --device auto decides by. Its handle is not kept, only what it is.
+struct ProbedDevice {
+  std::optional<gpu::DeviceInfo> device;
+  std::string why_none;
+};
+
+ProbedDevice probeDevice() {
+  try {
+    gpu::Instance instance;
+    const std::vector<gpu::DeviceInfo> devices = gpu::queryDevices(instance.handle());
+    gpu::DeviceInfo chosen = gpu::chooseDevice(devices, gpu::deviceSelectorFromEnvironment());
+    chosen.handle = VK_NULL_HANDLE;
+    return {chosen, {}};
+  } catch (const std::exception& error) {
+    return {std::nullopt, error.what()};
+  }
+}
+
+// Where the CRF runs and, on a device, its context: --reference, cpu, auto (the probe's
+// device unless the C++ path is faster there) or a named device.
+struct CrfRunner {
+  std::string description;
+  std::unique_ptr<gpu::Context> context;  // null: on the CPU
+  bool reference = false;
+  double setup_ms = 0;
+};
+
+CrfRunner chooseRunner(const CrfArgs& a, std::future<ProbedDevice>& probe) {
+  CrfRunner r;
+  const auto start = std::chrono::steady_clock::now();
+  if (a.reference) {
+    r.reference = true;
+    r.description = "C++ reference";
+  } else if (a.device == "cpu") {
+    r.description = gpu::crf::pathDescription(gpu::crf::CrfPath::Cpu, nullptr);
+  } else if (a.device == "auto") {
+    const ProbedDevice probed = probe.get();
+    // A device the user named through SEMAP_VK_DEVICE must be there.
+    if (!probed.device && !gpu::deviceSelectorFromEnvironment().empty())
+      throw std::runtime_error(probed.why_none);
+    const gpu::DeviceInfo* device = probed.device ? &*probed.device : nullptr;
+    if (gpu::crf::runsOnCpu(gpu::crf::CrfPath::Auto, device)) {
+      r.description = device != nullptr
+                          ? gpu::crf::pathDescription(gpu::crf::CrfPath::Auto, device)
+                          : "C++ on all cores (no Vulkan device: " + probed.why_none + ")";
+    } else {
+      r.context = std::make_unique<gpu::Context>(gpu::ContextOptions{});
+    }
+  } else {
+    r.context = std::make_unique<gpu::Context>(gpu::ContextOptions{.device = a.device});
+  }
+  if (r.context) r.description = r.context->info().name;
+  r.setup_ms = millisecondsSince(start);
+  return r;
+}
+
 int runCrf(const CrfArgs& a) {
   const auto start = std::chrono::steady_clock::now();
+  // Loading a Vulkan driver takes about as long as reading a 400 k-point cloud: both at once.
+  std::future<ProbedDevice> probe;
+  if (a.device == "auto" && !a.reference) probe = std::async(std::launch::async, probeDevice);
   map::PlyTable table = map::readPly(a.input);
   const double read_ms = millisecondsSince(start);
   const auto convert_start = std::chrono::steady_clock::now();
   const gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
   const double convert_ms = millisecondsSince(convert_start);
-  double setup_ms = 0;
   gpu::crf::CrfOptions options;
   if (!a.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(a.options_file);
   options.validate(in.classes);
   const double scale = map::referenceScale(in);
   options = options.resolved(scale);
 
-  std::vector<float> q;
-  std::string device = "C++ reference";
+  CrfRunner runner = chooseRunner(a, probe);
   gpu::crf::DenseCrfReport report;
-  std::unique_ptr<gpu::Context> context;
-  if (!a.reference) {
+  std::vector<float> q;
+  if (runner.reference) {
+    q = runReference(in, options, &report);
+  } else if (runner.context) {
     const auto setup_start = std::chrono::steady_clock::now();
-    try {
-      context = std::make_unique<gpu::Context>(gpu::ContextOptions{.device = a.device});
-    } catch (const std::exception& error) {
-      // Without a device asked for, no usable Vulkan device means the C++ path; a device the
-      // user named (--device or SEMAP_VK_DEVICE) must be there.
-      if (!a.device.empty() || !gpu::deviceSelectorFromEnvironment().empty()) throw;
-      device = std::string("C++ on all cores (no Vulkan device: ") + error.what() + ")";
-    }
-    setup_ms = millisecondsSince(setup_start);
-  }
-  if (context) {
-    device = context->info().name;
-    const auto setup_start = std::chrono::steady_clock::now();
-    gpu::crf::DenseCrf crf(*context, in.classes, options);
-    setup_ms += millisecondsSince(setup_start);
+    gpu::crf::DenseCrf crf(*runner.context, in.classes, options);
+    runner.setup_ms += millisecondsSince(setup_start);
     q = crf.run(in, &report);
   } else {
-    q = runReference(in, options, &report);
+    q = gpu::crf::DenseCrf(options).run(in, &report);
   }
+  const std::string& device = runner.description;
+  const double setup_ms = runner.setup_ms;
 
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
   // The labels, their confidences and Q follow the input's columns in every row, made as the
@@ -113,6 +166,7 @@ int runCrf(const CrfArgs& a) {
                               {"reference_scale", scale},
                               {"options", options.toJson()},
                               {"device", device},
+                              {"on_cpu", runner.context == nullptr},
                               {"graph_on_gpu", report.graph_on_gpu},
                               {"order_ms", report.order_ms},
                               {"graph_ms", report.graph_ms},
@@ -142,10 +196,14 @@ Command addCrfCommand(CLI::App& root) {
       ->check(CLI::ExistingFile);
   app->add_option("-o,--output", a->output, "Output PLY (adds label, confidence, q_*)")->required();
   app->add_option("--options", a->options_file, "CRF options as JSON (see README)");
-  app->add_flag("--reference", a->reference, "Run the C++ path instead of the Vulkan device");
+  app->add_flag("--reference", a->reference,
+                "Run the plain C++ reference (the specification the other paths are tested "
+                "against) instead");
   app->add_option("--device", a->device,
-                  "Vulkan device: an index or part of its name (default: the best device, or the "
-                  "C++ path when no Vulkan device is usable)");
+                  "auto: the best Vulkan device, or the C++ path on all cores where that is "
+                  "faster (a CPU implementation such as lavapipe) or no device is usable; cpu: "
+                  "the C++ path; else a Vulkan device's index or part of its name")
+      ->capture_default_str();
   return {"crf", app, [a] { return runCrf(*a); }};
 }
 

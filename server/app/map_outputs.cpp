@@ -56,6 +56,7 @@ nlohmann::json mappingReport(const pipeline::MappingResult& result,
             {"options", result.points.empty()
                             ? options.crf_options.toJson()
                             : options.crf_options.resolved(result.median_depth).toJson()},
+            {"on_cpu", result.crf.on_cpu},
             {"graph_ms", result.crf.graph_ms},
             {"iterations_ms", result.crf.iterations_ms},
             {"total_ms", result.crf.total_ms}}}};

@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/huge_pages.h"
+
 namespace semap::map {
 
 // Rows of probabilities must sum to 1 within this (8-bit quantised inputs are off by ~M/255).
@@ -40,8 +42,9 @@ gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
   }
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(prob.size());
-  in.position.reserve(t.rows()), in.normal.reserve(t.rows());
-  in.probability.reserve(t.rows() * prob.size());
+  reserveInHugePages(in.position, t.rows());
+  reserveInHugePages(in.normal, t.rows());
+  reserveInHugePages(in.probability, t.rows() * prob.size());
   for (size_t r = 0; r < t.rows(); ++r) {
     const Eigen::Vector3d p(t.at(r, x), t.at(r, y), t.at(r, z));
     in.position.push_back((p - centroid).cast<float>());

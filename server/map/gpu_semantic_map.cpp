@@ -219,7 +219,8 @@ void GpuSemanticMap::updateWorldPoints() {
 }
 
 void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
-                                gpu::crf::DenseCrfReport* report, CrfScope scope) {
+                                gpu::crf::DenseCrfReport* report, CrfScope scope,
+                                gpu::crf::CrfPath path) {
   if (size_ == 0) return;
   updateWorldPoints();
   std::vector<Eigen::Vector4f> world = worldPositions();
@@ -263,10 +264,13 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
     for (size_t c = 0; c < m; ++c)
       in.probability.push_back(static_cast<float>(std::exp(double(logp[i * m + c])) / sum));
   }
-  const std::vector<float> q =
-      in.position.empty()
-          ? std::vector<float>()
-          : gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
+  std::vector<float> q;
+  if (in.position.empty()) {
+  } else if (gpu::crf::runsOnCpu(path, &context_.info())) {
+    q = gpu::crf::DenseCrf(options).run(in, report);
+  } else {
+    q = gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
+  }
   for (size_t k = 0; k < region.points.size(); ++k) {
     if (!region.replace[k]) continue;
     const float* row = &q[k * m];

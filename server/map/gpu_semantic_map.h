@@ -102,10 +102,12 @@ class GpuSemanticMap {
   // the points added since the last run (map/crf_region.h; the whole map on the first run):
   // sets the CRF label and confidence of every point it covers. `options` with bandwidths
   // resolved for the map's scale. Points of keyframes without a pose, and dynamic points,
-  // keep their fused label.
+  // keep their fused label. `path`: on the map's device or on the CPU's cores (Auto: the
+  // faster for that device, gpu/crf/dense_crf.h).
   enum class CrfScope { WholeMap, NewRegion };
   void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr,
-                  CrfScope scope = CrfScope::WholeMap);
+                  CrfScope scope = CrfScope::WholeMap,
+                  gpu::crf::CrfPath path = gpu::crf::CrfPath::Auto);
   // Points the last regularise() ran over (context included).
   uint64_t lastCrfPoints() const { return last_crf_points_; }
 

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "gpu/crf/crf_options.h"
+#include "gpu/crf/dense_crf.h"
 #include "map/gpu_semantic_map.h"
 #include "map/motion_check.h"
 #include "map/normals.h"
@@ -54,6 +55,9 @@ struct MappingOptions {
   bool motion_waits_for_next = true;
   map::MotionCheckOptions motion;
   gpu::crf::CrfOptions crf_options;  // bandwidths 0 = relative to the map's median depth
+  // Where the CRF runs: "auto" (the map's device, or the CPU's cores where they are faster:
+  // gpu/crf/dense_crf.h), "cpu" or "device".
+  gpu::crf::CrfPath crf_path = gpu::crf::CrfPath::Auto;
   slam::PointFilter points;
   map::NormalOptions normals;
   std::string device;  // Vulkan device: index or part of its name
@@ -76,6 +80,7 @@ struct MappingOptions {
     visit("motion_waits_for_next", self.motion_waits_for_next);
     visit("motion", self.motion);
     visit("crf_options", self.crf_options);
+    visit("crf_path", self.crf_path, gpu::crf::kCrfPathNames);
     visit("points", self.points);
     visit("normals", self.normals);
     visit("device", self.device);

@@ -245,7 +245,8 @@ class Session : public slam::SlamListener {
 
   void regularise(map::GpuSemanticMap::CrfScope scope) {
     const auto start = std::chrono::steady_clock::now();
-    map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf, scope);
+    map_->regularise(options_.crf_options.resolved(result_.median_depth), &result_.crf, scope,
+                     options_.crf_path);
     result_.crf_latency.add(millisecondsSince(start));
     result_.crf_run_points.push_back(map_->lastCrfPoints());
     result_.crf_ran = true;

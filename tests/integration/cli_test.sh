@@ -128,6 +128,16 @@ expect_exit 1 "segment into an unknown class set" -- "$semap" segment --classes 
 expect_contains "$err" "cannot produce class set 'nyu13'" "impossible class set is explained"
 expect_exit 1 "segment a missing image" -- "$semap" segment /no/such.png -o "$tmp/s4"
 
+# The executable leaves OpenCV's imgcodecs and videoio (some 260 libraries to load at every
+# start) to the media plugin beside it (server/core/media.h).
+needed=$(readelf -d "$semap" | grep NEEDED)
+if grep -qE "imgcodecs|videoio" <<< "$needed"; then
+  fail "semap links imgcodecs or videoio itself: $(grep -oE 'libopencv_(imgcodecs|videoio)[^]]*' <<< "$needed" | tr '\n' ' ')"
+else
+  pass
+fi
+[ -f "$(dirname "$semap")/libsemap_media.so" ] && pass || fail "no media plugin beside semap"
+
 # crf: an ASCII PLY of two noisy planes through the CRF; the output keeps the points and order.
 awk 'BEGIN { srand(3); n = 2000;
   print "ply"; print "format ascii 1.0"; print "comment two planes"; print "element vertex " n;
@@ -143,14 +153,30 @@ for p in "element vertex 2000" "property uchar label" "property float confidence
          "property float prob_0" "format binary_little_endian"; do
   expect_contains "$header" "$p" "crf output header has '$p'"
 done
+# --device auto (the default) takes the C++ path on lavapipe, a CPU implementation of Vulkan;
+# a device named runs there, and labels the planes as the C++ path does.
+expect_contains "$out" '"on_cpu": true' "crf on lavapipe takes the C++ path by itself"
+expect_contains "$out" 'a CPU implementation of Vulkan' "crf says why it took the C++ path"
+expect_exit 0 "crf --device llvmpipe" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_lvp.ply" --device llvmpipe
+expect_contains "$out" '"on_cpu": false' "crf runs on the device it is given"
+labels() { /usr/bin/python3 -c "
+import sys
+d = open(sys.argv[1], 'rb').read(); end = d.index(b'end_header\\n') + 11
+# x y z nx ny nz prob_0 prob_1 (floats), label (uchar), confidence q_0 q_1 (floats): 45 bytes
+print(bytes(d[end + 32 + r * 45] for r in range(2000)).hex())" "$1"; }
+[ "$(labels "$tmp/planes_crf.ply")" = "$(labels "$tmp/planes_lvp.ply")" ] && pass ||
+  fail "the C++ path and the device label the planes differently"
+expect_exit 0 "crf --device cpu" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_cpu.ply" --device cpu
+expect_contains "$out" '"device": "C++ on all cores (asked for)"' "crf --device cpu"
 expect_exit 0 "crf --reference" -- "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_ref.ply" --reference
+expect_contains "$out" '"device": "C++ reference"' "crf --reference"
 # Without a usable Vulkan device (no driver for the loader to find), the C++ path runs and says
 # so; a device asked for by name must be there.
 expect_exit 0 "crf without a Vulkan device" -- env VK_ICD_FILENAMES=/nonexistent.json \
-  "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_cpu.ply"
+  "$semap" crf "$tmp/planes.ply" -o "$tmp/planes_none.ply"
 expect_contains "$out" '"device": "C++ on all cores (no Vulkan device' "crf names the C++ path"
-[ "$(tail -c 24000 "$tmp/planes_cpu.ply" | md5sum)" = "$(tail -c 24000 "$tmp/planes_ref.ply" | md5sum)" ] &&
-  pass || fail "the C++ path without a device is the --reference one"
+cmp -s "$tmp/planes_none.ply" "$tmp/planes_cpu.ply" && pass ||
+  fail "the C++ path without a device is not the --device cpu one"
 expect_exit 1 "crf on a named device that is not there" -- env VK_ICD_FILENAMES=/nonexistent.json \
   "$semap" crf "$tmp/planes.ply" -o "$tmp/x.ply" --device llvmpipe
 expect_exit 1 "crf on a device named by SEMAP_VK_DEVICE that is not there" -- \

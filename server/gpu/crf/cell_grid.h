@@ -2,12 +2,12 @@
 // sorted by cell (x, y, z) then index, so that a column of cells (fixed x, y) is one run of
 // `order` and any run of z cells within it is one contiguous range. A point's candidates
 // — every point in the cells that its radius sphere touches — are then at most 25 ranges
-// (5 x 5 columns, each cut to the z cells the sphere reaches). Where those ranges start and
-// end depends only on the point's cell and the z cells cut, so every cell carries a table
-// of them, made once: a point reads two entries per column and never searches. That is what
-// lets the neighbour graph sample K candidates in O(K) instead of scanning thousands (a map
-// holds hundreds of points per cell, so the table is small: 920 cells for the 400 k-point
-// benchmark room).
+// (5 x 5 columns, each cut to the z cells the sphere reaches). Every cell carries, for each
+// of its 25 neighbouring columns, that column's first cell at or above its own z - reach, so
+// a point finds each range by stepping over at most a few cells and never searches. That
+// is what lets the neighbour graph sample K candidates in O(K) instead of scanning thousands;
+// the table is 25 entries a cell (132 k cells, 13 MB, for the densecrf anchor's 400 k-point
+// room at its kernel 1).
 //
 // shaders/crf_graph.comp mirrors candidateRanges and sampleIndex exactly (same float
 // operations, `precise` there, no fused multiply-add here), so both find the same candidates.
@@ -26,10 +26,15 @@ namespace semap::gpu::crf {
 inline constexpr int kCellsPerRadius = 2;
 inline constexpr int kCellReach = kCellsPerRadius;  // cells searched either side of a point's
 inline constexpr int kMaxCandidateRanges = (2 * kCellReach + 1) * (2 * kCellReach + 1);
-// Bounds per column of a cell's table: where the cells z - reach .. z + reach + 1 of the
-// column begin in `order` (the last one ends the range of z + reach).
-inline constexpr int kZBounds = 2 * kCellReach + 2;
-inline constexpr int kBoundsPerCell = kMaxCandidateRanges * kZBounds;
+inline constexpr uint32_t kNoCell = 0xffffffffu;
+
+// A non-empty cell, as the GPU reads it (16 bytes).
+struct GridCell {
+  int32_t z;
+  uint32_t begin;   // where its points begin in `order`
+  uint32_t column;  // its column's place among the non-empty columns
+  uint32_t unused;
+};
 
 struct CellGrid {
   float radius = 0;                     // map units
@@ -37,14 +42,15 @@ struct CellGrid {
   std::vector<Eigen::Array3i> cell_of;  // per point
   std::vector<uint32_t> cell_index;     // per point: its cell's place among the non-empty cells
   std::vector<uint32_t> order;          // points sorted by cell (x, y, z), then index
+  // The non-empty cells in sorted order, then one that ends every column: it begins at the
+  // number of points, lies in no column (kNoCell) and above every z.
+  std::vector<GridCell> occupied;
   // Per non-empty cell (x, y, z), in sorted order, and per column (x + dx, y + dy), dx then dy
-  // ascending from -kCellReach: kZBounds positions in `order`, the t-th where the column's
-  // cells with z' >= z - kCellReach + t begin (the column's end if none; 0 for all of them
-  // if the column is empty). Cells z_low .. z_high of that column are then the range
-  // [bound(z_low), bound(z_high + 1)).
-  std::vector<uint32_t> bounds;  // cells x kBoundsPerCell
+  // ascending from -kCellReach: the column's first cell with z' >= z - kCellReach, or kNoCell
+  // if it has none (or no cells at all).
+  std::vector<uint32_t> first_cell;  // cells x kMaxCandidateRanges
 
-  size_t cells() const { return bounds.size() / kBoundsPerCell; }
+  size_t cells() const { return first_cell.size() / kMaxCandidateRanges; }
 };
 
 CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radius);

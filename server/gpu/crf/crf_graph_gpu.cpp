@@ -59,7 +59,7 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features, b
         context_,
         PipelineDesc{"crf_graph",
                      crf_graph,
-                     10,
+                     11,
                      sizeof(GraphPush),
                      {wg, mode, features, static_cast<uint32_t>(kCellReach), strongest ? 1u : 0u}});
   }
@@ -99,7 +99,8 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   const Buffer position_buffer = uploadBuffer(context_, position, "crf_graph.position");
   const Buffer cell_buffer = uploadBuffer(context_, cells, "crf_graph.cells");
   const Buffer order_buffer = uploadBuffer(context_, grid.order, "crf_graph.order");
-  const Buffer bounds_buffer = uploadBuffer(context_, grid.bounds, "crf_graph.bounds");
+  const Buffer first_cell_buffer = uploadBuffer(context_, grid.first_cell, "crf_graph.first_cell");
+  const Buffer occupied_buffer = uploadBuffer(context_, grid.occupied, "crf_graph.occupied");
   const Buffer feature_buffer = uploadBuffer(context_, feature, "crf_graph.features");
   const Buffer degree(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
                       "crf_graph.degree");
@@ -142,10 +143,11 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   // Bindings the count pass does not touch still need a buffer each.
   const Buffer unused(context_, 16, MemoryUsage::Device, "crf_graph.unused");
   auto bindings = [&](const SplitArray& row, const Buffer& index, const Buffer& weight) {
-    return std::array<Binding, 10>{
-        read(position_buffer), read(cell_buffer),         read(order_buffer), read(bounds_buffer),
-        read(feature_buffer),  readWrite(row.chunk(0)),   readWrite(index),   readWrite(weight),
-        readWrite(degree),     readWrite(graph.row_scale)};
+    return std::array<Binding, 11>{
+        read(position_buffer),      read(cell_buffer),    read(order_buffer),
+        read(first_cell_buffer),    read(feature_buffer), readWrite(row.chunk(0)),
+        readWrite(index),           readWrite(weight),    readWrite(degree),
+        readWrite(graph.row_scale), read(occupied_buffer)};
   };
   // With a cap of K, each row is written once into its K slots and stays there (a slotted
   // slice); without, a count pass and a scan size the rows first.

@@ -5,6 +5,11 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/huge_pages.h"
+#include "core/parallel.h"
+#include "gpu/crf/crf_cpu.h"
+#include "gpu/device_info.h"
+
 namespace semap::gpu::crf {
 namespace {
 
@@ -26,23 +31,37 @@ uint64_t spreadBits(uint64_t v) {
 
 }  // namespace
 
+bool runsOnCpu(CrfPath path, const DeviceInfo* device) {
+  if (path == CrfPath::Cpu || device == nullptr) return true;
+  return path == CrfPath::Auto && device->type == "cpu";
+}
+
+std::string pathDescription(CrfPath path, const DeviceInfo* device) {
+  if (!runsOnCpu(path, device)) return device->name;
+  if (path == CrfPath::Cpu) return "C++ on all cores (asked for)";
+  if (device == nullptr) return "C++ on all cores (no usable Vulkan device)";
+  return "C++ on all cores (faster than " + device->name + ", a CPU implementation of Vulkan)";
+}
+
 std::vector<uint32_t> mortonOrder(const std::vector<Eigen::Vector3f>& position, double cell) {
   const size_t n = position.size();
   if (n == 0) return {};
   if (!(cell > 0)) throw std::invalid_argument("crf: Morton cell must be positive");
   Eigen::Vector3f low = position[0];
   for (const auto& p : position) low = low.cwiseMin(p);
-  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
-  for (size_t i = 0; i < n; ++i) {
-    uint64_t code = 0;
-    for (int a = 0; a < 3; ++a) {
-      // Clamped to 21 bits: a map wider than 2^21 cells only loses locality, not points.
-      const double c = std::clamp(std::floor((position[i][a] - low[a]) / cell), 0.0, 2097151.0);
-      code |= spreadBits(static_cast<uint64_t>(c)) << a;
+  auto keyed = vectorInHugePages<std::pair<uint64_t, uint32_t>>(n);
+  parallelFor(n, [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      uint64_t code = 0;
+      for (int a = 0; a < 3; ++a) {
+        // Clamped to 21 bits: a map wider than 2^21 cells only loses locality, not points.
+        const double c = std::clamp(std::floor((position[i][a] - low[a]) / cell), 0.0, 2097151.0);
+        code |= spreadBits(static_cast<uint64_t>(c)) << a;
+      }
+      keyed[i] = {code, static_cast<uint32_t>(i)};
     }
-    keyed[i] = {code, static_cast<uint32_t>(i)};
-  }
-  std::sort(keyed.begin(), keyed.end());
+  });
+  parallelSort(keyed);
   std::vector<uint32_t> order(n);
   for (size_t k = 0; k < n; ++k) order[k] = keyed[k].second;
   return order;
@@ -52,22 +71,35 @@ CrfInput permuted(const CrfInput& in, const std::vector<uint32_t>& order) {
   CrfInput out;
   out.classes = in.classes;
   const size_t m = static_cast<size_t>(in.classes);
-  out.position.resize(order.size());
-  out.normal.resize(order.size());
-  out.probability.resize(order.size() * m);
-  for (size_t k = 0; k < order.size(); ++k) {
-    out.position[k] = in.position[order[k]];
-    out.normal[k] = in.normal[order[k]];
-    std::copy_n(&in.probability[order[k] * m], m, &out.probability[k * m]);
-  }
+  out.position = vectorInHugePages<Eigen::Vector3f>(order.size());
+  out.normal = vectorInHugePages<Eigen::Vector3f>(order.size());
+  out.probability = vectorInHugePages<float>(order.size() * m);
+  parallelFor(order.size(), [&](size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) {
+      out.position[k] = in.position[order[k]];
+      out.normal[k] = in.normal[order[k]];
+      std::copy_n(&in.probability[order[k] * m], m, &out.probability[k * m]);
+    }
+  });
   return out;
 }
+
+struct DenseCrf::OnDevice {
+  OnDevice(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes)
+      : iterations(context, classes, options, edge_array_bytes),
+        graphs(context, edge_array_bytes) {}
+  CrfGpu iterations;
+  CrfGraphBuilderGpu graphs;
+};
 
 DenseCrf::DenseCrf(Context& context, int classes, const CrfOptions& options,
                    uint64_t edge_array_bytes)
     : options_(options),
-      iterations_(context, classes, options, edge_array_bytes),
-      graphs_(context, edge_array_bytes) {}
+      device_(std::make_unique<OnDevice>(context, classes, options, edge_array_bytes)) {}
+
+DenseCrf::DenseCrf(const CrfOptions& options) : options_(options) {}
+
+DenseCrf::~DenseCrf() = default;
 
 std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   DenseCrfReport r;
@@ -80,32 +112,51 @@ std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   const std::vector<uint32_t> order = mortonOrder(in.position, std::max(theta, 1e-12));
   const CrfInput sorted = permuted(in, order);
   r.order_ms = msSince(start);
+  const std::vector<float> q_sorted = device_ ? runOnDevice(sorted, r) : runOnCpu(sorted, r);
+  std::vector<float> q = vectorInHugePages<float>(n * m);
+  parallelFor(n, [&](size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);
+  });
+  r.total_ms = msSince(start);
+  if (report != nullptr) *report = r;
+  return q;
+}
 
+std::vector<float> DenseCrf::runOnDevice(const CrfInput& sorted, DenseCrfReport& r) {
   const auto graph_start = std::chrono::steady_clock::now();
   r.graph_on_gpu = options_.radius_sigmas > 0;
   CrfTimings timings;
-  std::vector<float> q_sorted;
+  std::vector<float> q;
   if (r.graph_on_gpu) {
     double device_ms = 0;
-    const DeviceGraph g1 = graphs_.build(sorted, options_, 1, &device_ms);
+    const DeviceGraph g1 = device_->graphs.build(sorted, options_, 1, &device_ms);
     r.graph_device_ms += device_ms;
-    const DeviceGraph g2 = graphs_.build(sorted, options_, 2, &device_ms);
+    const DeviceGraph g2 = device_->graphs.build(sorted, options_, 2, &device_ms);
     r.graph_device_ms += device_ms;
     r.graph_ms = msSince(graph_start);
     r.edges[0] = g1.edges, r.edges[1] = g2.edges;
-    q_sorted = iterations_.run(sorted, g1, g2, &timings);
+    q = device_->iterations.run(sorted, g1, g2, &timings);
   } else {
     const NeighbourGraph g1 = buildNeighbourGraph(sorted, options_, 1);
     const NeighbourGraph g2 = buildNeighbourGraph(sorted, options_, 2);
     r.graph_ms = msSince(graph_start);
     r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
-    q_sorted = iterations_.run(sorted, g1, g2, &timings);
+    q = device_->iterations.run(sorted, g1, g2, &timings);
   }
   r.iterations_ms = timings.iterations_ms;
-  std::vector<float> q(n * m);
-  for (size_t k = 0; k < n; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);
-  r.total_ms = msSince(start);
-  if (report != nullptr) *report = r;
+  return q;
+}
+
+std::vector<float> DenseCrf::runOnCpu(const CrfInput& sorted, DenseCrfReport& r) const {
+  r.on_cpu = true;
+  const auto graph_start = std::chrono::steady_clock::now();
+  const NeighbourGraph g1 = buildGraphCpu(sorted, options_, 1);
+  const NeighbourGraph g2 = buildGraphCpu(sorted, options_, 2);
+  r.graph_ms = msSince(graph_start);
+  r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
+  const auto iterations_start = std::chrono::steady_clock::now();
+  std::vector<float> q = meanFieldCpu(sorted, options_, g1, g2);
+  r.iterations_ms = msSince(iterations_start);
   return q;
 }
 

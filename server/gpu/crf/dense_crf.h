@@ -2,11 +2,15 @@
 // use. Points are first put in a spatial (Morton) order, so that a point's neighbours are
 // near it in memory — on a map the input order follows keyframes and pixel rows, and
 // gathering neighbours scattered over the whole array costs more than the arithmetic — then
-// both kernels' graphs are built (on the GPU, or in C++ without truncation), the mean-field runs on
-// the GPU, and Q comes back in the input's order.
+// both kernels' graphs are built and the mean-field runs — on a Vulkan device (graphs in C++
+// only without truncation), or on the CPU's cores (crf_cpu.h) — and Q comes back in the
+// input's order.
 #pragma once
 
+#include <array>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "gpu/crf/crf_gpu.h"
@@ -16,16 +20,30 @@
 
 namespace semap::gpu {
 class Context;
-}
+struct DeviceInfo;
+}  // namespace semap::gpu
 
 namespace semap::gpu::crf {
+
+// Where the CRF runs. Auto: on the Vulkan device, unless that is a CPU implementation —
+// lavapipe runs its shaders on the same cores, and the C++ path beats it there (1.4-2x at
+// 100 k-400 k points on the development machine: docs/benchmarks.md) — or none is usable.
+enum class CrfPath { Auto, Cpu, Device };
+inline constexpr std::array<std::pair<CrfPath, const char*>, 3> kCrfPathNames{
+    {{CrfPath::Auto, "auto"}, {CrfPath::Cpu, "cpu"}, {CrfPath::Device, "device"}}};
+
+// Whether `path` runs on the CPU's cores given the Vulkan device there is (null: none usable).
+bool runsOnCpu(CrfPath path, const DeviceInfo* device);
+// Why, in words, for reports: "C++ on all cores (...)" or the device's name.
+std::string pathDescription(CrfPath path, const DeviceInfo* device);
 
 struct DenseCrfReport {
   double order_ms = 0;         // spatial ordering (wall)
   double graph_ms = 0;         // both graphs (wall, including host work)
   double graph_device_ms = 0;  // their device time; 0 when built in C++
   bool graph_on_gpu = false;
-  double iterations_ms = 0;  // device time of the iterations
+  bool on_cpu = false;       // the CPU path ran (crf_cpu.h)
+  double iterations_ms = 0;  // device time of the iterations (wall on the CPU)
   double total_ms = 0;       // wall, from input to output
   uint64_t edges[2] = {0, 0};
 };
@@ -40,13 +58,20 @@ class DenseCrf {
   // `options` with bandwidths resolved (CrfOptions::resolved). `edge_array_bytes` lowers the
   // graphs' per-slice limit below the device's (0 = none; tests use it).
   DenseCrf(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes = 0);
+  // On the CPU's cores.
+  explicit DenseCrf(const CrfOptions& options);
+  ~DenseCrf();
   // Q, N x classes in the input's order.
   std::vector<float> run(const CrfInput& input, DenseCrfReport* report = nullptr);
 
  private:
+  struct OnDevice;
+  // Q of `sorted` (spatial order) in that order; fills the report's graph and iteration parts.
+  std::vector<float> runOnDevice(const CrfInput& sorted, DenseCrfReport& report);
+  std::vector<float> runOnCpu(const CrfInput& sorted, DenseCrfReport& report) const;
+
   CrfOptions options_;
-  CrfGpu iterations_;
-  CrfGraphBuilderGpu graphs_;
+  std::unique_ptr<OnDevice> device_;  // null on the CPU
 };
 
 }  // namespace semap::gpu::crf

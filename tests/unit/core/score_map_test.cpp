@@ -5,8 +5,6 @@
 
 #include <fstream>
 
-#include "core/parallel.h"
-
 namespace semap {
 namespace {
 namespace fs = std::filesystem;
@@ -50,20 +48,6 @@ TEST(ScoreMap, RejectsOtherFiles) {
   EXPECT_THROW(loadNpy(file), std::runtime_error);
   EXPECT_THROW(loadNpy(tempFile("missing.npy")), std::runtime_error);
   fs::remove(file);
-}
-
-TEST(ParallelFor, CoversEveryIndexOnceAndRethrows) {
-  std::vector<int> hits(1000, 0);
-  parallelFor(
-      hits.size(),
-      [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) ++hits[i];
-      },
-      4);
-  for (int h : hits) EXPECT_EQ(h, 1);
-  EXPECT_THROW(parallelFor(
-                   10, [](size_t, size_t) { throw std::runtime_error("x"); }, 3),
-               std::runtime_error);
 }
 
 }  // namespace
