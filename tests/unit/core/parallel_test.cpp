@@ -1,5 +1,5 @@
 // parallelFor and parallelSort (core/parallel.h): every index once and errors rethrown, and
-// std::sort's order for any number of threads and parts. any number of threads and parts.
+// std::sort's order for any number of threads and parts.
 #include "core/parallel.h"
 
 #include <gtest/gtest.h>
