@@ -5,6 +5,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include "core/huge_pages.h"
+#include "core/parallel.h"
 #include "gpu/recorder.h"
 #include "map/crf_region.h"
 
@@ -256,14 +258,21 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
   const size_t m = options_.classes;
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(m);
-  for (const uint32_t i : region.points) {
-    in.position.push_back(world[i].head<3>());
-    in.normal.push_back(normals[i].head<3>());
-    double sum = 0;
-    for (size_t c = 0; c < m; ++c) sum += std::exp(static_cast<double>(logp[i * m + c]));
-    for (size_t c = 0; c < m; ++c)
-      in.probability.push_back(static_cast<float>(std::exp(double(logp[i * m + c])) / sum));
-  }
+  const size_t count = region.points.size();
+  in.position = vectorInHugePages<Eigen::Vector3f>(count);
+  in.normal = vectorInHugePages<Eigen::Vector3f>(count);
+  in.probability = vectorInHugePages<float>(count * m);
+  parallelFor(count, [&](size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) {
+      const uint32_t i = region.points[k];
+      in.position[k] = world[i].head<3>();
+      in.normal[k] = normals[i].head<3>();
+      double sum = 0;
+      for (size_t c = 0; c < m; ++c) sum += std::exp(static_cast<double>(logp[i * m + c]));
+      for (size_t c = 0; c < m; ++c)
+        in.probability[k * m + c] = static_cast<float>(std::exp(double(logp[i * m + c])) / sum);
+    }
+  });
   std::vector<float> q;
   if (in.position.empty()) {
   } else if (gpu::crf::runsOnCpu(path, &context_.info())) {

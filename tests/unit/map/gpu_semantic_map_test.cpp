@@ -191,6 +191,33 @@ TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
   for (float c : confidence) ASSERT_TRUE(c > 1.0f / m - 1e-6f && c <= 1.0f + 1e-6f);
 }
 
+TEST_F(SemanticMapTest, TheCrfOnTheCpuLabelsTheMapAsTheDeviceDoes) {
+  // On lavapipe Auto takes the CPU's cores; both paths read the same map and give its points
+  // the same labels.
+  const RenderedRoom room;
+  GpuSemanticMap map(context(), {.classes = room.classes});
+  for (const RenderedRoom::View& view : room.views) {
+    map.setKeyframePose(view.observation.keyframe, Sim3(view.pose));
+    map.addPoints(view.points);
+    map.fuse(view.observation);
+  }
+  const gpu::crf::CrfOptions options = gpu::crf::CrfOptions{}.resolved(2.0);
+  gpu::crf::DenseCrfReport device_report, cpu_report, auto_report;
+  map.regularise(options, &device_report, GpuSemanticMap::CrfScope::WholeMap,
+                 gpu::crf::CrfPath::Device);
+  const std::vector<uint32_t> on_device = map.crfLabels();
+  map.regularise(options, &cpu_report, GpuSemanticMap::CrfScope::WholeMap, gpu::crf::CrfPath::Cpu);
+  const std::vector<uint32_t> on_cpu = map.crfLabels();
+  map.regularise(options, &auto_report);
+  EXPECT_FALSE(device_report.on_cpu);
+  EXPECT_TRUE(cpu_report.on_cpu);
+  EXPECT_EQ(auto_report.on_cpu, context().info().type == "cpu");
+  size_t same = 0;
+  for (size_t i = 0; i < on_cpu.size(); ++i) same += on_cpu[i] == on_device[i];
+  EXPECT_GE(static_cast<double>(same), 0.999 * static_cast<double>(on_cpu.size()));
+  EXPECT_EQ(cpu_report.edges[0], device_report.edges[0]);
+}
+
 TEST_F(SemanticMapTest, ARegionalCrfRunCoversOnlyTheNewPointsRegion) {
   // Three keyframes of the room, fused and regularised; then the same room seen again by two
   // keyframes placed 100 m away. A regional run covers exactly the new points, leaves the
