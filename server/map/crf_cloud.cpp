@@ -1,16 +1,54 @@
 #include "map/crf_cloud.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <mutex>
+#include <optional>
 #include <stdexcept>
+#include <string>
 
 #include "core/huge_pages.h"
+#include "core/parallel.h"
 
 namespace semap::map {
 
 // Rows of probabilities must sum to 1 within this (8-bit quantised inputs are off by ~M/255).
 constexpr double kRowSumTolerance = 0.05;
+
+namespace {
+
+// Row r of the table into row r of `in`; what is wrong with it, or "".
+std::string convertRow(const PlyTable& t, size_t r, const std::array<size_t, 3>& xyz,
+                       const std::optional<std::array<size_t, 3>>& normals,
+                       const std::vector<size_t>& prob, const Eigen::Vector3d& centroid,
+                       gpu::crf::CrfInput& in) {
+  const Eigen::Vector3d p(t.at(r, xyz[0]), t.at(r, xyz[1]), t.at(r, xyz[2]));
+  in.position[r] = (p - centroid).cast<float>();
+  Eigen::Vector3f n = Eigen::Vector3f::Zero();
+  if (normals) {
+    const Eigen::Vector3d n_in(t.at(r, (*normals)[0]), t.at(r, (*normals)[1]),
+                               t.at(r, (*normals)[2]));
+    if (!n_in.allFinite()) return "point " + std::to_string(r) + " has a NaN or infinite normal";
+    n = n_in.normalized().cast<float>();  // Eigen leaves a zero normal zero
+  }
+  in.normal[r] = n;
+  double sum = 0;
+  for (size_t c : prob) {
+    const double v = t.at(r, c);
+    if (!std::isfinite(v) || v < 0 || v > 1)
+      return "point " + std::to_string(r) + " has a probability outside [0, 1]";
+    sum += v;
+  }
+  if (std::abs(sum - 1) > kRowSumTolerance)
+    return "probabilities of point " + std::to_string(r) + " sum to " + std::to_string(sum);
+  float* out = &in.probability[r * prob.size()];
+  for (size_t c = 0; c < prob.size(); ++c) out[c] = static_cast<float>(t.at(r, prob[c]) / sum);
+  return "";
+}
+
+}  // namespace
 
 gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
   auto need = [&](const std::string& name) {
@@ -20,8 +58,8 @@ gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
   };
   const size_t x = need("x"), y = need("y"), z = need("z");
   const auto nx = t.column("nx"), ny = t.column("ny"), nz = t.column("nz");
-  const bool normals = nx && ny && nz;
-  if (!normals && (nx || ny || nz))
+  const bool with_normals = nx && ny && nz;
+  if (!with_normals && (nx || ny || nz))
     throw std::runtime_error(file + ": nx, ny, nz must come together");
   std::vector<size_t> prob;
   while (const auto c = t.column("prob_" + std::to_string(prob.size()))) prob.push_back(*c);
@@ -42,34 +80,26 @@ gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
   }
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(prob.size());
-  reserveInHugePages(in.position, t.rows());
-  reserveInHugePages(in.normal, t.rows());
-  reserveInHugePages(in.probability, t.rows() * prob.size());
-  for (size_t r = 0; r < t.rows(); ++r) {
-    const Eigen::Vector3d p(t.at(r, x), t.at(r, y), t.at(r, z));
-    in.position.push_back((p - centroid).cast<float>());
-    Eigen::Vector3f n = Eigen::Vector3f::Zero();
-    if (normals) {
-      const Eigen::Vector3d n_in(t.at(r, *nx), t.at(r, *ny), t.at(r, *nz));
-      if (!n_in.allFinite())
-        throw std::runtime_error(file + ": point " + std::to_string(r) +
-                                 " has a NaN or infinite normal");
-      n = n_in.normalized().cast<float>();  // Eigen leaves a zero normal zero
+  const size_t m = prob.size();
+  std::optional<std::array<size_t, 3>> normals;
+  if (with_normals) normals = std::array<size_t, 3>{*nx, *ny, *nz};
+  in.position = vectorInHugePages<Eigen::Vector3f>(t.rows());
+  in.normal = vectorInHugePages<Eigen::Vector3f>(t.rows());
+  in.probability = vectorInHugePages<float>(t.rows() * m);
+  // Rows on all cores; of the rows that are wrong, the first is the one reported.
+  std::mutex error_mutex;
+  size_t first_bad = t.rows();
+  std::string error;
+  parallelFor(t.rows(), [&](size_t begin, size_t end) {
+    for (size_t r = begin; r < end; ++r) {
+      const std::string problem = convertRow(t, r, {x, y, z}, normals, prob, centroid, in);
+      if (problem.empty()) continue;
+      std::lock_guard lock(error_mutex);
+      if (r < first_bad) first_bad = r, error = problem;
+      return;
     }
-    in.normal.push_back(n);
-    double sum = 0;
-    for (size_t c : prob) {
-      const double v = t.at(r, c);
-      if (!std::isfinite(v) || v < 0 || v > 1)
-        throw std::runtime_error(file + ": point " + std::to_string(r) +
-                                 " has a probability outside [0, 1]");
-      sum += v;
-    }
-    if (std::abs(sum - 1) > kRowSumTolerance)
-      throw std::runtime_error(file + ": probabilities of point " + std::to_string(r) + " sum to " +
-                               std::to_string(sum));
-    for (size_t c : prob) in.probability.push_back(static_cast<float>(t.at(r, c) / sum));
-  }
+  });
+  if (first_bad < t.rows()) throw std::runtime_error(file + ": " + error);
   return in;
 }
 

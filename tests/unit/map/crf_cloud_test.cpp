@@ -48,6 +48,13 @@ TEST(CrfCloud, BadTablesAreRefusedWithTheReason) {
   EXPECT_NE(error(t).find("sum to"), std::string::npos);
   t.properties[4].name = "p1";
   EXPECT_NE(error(t).find("M >= 2"), std::string::npos);
+  // Rows are converted on all cores; of two bad rows far apart, the first is named.
+  t = cloud({0, 0, 0});
+  const std::vector<double> row(t.values.begin(), t.values.begin() + 5);
+  for (int i = 0; i < 100'000; ++i) t.values.insert(t.values.end(), row.begin(), row.end());
+  t.values[5 * 90'000 + 3] = -0.5;
+  t.values[5 * 30'000 + 4] = 2.0;
+  EXPECT_NE(error(t).find("point 30000 has a probability outside"), std::string::npos) << error(t);
 }
 
 }  // namespace
