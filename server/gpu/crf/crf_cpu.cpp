@@ -17,11 +17,14 @@ const float* featureOf(const CrfInput& in, bool normals, size_t i) {
   return normals ? in.normal[i].data() : &in.probability[i * in.classes];
 }
 
-struct KernelFunction {
+// What a kernel compares: the normals (kernel 1) or the probability vectors (kernel 2), and
+// its two bandwidths as 1 / (2 theta^2).
+struct Kernel {
   bool normals;
-  float spatial, feature;  // 1 / (2 theta^2)
+  float spatial, feature;
 };
 
+// Sampled candidates fetched together (see forEachNeighbour).
 constexpr size_t kSampleBatch = 32;
 
 // Calls visit(j, d2) for each of point i's sampled candidates j within the radius (d2: its
@@ -63,8 +66,8 @@ float forEachNeighbour(const CrfInput& in, const CellGrid& grid, uint32_t keep, 
 
 // The graph in two passes, so that rows are written once, where they stay: the rows'
 // lengths, then the rows.
-void buildRows(const CrfInput& in, const CellGrid& grid, const KernelFunction& kernel,
-               uint32_t keep, NeighbourGraph& g) {
+void buildRows(const CrfInput& in, const CellGrid& grid, const Kernel& kernel, uint32_t keep,
+               NeighbourGraph& g) {
   const size_t n = in.size();
   g.offset.assign(n + 1, 0);
   parallelFor(n, [&](size_t begin, size_t end) {
@@ -143,11 +146,10 @@ NeighbourGraph buildGraphCpu(const CrfInput& in, const CrfOptions& o, int kernel
   if (in.classes < 1 || in.normal.size() != n || in.probability.size() != n * in.classes)
     throw std::invalid_argument("crf: inconsistent input sizes");
   const CellGrid grid = buildCellGrid(in.position, radius);
-  const KernelFunction function{kernel == 1, static_cast<float>(1 / (2 * theta_p * theta_p)),
-                                static_cast<float>(1 / (2 * theta_g * theta_g))};
-  const auto keep = static_cast<uint32_t>(o.max_neighbours);
+  const Kernel compared{kernel == 1, static_cast<float>(1 / (2 * theta_p * theta_p)),
+                        static_cast<float>(1 / (2 * theta_g * theta_g))};
   NeighbourGraph g;
-  buildRows(in, grid, function, keep, g);
+  buildRows(in, grid, compared, static_cast<uint32_t>(o.max_neighbours), g);
   normalise(g, o.normalisation);
   return g;
 }

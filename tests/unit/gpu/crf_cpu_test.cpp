@@ -11,14 +11,14 @@
 #include <random>
 
 #include "gpu/crf/dense_crf.h"
+#include "support/crf_graphs.h"
 #include "support/gpu_fixture.h"
 #include "synth/noisy_cloud.h"
 
 namespace semap::gpu::crf {
 namespace {
 
-CrfInput roomInput(size_t n, uint32_t seed) {
-  const synth::NoisyCloud cloud = synth::noisyRoomCloud(n, 0.65, seed);
+CrfInput inputOf(const synth::NoisyCloud& cloud) {
   return {static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal, cloud.probability};
 }
 
@@ -53,7 +53,7 @@ double worstDifference(const std::vector<float>& a, const std::vector<float>& b)
 
 TEST(CrfCpu, GraphsEqualTheReference) {
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(20'000, 0.65, 3);
-  const CrfInput in = roomInput(20'000, 3);
+  const CrfInput in = inputOf(cloud);
   for (int keep : {16, 0})
     for (Normalisation normalisation : {Normalisation::None, Normalisation::After,
                                         Normalisation::Symmetric, Normalisation::Mean}) {
@@ -64,18 +64,7 @@ TEST(CrfCpu, GraphsEqualTheReference) {
       for (int kernel : {1, 2}) {
         SCOPED_TRACE("keep " + std::to_string(keep) + " kernel " + std::to_string(kernel) +
                      " normalisation " + std::to_string(static_cast<int>(normalisation)));
-        const NeighbourGraph reference = buildNeighbourGraph(in, o, kernel);
-        const NeighbourGraph fast = buildGraphCpu(in, o, kernel);
-        ASSERT_EQ(fast.offset, reference.offset);
-        ASSERT_EQ(fast.index, reference.index);
-        double worst = 0;
-        for (size_t e = 0; e < reference.weight.size(); ++e)
-          worst = std::max(worst, std::abs(double(fast.weight[e]) - reference.weight[e]) /
-                                      std::max(1e-30, double(reference.weight[e])));
-        EXPECT_LT(worst, 1e-5);
-        ASSERT_EQ(fast.row_scale.size(), reference.row_scale.size());
-        for (size_t i = 0; i < reference.row_scale.size(); ++i)
-          ASSERT_NEAR(fast.row_scale[i], reference.row_scale[i], 1e-5 * reference.row_scale[i]);
+        test::expectSameGraph(buildGraphCpu(in, o, kernel), buildNeighbourGraph(in, o, kernel));
       }
     }
 }
@@ -124,7 +113,7 @@ TEST_F(CrfCpuAgainstDevice, DenseCrfOnTheCpuEqualsTheOneOnTheDevice) {
   // The default options (capped stratified graphs, symmetric normalisation) on a noisy room:
   // both paths order the points alike and keep the same neighbours, so Q agrees to rounding.
   const synth::NoisyCloud cloud = synth::noisyRoomCloud(30'000, 0.65, 4);
-  const CrfInput in = roomInput(30'000, 4);
+  const CrfInput in = inputOf(cloud);
   const CrfOptions o = CrfOptions{}.resolved(cloud.median_depth);
   DenseCrfReport cpu_report, device_report;
   const std::vector<float> cpu = DenseCrf(o).run(in, &cpu_report);

@@ -12,6 +12,7 @@
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_graph_gpu.h"
 #include "gpu/crf/dense_crf.h"
+#include "support/crf_graphs.h"
 #include "support/gpu_fixture.h"
 #include "synth/noisy_cloud.h"
 
@@ -150,15 +151,7 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
         const NeighbourGraph cpu = buildNeighbourGraph(in, o, kernel);
         double gpu_ms = 0;
         const NeighbourGraph gpu = builder.build(in, o, kernel, &gpu_ms).download();
-        ASSERT_EQ(gpu.offset, cpu.offset);
-        ASSERT_EQ(gpu.index, cpu.index);
-        double worst = 0;
-        for (size_t e = 0; e < cpu.weight.size(); ++e)
-          worst = std::max(worst, std::abs(double(gpu.weight[e]) - cpu.weight[e]) /
-                                      std::max(1e-30, double(cpu.weight[e])));
-        EXPECT_LT(worst, 1e-5);
-        for (size_t i = 0; i < cpu.row_scale.size(); ++i)
-          ASSERT_NEAR(gpu.row_scale[i], cpu.row_scale[i], 1e-5 * cpu.row_scale[i]);
+        test::expectSameGraph(gpu, cpu);
         EXPECT_GT(gpu_ms, 0.0);
       }
     }
