@@ -14,6 +14,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include "app/command.h"
 #include "core/latency.h"
@@ -115,8 +117,16 @@ int runCrf(const CrfArgs& a) {
   map::PlyTable table = map::readPly(a.input);
   const double read_ms = millisecondsSince(start);
   const auto convert_start = std::chrono::steady_clock::now();
-  const gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
+  gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
   const double convert_ms = millisecondsSince(convert_start);
+  const size_t n = in.size(), m = static_cast<size_t>(in.classes);
+  // Each point's most probable class before the CRF, for the report: the input itself goes
+  // to the CRF, which frees it once the points are in spatial order.
+  std::vector<uint8_t> input_label(n);
+  for (size_t i = 0; i < n; ++i) {
+    const float* p = &in.probability[i * m];
+    input_label[i] = static_cast<uint8_t>(std::max_element(p, p + m) - p);
+  }
   gpu::crf::CrfOptions options;
   if (!a.options_file.empty()) options = gpu::crf::CrfOptions::fromFile(a.options_file);
   options.validate(in.classes);
@@ -132,14 +142,13 @@ int runCrf(const CrfArgs& a) {
     const auto setup_start = std::chrono::steady_clock::now();
     gpu::crf::DenseCrf crf(*runner.context, in.classes, options);
     runner.setup_ms += millisecondsSince(setup_start);
-    q = crf.run(in, &report);
+    q = crf.run(std::move(in), &report);
   } else {
-    q = gpu::crf::DenseCrf(options).run(in, &report);
+    q = gpu::crf::DenseCrf(options).run(std::move(in), &report);
   }
   const std::string& device = runner.description;
   const double setup_ms = runner.setup_ms;
 
-  const size_t n = in.size(), m = static_cast<size_t>(in.classes);
   // The labels, their confidences and Q follow the input's columns in every row, made as the
   // rows are written.
   map::PlyAppendedColumns appended{{{"label", "uchar"}, {"confidence", "float"}}, {}};
@@ -148,9 +157,8 @@ int runCrf(const CrfArgs& a) {
   appended.fill = [&](size_t first, size_t count, double* out) {
     for (size_t i = first; i < first + count; ++i, out += m + 2) {
       const float* row = &q[i * m];
-      const float* p = &in.probability[i * m];
       const size_t best = static_cast<size_t>(std::max_element(row, row + m) - row);
-      changed += best != static_cast<size_t>(std::max_element(p, p + m) - p);
+      changed += best != input_label[i];
       out[0] = static_cast<double>(best);
       out[1] = row[best];
       std::copy_n(row, m, out + 2);

@@ -221,7 +221,7 @@ void update(const Iteration& it, size_t begin, size_t end, const float* q, float
 }
 
 template <int S>
-std::vector<float> iterate(const CrfInput& in, const Iteration& it) {
+std::vector<float> iterate(const CrfInput& in, Iteration& it) {
   const size_t n = in.size();
   const int m = in.classes;
   // Rows start on cache lines (a row of 16 classes is one line), so a neighbour's row costs
@@ -240,6 +240,9 @@ std::vector<float> iterate(const CrfInput& in, const Iteration& it) {
     parallelFor(n, [&](size_t begin, size_t end) { update<S>(it, begin, end, q, next); });
     std::swap(q, next);
   }
+  // What the result does not need goes before the result takes its place.
+  (q == aligned(q_storage) ? next_storage : q_storage) = std::vector<float>();
+  it.log_p = std::vector<float>();
   std::vector<float> out = vectorInHugePages<float>(n * m);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) std::copy_n(&q[i * S], m, &out[i * m]);

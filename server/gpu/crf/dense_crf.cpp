@@ -102,6 +102,14 @@ DenseCrf::DenseCrf(const CrfOptions& options) : options_(options) {}
 DenseCrf::~DenseCrf() = default;
 
 std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
+  return run(in, nullptr, report);
+}
+
+std::vector<float> DenseCrf::run(CrfInput&& in, DenseCrfReport* report) {
+  return run(in, &in, report);
+}
+
+std::vector<float> DenseCrf::run(const CrfInput& in, CrfInput* release, DenseCrfReport* report) {
   DenseCrfReport r;
   const auto start = std::chrono::steady_clock::now();
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
@@ -111,6 +119,7 @@ std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
   const double theta = std::min(options_.theta_pn, options_.theta_ps);
   const std::vector<uint32_t> order = mortonOrder(in.position, std::max(theta, 1e-12));
   const CrfInput sorted = permuted(in, order);
+  if (release != nullptr) *release = CrfInput{};  // `in` is gone from here on
   r.order_ms = msSince(start);
   const std::vector<float> q_sorted = device_ ? runOnDevice(sorted, r) : runOnCpu(sorted, r);
   std::vector<float> q = vectorInHugePages<float>(n * m);

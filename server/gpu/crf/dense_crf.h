@@ -63,9 +63,14 @@ class DenseCrf {
   ~DenseCrf();
   // Q, N x classes in the input's order.
   std::vector<float> run(const CrfInput& input, DenseCrfReport* report = nullptr);
+  // The same, freeing the input once it is in spatial order: 32 MB less at the peak for a
+  // 400 k-point cloud of 14 classes.
+  std::vector<float> run(CrfInput&& input, DenseCrfReport* report = nullptr);
 
  private:
   struct OnDevice;
+  // `release`: the input itself, to free (or null).
+  std::vector<float> run(const CrfInput& input, CrfInput* release, DenseCrfReport* report);
   // Q of `sorted` (spatial order) in that order; fills the report's graph and iteration parts.
   std::vector<float> runOnDevice(const CrfInput& sorted, DenseCrfReport& report);
   std::vector<float> runOnCpu(const CrfInput& sorted, DenseCrfReport& report) const;
