@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 #include <stdexcept>
+#include <utility>
 
 #include "core/huge_pages.h"
 #include "core/parallel.h"
@@ -276,9 +277,9 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
   std::vector<float> q;
   if (in.position.empty()) {
   } else if (gpu::crf::runsOnCpu(path, &context_.info())) {
-    q = gpu::crf::DenseCrf(options).run(in, report);
+    q = gpu::crf::DenseCrf(options).run(std::move(in), report);
   } else {
-    q = gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(in, report);
+    q = gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(std::move(in), report);
   }
   for (size_t k = 0; k < region.points.size(); ++k) {
     if (!region.replace[k]) continue;
