@@ -383,23 +383,6 @@ struct CrfBenchOptions {
   std::string device;
 };
 
-// The plain C++ reference on points in spatial order: graphs, then iterations.
-struct ReferenceCrf {
-  std::vector<float> q;  // in the points' order
-  double graph_ms = 0, iterations_ms = 0;
-};
-
-ReferenceCrf referenceCrf(const gpu::crf::CrfInput& sorted, const gpu::crf::CrfOptions& options) {
-  ReferenceCrf r;
-  gpu::crf::NeighbourGraph g1, g2;
-  r.graph_ms = wallMs([&] {
-    g1 = gpu::crf::buildNeighbourGraph(sorted, options, 1);
-    g2 = gpu::crf::buildNeighbourGraph(sorted, options, 2);
-  });
-  r.iterations_ms = wallMs([&] { r.q = gpu::crf::meanField(sorted, options, g1, g2); });
-  return r;
-}
-
 // The CRF on the noisy room cloud (35 % of the points wrong): graph build and iterations on the
 // Vulkan device, on the CPU's cores and in the plain C++ reference, which path --device auto
 // takes here, and the labelling accuracy before and after.
@@ -437,14 +420,12 @@ int benchCrf(const CrfBenchOptions& o) {
   crf.run(input(warm_cloud), &first_report);
   const std::vector<float> q = crf.run(in, &gpu_report);
   // The C++ path (what --device auto takes on a CPU implementation of Vulkan), then the
-  // plain reference on the same spatially ordered points.
+  // plain reference.
   gpu::crf::DenseCrfReport cpu_report;
   const std::vector<float> q_cpu = gpu::crf::DenseCrf(options).run(in, &cpu_report);
-  const std::vector<uint32_t> order =
-      gpu::crf::mortonOrder(in.position, std::min(options.theta_pn, options.theta_ps));
-  const ReferenceCrf reference = referenceCrf(gpu::crf::permuted(in, order), options);
-  const std::vector<float>& q_ref = reference.q;
-  const double ref_graph_ms = reference.graph_ms, ref_iterations_ms = reference.iterations_ms;
+  gpu::crf::DenseCrfReport ref_report;
+  const std::vector<float> q_ref = gpu::crf::DenseCrf::reference(options).run(in, &ref_report);
+  const double ref_graph_ms = ref_report.graph_ms, ref_iterations_ms = ref_report.iterations_ms;
   auto accuracy = [&](const std::vector<float>& probabilities) {
     size_t right = 0;
     for (size_t i = 0; i < cloud.truth.size(); ++i) {
@@ -453,14 +434,13 @@ int benchCrf(const CrfBenchOptions& o) {
     }
     return static_cast<double>(right) / cloud.truth.size();
   };
-  // q is in the input's order, q_ref in the sorted one.
-  double max_diff = 0, cpu_max_diff = 0;
-  for (size_t i = 0; i < q.size(); ++i)
-    cpu_max_diff = std::max(cpu_max_diff, double(std::abs(q[i] - q_cpu[i])));
-  for (size_t k = 0; k < order.size(); ++k)
-    for (int c = 0; c < o.classes; ++c)
-      max_diff = std::max(max_diff,
-                          double(std::abs(q[order[k] * o.classes + c] - q_ref[k * o.classes + c])));
+  auto maxDifference = [&](const std::vector<float>& other) {
+    double worst = 0;
+    for (size_t i = 0; i < q.size(); ++i)
+      worst = std::max(worst, double(std::abs(q[i] - other[i])));
+    return worst;
+  };
+  const double max_diff = maxDifference(q_ref), cpu_max_diff = maxDifference(q_cpu);
   const double ref_total_ms = ref_graph_ms + ref_iterations_ms;
   std::cout << nlohmann::json{{"benchmark", "crf"},
                               {"points", cloud.truth.size()},

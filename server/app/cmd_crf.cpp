@@ -20,8 +20,6 @@
 #include "app/command.h"
 #include "core/latency.h"
 #include "gpu/context.h"
-#include "gpu/crf/crf_gpu.h"
-#include "gpu/crf/crf_reference.h"
 #include "gpu/crf/dense_crf.h"
 #include "gpu/device_info.h"
 #include "gpu/instance.h"
@@ -35,22 +33,6 @@ struct CrfArgs {
   std::string input, output, options_file, device = "auto";
   bool reference = false;
 };
-
-// The C++ path: both graphs and the iterations on all cores.
-std::vector<float> runReference(const gpu::crf::CrfInput& in, const gpu::crf::CrfOptions& options,
-                                gpu::crf::DenseCrfReport* report) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const gpu::crf::NeighbourGraph g1 = gpu::crf::buildNeighbourGraph(in, options, 1);
-  const gpu::crf::NeighbourGraph g2 = gpu::crf::buildNeighbourGraph(in, options, 2);
-  const auto t1 = std::chrono::steady_clock::now();
-  std::vector<float> q = gpu::crf::meanField(in, options, g1, g2);
-  const auto t2 = std::chrono::steady_clock::now();
-  report->graph_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  report->iterations_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
-  report->total_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
-  report->edges[0] = g1.index.size(), report->edges[1] = g2.index.size();
-  return q;
-}
 
 // The Vulkan device a plain Context would take (SEMAP_VK_DEVICE or the best), or none
 // with why: what --device auto decides by. Its handle is not kept, only what it is.
@@ -137,7 +119,7 @@ int runCrf(const CrfArgs& a) {
   gpu::crf::DenseCrfReport report;
   std::vector<float> q;
   if (runner.reference) {
-    q = runReference(in, options, &report);
+    q = gpu::crf::DenseCrf::reference(options).run(std::move(in), &report);
   } else if (runner.context) {
     const auto setup_start = std::chrono::steady_clock::now();
     gpu::crf::DenseCrf crf(*runner.context, in.classes, options);

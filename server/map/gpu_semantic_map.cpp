@@ -275,12 +275,10 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
     }
   });
   std::vector<float> q;
-  if (in.position.empty()) {
-  } else if (gpu::crf::runsOnCpu(path, &context_.info())) {
-    q = gpu::crf::DenseCrf(options).run(std::move(in), report);
-  } else {
-    q = gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(std::move(in), report);
-  }
+  if (!in.position.empty())
+    q = gpu::crf::runsOnCpu(path, &context_.info())
+            ? gpu::crf::DenseCrf(options).run(std::move(in), report)
+            : gpu::crf::DenseCrf(context_, static_cast<int>(m), options).run(std::move(in), report);
   for (size_t k = 0; k < region.points.size(); ++k) {
     if (!region.replace[k]) continue;
     const float* row = &q[k * m];

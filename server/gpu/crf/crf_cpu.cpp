@@ -98,41 +98,6 @@ void buildRows(const CrfInput& in, const CellGrid& grid, const Kernel& kernel, u
   });
 }
 
-// Sum of each row's weights.
-std::vector<double> degrees(const NeighbourGraph& g) {
-  const size_t n = g.offset.size() - 1;
-  std::vector<double> d(n, 0.0);
-  parallelFor(n, [&](size_t begin, size_t end) {
-    for (size_t i = begin; i < end; ++i)
-      for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e) d[i] += g.weight[e];
-  });
-  return d;
-}
-
-void normalise(NeighbourGraph& g, Normalisation normalisation) {
-  const size_t n = g.offset.size() - 1;
-  g.row_scale.assign(n, 1.0f);
-  if (normalisation == Normalisation::None || n == 0) return;
-  const std::vector<double> d = degrees(g);
-  if (normalisation == Normalisation::Symmetric) {
-    std::vector<double> inverse_root(n);
-    for (size_t i = 0; i < n; ++i) inverse_root[i] = d[i] > 0 ? 1.0 / std::sqrt(d[i]) : 0.0;
-    parallelFor(n, [&](size_t begin, size_t end) {
-      for (size_t i = begin; i < end; ++i)
-        for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e)
-          g.weight[e] =
-              static_cast<float>(g.weight[e] * inverse_root[i] * inverse_root[g.index[e]]);
-    });
-  } else if (normalisation == Normalisation::After) {
-    for (size_t i = 0; i < n; ++i) g.row_scale[i] = d[i] > 0 ? static_cast<float>(1.0 / d[i]) : 0;
-  } else if (normalisation == Normalisation::Mean) {
-    double sum = 0;
-    for (double v : d) sum += v;
-    std::fill(g.row_scale.begin(), g.row_scale.end(),
-              sum > 0 ? static_cast<float>(static_cast<double>(n) / sum) : 0.0f);
-  }
-}
-
 }  // namespace
 
 NeighbourGraph buildGraphCpu(const CrfInput& in, const CrfOptions& o, int kernel) {
@@ -150,7 +115,7 @@ NeighbourGraph buildGraphCpu(const CrfInput& in, const CrfOptions& o, int kernel
                         static_cast<float>(1 / (2 * theta_g * theta_g))};
   NeighbourGraph g;
   buildRows(in, grid, compared, static_cast<uint32_t>(o.max_neighbours), g);
-  normalise(g, o.normalisation);
+  normaliseGraph(g, o.normalisation);
   return g;
 }
 
@@ -168,12 +133,12 @@ struct Iteration {
   std::vector<double> compat;  // classes x classes, row-major; empty for Potts
 };
 
-// sum_j w_ij q_j over a row into f (S floats).
 // Neighbours' rows of Q are fetched this many edges ahead (into the next point's row where
 // this one ends): they are scattered over the map's Q, and waiting on each in turn is what
 // the loop would otherwise spend its time on.
 constexpr uint32_t kPrefetchDistance = 16;
 
+// sum_j w_ij q_j over a row into f (S floats).
 template <int S>
 inline void gather(const NeighbourGraph& g, size_t i, const float* q, float* f) {
   for (int c = 0; c < S; ++c) f[c] = 0;

@@ -117,30 +117,43 @@ NeighbourGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>
   }
   g.index.resize(g.offset[n]);
   g.weight.resize(g.offset[n]);
-  g.row_scale.assign(n, 1.0f);
-  std::vector<double> degree(n, 0);
   for (size_t i = 0; i < n; ++i)
     for (size_t e = 0; e < lists[i].size(); ++e) {
       g.index[g.offset[i] + e] = lists[i][e].second;
       g.weight[g.offset[i] + e] = lists[i][e].first;
-      degree[i] += lists[i][e].first;
     }
-  if (o.normalisation == Normalisation::Symmetric) {
+  normaliseGraph(g, o.normalisation);
+  return g;
+}
+
+void normaliseGraph(NeighbourGraph& g, Normalisation normalisation) {
+  const size_t n = g.offset.size() - 1;
+  g.row_scale.assign(n, 1.0f);
+  if (normalisation == Normalisation::None || n == 0) return;
+  std::vector<double> degree(n, 0.0);
+  parallelFor(n, [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i)
+      for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e) degree[i] += g.weight[e];
+  });
+  if (normalisation == Normalisation::Symmetric) {
+    std::vector<double> inverse_root(n);
     for (size_t i = 0; i < n; ++i)
-      for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e) {
-        const double d = degree[i] * degree[g.index[e]];
-        g.weight[e] = d > 0 ? static_cast<float>(g.weight[e] / std::sqrt(d)) : 0.0f;
-      }
-  } else if (o.normalisation == Normalisation::After) {
+      inverse_root[i] = degree[i] > 0 ? 1.0 / std::sqrt(degree[i]) : 0.0;
+    parallelFor(n, [&](size_t begin, size_t end) {
+      for (size_t i = begin; i < end; ++i)
+        for (uint32_t e = g.offset[i]; e < g.offset[i + 1]; ++e)
+          g.weight[e] =
+              static_cast<float>(g.weight[e] * inverse_root[i] * inverse_root[g.index[e]]);
+    });
+  } else if (normalisation == Normalisation::After) {
     for (size_t i = 0; i < n; ++i)
       g.row_scale[i] = degree[i] > 0 ? static_cast<float>(1.0 / degree[i]) : 0.0f;
-  } else if (o.normalisation == Normalisation::Mean && n > 0) {
+  } else if (normalisation == Normalisation::Mean) {
     double sum = 0;
     for (double d : degree) sum += d;
-    const float scale = sum > 0 ? static_cast<float>(n / sum) : 0.0f;
-    std::fill(g.row_scale.begin(), g.row_scale.end(), scale);
+    std::fill(g.row_scale.begin(), g.row_scale.end(),
+              sum > 0 ? static_cast<float>(static_cast<double>(n) / sum) : 0.0f);
   }
-  return g;
 }
 
 std::vector<float> meanField(const CrfInput& in, const CrfOptions& o,

@@ -57,6 +57,10 @@ struct CrfGraph {
 NeighbourGraph finalizeGraph(std::vector<std::vector<std::pair<float, uint32_t>>>& lists,
                              const CrfOptions& options);
 
+// Sets a graph's row scales and, for "symmetric", its weights from its kernel values, as
+// `normalisation` asks (every graph builder's last step).
+void normaliseGraph(NeighbourGraph& g, Normalisation normalisation);
+
 // Q after options.iterations updates over the two graphs; N x classes, rows sum to 1.
 std::vector<float> meanField(const CrfInput& input, const CrfOptions& options,
                              const NeighbourGraph& smoothness, const NeighbourGraph& semantic);

@@ -99,6 +99,13 @@ DenseCrf::DenseCrf(Context& context, int classes, const CrfOptions& options,
 
 DenseCrf::DenseCrf(const CrfOptions& options) : options_(options) {}
 
+DenseCrf DenseCrf::reference(const CrfOptions& options) {
+  DenseCrf crf(options);
+  crf.reference_ = true;
+  return crf;
+}
+
+DenseCrf::DenseCrf(DenseCrf&&) noexcept = default;
 DenseCrf::~DenseCrf() = default;
 
 std::vector<float> DenseCrf::run(const CrfInput& in, DenseCrfReport* report) {
@@ -159,12 +166,14 @@ std::vector<float> DenseCrf::runOnDevice(const CrfInput& sorted, DenseCrfReport&
 std::vector<float> DenseCrf::runOnCpu(const CrfInput& sorted, DenseCrfReport& r) const {
   r.on_cpu = true;
   const auto graph_start = std::chrono::steady_clock::now();
-  const NeighbourGraph g1 = buildGraphCpu(sorted, options_, 1);
-  const NeighbourGraph g2 = buildGraphCpu(sorted, options_, 2);
+  auto graph = reference_ ? buildNeighbourGraph : buildGraphCpu;
+  const NeighbourGraph g1 = graph(sorted, options_, 1);
+  const NeighbourGraph g2 = graph(sorted, options_, 2);
   r.graph_ms = msSince(graph_start);
   r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
   const auto iterations_start = std::chrono::steady_clock::now();
-  std::vector<float> q = meanFieldCpu(sorted, options_, g1, g2);
+  std::vector<float> q =
+      reference_ ? meanField(sorted, options_, g1, g2) : meanFieldCpu(sorted, options_, g1, g2);
   r.iterations_ms = msSince(iterations_start);
   return q;
 }

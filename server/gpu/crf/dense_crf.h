@@ -60,6 +60,10 @@ class DenseCrf {
   DenseCrf(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes = 0);
   // On the CPU's cores.
   explicit DenseCrf(const CrfOptions& options);
+  // The plain C++ reference (crf_reference.h) on the same spatially ordered points: the
+  // specification the other two are tested against.
+  static DenseCrf reference(const CrfOptions& options);
+  DenseCrf(DenseCrf&&) noexcept;
   ~DenseCrf();
   // Q, N x classes in the input's order.
   std::vector<float> run(const CrfInput& input, DenseCrfReport* report = nullptr);
@@ -77,6 +81,7 @@ class DenseCrf {
 
   CrfOptions options_;
   std::unique_ptr<OnDevice> device_;  // null on the CPU
+  bool reference_ = false;            // on the CPU: the reference, not crf_cpu.h
 };
 
 }  // namespace semap::gpu::crf
