@@ -14,6 +14,9 @@ semap_add_shader(fuse_labels_subgroup fuse_labels.comp DEFINES SEMAP_SUBGROUP_AP
 semap_add_shader(world_points world_points.comp)
 semap_add_shader(crf_iterate crf_iterate.comp)
 semap_add_shader(crf_graph crf_graph.comp)
+semap_add_shader(sort_bitonic sort_bitonic.comp)
+semap_add_shader(crf_cell_grid crf_cell_grid.comp)
+semap_add_shader(crf_map crf_map.comp)
 
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)
 add_custom_target(semap_shader_headers DEPENDS ${headers})

@@ -226,25 +226,52 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
                                 gpu::crf::CrfPath path) {
   if (size_ == 0) return;
   updateWorldPoints();
-  std::vector<Eigen::Vector4f> world = worldPositions();
-  const std::vector<Eigen::Vector4f> normals = worldNormals();
-  // Dynamic points stay out, as points without a pose do: a moving car is no neighbour of
-  // the road it was on.
-  for (size_t i = 0; i < size_; ++i)
-    if (dynamic_[i]) world[i].w() = 0.0f;
-  const std::vector<float> logp = logProbabilities();
   // Which points the CRF runs over, and which of them get its labels: the whole map where
   // some point has no CRF label yet from an earlier run or the kernels are not truncated.
   const double reach = options.radius_sigmas * std::max(options.theta_pn, options.theta_ps);
   const bool regional = scope == CrfScope::NewRegion && crf_covered_ > 0 && reach > 0;
-  CrfRegion region;
-  if (regional) {
-    region = changedRegion(world, crf_covered_, reach);
-  } else {
+  // The device path needs truncated kernels (its graphs are built there).
+  const bool on_device = !gpu::crf::runsOnCpu(path, &context_.info()) && options.radius_sigmas > 0;
+  std::vector<Eigen::Vector4f> world;
+  if (regional || !on_device) {
+    world = worldPositions();
+    // Dynamic points stay out, as points without a pose do: a moving car is no neighbour of
+    // the road it was on.
     for (size_t i = 0; i < size_; ++i)
-      if (world[i].w() != 0.0f) region.points.push_back(static_cast<uint32_t>(i));
-    region.replace.assign(region.points.size(), true);
+      if (dynamic_[i]) world[i].w() = 0.0f;
   }
+  const CrfRegion region = regional ? changedRegion(world, crf_covered_, reach) : wholeMapRegion();
+  if (on_device) {
+    gpu::crf::DenseCrfReport r;
+    regulariseOnDevice(options, r, region, regional);
+    if (report != nullptr) *report = r;
+  } else {
+    regulariseOnHost(options, report, world, region, regional, path);
+  }
+  crf_current_ = true;
+  crf_covered_ = size_;
+  last_crf_points_ = region.points.size();
+}
+
+CrfRegion GpuSemanticMap::wholeMapRegion() const {
+  CrfRegion region;
+  for (const PointRun& run : runs_) {
+    if (run.dynamic || run.keyframe >= has_pose_.size() || !has_pose_[run.keyframe]) continue;
+    const uint64_t first = uint64_t{run.block} * block_points_ + run.first;
+    for (uint32_t k = 0; k < run.count; ++k)
+      region.points.push_back(static_cast<uint32_t>(first + k));
+  }
+  region.replace.assign(region.points.size(), true);
+  return region;
+}
+
+void GpuSemanticMap::regulariseOnHost(const gpu::crf::CrfOptions& options,
+                                      gpu::crf::DenseCrfReport* report,
+                                      const std::vector<Eigen::Vector4f>& world,
+                                      const CrfRegion& region, bool regional,
+                                      gpu::crf::CrfPath path) {
+  const std::vector<Eigen::Vector4f> normals = worldNormals();
+  const std::vector<float> logp = logProbabilities();
   // Labels of the points not replaced: the fused ones, but in a regional run the last run's
   // for the points it covered.
   std::vector<uint32_t> label = labels();
@@ -292,9 +319,6 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
     b.crf_confidence.uploadSpan(std::span<const float>(confidence).subspan(at, b.count));
     at += b.count;
   }
-  crf_current_ = true;
-  crf_covered_ = size_;
-  last_crf_points_ = region.points.size();
 }
 
 template <typename T>

@@ -29,6 +29,8 @@
 #include "gpu/crf/dense_crf.h"
 #include "gpu/ops/fusion.h"
 #include "gpu/ops/world_points.h"
+#include "gpu/pipeline.h"
+#include "map/crf_region.h"
 #include "map/fusion_runs.h"
 
 namespace semap::map {
@@ -103,7 +105,9 @@ class GpuSemanticMap {
   // sets the CRF label and confidence of every point it covers. `options` with bandwidths
   // resolved for the map's scale. Points of keyframes without a pose, and dynamic points,
   // keep their fused label. `path`: on the map's device or on the CPU's cores (Auto: the
-  // faster for that device, gpu/crf/dense_crf.h).
+  // faster for that device, gpu/crf/dense_crf.h). On the device the CRF reads the map's
+  // buffers and writes its labels there (map/map_crf_device.cpp): nothing comes back but, for
+  // a regional run, the world positions that choose the region.
   enum class CrfScope { WholeMap, NewRegion };
   void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr,
                   CrfScope scope = CrfScope::WholeMap,
@@ -129,6 +133,15 @@ class GpuSemanticMap {
     uint32_t count = 0;
   };
   Block makeBlock();
+  // regularise() on the map's device, and on the host (the reference), over `region`.
+  void regulariseOnDevice(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport& report,
+                          const CrfRegion& region, bool regional);
+  // Every point of a posed keyframe that is not dynamic, all replaced (from the runs: nothing
+  // read from the device).
+  CrfRegion wholeMapRegion() const;
+  void regulariseOnHost(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report,
+                        const std::vector<Eigen::Vector4f>& world, const CrfRegion& region,
+                        bool regional, gpu::crf::CrfPath path);
   std::vector<float> transformTable() const;  // world_from_keyframe, 12 floats; 0: no pose
   template <typename T>
   std::vector<T> gather(gpu::Buffer Block::*member, size_t per_point) const;
@@ -149,6 +162,7 @@ class GpuSemanticMap {
   gpu::FuseLabelsOp fuse_;
   std::optional<gpu::FusionScratch> fusion_scratch_;  // grown as fusion tests more points
   gpu::WorldPointsOp world_points_;
+  std::unique_ptr<gpu::Pipeline> crf_gather_, crf_scatter_;  // shaders/crf_map.comp, on first use
 };
 
 }  // namespace semap::map

@@ -65,7 +65,7 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const NeighbourGraph& smoothn
   if (smoothness.offset.size() != n + 1 || semantic.offset.size() != n + 1)
     throw std::invalid_argument("crf: neighbour graphs do not match the input");
   if (n == 0) return {};
-  checkSize(in);
+  checkSize(n);
   const auto start = std::chrono::steady_clock::now();
   const uint32_t slice =
       slicePoints(n, static_cast<int>(std::max(maxRow(smoothness), maxRow(semantic))),
@@ -79,11 +79,8 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const NeighbourGraph& smoothn
   return q;
 }
 
-void CrfGpu::checkSize(const CrfInput& in) const {
-  const size_t n = in.size();
+void CrfGpu::checkSize(size_t n) const {
   const size_t m = static_cast<size_t>(classes_);
-  if (in.classes != classes_ || in.probability.size() != n * m)
-    throw std::invalid_argument("crf: input does not match the op's class count");
   if (n * ((m + 3) / 4) * 16 > edgeArrayLimit(context_.info(), 0))
     throw std::invalid_argument("crf: " + std::to_string(n) + " points of " + std::to_string(m) +
                                 " classes exceed one storage binding for Q; run the CRF on "
@@ -92,8 +89,32 @@ void CrfGpu::checkSize(const CrfInput& in) const {
 
 std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness,
                                const DeviceGraph& semantic, CrfTimings* timings) {
-  const size_t n = in.size();
+  if (in.classes != classes_ || in.probability.size() != in.size() * size_t(classes_))
+    throw std::invalid_argument("crf: input does not match the op's class count");
+  checkSize(in.size());
+  const auto start = std::chrono::steady_clock::now();
+  const DeviceCloud cloud = DeviceCloud::upload(context_, in);
+  const double upload_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const Buffer q = run(cloud, smoothness, semantic, timings);
+  if (timings != nullptr) timings->upload_ms = upload_ms;
+  return download(q, cloud.points, cloud.classes);
+}
+
+std::vector<float> CrfGpu::download(const Buffer& q, uint32_t points, uint32_t classes) {
+  const size_t m = classes, stride = DeviceCloud::stride(classes);
+  std::vector<float> padded(points * stride), result(points * m);
+  if (points == 0) return result;
+  q.downloadSpan(std::span<float>(padded));
+  for (size_t i = 0; i < points; ++i) std::copy_n(&padded[i * stride], m, &result[i * m]);
+  return result;
+}
+
+Buffer CrfGpu::run(const DeviceCloud& cloud, const DeviceGraph& smoothness,
+                   const DeviceGraph& semantic, CrfTimings* timings) {
+  const size_t n = cloud.points;
   const size_t m = static_cast<size_t>(classes_);
+  if (cloud.classes != m) throw std::invalid_argument("crf: cloud does not match the op's classes");
   if (smoothness.points() != n || semantic.points() != n ||
       smoothness.slices.size() != semantic.slices.size())
     throw std::invalid_argument("crf: neighbour graphs do not match the input");
@@ -103,33 +124,23 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
         smoothness.slices[k].stride != smoothness.slices[0].stride ||
         semantic.slices[k].stride != semantic.slices[0].stride)
       throw std::invalid_argument("crf: the two kernels' graphs are sliced differently");
-  if (n == 0) return {};
-  checkSize(in);
-  const auto start = std::chrono::steady_clock::now();
-  // Rows padded to whole vec4 groups (shaders/crf_iterate.comp): Q = 0, log P = -1e30.
-  const size_t stride = (m + 3) / 4 * 4;
-  std::vector<float> log_p(n * stride, -1e30f), q0(n * stride, 0.0f);
-  for (size_t i = 0; i < n; ++i)
-    for (size_t c = 0; c < m; ++c) {
-      const float p = in.probability[i * m + c];
-      q0[i * stride + c] = p;
-      log_p[i * stride + c] = std::log(std::max(p, 1e-30f));
-    }
+  checkSize(n);
+  const size_t stride = cloud.stride();
   std::vector<float> compat(m * stride, 0.0f);
   for (size_t l = 0; l < options_.compat.size(); ++l)
     for (size_t c = 0; c < m; ++c)
       compat[l * stride + c] = static_cast<float>(options_.compat[l][c]);
-  const Buffer log_p_buffer = uploadBuffer(context_, log_p, "crf.log_p");
-  Buffer q[2] = {uploadBuffer(context_, q0, "crf.q0"),
-                 Buffer(context_, n * stride * 4, MemoryUsage::Device, "crf.q1")};
   const Buffer compat_buffer = uploadBuffer(context_, compat, "crf.compat");
-  const auto uploaded = std::chrono::steady_clock::now();
+  const uint64_t bytes = std::max<uint64_t>(16, n * stride * 4);
+  Buffer q[2] = {Buffer(context_, bytes, MemoryUsage::Device, "crf.q0"),
+                 Buffer(context_, bytes, MemoryUsage::Device, "crf.q1")};
 
   const Pipeline& iterate = smoothness.slices.empty()
                                 ? pipeline(0, 0)
                                 : pipeline(smoothness.slices[0].stride, semantic.slices[0].stride);
   Recorder recorder(context_);
   recorder.timestamp("start");
+  if (n > 0) recorder.copy(cloud.probability, 0, q[0], 0, n * stride * 4);
   for (int it = 0; it < options_.iterations; ++it) {
     const Buffer& from = q[it % 2];
     const Buffer& to = q[(it + 1) % 2];
@@ -140,7 +151,7 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
                              static_cast<float>(options_.w2)};
       recorder.dispatch(
           iterate,
-          {read(log_p_buffer), read(from), write(to), read(s1.offset.chunk(0)), read(s1.index),
+          {read(cloud.log_p), read(from), write(to), read(s1.offset.chunk(0)), read(s1.index),
            read(s1.weight), read(smoothness.row_scale), read(s2.offset.chunk(0)), read(s2.index),
            read(s2.weight), read(semantic.row_scale), read(compat_buffer)},
           push, Grid::linear((s1.count + workgroup_size_ - 1) / workgroup_size_, context_.info()));
@@ -148,14 +159,8 @@ std::vector<float> CrfGpu::run(const CrfInput& in, const DeviceGraph& smoothness
   }
   recorder.timestamp("iterations");
   recorder.submitAndWait();
-  std::vector<float> padded(n * stride), result(n * m);
-  q[options_.iterations % 2].downloadSpan(std::span<float>(padded));
-  for (size_t i = 0; i < n; ++i) std::copy_n(&padded[i * stride], m, &result[i * m]);
-  if (timings != nullptr) {
-    timings->upload_ms = std::chrono::duration<double, std::milli>(uploaded - start).count();
-    timings->iterations_ms = recorder.totalMs();
-  }
-  return result;
+  if (timings != nullptr) timings->iterations_ms = recorder.totalMs();
+  return std::move(q[options_.iterations % 2]);
 }
 
 }  // namespace semap::gpu::crf

@@ -12,6 +12,7 @@
 #include "gpu/buffer.h"
 #include "gpu/crf/crf_options.h"
 #include "gpu/crf/crf_reference.h"
+#include "gpu/crf/device_cloud.h"
 #include "gpu/crf/device_graph.h"
 #include "gpu/pipeline.h"
 
@@ -36,11 +37,15 @@ class CrfGpu {
   // Graphs sliced alike (as CrfGraphBuilderGpu makes them for the same options and limit).
   std::vector<float> run(const CrfInput& input, const DeviceGraph& smoothness,
                          const DeviceGraph& semantic, CrfTimings* timings = nullptr);
+  // The same on a cloud in device memory; Q stays there (rows as the cloud's `probability`).
+  Buffer run(const DeviceCloud& cloud, const DeviceGraph& smoothness, const DeviceGraph& semantic,
+             CrfTimings* timings = nullptr);
+  // Q from run(), N x classes on the host.
+  static std::vector<float> download(const Buffer& q, uint32_t points, uint32_t classes);
 
  private:
-  // Throws when the input's classes differ from the op's or its per-point arrays exceed one
-  // binding.
-  void checkSize(const CrfInput& input) const;
+  // Throws when `points` rows of Q exceed one binding.
+  void checkSize(size_t points) const;
   // The update for the graphs' row layouts (GraphSlice::stride), built on first use.
   const Pipeline& pipeline(uint32_t stride1, uint32_t stride2);
 

@@ -7,6 +7,7 @@
 #include "gpu/buffer.h"
 #include "gpu/context.h"
 #include "gpu/crf/cell_grid.h"
+#include "gpu/crf/cell_grid_gpu.h"
 #include "gpu/recorder.h"
 #include "gpu/split_array.h"
 #include "shaders/crf_graph.h"
@@ -45,9 +46,10 @@ std::span<const std::byte> asBytes(const GraphPush& push) {
 
 }  // namespace
 
-CrfGraphBuilderGpu::CrfGraphBuilderGpu(Context& context, uint64_t edge_array_bytes)
+CrfGraphBuilderGpu::CrfGraphBuilderGpu(Context& context, uint64_t edge_array_bytes, GridBuild grid)
     : context_(context),
       edge_array_bytes_(edge_array_bytes),
+      grids_(context, grid),
       scan_(context, ElementType::U32),
       sum_(context, ElementType::U32, ReduceOp::Kind::Sum) {}
 
@@ -66,42 +68,33 @@ const Pipeline& CrfGraphBuilderGpu::pipeline(uint32_t mode, uint32_t features, b
   return *slot;
 }
 
-// Long because it records one build of the graph on the device: the uploaded buffers, the
-// push constants and the bindings are shared by the count, fill and normalise passes of
-// both paths (capped rows, or counted and scanned ones), in the order they are submitted.
 DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, int kernel,
+                                      double* gpu_ms) {
+  return build(DeviceCloud::upload(context_, in), o, kernel, gpu_ms);
+}
+
+// Long because it records one build of the graph on the device: the cloud's buffers, the
+// grid's, the push constants and the bindings are shared by the count, fill and normalise
+// passes of both paths (capped rows, or counted and scanned ones), in the order they are
+// submitted.
+DeviceGraph CrfGraphBuilderGpu::build(const DeviceCloud& cloud, const CrfOptions& o, int kernel,
                                       double* gpu_ms) {
   if (!(o.radius_sigmas > 0))
     throw std::invalid_argument("crf graph on the GPU: needs radius_sigmas > 0");
-  const size_t n = in.size();
+  const size_t n = cloud.points;
   const double theta_p = kernel == 1 ? o.theta_pn : o.theta_ps;
   const double theta_g = kernel == 1 ? o.theta_n : o.theta_s;
-  const uint32_t features = kernel == 1 ? 3u : static_cast<uint32_t>(in.classes);
+  const uint32_t features = kernel == 1 ? 3u : cloud.classes;
   const uint64_t binding = edgeArrayLimit(context_.info(), 0);
   if (n * ((features + 3) / 4) * 16 > binding || n * 16 > binding)
     throw std::invalid_argument("crf graph on the GPU: " + std::to_string(n) +
                                 " points exceed one storage binding");
 
-  const CellGrid grid = buildCellGrid(in.position, o.radius_sigmas * theta_p);
-  std::vector<float> position(4 * n);
-  std::vector<int32_t> cells(4 * n, 0);
-  const uint32_t stride = (features + 3) / 4 * 4;  // vec4 groups, zero-padded
-  std::vector<float> feature(n * stride, 0.0f);
-  for (size_t i = 0; i < n; ++i) {
-    for (int a = 0; a < 3; ++a) {
-      position[4 * i + a] = in.position[i][a];
-      cells[4 * i + a] = grid.cell_of[i][a];
-    }
-    cells[4 * i + 3] = static_cast<int32_t>(grid.cell_index[i]);
-    for (uint32_t f = 0; f < features; ++f)
-      feature[i * stride + f] = kernel == 1 ? in.normal[i][f] : in.probability[i * features + f];
-  }
-  const Buffer position_buffer = uploadBuffer(context_, position, "crf_graph.position");
-  const Buffer cell_buffer = uploadBuffer(context_, cells, "crf_graph.cells");
-  const Buffer order_buffer = uploadBuffer(context_, grid.order, "crf_graph.order");
-  const Buffer first_cell_buffer = uploadBuffer(context_, grid.first_cell, "crf_graph.first_cell");
-  const Buffer occupied_buffer = uploadBuffer(context_, grid.occupied, "crf_graph.occupied");
-  const Buffer feature_buffer = uploadBuffer(context_, feature, "crf_graph.features");
+  double grid_ms = 0;
+  const DeviceCellGrid grid =
+      grids_.build(cloud.position, cloud.points, o.radius_sigmas * theta_p, &grid_ms);
+  const Buffer& position_buffer = cloud.position;
+  const Buffer& feature_buffer = kernel == 1 ? cloud.normal : cloud.probability;
   const Buffer degree(context_, std::max<size_t>(16, 4 * n), MemoryUsage::Device,
                       "crf_graph.degree");
   DeviceGraph graph;
@@ -144,10 +137,10 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
   const Buffer unused(context_, 16, MemoryUsage::Device, "crf_graph.unused");
   auto bindings = [&](const SplitArray& row, const Buffer& index, const Buffer& weight) {
     return std::array<Binding, 11>{
-        read(position_buffer),      read(cell_buffer),    read(order_buffer),
-        read(first_cell_buffer),    read(feature_buffer), readWrite(row.chunk(0)),
+        read(position_buffer),      read(grid.cell_of),   read(grid.order),
+        read(grid.first_cell),      read(feature_buffer), readWrite(row.chunk(0)),
         readWrite(index),           readWrite(weight),    readWrite(degree),
-        readWrite(graph.row_scale), read(occupied_buffer)};
+        readWrite(graph.row_scale), read(grid.occupied)};
   };
   // With a cap of K, each row is written once into its K slots and stays there (a slotted
   // slice); without, a count pass and a scan size the rows first.
@@ -227,7 +220,7 @@ DeviceGraph CrfGraphBuilderGpu::build(const CrfInput& in, const CrfOptions& o, i
       graph.edges += edges[k];
     }
   }
-  if (gpu_ms != nullptr) *gpu_ms = count_ms + fill_ms + filling.totalMs();
+  if (gpu_ms != nullptr) *gpu_ms = grid_ms + count_ms + fill_ms + filling.totalMs();
   return graph;
 }
 

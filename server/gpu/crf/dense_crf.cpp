@@ -85,9 +85,11 @@ CrfInput permuted(const CrfInput& in, const std::vector<uint32_t>& order) {
 }
 
 struct DenseCrf::OnDevice {
-  OnDevice(Context& context, int classes, const CrfOptions& options, uint64_t edge_array_bytes)
-      : iterations(context, classes, options, edge_array_bytes),
-        graphs(context, edge_array_bytes) {}
+  OnDevice(Context& on, int classes, const CrfOptions& options, uint64_t edge_array_bytes)
+      : context(on),
+        iterations(on, classes, options, edge_array_bytes),
+        graphs(on, edge_array_bytes) {}
+  Context& context;
   CrfGpu iterations;
   CrfGraphBuilderGpu graphs;
 };
@@ -141,24 +143,36 @@ std::vector<float> DenseCrf::run(const CrfInput& in, CrfInput* release, DenseCrf
 std::vector<float> DenseCrf::runOnDevice(const CrfInput& sorted, DenseCrfReport& r) {
   const auto graph_start = std::chrono::steady_clock::now();
   r.graph_on_gpu = options_.radius_sigmas > 0;
-  CrfTimings timings;
-  std::vector<float> q;
-  if (r.graph_on_gpu) {
-    double device_ms = 0;
-    const DeviceGraph g1 = device_->graphs.build(sorted, options_, 1, &device_ms);
-    r.graph_device_ms += device_ms;
-    const DeviceGraph g2 = device_->graphs.build(sorted, options_, 2, &device_ms);
-    r.graph_device_ms += device_ms;
-    r.graph_ms = msSince(graph_start);
-    r.edges[0] = g1.edges, r.edges[1] = g2.edges;
-    q = device_->iterations.run(sorted, g1, g2, &timings);
-  } else {
+  if (!r.graph_on_gpu) {
     const NeighbourGraph g1 = buildNeighbourGraph(sorted, options_, 1);
     const NeighbourGraph g2 = buildNeighbourGraph(sorted, options_, 2);
     r.graph_ms = msSince(graph_start);
     r.edges[0] = g1.index.size(), r.edges[1] = g2.index.size();
-    q = device_->iterations.run(sorted, g1, g2, &timings);
+    CrfTimings timings;
+    std::vector<float> q = device_->iterations.run(sorted, g1, g2, &timings);
+    r.iterations_ms = timings.iterations_ms;
+    return q;
   }
+  const DeviceCloud cloud = DeviceCloud::upload(device_->context, sorted);
+  const Buffer q = runOnDevice(cloud, r, graph_start);
+  return CrfGpu::download(q, cloud.points, cloud.classes);
+}
+
+Buffer DenseCrf::runOnDevice(const DeviceCloud& cloud, DenseCrfReport& r,
+                             std::chrono::steady_clock::time_point graph_start) {
+  if (!device_) throw std::logic_error("crf: a CPU DenseCrf has no device");
+  if (!(options_.radius_sigmas > 0))
+    throw std::invalid_argument("crf on a device cloud: needs radius_sigmas > 0");
+  r.graph_on_gpu = true;
+  double device_ms = 0;
+  const DeviceGraph g1 = device_->graphs.build(cloud, options_, 1, &device_ms);
+  r.graph_device_ms += device_ms;
+  const DeviceGraph g2 = device_->graphs.build(cloud, options_, 2, &device_ms);
+  r.graph_device_ms += device_ms;
+  r.graph_ms = msSince(graph_start);
+  r.edges[0] = g1.edges, r.edges[1] = g2.edges;
+  CrfTimings timings;
+  Buffer q = device_->iterations.run(cloud, g1, g2, &timings);
   r.iterations_ms = timings.iterations_ms;
   return q;
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <memory>
 #include <string>
 #include <utility>
@@ -70,6 +71,13 @@ class DenseCrf {
   // The same, freeing the input once it is in spatial order: 32 MB less at the peak for a
   // 400 k-point cloud of 14 classes.
   std::vector<float> run(CrfInput&& input, DenseCrfReport* report = nullptr);
+  // On a cloud already in device memory, in its own order (a device gathers neighbours from
+  // its cache as well from any order: no spatial sort); Q stays on the device, rows as the
+  // cloud's. Needs the device and truncated kernels (radius_sigmas > 0). Fills the report's
+  // graph and iteration parts.
+  Buffer runOnDevice(
+      const DeviceCloud& cloud, DenseCrfReport& report,
+      std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now());
 
  private:
   struct OnDevice;

@@ -138,6 +138,9 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
   const CrfInput in{static_cast<int>(cloud.classes.size()), cloud.position, cloud.normal,
                     cloud.probability};
   CrfGraphBuilderGpu builder(context());
+  // The cell grid built where the device wants it and on the device itself (a CPU device
+  // has the host build it).
+  CrfGraphBuilderGpu device_grid_builder(context(), 0, GridBuild::Device);
   for (int keep : {16, 0})
     for (Normalisation normalisation :
          {Normalisation::After, Normalisation::Symmetric, Normalisation::Mean}) {
@@ -153,6 +156,7 @@ TEST_F(CrfGpuExactTest, GraphOnTheGpuEqualsTheReference) {
         const NeighbourGraph gpu = builder.build(in, o, kernel, &gpu_ms).download();
         test::expectSameGraph(gpu, cpu);
         EXPECT_GT(gpu_ms, 0.0);
+        test::expectSameGraph(device_grid_builder.build(in, o, kernel).download(), cpu);
       }
     }
   // "Strongest": the same rows, but for near-ties at the K-th place (GPU and C++ exp round

@@ -192,30 +192,61 @@ TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
 }
 
 TEST_F(SemanticMapTest, TheCrfOnTheCpuLabelsTheMapAsTheDeviceDoes) {
-  // On lavapipe Auto takes the CPU's cores; both paths read the same map and give its points
-  // the same labels.
+  // On lavapipe Auto takes the CPU's cores. The device path runs on the map's own buffers
+  // in map order, the CPU path on a host copy in spatial order. With every neighbour within
+  // the radius kept, the graphs are the same up to the order of their rows, and so are the
+  // labels; with 32 sampled neighbours each path samples its own (the samples follow the
+  // order), and both label the map alike.
   const RenderedRoom room;
-  GpuSemanticMap map(context(), {.classes = room.classes});
-  for (const RenderedRoom::View& view : room.views) {
-    map.setKeyframePose(view.observation.keyframe, Sim3(view.pose));
-    map.addPoints(view.points);
-    map.fuse(view.observation);
+  // In one block, or in a dozen (each block's points are gathered and labelled by their own
+  // dispatches).
+  for (uint32_t block_points : {0u, 4096u}) {
+    SCOPED_TRACE("block points " + std::to_string(block_points));
+    GpuSemanticMap map(context(), {.classes = room.classes, .block_points = block_points});
+    for (const RenderedRoom::View& view : room.views) {
+      map.setKeyframePose(view.observation.keyframe, Sim3(view.pose));
+      map.addPoints(view.points);
+      map.fuse(view.observation);
+    }
+    if (block_points != 0) {
+      ASSERT_GT(map.blocks(), 3u);
+    }
+    auto agreement = [](const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
+      size_t same = 0;
+      for (size_t i = 0; i < a.size(); ++i) same += a[i] == b[i];
+      return static_cast<double>(same) / static_cast<double>(a.size());
+    };
+    gpu::crf::CrfOptions all = gpu::crf::CrfOptions{};
+    all.max_neighbours = 0;
+    all = all.resolved(1.0);
+    gpu::crf::DenseCrfReport device_report, cpu_report, auto_report;
+    map.regularise(all, &device_report, GpuSemanticMap::CrfScope::WholeMap,
+                   gpu::crf::CrfPath::Device);
+    const std::vector<uint32_t> on_device = map.crfLabels();
+    const std::vector<float> device_confidence = map.crfConfidences();
+    map.regularise(all, &cpu_report, GpuSemanticMap::CrfScope::WholeMap, gpu::crf::CrfPath::Cpu);
+    EXPECT_FALSE(device_report.on_cpu);
+    EXPECT_TRUE(cpu_report.on_cpu);
+    EXPECT_EQ(cpu_report.edges[0], device_report.edges[0]);
+    EXPECT_EQ(cpu_report.edges[1], device_report.edges[1]);
+    EXPECT_GE(agreement(map.crfLabels(), on_device), 0.9995);
+    const std::vector<float> cpu_confidence = map.crfConfidences();
+    double largest = 0;
+    for (size_t i = 0; i < cpu_confidence.size(); ++i)
+      largest = std::max(largest, double(std::abs(cpu_confidence[i] - device_confidence[i])));
+    EXPECT_LT(largest, 1e-3);
+    if (block_points != 0) continue;
+
+    const gpu::crf::CrfOptions sampled = gpu::crf::CrfOptions{}.resolved(2.0);
+    map.regularise(sampled, &device_report, GpuSemanticMap::CrfScope::WholeMap,
+                   gpu::crf::CrfPath::Device);
+    const std::vector<uint32_t> sampled_on_device = map.crfLabels();
+    map.regularise(sampled, &auto_report);
+    EXPECT_EQ(auto_report.on_cpu, context().info().type == "cpu");
+    EXPECT_GE(agreement(map.crfLabels(), sampled_on_device), 0.98);
+    EXPECT_NEAR(double(device_report.edges[0]), double(auto_report.edges[0]),
+                0.01 * double(auto_report.edges[0]));
   }
-  const gpu::crf::CrfOptions options = gpu::crf::CrfOptions{}.resolved(2.0);
-  gpu::crf::DenseCrfReport device_report, cpu_report, auto_report;
-  map.regularise(options, &device_report, GpuSemanticMap::CrfScope::WholeMap,
-                 gpu::crf::CrfPath::Device);
-  const std::vector<uint32_t> on_device = map.crfLabels();
-  map.regularise(options, &cpu_report, GpuSemanticMap::CrfScope::WholeMap, gpu::crf::CrfPath::Cpu);
-  const std::vector<uint32_t> on_cpu = map.crfLabels();
-  map.regularise(options, &auto_report);
-  EXPECT_FALSE(device_report.on_cpu);
-  EXPECT_TRUE(cpu_report.on_cpu);
-  EXPECT_EQ(auto_report.on_cpu, context().info().type == "cpu");
-  size_t same = 0;
-  for (size_t i = 0; i < on_cpu.size(); ++i) same += on_cpu[i] == on_device[i];
-  EXPECT_GE(static_cast<double>(same), 0.999 * static_cast<double>(on_cpu.size()));
-  EXPECT_EQ(cpu_report.edges[0], device_report.edges[0]);
 }
 
 TEST_F(SemanticMapTest, ARegionalCrfRunCoversOnlyTheNewPointsRegion) {
@@ -223,36 +254,40 @@ TEST_F(SemanticMapTest, ARegionalCrfRunCoversOnlyTheNewPointsRegion) {
   // keyframes placed 100 m away. A regional run covers exactly the new points, leaves the
   // first labels as they were, and labels the new points as a whole-map run does.
   const RenderedRoom room;
-  GpuSemanticMap map(context(), {.classes = room.classes});
-  const Sim3 far_away(Eigen::Quaterniond::Identity(), Eigen::Vector3d(100, 0, 0), 1.0);
-  auto addKeyframe = [&](int v) {
-    const RenderedRoom::View& view = room.views[static_cast<size_t>(v)];
-    map.setKeyframePose(view.observation.keyframe,
-                        v < 3 ? Sim3(view.pose) : far_away * Sim3(view.pose));
-    const uint64_t first = map.addPoints(view.points);
-    map.fuse(view.observation);
-    return first;
-  };
-  for (int v = 0; v < 3; ++v) addKeyframe(v);
-  const gpu::crf::CrfOptions options = gpu::crf::CrfOptions{}.resolved(2.0);
-  map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion);  // first run: all
-  EXPECT_EQ(map.lastCrfPoints(), map.size());
-  const std::vector<uint32_t> before = map.crfLabels();
-  const uint64_t first_new = addKeyframe(3);
-  addKeyframe(4);
-  map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion);
-  EXPECT_EQ(map.lastCrfPoints(), map.size() - first_new);
-  const std::vector<uint32_t> regional = map.crfLabels();
-  EXPECT_TRUE(std::equal(before.begin(), before.end(), regional.begin()));
-  map.regularise(options);
-  EXPECT_EQ(map.lastCrfPoints(), map.size());
-  const std::vector<uint32_t> whole = map.crfLabels();
-  // Not all: the K sampled neighbours of a point follow the candidates' order in the cell
-  // grid, which shifts with the point set, so points near a decision boundary may flip
-  // (measured: 98.1 % the same).
-  size_t same = 0;
-  for (size_t i = first_new; i < whole.size(); ++i) same += whole[i] == regional[i];
-  EXPECT_GE(static_cast<double>(same), 0.97 * static_cast<double>(whole.size() - first_new));
+  // Both paths: on the CPU's cores (lavapipe's Auto) and on the map's device.
+  for (gpu::crf::CrfPath path : {gpu::crf::CrfPath::Auto, gpu::crf::CrfPath::Device}) {
+    SCOPED_TRACE(path == gpu::crf::CrfPath::Auto ? "auto" : "device");
+    GpuSemanticMap map(context(), {.classes = room.classes});
+    const Sim3 far_away(Eigen::Quaterniond::Identity(), Eigen::Vector3d(100, 0, 0), 1.0);
+    auto addKeyframe = [&](int v) {
+      const RenderedRoom::View& view = room.views[static_cast<size_t>(v)];
+      map.setKeyframePose(view.observation.keyframe,
+                          v < 3 ? Sim3(view.pose) : far_away * Sim3(view.pose));
+      const uint64_t first = map.addPoints(view.points);
+      map.fuse(view.observation);
+      return first;
+    };
+    for (int v = 0; v < 3; ++v) addKeyframe(v);
+    const gpu::crf::CrfOptions options = gpu::crf::CrfOptions{}.resolved(2.0);
+    map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion, path);  // first run: all
+    EXPECT_EQ(map.lastCrfPoints(), map.size());
+    const std::vector<uint32_t> before = map.crfLabels();
+    const uint64_t first_new = addKeyframe(3);
+    addKeyframe(4);
+    map.regularise(options, nullptr, GpuSemanticMap::CrfScope::NewRegion, path);
+    EXPECT_EQ(map.lastCrfPoints(), map.size() - first_new);
+    const std::vector<uint32_t> regional = map.crfLabels();
+    EXPECT_TRUE(std::equal(before.begin(), before.end(), regional.begin()));
+    map.regularise(options, nullptr, GpuSemanticMap::CrfScope::WholeMap, path);
+    EXPECT_EQ(map.lastCrfPoints(), map.size());
+    const std::vector<uint32_t> whole = map.crfLabels();
+    // Not all: the K sampled neighbours of a point follow the candidates' order in the cell
+    // grid, which shifts with the point set, so points near a decision boundary may flip
+    // (measured: 98.1 % the same).
+    size_t same = 0;
+    for (size_t i = first_new; i < whole.size(); ++i) same += whole[i] == regional[i];
+    EXPECT_GE(static_cast<double>(same), 0.97 * static_cast<double>(whole.size() - first_new));
+  }
 }
 
 TEST_F(SemanticMapTest, WorldPointsFollowThePoseTable) {
