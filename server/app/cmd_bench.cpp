@@ -277,8 +277,16 @@ struct FusionBenchOptions {
 // the view, then the GPU. The map is the synthetic room seen from the handheld trajectory
 // (every pixel of as many frames as needed, each point anchored to its own keyframe), the
 // scores those of the simulated CNN on the observing frame, so projections, occlusion tests
-// and updates are as in a real session. The C++ reference fuses the same points without
-// culling.
+// and updates are as in a real session. The C++ path on all cores fuses the same runs in
+// place; the C++ reference fuses the same points without culling.
+// `classes` cut or padded (with classes never seen) to `m`.
+ClassSet withClassCount(ClassSet classes, size_t m) {
+  while (classes.size() < m)
+    classes.classes.push_back({"extra" + std::to_string(classes.size()), {}});
+  classes.classes.resize(m);
+  return classes;
+}
+
 int benchFusion(const FusionBenchOptions& o) {
   gpu::Context context({.device = o.device});
   const synth::Scene scene = synth::indoorRoom(1);
@@ -325,12 +333,8 @@ int benchFusion(const FusionBenchOptions& o) {
       observation.inverse_depth.at<float>(y, x) = z > 0 ? 1.f / z : 0.f;
       observation.inverse_depth_sigma.at<float>(y, x) = z > 0 ? 0.02f / z : 0.f;
     }
-  ClassSet classes = scene.classes;
-  while (classes.size() < m)
-    classes.classes.push_back({"extra" + std::to_string(classes.size()), {}});
-  classes.classes.resize(m);
-  observation.scores =
-      synth::SimulatedCnn(classes, {}, {observer.label}).predict(observer.label, 0);
+  observation.scores = synth::SimulatedCnn(withClassCount(scene.classes, m), {}, {observer.label})
+                           .predict(observer.label, 0);
   semantic_map.setKeyframePose(observation.keyframe, Sim3(poses.back()));
   const map::GpuObservation uploaded = semantic_map.upload(observation);
 
@@ -346,17 +350,21 @@ int benchFusion(const FusionBenchOptions& o) {
   view.scores = observation.scores.data;
   view.log_table = gpu::logScoreTable(map::SemanticMapOptions{}.score_eps);
 
-  semantic_map.fuse(uploaded);  // a first run builds the pipeline (a shader compile)
-  std::vector<double> gpu_ms, device_ms, cpu_ms;
+  semantic_map.setFusionPath(gpu::ComputePath::Device);  // a first run builds the pipeline
+  semantic_map.fuse(uploaded);
+  std::vector<double> gpu_ms, device_ms, cpu_ms, cores_ms;
   size_t observed = 0;
   map::FusionStats stats;
   for (int r = 0; r < o.repeat; ++r) {
+    semantic_map.setFusionPath(gpu::ComputePath::Device);
     gpu_ms.push_back(wallMs([&] { stats = semantic_map.fuse(uploaded); }));
     device_ms.push_back(stats.device_ms);
+    semantic_map.setFusionPath(gpu::ComputePath::Cpu);
+    cores_ms.push_back(wallMs([&] { semantic_map.fuse(uploaded); }));
     gpu::reference::FusionState copy = state;
     cpu_ms.push_back(wallMs([&] { observed = gpu::reference::fuseLabels(copy, view); }));
   }
-  const double g = median(gpu_ms), c = median(cpu_ms);
+  const double g = median(gpu_ms), c = median(cpu_ms), cores = median(cores_ms);
   std::cout << nlohmann::json{{"benchmark", "fusion"},
                               {"points", n},
                               {"classes", m},
@@ -367,7 +375,11 @@ int benchFusion(const FusionBenchOptions& o) {
                               {"gpu_ms", g},
                               {"gpu_device_ms", median(device_ms)},
                               {"cpu_reference_ms", c},
-                              {"ratio_cpu_over_gpu", g > 0 ? c / g : 0.0}}
+                              {"cpu_ms", cores},  // the C++ path on all cores, in place
+                              {"auto_runs_on",
+                               gpu::pathDescription(gpu::ComputePath::Auto, &context.info())},
+                              {"ratio_cpu_over_gpu", g > 0 ? cores / g : 0.0},
+                              {"ratio_reference_over_gpu", g > 0 ? c / g : 0.0}}
                    .dump(2)
             << std::endl;
   return kExitOk;

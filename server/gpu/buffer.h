@@ -39,6 +39,9 @@ class Buffer {
   VkDeviceSize size() const { return size_; }
   const std::string& name() const { return name_; }
   bool hostVisible() const { return mapped_ != nullptr; }
+  // The persistent mapping (null unless hostVisible()), for C++ paths that work on device
+  // memory in place (gpu/ops/fusion_cpu.h); the caller orders its accesses with the GPU's.
+  std::byte* mapped() const { return static_cast<std::byte*>(mapped_); }
   explicit operator bool() const { return buffer_ != VK_NULL_HANDLE; }
 
   // Copies host bytes into [offset, offset + bytes.size()). Blocks until done.

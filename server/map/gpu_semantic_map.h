@@ -25,6 +25,7 @@
 #include "core/score_map.h"
 #include "core/transform.h"
 #include "gpu/buffer.h"
+#include "gpu/compute_path.h"
 #include "gpu/context.h"
 #include "gpu/crf/dense_crf.h"
 #include "gpu/ops/fusion.h"
@@ -63,7 +64,8 @@ struct GpuObservation {
 
 struct FusionStats {
   uint64_t tested_points = 0;  // in the runs that the view may see (map/fusion_runs.h)
-  double device_ms = 0;        // GPU time (0 on devices without timestamps)
+  double device_ms = 0;        // GPU time (0 on devices without timestamps, or on the CPU)
+  bool on_cpu = false;         // fused by the C++ path (gpu/ops/fusion_cpu.h)
 };
 
 struct SemanticMapOptions {  // not JSON: the session makes it
@@ -73,6 +75,9 @@ struct SemanticMapOptions {  // not JSON: the session makes it
   float occlusion_sigmas = gpu::kOcclusionSigmas;  // occlusion test tolerance
 
   uint32_t block_points = 0;  // points per block; 0 = the largest the device allows
+  // Where fusion runs (gpu/compute_path.h): Auto takes the C++ path on a CPU implementation
+  // of Vulkan, in place in the map's buffers; Cpu needs buffers the host can map.
+  gpu::ComputePath fusion_path = gpu::ComputePath::Auto;
 
   void validate() const;
 };
@@ -97,6 +102,8 @@ class GpuSemanticMap {
   // and dynamic points of other keyframes, are left alone.
   FusionStats fuse(const GpuObservation& observation, uint64_t first_point = 0);
   FusionStats fuse(const KeyframeObservation& observation) { return fuse(upload(observation)); }
+  // Where fusion runs from now on (SemanticMapOptions::fusion_path).
+  void setFusionPath(gpu::ComputePath path) { options_.fusion_path = path; }
   // Recomputes world positions and normals of all points from the pose table.
   void updateWorldPoints();
   // The 3-D dense CRF (gpu/crf/dense_crf.h) from the fused probabilities, in world
@@ -133,6 +140,8 @@ class GpuSemanticMap {
     uint32_t count = 0;
   };
   Block makeBlock();
+  // Whether fuse() takes the C++ path for `view` (options_.fusion_path, mappable buffers).
+  bool fusesOnCpu(const gpu::FusionObservation& view) const;
   // regularise() on the map's device, and on the host (the reference), over `region`.
   void regulariseOnDevice(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport& report,
                           const CrfRegion& region, bool regional);

@@ -58,6 +58,9 @@ struct MappingOptions {
   // Where the CRF runs: "auto" (the map's device, or the CPU's cores where they are faster:
   // gpu/crf/dense_crf.h), "cpu" or "device".
   gpu::crf::CrfPath crf_path = gpu::crf::CrfPath::Auto;
+  // Where label fusion runs, alike (gpu/compute_path.h; "cpu" needs map memory the host can
+  // map: a CPU implementation of Vulkan or an integrated GPU).
+  gpu::ComputePath fusion_path = gpu::ComputePath::Auto;
   slam::PointFilter points;
   map::NormalOptions normals;
   std::string device;  // Vulkan device: index or part of its name
@@ -81,6 +84,7 @@ struct MappingOptions {
     visit("motion", self.motion);
     visit("crf_options", self.crf_options);
     visit("crf_path", self.crf_path, gpu::crf::kCrfPathNames);
+    visit("fusion_path", self.fusion_path, gpu::kComputePathNames);
     visit("points", self.points);
     visit("normals", self.normals);
     visit("device", self.device);

@@ -155,8 +155,8 @@ class Session : public slam::SlamListener {
 
   std::unique_ptr<map::GpuSemanticMap> makeMap() {
     return std::make_unique<map::GpuSemanticMap>(
-        context_,
-        map::SemanticMapOptions{.classes = static_cast<uint32_t>(result_.classes.size())});
+        context_, map::SemanticMapOptions{.classes = static_cast<uint32_t>(result_.classes.size()),
+                                          .fusion_path = options_.fusion_path});
   }
 
   void stop() {
@@ -386,7 +386,7 @@ class Session : public slam::SlamListener {
     map::GpuObservation observation =
         map_->upload({static_cast<uint32_t>(kf.id), camera, prepared.view.inverse_depth,
                       prepared.view.sigma, *prepared.task.scores});
-    map_->fuse(observation);
+    result_.fusion_on_cpu = map_->fuse(observation).on_cpu;
     for (const map::GpuObservation& earlier : history_) map_->fuse(earlier, first);
     if (options_.fusion_history > 0) {
       history_.push_back(std::move(observation));

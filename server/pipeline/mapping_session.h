@@ -123,6 +123,7 @@ struct MappingResult {
   // Per keyframe: the segmenter's time; fusion's (normals, upload, kernels); and from SLAM
   // finalising the keyframe to its points and labels being in the map (queues included).
   LatencySamples segmentation, fusion, keyframe_to_map;
+  bool fusion_on_cpu = false;  // fusion took the C++ path (gpu/ops/fusion_cpu.h)
   LatencySamples crf_latency;  // per CRF run, wall
   double median_depth = 0;     // of the points in their keyframes: the CRF's scale
   bool crf_ran = false;

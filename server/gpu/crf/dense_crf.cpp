@@ -31,18 +31,6 @@ uint64_t spreadBits(uint64_t v) {
 
 }  // namespace
 
-bool runsOnCpu(CrfPath path, const DeviceInfo* device) {
-  if (path == CrfPath::Cpu || device == nullptr) return true;
-  return path == CrfPath::Auto && device->type == "cpu";
-}
-
-std::string pathDescription(CrfPath path, const DeviceInfo* device) {
-  if (!runsOnCpu(path, device)) return device->name;
-  if (path == CrfPath::Cpu) return "C++ on all cores (asked for)";
-  if (device == nullptr) return "C++ on all cores (no usable Vulkan device)";
-  return "C++ on all cores (faster than " + device->name + ", a CPU implementation of Vulkan)";
-}
-
 std::vector<uint32_t> mortonOrder(const std::vector<Eigen::Vector3f>& position, double cell) {
   const size_t n = position.size();
   if (n == 0) return {};

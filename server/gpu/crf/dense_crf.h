@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "gpu/compute_path.h"
 #include "gpu/crf/crf_gpu.h"
 #include "gpu/crf/crf_graph_gpu.h"
 #include "gpu/crf/crf_options.h"
@@ -26,17 +27,11 @@ struct DeviceInfo;
 
 namespace semap::gpu::crf {
 
-// Where the CRF runs. Auto: on the Vulkan device, unless that is a CPU implementation —
-// lavapipe runs its shaders on the same cores, and the C++ path beats it there (1.4-2x at
-// 100 k-400 k points on the development machine: docs/benchmarks.md) — or none is usable.
-enum class CrfPath { Auto, Cpu, Device };
-inline constexpr std::array<std::pair<CrfPath, const char*>, 3> kCrfPathNames{
-    {{CrfPath::Auto, "auto"}, {CrfPath::Cpu, "cpu"}, {CrfPath::Device, "device"}}};
-
-// Whether `path` runs on the CPU's cores given the Vulkan device there is (null: none usable).
-bool runsOnCpu(CrfPath path, const DeviceInfo* device);
-// Why, in words, for reports: "C++ on all cores (...)" or the device's name.
-std::string pathDescription(CrfPath path, const DeviceInfo* device);
+// Where the CRF runs (gpu/compute_path.h).
+using CrfPath = ComputePath;
+inline constexpr const auto& kCrfPathNames = kComputePathNames;
+using gpu::pathDescription;
+using gpu::runsOnCpu;
 
 struct DenseCrfReport {
   double order_ms = 0;         // spatial ordering (wall)

@@ -191,6 +191,47 @@ TEST_F(SemanticMapTest, FusionThenCrfRaiseTheLabelAccuracy) {
   for (float c : confidence) ASSERT_TRUE(c > 1.0f / m - 1e-6f && c <= 1.0f + 1e-6f);
 }
 
+TEST_F(SemanticMapTest, FusionOnTheCpuEqualsTheDevicesBitForBit) {
+  // Two maps of the room, one fused by the shader and one by the C++ path in place (the
+  // buffers of lavapipe are the host's), each keyframe also into the points of the ones
+  // before it, in several blocks: the same log-probabilities and labels, bit for bit.
+  const RenderedRoom room;
+  GpuSemanticMap on_device(
+      context(),
+      {.classes = room.classes, .block_points = 8192, .fusion_path = gpu::ComputePath::Device});
+  GpuSemanticMap on_cpu(
+      context(),
+      {.classes = room.classes, .block_points = 8192, .fusion_path = gpu::ComputePath::Cpu});
+  std::vector<GpuObservation> device_views, cpu_views;
+  for (const RenderedRoom::View& view : room.views) {
+    for (GpuSemanticMap* map : {&on_device, &on_cpu}) {
+      map->setKeyframePose(view.observation.keyframe, Sim3(view.pose));
+      map->addPoints(view.points);
+    }
+    device_views.push_back(on_device.upload(view.observation));
+    cpu_views.push_back(on_cpu.upload(view.observation));
+    for (size_t earlier = 0; earlier < device_views.size(); ++earlier) {
+      const FusionStats device = on_device.fuse(device_views[earlier]);
+      const FusionStats cpu = on_cpu.fuse(cpu_views[earlier]);
+      EXPECT_FALSE(device.on_cpu);
+      EXPECT_TRUE(cpu.on_cpu);
+      EXPECT_EQ(cpu.tested_points, device.tested_points);
+    }
+  }
+  ASSERT_GT(on_cpu.blocks(), 2u);
+  EXPECT_EQ(on_cpu.logProbabilities(), on_device.logProbabilities());
+  EXPECT_EQ(on_cpu.labels(), on_device.labels());
+  const std::vector<float> a = on_cpu.confidences(), b = on_device.confidences();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    ASSERT_NEAR(a[i], b[i], 1e-6f) << "point " << i;  // exp rounds its own way on each
+  // The C++ path is what Auto takes on a CPU implementation of Vulkan.
+  GpuSemanticMap automatic(context(), {.classes = room.classes});
+  automatic.setKeyframePose(0, Sim3(room.views[0].pose));
+  automatic.addPoints(room.views[0].points);
+  EXPECT_EQ(automatic.fuse(room.views[0].observation).on_cpu, context().info().type == "cpu");
+}
+
 TEST_F(SemanticMapTest, TheCrfOnTheCpuLabelsTheMapAsTheDeviceDoes) {
   // On lavapipe Auto takes the CPU's cores. The device path runs on the map's own buffers
   // in map order, the CPU path on a host copy in spatial order. With every neighbour within
