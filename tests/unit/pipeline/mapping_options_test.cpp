@@ -33,7 +33,7 @@ nlohmann::json changed(const nlohmann::json& json, const std::string& key) {
   // Strings: enums get another of their names, the rest any text.
   if (key == "crf") return json == "final" ? "off" : "final";
   if (key == "periodic_crf_scope") return json == "changed" ? "whole" : "changed";
-  if (key == "crf_path") return json == "auto" ? "cpu" : "auto";
+  if (key == "crf_path" || key == "fusion_path") return json == "auto" ? "cpu" : "auto";
   if (key == "normalisation") return json == "mean" ? "symmetric" : "mean";
   if (key == "neighbour_sampling") return json == "stratified" ? "strongest" : "stratified";
   return json.get<std::string>() + "-x";
