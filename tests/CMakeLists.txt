@@ -48,7 +48,7 @@ semap_add_gtest(gpu_tests
   SOURCES unit/gpu/context_test.cpp unit/gpu/buffer_test.cpp unit/gpu/split_array_test.cpp
           unit/gpu/scan_test.cpp unit/gpu/reduce_test.cpp unit/gpu/validation_test.cpp
           unit/gpu/fusion_test.cpp unit/gpu/crf_reference_test.cpp unit/gpu/crf_cpu_test.cpp unit/gpu/crf_cell_grid_test.cpp
-          unit/gpu/sort_test.cpp unit/gpu/crf_cell_grid_gpu_test.cpp
+          unit/gpu/sort_test.cpp unit/gpu/crf_cell_grid_gpu_test.cpp unit/gpu/device_probe_test.cpp
   LIBS semap_gpu semap_shaders semap_synth)
 semap_add_gtest(net_tests THREADED
   SOURCES unit/net/url_test.cpp unit/net/router_test.cpp unit/net/http_server_test.cpp

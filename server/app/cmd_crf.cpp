@@ -22,6 +22,7 @@
 #include "gpu/context.h"
 #include "gpu/crf/dense_crf.h"
 #include "gpu/device_info.h"
+#include "gpu/device_probe.h"
 #include "gpu/instance.h"
 #include "map/crf_cloud.h"
 #include "map/ply.h"
@@ -34,35 +35,17 @@ struct CrfArgs {
   bool reference = false;
 };
 
-// The Vulkan device a plain Context would take (SEMAP_VK_DEVICE or the best), or none
-// with why: what --device auto decides by. Its handle is not kept, only what it is.
-struct ProbedDevice {
-  std::optional<gpu::DeviceInfo> device;
-  std::string why_none;
-};
-
-ProbedDevice probeDevice() {
-  try {
-    gpu::Instance instance;
-    const std::vector<gpu::DeviceInfo> devices = gpu::queryDevices(instance.handle());
-    gpu::DeviceInfo chosen = gpu::chooseDevice(devices, gpu::deviceSelectorFromEnvironment());
-    chosen.handle = VK_NULL_HANDLE;
-    return {chosen, {}};
-  } catch (const std::exception& error) {
-    return {std::nullopt, error.what()};
-  }
-}
-
 // Where the CRF runs and, on a device, its context: --reference, cpu, auto (the probe's
 // device unless the C++ path is faster there) or a named device.
 struct CrfRunner {
   std::string description;
   std::unique_ptr<gpu::Context> context;  // null: on the CPU
   bool reference = false;
+  bool probe_cached = false;  // auto's device came from the probe's cache (gpu/device_probe.h)
   double setup_ms = 0;
 };
 
-CrfRunner chooseRunner(const CrfArgs& a, std::future<ProbedDevice>& probe) {
+CrfRunner chooseRunner(const CrfArgs& a, std::future<gpu::ProbedDevice>& probe) {
   CrfRunner r;
   const auto start = std::chrono::steady_clock::now();
   if (a.reference) {
@@ -71,7 +54,8 @@ CrfRunner chooseRunner(const CrfArgs& a, std::future<ProbedDevice>& probe) {
   } else if (a.device == "cpu") {
     r.description = gpu::crf::pathDescription(gpu::crf::CrfPath::Cpu, nullptr);
   } else if (a.device == "auto") {
-    const ProbedDevice probed = probe.get();
+    const gpu::ProbedDevice probed = probe.get();
+    r.probe_cached = probed.from_cache;
     // A device the user named through SEMAP_VK_DEVICE must be there.
     if (!probed.device && !gpu::deviceSelectorFromEnvironment().empty())
       throw std::runtime_error(probed.why_none);
@@ -81,7 +65,15 @@ CrfRunner chooseRunner(const CrfArgs& a, std::future<ProbedDevice>& probe) {
                           ? gpu::crf::pathDescription(gpu::crf::CrfPath::Auto, device)
                           : "C++ on all cores (no Vulkan device: " + probed.why_none + ")";
     } else {
-      r.context = std::make_unique<gpu::Context>(gpu::ContextOptions{});
+      try {
+        r.context = std::make_unique<gpu::Context>(gpu::ContextOptions{});
+      } catch (const std::exception& error) {
+        if (!probed.from_cache) throw;
+        // The cached device is gone: the next run probes again, this one takes the cores.
+        gpu::forgetProbedDevice();
+        r.description = std::string("C++ on all cores (the device last found, ") + device->name +
+                        ", is not usable: " + error.what() + ")";
+      }
     }
   } else {
     r.context = std::make_unique<gpu::Context>(gpu::ContextOptions{.device = a.device});
@@ -94,8 +86,9 @@ CrfRunner chooseRunner(const CrfArgs& a, std::future<ProbedDevice>& probe) {
 int runCrf(const CrfArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   // Loading a Vulkan driver takes about as long as reading a 400 k-point cloud: both at once.
-  std::future<ProbedDevice> probe;
-  if (a.device == "auto" && !a.reference) probe = std::async(std::launch::async, probeDevice);
+  std::future<gpu::ProbedDevice> probe;
+  if (a.device == "auto" && !a.reference)
+    probe = std::async(std::launch::async, [] { return gpu::probeDevice(); });
   map::PlyTable table = map::readPly(a.input);
   const double read_ms = millisecondsSince(start);
   const auto convert_start = std::chrono::steady_clock::now();
@@ -157,6 +150,7 @@ int runCrf(const CrfArgs& a) {
                               {"options", options.toJson()},
                               {"device", device},
                               {"on_cpu", runner.context == nullptr},
+                              {"device_probe_cached", runner.probe_cached},
                               {"graph_on_gpu", report.graph_on_gpu},
                               {"order_ms", report.order_ms},
                               {"graph_ms", report.graph_ms},
