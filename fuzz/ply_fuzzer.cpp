@@ -1,6 +1,11 @@
 // PLY files (`semap crf IN.ply`, and any PLY semap reads back): what is read is written back
 // unchanged; a table that is a CRF cloud gives the CRF finite marginals that sum to 1.
+#include <unistd.h>
+
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "crf_check.h"
@@ -47,6 +52,31 @@ void checkCrf(const map::PlyTable& table) {
   fuzz::checkReferenceCrf(input, options);
 }
 
+// The same bytes as a file, mapped (what `semap crf` reads binary files with): it fails where
+// the table failed and holds the table's values where it did not.
+void checkMapped(const uint8_t* data, size_t size, const map::PlyTable* table) {
+  static const std::string file = (std::filesystem::temp_directory_path() /
+                                   ("ply_fuzzer_" + std::to_string(::getpid()) + ".ply"))
+                                      .string();
+  std::ofstream(file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  std::optional<map::MappedPly> mapped;
+  try {
+    mapped = map::MappedPly::open(file);
+  } catch (const std::runtime_error&) {
+    fuzz::check(table == nullptr, "a file readPly reads was not mapped");
+    return;
+  }
+  if (!mapped) return;  // not binary: read as a table only
+  fuzz::check(table != nullptr, "a file readPly refuses was mapped");
+  fuzz::check(
+      mapped->rows() == table->rows() && mapped->properties().size() == table->properties.size(),
+      "the mapped file's shape differs from the table's");
+  for (size_t r = 0; r < table->rows(); ++r)
+    for (size_t c = 0; c < table->properties.size(); ++c)
+      fuzz::check(sameValue(mapped->at(r, c), table->at(r, c)), "a mapped value differs");
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -55,8 +85,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     table = map::readPly(in, "input");
   } catch (const std::runtime_error&) {
+    checkMapped(data, size, nullptr);
     return 0;
   }
+  checkMapped(data, size, &table);
   fuzz::check(table.values.size() == table.rows() * table.properties.size(),
               "values are not whole rows");
   checkRoundTrip(table);

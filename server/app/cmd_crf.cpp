@@ -89,10 +89,14 @@ int runCrf(const CrfArgs& a) {
   std::future<gpu::ProbedDevice> probe;
   if (a.device == "auto" && !a.reference)
     probe = std::async(std::launch::async, [] { return gpu::probeDevice(); });
-  map::PlyTable table = map::readPly(a.input);
+  // A binary PLY is mapped and its rows copied back as they are; others are read as a table.
+  std::optional<map::MappedPly> mapped = map::MappedPly::open(a.input);
+  std::optional<map::PlyTable> table;
+  if (!mapped) table = map::readPly(a.input);
   const double read_ms = millisecondsSince(start);
   const auto convert_start = std::chrono::steady_clock::now();
-  gpu::crf::CrfInput in = map::crfInputFromPly(table, a.input);
+  gpu::crf::CrfInput in =
+      mapped ? map::crfInputFromPly(*mapped, a.input) : map::crfInputFromPly(*table, a.input);
   const double convert_ms = millisecondsSince(convert_start);
   const size_t n = in.size(), m = static_cast<size_t>(in.classes);
   // Each point's most probable class before the CRF, for the report: the input itself goes
@@ -139,9 +143,14 @@ int runCrf(const CrfArgs& a) {
       std::copy_n(row, m, out + 2);
     }
   };
-  table.comments.push_back("semap crf: " + options.toJson().dump());
   const auto write_start = std::chrono::steady_clock::now();
-  map::writePly(a.output, table, appended);
+  if (mapped) {
+    mapped->addComment("semap crf: " + options.toJson().dump());
+    map::writePly(a.output, *mapped, appended);
+  } else {
+    table->comments.push_back("semap crf: " + options.toJson().dump());
+    map::writePly(a.output, *table, appended);
+  }
   const double write_ms = millisecondsSince(write_start);
   std::cout << nlohmann::json{{"points", n},
                               {"classes", m},

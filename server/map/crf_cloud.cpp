@@ -20,7 +20,8 @@ constexpr double kRowSumTolerance = 0.05;
 namespace {
 
 // Row r of the table into row r of `in`; what is wrong with it, or "".
-std::string convertRow(const PlyTable& t, size_t r, const std::array<size_t, 3>& xyz,
+template <typename Table>
+std::string convertRow(const Table& t, size_t r, const std::array<size_t, 3>& xyz,
                        const std::optional<std::array<size_t, 3>>& normals,
                        const std::vector<size_t>& prob, const Eigen::Vector3d& centroid,
                        gpu::crf::CrfInput& in) {
@@ -48,9 +49,9 @@ std::string convertRow(const PlyTable& t, size_t r, const std::array<size_t, 3>&
   return "";
 }
 
-}  // namespace
-
-gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
+// The input from a PlyTable or a MappedPly (rows(), column(), at()).
+template <typename Table>
+gpu::crf::CrfInput inputFromTable(const Table& t, const std::string& file) {
   auto need = [&](const std::string& name) {
     const auto c = t.column(name);
     if (!c) throw std::runtime_error(file + ": no property '" + name + "'");
@@ -101,6 +102,16 @@ gpu::crf::CrfInput crfInputFromPly(const PlyTable& t, const std::string& file) {
   });
   if (first_bad < t.rows()) throw std::runtime_error(file + ": " + error);
   return in;
+}
+
+}  // namespace
+
+gpu::crf::CrfInput crfInputFromPly(const PlyTable& table, const std::string& file) {
+  return inputFromTable(table, file);
+}
+
+gpu::crf::CrfInput crfInputFromPly(const MappedPly& ply, const std::string& file) {
+  return inputFromTable(ply, file);
 }
 
 double referenceScale(const gpu::crf::CrfInput& in) {

@@ -14,6 +14,8 @@ namespace semap::map {
 // NaN normal, a probability outside [0, 1], a row whose sum is off by more than 0.05.
 // Positions are relative to the cloud's centroid (the CRF depends only on differences).
 gpu::crf::CrfInput crfInputFromPly(const PlyTable& table, const std::string& file);
+// The same from a mapped binary PLY.
+gpu::crf::CrfInput crfInputFromPly(const MappedPly& ply, const std::string& file);
 
 // A PLY has no camera: its reference scale (CrfOptions::resolved) is the median distance
 // of the points from their centroid.

@@ -1,5 +1,10 @@
 #include "map/ply.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -9,6 +14,7 @@
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "core/atomic_file.h"
 #include "core/huge_pages.h"
@@ -224,14 +230,12 @@ PlyTable readPly(const std::filesystem::path& file) {
   return readPly(in, file.string());
 }
 
-PlyTable readPly(std::istream& in, const std::string& source) {
+PlyHeader readPlyHeader(std::istream& in, const std::string& source) {
   auto fail = [&](const std::string& what) { throw std::runtime_error(source + ": " + what); };
   std::string line;
   std::getline(in, line);
   if (line != "ply" && line != "ply\r") fail("not a PLY file");
-  PlyTable table;
-  std::string format;
-  size_t vertices = 0;
+  PlyHeader header;
   bool in_vertex = false, seen_vertex = false;
   while (std::getline(in, line)) {
     while (!line.empty() && line.back() == '\r') line.pop_back();
@@ -240,10 +244,10 @@ PlyTable readPly(std::istream& in, const std::string& source) {
     words >> word;
     if (word == "end_header") break;
     if (word == "format") {
-      words >> format;
+      words >> header.format;
     } else if (word == "comment" || word == "obj_info") {
       const size_t text = line.find_first_not_of(' ', line.find(word) + word.size());
-      table.comments.push_back(text == std::string::npos ? "" : line.substr(text));
+      header.comments.push_back(text == std::string::npos ? "" : line.substr(text));
     } else if (word == "element") {
       std::string name;
       size_t count = 0;
@@ -251,7 +255,7 @@ PlyTable readPly(std::istream& in, const std::string& source) {
       if (name == "vertex") {
         if (seen_vertex) fail("two vertex elements");
         seen_vertex = in_vertex = true;
-        vertices = count;
+        header.vertices = count;
       } else {
         in_vertex = false;
         if (count > 0 && !seen_vertex)
@@ -265,15 +269,27 @@ PlyTable readPly(std::istream& in, const std::string& source) {
       const auto t = types().find(type);
       if (t == types().end()) fail("unknown property type '" + type + "'");
       if (name.empty()) fail("a property without a name");
-      table.properties.push_back({name, t->second});
+      header.properties.push_back({name, t->second});
     } else if (!word.empty()) {
       fail("unexpected header line '" + line + "'");
     }
   }
   if (!in) fail("header has no end_header");
-  if (!seen_vertex || table.properties.empty()) fail("no vertex element with properties");
+  if (!seen_vertex || header.properties.empty()) fail("no vertex element with properties");
+  if (header.vertices > (size_t{1} << 31) / header.properties.size())
+    fail("implausibly many vertices");
+  return header;
+}
+
+PlyTable readPly(std::istream& in, const std::string& source) {
+  auto fail = [&](const std::string& what) { throw std::runtime_error(source + ": " + what); };
+  PlyHeader header = readPlyHeader(in, source);
+  PlyTable table;
+  table.properties = std::move(header.properties);
+  table.comments = std::move(header.comments);
+  const std::string& format = header.format;
+  const size_t vertices = header.vertices;
   const size_t width = table.properties.size();
-  if (vertices > (size_t{1} << 31) / width) fail("implausibly many vertices");
   const size_t total = vertices * width;
   table.values.reserve(std::min(total, kMaxReservedValues));
   const RowLayout layout(table.properties);
@@ -318,39 +334,47 @@ PlyTable readPly(std::istream& in, const std::string& source) {
   return table;
 }
 
-void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended) {
+namespace {
+
+// The binary writer behind both sources: `own(first, count, slab, layout)` writes the own
+// columns of rows [first, first + count) at the start of the slab's rows.
+using OwnRows =
+    std::function<void(size_t first, size_t count, char* slab, const RowLayout& layout)>;
+
+void writeBinary(std::ostream& out, const std::vector<PlyProperty>& own_properties,
+                 const std::vector<std::string>& comments, size_t rows, const OwnRows& own,
+                 const PlyAppendedColumns& appended) {
   std::string header = "ply\nformat binary_little_endian 1.0\n";
-  for (const std::string& c : table.comments) {
+  for (const std::string& c : comments) {
     // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
     if (c.find('\n') != std::string::npos || c.ends_with('\r'))
       throw std::invalid_argument("ply: a comment with a line break");
     header += "comment " + c + "\n";
   }
-  std::vector<PlyProperty> properties = table.properties;
+  std::vector<PlyProperty> properties = own_properties;
   properties.insert(properties.end(), appended.properties.begin(), appended.properties.end());
-  if (!appended.properties.empty() && (!appended.fill || table.properties.empty()))
+  if (!appended.properties.empty() && (!appended.fill || own_properties.empty()))
     throw std::invalid_argument("ply: appended columns need a fill and a table with rows");
-  header += "element vertex " + std::to_string(table.rows()) + "\n";
+  header += "element vertex " + std::to_string(rows) + "\n";
   for (const PlyProperty& p : properties) header += "property " + p.type + " " + p.name + "\n";
   header += "end_header\n";
   const RowLayout layout(properties);
   out.write(header.data(), static_cast<std::streamsize>(header.size()));
-  const size_t own = table.properties.size(), extra = appended.properties.size();
-  const size_t rows = table.rows();
+  const size_t own_count = own_properties.size(), extra = appended.properties.size();
   const size_t slab_rows = std::max<size_t>(1, kSlabBytes / std::max<size_t>(1, layout.bytes));
   std::vector<char> slab;
   std::vector<double> added;
-  const double* value = table.values.data();
   for (size_t first = 0; first < rows; first += slab_rows) {
     const size_t count = std::min(slab_rows, rows - first);
     slab.resize(count * layout.bytes);
+    own(first, count, slab.data(), layout);
     added.resize(count * extra);
     if (extra > 0) appended.fill(first, count, added.data());
-    const double* extra_value = added.data();
+    const double* value = added.data();
     char* row = slab.data();
     for (size_t r = 0; r < count; ++r, row += layout.bytes)
-      for (size_t c = 0; c < own + extra; ++c) {
-        const double v = c < own ? *value++ : *extra_value++;
+      for (size_t c = own_count; c < own_count + extra; ++c) {
+        const double v = *value++;
         if (!fits(layout.kinds[c], v))
           throw std::invalid_argument("ply: " + properties[c].name + " = " + std::to_string(v) +
                                       " is not a " + properties[c].type);
@@ -358,6 +382,25 @@ void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns
       }
     out.write(slab.data(), static_cast<std::streamsize>(slab.size()));
   }
+}
+
+}  // namespace
+
+void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended) {
+  const size_t width = table.properties.size();
+  const OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
+    const double* value = table.values.data() + first * width;
+    char* row = slab;
+    for (size_t r = 0; r < count; ++r, row += layout.bytes)
+      for (size_t c = 0; c < width; ++c) {
+        const double v = *value++;
+        if (!fits(layout.kinds[c], v))
+          throw std::invalid_argument("ply: " + table.properties[c].name + " = " +
+                                      std::to_string(v) + " is not a " + table.properties[c].type);
+        encode(layout.kinds[c], v, row + layout.offsets[c]);
+      }
+  };
+  writeBinary(out, table.properties, table.comments, table.rows(), own, appended);
 }
 
 std::string encodePly(const PlyTable& table) {
@@ -369,6 +412,87 @@ std::string encodePly(const PlyTable& table) {
 void writePly(const std::filesystem::path& file, const PlyTable& table,
               const PlyAppendedColumns& appended) {
   writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table, appended); });
+}
+
+}  // namespace semap::map
+
+namespace semap::map {
+
+std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  PlyHeader header = readPlyHeader(in, file.string());
+  if (header.format != "binary_little_endian") return std::nullopt;
+  const std::streampos data = in.tellg();
+  in.close();
+  MappedPly ply;
+  const RowLayout layout(header.properties);
+  for (Scalar kind : layout.kinds) ply.kinds_.push_back(static_cast<int>(kind));
+  ply.offsets_ = layout.offsets;
+  ply.row_bytes_ = layout.bytes;
+  ply.header_ = std::move(header);
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error("cannot read " + file.string());
+  struct stat status {};
+  const bool sized = ::fstat(fd, &status) == 0;
+  const auto bytes = sized ? static_cast<size_t>(status.st_size) : 0;
+  const auto begin = static_cast<size_t>(data);
+  const size_t needed = ply.rows() * ply.row_bytes_;
+  if (!sized || bytes < begin || bytes - begin < needed) {
+    ::close(fd);
+    const size_t complete =
+        bytes > begin ? (bytes - begin) / std::max<size_t>(1, ply.row_bytes_) : 0;
+    throw std::runtime_error(file.string() + ": binary data ends after " +
+                             std::to_string(complete) + " of " + std::to_string(ply.rows()) +
+                             " vertices");
+  }
+  if (bytes > 0) {
+    void* map = ::mmap(nullptr, bytes, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (map == MAP_FAILED) {
+      ::close(fd);
+      throw std::runtime_error("cannot map " + file.string());
+    }
+    ::madvise(map, bytes, MADV_SEQUENTIAL);
+    ply.map_ = map;
+    ply.map_bytes_ = bytes;
+    ply.rows_ = static_cast<const char*>(map) + begin;
+  }
+  ::close(fd);
+  return ply;
+}
+
+MappedPly::MappedPly(MappedPly&& other) noexcept
+    : header_(std::move(other.header_)),
+      kinds_(std::move(other.kinds_)),
+      offsets_(std::move(other.offsets_)),
+      row_bytes_(other.row_bytes_),
+      map_(std::exchange(other.map_, nullptr)),
+      map_bytes_(std::exchange(other.map_bytes_, 0)),
+      rows_(std::exchange(other.rows_, nullptr)) {}
+
+MappedPly::~MappedPly() {
+  if (map_ != nullptr) ::munmap(map_, map_bytes_);
+}
+
+std::optional<size_t> MappedPly::column(const std::string& name) const {
+  for (size_t i = 0; i < header_.properties.size(); ++i)
+    if (header_.properties[i].name == name) return i;
+  return std::nullopt;
+}
+
+double MappedPly::at(size_t r, size_t c) const {
+  return decode(static_cast<Scalar>(kinds_[c]), row(r) + offsets_[c]);
+}
+
+void writePly(const std::filesystem::path& file, const MappedPly& source,
+              const PlyAppendedColumns& appended) {
+  const OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
+    for (size_t r = 0; r < count; ++r)
+      std::memcpy(slab + r * layout.bytes, source.row(first + r), source.rowBytes());
+  };
+  writeFileAtomically(file, [&](std::ostream& out) {
+    writeBinary(out, source.properties(), source.comments(), source.rows(), own, appended);
+  });
 }
 
 }  // namespace semap::map

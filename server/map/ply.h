@@ -33,6 +33,16 @@ struct PlyTable {
                   const std::vector<std::vector<double>>& columns);
 };
 
+// A PLY header: the vertex element's properties and count, the comments, the format.
+struct PlyHeader {
+  std::vector<PlyProperty> properties;
+  std::vector<std::string> comments;
+  std::string format;  // "ascii", "binary_little_endian", ...
+  size_t vertices = 0;
+};
+// Reads up to and including end_header; throws std::runtime_error as readPly does.
+PlyHeader readPlyHeader(std::istream& in, const std::string& source);
+
 // Throws std::runtime_error naming the file and what is wrong (not PLY, unsupported format
 // or type, list properties, a second element with rows, truncated data, an ASCII value that
 // its type cannot hold).
@@ -55,6 +65,46 @@ std::string encodePly(const PlyTable& table);
 void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended = {});
 // writePly() to a temporary name, renamed once complete.
 void writePly(const std::filesystem::path& file, const PlyTable& table,
+              const PlyAppendedColumns& appended = {});
+
+// A binary little-endian PLY file's vertex rows as they lie in the file, mapped into memory:
+// read without decoding them into a table, written back by copying their bytes. For `semap
+// crf`, which reads a cloud and writes it back with columns added: at 400 k points and 20
+// properties it spares a 64 MB table of doubles and its decoding and encoding.
+class MappedPly {
+ public:
+  // The file mapped, or nothing when it is not binary little endian (read it with readPly).
+  // Throws std::runtime_error as readPly does for a bad header or truncated rows.
+  static std::optional<MappedPly> open(const std::filesystem::path& file);
+  MappedPly(MappedPly&& other) noexcept;
+  MappedPly& operator=(MappedPly&&) = delete;
+  ~MappedPly();
+
+  const std::vector<PlyProperty>& properties() const { return header_.properties; }
+  const std::vector<std::string>& comments() const { return header_.comments; }
+  // A comment for the file written from it.
+  void addComment(std::string comment) { header_.comments.push_back(std::move(comment)); }
+  size_t rows() const { return header_.vertices; }
+  size_t rowBytes() const { return row_bytes_; }
+  const char* row(size_t r) const { return rows_ + r * row_bytes_; }
+  std::optional<size_t> column(const std::string& name) const;
+  // Row r's value of column c, as readPly would hold it.
+  double at(size_t r, size_t c) const;
+
+ private:
+  MappedPly() = default;
+  PlyHeader header_;
+  std::vector<int> kinds_;  // per column: its scalar kind (ply.cpp)
+  std::vector<size_t> offsets_;
+  size_t row_bytes_ = 0;
+  void* map_ = nullptr;
+  size_t map_bytes_ = 0;
+  const char* rows_ = nullptr;
+};
+
+// `source`'s rows and `appended` columns after them, as writePly(file, table, appended) would
+// write the same cloud read into a table.
+void writePly(const std::filesystem::path& file, const MappedPly& source,
               const PlyAppendedColumns& appended = {});
 
 }  // namespace semap::map

@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
+#include "support/temp_dir.h"
+
 namespace semap::map {
 namespace {
 
@@ -55,6 +59,30 @@ TEST(CrfCloud, BadTablesAreRefusedWithTheReason) {
   t.values[5 * 90'000 + 3] = -0.5;
   t.values[5 * 30'000 + 4] = 2.0;
   EXPECT_NE(error(t).find("point 30000 has a probability outside"), std::string::npos) << error(t);
+}
+
+TEST(CrfCloud, AMappedFileGivesTheTablesInputAndErrors) {
+  const test::TempDir dir("crf_cloud");
+  PlyTable t = cloud({3, -2, 1});
+  const std::filesystem::path file = dir.path() / "cloud.ply";
+  writePly(file, t);
+  const std::optional<MappedPly> mapped = MappedPly::open(file);
+  ASSERT_TRUE(mapped.has_value());
+  const gpu::crf::CrfInput from_map = crfInputFromPly(*mapped, "cloud.ply");
+  const gpu::crf::CrfInput from_table = crfInputFromPly(readPly(file), "cloud.ply");
+  EXPECT_EQ(from_map.classes, from_table.classes);
+  EXPECT_EQ(from_map.position, from_table.position);
+  EXPECT_EQ(from_map.normal, from_table.normal);
+  EXPECT_EQ(from_map.probability, from_table.probability);
+  t.values[5 * 7 + 3] = 0.9;  // row 7 sums to 1.1
+  writePly(file, t);
+  try {
+    crfInputFromPly(*MappedPly::open(file), "cloud.ply");
+    ADD_FAILURE() << "a bad row was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("probabilities of point 7 sum to"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -193,5 +193,67 @@ TEST_F(PlyTest, CommentsAndOtherElementsAreKeptOrSkipped) {
   EXPECT_EQ(t.values, std::vector<double>{2});
 }
 
+TEST_F(PlyTest, AMappedBinaryFileReadsAndWritesAsItsTable) {
+  // Every type, more rows than a slab, a comment: the mapped file's values are the table's,
+  // and written back with columns appended it gives the table's bytes.
+  PlyTable t;
+  t.properties = {{"a", "char"}, {"b", "uchar"}, {"c", "short"}, {"d", "ushort"},
+                  {"e", "int"},  {"f", "uint"},  {"g", "float"}, {"h", "double"}};
+  t.comments = {"made by a test"};
+  const size_t rows = 200'000;
+  for (size_t r = 0; r < rows; ++r)
+    t.values.insert(
+        t.values.end(),
+        {double(int(r % 256) - 128), double(r % 256), -double(r % 30000), double(r % 65536),
+         -double(r), double(r) * 3, double(0.25f * static_cast<float>(r)), 1.0 / 3.0 + double(r)});
+  const fs::path file = dir_ / "binary.ply";
+  writePly(file, t);
+  const std::optional<MappedPly> mapped = MappedPly::open(file);
+  ASSERT_TRUE(mapped.has_value());
+  const PlyTable read = readPly(file);
+  ASSERT_EQ(mapped->rows(), read.rows());
+  ASSERT_EQ(mapped->properties().size(), read.properties.size());
+  EXPECT_EQ(mapped->comments(), read.comments);
+  EXPECT_EQ(mapped->column("g"), read.column("g"));
+  EXPECT_FALSE(mapped->column("z").has_value());
+  for (size_t r = 0; r < rows; r += 997)
+    for (size_t c = 0; c < 8; ++c) ASSERT_EQ(mapped->at(r, c), read.at(r, c)) << r << " " << c;
+
+  const PlyAppendedColumns appended{{{"label", "uchar"}, {"q", "float"}},
+                                    [](size_t first, size_t count, double* out) {
+                                      for (size_t r = first; r < first + count; ++r) {
+                                        *out++ = double(r % 11);
+                                        *out++ = 0.5 * double(r % 5);
+                                      }
+                                    }};
+  writePly(dir_ / "from_table.ply", read, appended);
+  writePly(dir_ / "from_map.ply", *mapped, appended);
+  auto bytes = [](const fs::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(bytes(dir_ / "from_map.ply"), bytes(dir_ / "from_table.ply"));
+}
+
+TEST_F(PlyTest, OnlyBinaryFilesAreMappedAndTruncatedOnesAreNamed) {
+  const fs::path ascii =
+      write("a.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n");
+  EXPECT_FALSE(MappedPly::open(ascii).has_value());
+  const fs::path cut = write("cut.ply",
+                             "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+                             "property float x\nend_header\n" +
+                                 std::string(9, '\0'));
+  try {
+    MappedPly::open(cut);
+    ADD_FAILURE() << "a truncated file was mapped";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("binary data ends after 2 of 3 vertices"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(MappedPly::open(dir_ / "missing.ply"), std::runtime_error);
+  EXPECT_THROW(MappedPly::open(write("not.ply", "hello\n")), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace semap::map
