@@ -470,6 +470,20 @@ MappedPly::MappedPly(MappedPly&& other) noexcept
       map_bytes_(std::exchange(other.map_bytes_, 0)),
       rows_(std::exchange(other.rows_, nullptr)) {}
 
+MappedPly& MappedPly::operator=(MappedPly&& other) noexcept {
+  if (this != &other) {
+    if (map_ != nullptr) ::munmap(map_, map_bytes_);
+    header_ = std::move(other.header_);
+    kinds_ = std::move(other.kinds_);
+    offsets_ = std::move(other.offsets_);
+    row_bytes_ = other.row_bytes_;
+    map_ = std::exchange(other.map_, nullptr);
+    map_bytes_ = std::exchange(other.map_bytes_, 0);
+    rows_ = std::exchange(other.rows_, nullptr);
+  }
+  return *this;
+}
+
 MappedPly::~MappedPly() {
   if (map_ != nullptr) ::munmap(map_, map_bytes_);
 }

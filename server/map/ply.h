@@ -77,7 +77,9 @@ class MappedPly {
   // Throws std::runtime_error as readPly does for a bad header or truncated rows.
   static std::optional<MappedPly> open(const std::filesystem::path& file);
   MappedPly(MappedPly&& other) noexcept;
-  MappedPly& operator=(MappedPly&&) = delete;
+  MappedPly& operator=(MappedPly&& other) noexcept;
+  MappedPly(const MappedPly&) = delete;
+  MappedPly& operator=(const MappedPly&) = delete;
   ~MappedPly();
 
   const std::vector<PlyProperty>& properties() const { return header_.properties; }
