@@ -17,6 +17,7 @@ semap_add_shader(crf_graph crf_graph.comp)
 semap_add_shader(sort_bitonic sort_bitonic.comp)
 semap_add_shader(crf_cell_grid crf_cell_grid.comp)
 semap_add_shader(crf_map crf_map.comp)
+semap_add_shader(crf_region crf_region.comp)
 
 get_property(headers GLOBAL PROPERTY SEMAP_SHADER_HEADERS)
 add_custom_target(semap_shader_headers DEPENDS ${headers})

@@ -29,9 +29,9 @@ layout(std430, binding = 10) buffer CrfConfidences { float crf_confidence[]; };
 layout(std430, binding = 11) readonly buffer Replace { uint replace[]; };  // per member
 
 layout(push_constant) uniform Push {
-  uint first_member;  // the block's members are [first_member, first_member + count)
-  uint count;
+  uint count;         // members in all; those of other blocks are left to their dispatches
   uint block_first;   // the block's first map index
+  uint block_count;   // its points
 } pc;
 
 void gather(uint k, uint i) {
@@ -56,9 +56,9 @@ void scatter(uint k, uint i) {
 }
 
 void main() {
-  const uint r = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
-  if (r >= pc.count) return;
-  const uint k = pc.first_member + r;
+  const uint k = linearWorkgroupIndex() * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+  if (k >= pc.count || members[k] < pc.block_first || members[k] - pc.block_first >= pc.block_count)
+    return;
   const uint i = members[k] - pc.block_first;
   if (MODE == 0) gather(k, i); else scatter(k, i);
 }

@@ -75,7 +75,8 @@ semap_add_gtest(semantics_tests SANITIZED_FILTER "-EnetOnCamvid.*"
   LIBS semap_semantics semap_eval)
 semap_add_gtest(map_tests SOURCES unit/map/gpu_semantic_map_test.cpp unit/map/ply_test.cpp
           unit/map/draco_export_test.cpp unit/map/draco_chunk_test.cpp unit/map/crf_cloud_test.cpp
-          unit/map/crf_region_test.cpp unit/map/fusion_runs_test.cpp unit/map/motion_check_test.cpp
+          unit/map/crf_region_test.cpp unit/map/crf_region_device_test.cpp unit/map/fusion_runs_test.cpp
+          unit/map/motion_check_test.cpp
   LIBS semap_map semap_synth draco::draco)
 # The board calibration's and the self-calibration's accuracy take minutes under the sanitizers
 # (hundreds of rendered frames, a search of some twenty bundles): release only (cli.semap

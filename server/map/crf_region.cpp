@@ -39,8 +39,9 @@ CrfRegion changedRegion(std::span<const Eigen::Vector4f> world, uint64_t first_n
   std::unordered_set<int64_t> seen;
   for (size_t i = 0; i < world.size(); ++i) {
     if (world[i].w() == 0.0f) continue;
-    const Eigen::Vector3d cell = (world[i].head<3>().cast<double>() / reach).array().floor();
-    if ((cell.array().abs() >= double(kAxisOffset)).any())
+    // In float, as the device finds the region (map/crf_region_device.h).
+    const Eigen::Vector3f cell = (world[i].head<3>() / static_cast<float>(reach)).array().floor();
+    if ((cell.array().abs() >= static_cast<float>(kAxisOffset)).any())
       throw std::invalid_argument(
           "changed region: the map spans more than 2^20 cells of the "
           "CRF's reach along an axis");

@@ -253,25 +253,36 @@ void GpuSemanticMap::regularise(const gpu::crf::CrfOptions& options,
   const bool regional = scope == CrfScope::NewRegion && crf_covered_ > 0 && reach > 0;
   // The device path needs truncated kernels (its graphs are built there).
   const bool on_device = !gpu::crf::runsOnCpu(path, &context_.info()) && options.radius_sigmas > 0;
-  std::vector<Eigen::Vector4f> world;
-  if (regional || !on_device) {
-    world = worldPositions();
+  if (on_device) {
+    const CrfRegion candidates = wholeMapRegion();
+    DeviceRegion region;
+    if (regional) {
+      std::vector<WorldBlock> world;
+      for (size_t b = 0; b < blocks_.size(); ++b)
+        world.push_back(
+            {&blocks_[b].world_position, uint64_t{block_points_} * b, blocks_[b].count});
+      if (!region_finder_) region_finder_ = std::make_unique<CrfRegionFinder>(context_);
+      region = region_finder_->find(candidates.points, crf_covered_, reach, world);
+    } else {
+      region = CrfRegionFinder::upload(context_, candidates.points, candidates.replace);
+    }
+    gpu::crf::DenseCrfReport r;
+    regulariseOnDevice(options, r, region, regional);
+    if (report != nullptr) *report = r;
+    last_crf_points_ = region.points;
+  } else {
+    std::vector<Eigen::Vector4f> world = worldPositions();
     // Dynamic points stay out, as points without a pose do: a moving car is no neighbour of
     // the road it was on.
     for (size_t i = 0; i < size_; ++i)
       if (dynamic_[i]) world[i].w() = 0.0f;
-  }
-  const CrfRegion region = regional ? changedRegion(world, crf_covered_, reach) : wholeMapRegion();
-  if (on_device) {
-    gpu::crf::DenseCrfReport r;
-    regulariseOnDevice(options, r, region, regional);
-    if (report != nullptr) *report = r;
-  } else {
+    const CrfRegion region =
+        regional ? changedRegion(world, crf_covered_, reach) : wholeMapRegion();
     regulariseOnHost(options, report, world, region, regional, path);
+    last_crf_points_ = region.points.size();
   }
   crf_current_ = true;
   crf_covered_ = size_;
-  last_crf_points_ = region.points.size();
 }
 
 CrfRegion GpuSemanticMap::wholeMapRegion() const {

@@ -32,6 +32,7 @@
 #include "gpu/ops/world_points.h"
 #include "gpu/pipeline.h"
 #include "map/crf_region.h"
+#include "map/crf_region_device.h"
 #include "map/fusion_runs.h"
 
 namespace semap::map {
@@ -113,8 +114,8 @@ class GpuSemanticMap {
   // resolved for the map's scale. Points of keyframes without a pose, and dynamic points,
   // keep their fused label. `path`: on the map's device or on the CPU's cores (Auto: the
   // faster for that device, gpu/crf/dense_crf.h). On the device the CRF reads the map's
-  // buffers and writes its labels there (map/map_crf_device.cpp): nothing comes back but, for
-  // a regional run, the world positions that choose the region.
+  // buffers, finds a regional run's region there, and writes its labels there
+  // (map/map_crf_device.cpp): nothing comes back but counts.
   enum class CrfScope { WholeMap, NewRegion };
   void regularise(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport* report = nullptr,
                   CrfScope scope = CrfScope::WholeMap,
@@ -144,7 +145,7 @@ class GpuSemanticMap {
   bool fusesOnCpu(const gpu::FusionObservation& view) const;
   // regularise() on the map's device, and on the host (the reference), over `region`.
   void regulariseOnDevice(const gpu::crf::CrfOptions& options, gpu::crf::DenseCrfReport& report,
-                          const CrfRegion& region, bool regional);
+                          const DeviceRegion& region, bool regional);
   // Every point of a posed keyframe that is not dynamic, all replaced (from the runs: nothing
   // read from the device).
   CrfRegion wholeMapRegion() const;
@@ -172,6 +173,7 @@ class GpuSemanticMap {
   std::optional<gpu::FusionScratch> fusion_scratch_;  // grown as fusion tests more points
   gpu::WorldPointsOp world_points_;
   std::unique_ptr<gpu::Pipeline> crf_gather_, crf_scatter_;  // shaders/crf_map.comp, on first use
+  std::unique_ptr<CrfRegionFinder> region_finder_;           // on a regional run's first use
 };
 
 }  // namespace semap::map

@@ -1,7 +1,8 @@
 // GpuSemanticMap::regularise on the map's own device: the CRF's cloud gathered from the
 // blocks' buffers, the cell grids and graphs built there, the mean field run there, and the
-// labels written back into the blocks (shaders/crf_map.comp). The host sends the region's
-// point indices, which it knows from its runs; no point data crosses.
+// labels written back into the blocks (shaders/crf_map.comp). The region's points come from
+// the host's runs (a whole-map run) or from the device itself (a regional run,
+// map/crf_region_device.h); no point data crosses.
 #include <algorithm>
 #include <chrono>
 
@@ -14,7 +15,7 @@ namespace {
 
 // Must match `Push` in shaders/crf_map.comp.
 struct CrfMapPush {
-  uint32_t first_member, count, block_first;
+  uint32_t count, block_first, block_count;
 };
 
 constexpr uint32_t kWorkgroupSize = 64;
@@ -22,8 +23,8 @@ constexpr uint32_t kWorkgroupSize = 64;
 }  // namespace
 
 void GpuSemanticMap::regulariseOnDevice(const gpu::crf::CrfOptions& options,
-                                        gpu::crf::DenseCrfReport& report, const CrfRegion& region,
-                                        bool regional) {
+                                        gpu::crf::DenseCrfReport& report,
+                                        const DeviceRegion& region, bool regional) {
   const auto start = std::chrono::steady_clock::now();
   const uint32_t m = options_.classes;
   if (!crf_gather_) {
@@ -32,13 +33,9 @@ void GpuSemanticMap::regulariseOnDevice(const gpu::crf::CrfOptions& options,
       (mode == 0 ? crf_gather_ : crf_scatter_) = std::make_unique<gpu::Pipeline>(
           context_, gpu::PipelineDesc{"crf_map", crf_map, 12, sizeof(CrfMapPush), {wg, mode, m}});
   }
-  const auto n = static_cast<uint32_t>(region.points.size());
-  std::vector<uint32_t> replace(std::max<size_t>(n, 1), 0);
-  for (size_t k = 0; k < n; ++k) replace[k] = region.replace[k] ? 1 : 0;
-  const gpu::Buffer members =
-      n > 0 ? gpu::uploadBuffer(context_, region.points, "crf_map.members")
-            : gpu::Buffer(context_, 16, gpu::MemoryUsage::Device, "crf_map.members");
-  const gpu::Buffer replaced = gpu::uploadBuffer(context_, replace, "crf_map.replace");
+  const uint32_t n = region.points;
+  const gpu::Buffer& members = region.members;
+  const gpu::Buffer& replaced = region.replace;
   gpu::crf::DeviceCloud cloud;
   cloud.points = n;
   cloud.classes = m;
@@ -51,17 +48,12 @@ void GpuSemanticMap::regulariseOnDevice(const gpu::crf::CrfOptions& options,
   cloud.probability = deviceBuffer(4ull * cloud.stride() * rows, "crf_map.probability");
   cloud.log_p = deviceBuffer(4ull * cloud.stride() * rows, "crf_map.log_p");
 
-  // Each block's members: region.points ascend, so they are one range per block.
+  // Every block's dispatch looks at every member and takes its own: the members come from the
+  // device, in no per-block ranges the host knows.
   auto record = [&](gpu::Recorder& recorder, const gpu::Pipeline& pass, const gpu::Buffer& q) {
-    for (size_t b = 0; b < blocks_.size(); ++b) {
+    for (size_t b = 0; b < blocks_.size() && n > 0; ++b) {
       const Block& block = blocks_[b];
-      const uint64_t first = uint64_t{block_points_} * b;
-      const auto lo = std::lower_bound(region.points.begin(), region.points.end(), first);
-      const auto hi = std::lower_bound(lo, region.points.end(), first + block.count);
-      const auto count = static_cast<uint32_t>(hi - lo);
-      if (count == 0) continue;
-      const CrfMapPush push{static_cast<uint32_t>(lo - region.points.begin()), count,
-                            static_cast<uint32_t>(first)};
+      const CrfMapPush push{n, static_cast<uint32_t>(uint64_t{block_points_} * b), block.count};
       recorder.dispatch(
           pass,
           {gpu::read(members), gpu::read(block.world_position), gpu::read(block.world_normal),
@@ -69,7 +61,7 @@ void GpuSemanticMap::regulariseOnDevice(const gpu::crf::CrfOptions& options,
            gpu::readWrite(cloud.normal), gpu::readWrite(cloud.probability),
            gpu::readWrite(cloud.log_p), gpu::read(q), gpu::readWrite(block.crf_label),
            gpu::readWrite(block.crf_confidence), gpu::read(replaced)},
-          push, gpu::Grid::linear((count + kWorkgroupSize - 1) / kWorkgroupSize, context_.info()));
+          push, gpu::Grid::linear((n + kWorkgroupSize - 1) / kWorkgroupSize, context_.info()));
     }
   };
   gpu::Recorder gathering(context_);
