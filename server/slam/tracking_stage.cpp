@@ -137,6 +137,7 @@ void TrackingStage::initialise(const FramePtr& frame) {
   const FramePtr reference = result.reference;
   MappingStep step{next_seq_, InitialiseStep{reference, next_keyframe_id_++,
                                              std::make_shared<TwoViewResult>(std::move(result))}};
+  initialiser_.reset();  // the map holds what it needs of the window's frames
   sync_seq_ = next_seq_++;
   send(std::move(step));
   std::vector<FramePtr> buffered;

@@ -116,6 +116,14 @@ double rotationCompensatedParallax(const std::vector<Eigen::Vector3d>& from,
 
 TwoViewInitialiser::TwoViewInitialiser(const InitialiserOptions& options) : options_(options) {}
 
+void TwoViewInitialiser::reset() {
+  reference_.reset();
+  frames_.clear();
+  positions_.clear();
+  parallax_px_.clear();
+  previous_grey_.release();
+}
+
 void TwoViewInitialiser::setReference(const FramePtr& frame, const cv::Mat& grey) {
   reference_ = frame;
   std::vector<cv::Point2f> corners;

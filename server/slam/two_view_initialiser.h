@@ -96,7 +96,10 @@ class TwoViewInitialiser {
   InitialiserStatus addFrame(const FramePtr& frame, TwoViewResult* result);
   const FramePtr& reference() const { return reference_; }
   float lastParallaxPx() const { return last_parallax_px_; }
-  void reset() { reference_.reset(); }
+  // Forgets the reference and the frames since, with their images: the next frame starts
+  // again. Once a map is made from a result, so that those frames do not live as long as
+  // the tracker (each holds its image pyramids).
+  void reset();
 
  private:
   void setReference(const FramePtr& frame, const cv::Mat& grey);
