@@ -20,7 +20,7 @@ layout(constant_id = 1) const uint MODE = 0;
 
 layout(std430, binding = 0) readonly buffer Candidates { uint candidate[]; };  // map indices
 layout(std430, binding = 1) readonly buffer WorldPositions { vec4 world_position[]; };  // a block
-layout(std430, binding = 2) buffer Keys { uvec4 key[]; };           // per candidate
+layout(std430, binding = 2) buffer Keys { uvec2 key[]; };           // per candidate
 layout(std430, binding = 3) buffer NewRecords { uvec4 new_record[]; };  // the new candidates'
 layout(std430, binding = 4) buffer Starts { uint start[]; };         // then their scan
 layout(std430, binding = 5) buffer Cells { uvec4 new_cell[]; };      // distinct new cells
@@ -63,7 +63,7 @@ void cellKey(uint k) {
     return;
   }
   const uvec2 packed = pack(ivec3(c));
-  key[k] = uvec4(packed, k, 0u);
+  key[k] = packed;
   if (k >= pc.first_new) new_record[k - pc.first_new] = uvec4(packed, 0u, 0u);
 }
 
@@ -72,7 +72,7 @@ bool less(uvec4 a, uvec2 b) {
 }
 
 void nearestRing(uint k) {
-  const uvec2 target = key[k].xy;
+  const uvec2 target = key[k];
   uint low = 0, high = pc.records;  // the first dilated record not before the target
   while (low < high) {
     const uint mid = (low + high) / 2;

@@ -51,6 +51,7 @@ DeviceRegion CrfRegionFinder::find(std::span<const uint32_t> candidates, uint64_
                                    double reach, std::span<const WorldBlock> blocks) {
   if (!(reach > 0) || !std::isfinite(reach))
     throw std::invalid_argument("changed region: the reach must be positive");
+  if (blocks.empty()) throw std::invalid_argument("changed region: a map without blocks");
   const auto n = static_cast<uint32_t>(candidates.size());
   const auto new_from = static_cast<uint32_t>(
       std::lower_bound(candidates.begin(), candidates.end(), first_new) - candidates.begin());
@@ -63,7 +64,7 @@ DeviceRegion CrfRegionFinder::find(std::span<const uint32_t> candidates, uint64_
           ? gpu::uploadBuffer(context_, std::vector<uint32_t>(candidates.begin(), candidates.end()),
                               "crf_region.candidates")
           : buffer(16, "crf_region.candidates");
-  const gpu::Buffer keys = buffer(16ull * n, "crf_region.keys");
+  const gpu::Buffer keys = buffer(8ull * n, "crf_region.keys");
   const uint64_t new_records = sort_.sortedLength(fresh);
   const gpu::Buffer fresh_records = buffer(16 * new_records, "crf_region.new_records");
   // Exactly the new records: the scan runs over the whole array.

@@ -188,12 +188,9 @@ FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) 
                                     static_cast<float>(c.cy),
                                     near,
                                     options_.occlusion_sigmas};
-  auto pointsOf = [](const Block& b) {
-    return gpu::FusionPoints{&b.position, &b.log_probability, &b.label, &b.confidence, b.count};
-  };
   if (fusesOnCpu(view)) {
     for (size_t k = 0; k < blocks_.size(); ++k)
-      gpu::fuseLabelsCpu(pointsOf(blocks_[k]), view, runs[k]);
+      gpu::fuseLabelsCpu(fusionPoints(blocks_[k]), view, runs[k]);
     return {tested, 0, true};
   }
   uint32_t most = 0;  // points tested in one block
@@ -211,18 +208,21 @@ FusionStats GpuSemanticMap::fuse(const GpuObservation& o, uint64_t first_point) 
   recorder.timestamp("start");
   for (size_t k = 0; k < blocks_.size(); ++k) {
     const Block& b = blocks_[k];
-    fuse_.record(recorder, pointsOf(b), view, runs[k], *fusion_scratch_);
+    fuse_.record(recorder, fusionPoints(b), view, runs[k], *fusion_scratch_);
   }
   recorder.timestamp("fuse");
   recorder.submitAndWait();
   return {tested, recorder.totalMs()};
 }
 
+gpu::FusionPoints GpuSemanticMap::fusionPoints(const Block& b) {
+  return {&b.position, &b.log_probability, &b.label, &b.confidence, b.count};
+}
+
 bool GpuSemanticMap::fusesOnCpu(const gpu::FusionObservation& view) const {
   if (!gpu::runsOnCpu(options_.fusion_path, &context_.info()) || blocks_.empty()) return false;
-  const Block& b = blocks_.front();  // every block's buffers are alike
-  const bool mapped =
-      gpu::fusableOnCpu({&b.position, &b.log_probability, &b.label, &b.confidence, b.count}, view);
+  // Every block's buffers are alike.
+  const bool mapped = gpu::fusableOnCpu(fusionPoints(blocks_.front()), view);
   if (!mapped && options_.fusion_path == gpu::ComputePath::Cpu)
     throw std::invalid_argument(
         "fuse: fusion_path cpu needs map buffers the host can map (a CPU implementation of "

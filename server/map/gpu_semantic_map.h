@@ -141,6 +141,7 @@ class GpuSemanticMap {
     uint32_t count = 0;
   };
   Block makeBlock();
+  static gpu::FusionPoints fusionPoints(const Block& b);
   // Whether fuse() takes the C++ path for `view` (options_.fusion_path, mappable buffers).
   bool fusesOnCpu(const gpu::FusionObservation& view) const;
   // regularise() on the map's device, and on the host (the reference), over `region`.

@@ -336,6 +336,19 @@ PlyTable readPly(std::istream& in, const std::string& source) {
 
 namespace {
 
+// Columns [first, last) of one row from `value` (advanced past them); throws for a value its
+// type cannot hold.
+void encodeColumns(const double*& value, char* row, const RowLayout& layout,
+                   const std::vector<PlyProperty>& properties, size_t first, size_t last) {
+  for (size_t c = first; c < last; ++c) {
+    const double v = *value++;
+    if (!fits(layout.kinds[c], v))
+      throw std::invalid_argument("ply: " + properties[c].name + " = " + std::to_string(v) +
+                                  " is not a " + properties[c].type);
+    encode(layout.kinds[c], v, row + layout.offsets[c]);
+  }
+}
+
 // The binary writer behind both sources: `own(first, count, slab, layout)` writes the own
 // columns of rows [first, first + count) at the start of the slab's rows.
 using OwnRows =
@@ -373,13 +386,7 @@ void writeBinary(std::ostream& out, const std::vector<PlyProperty>& own_properti
     const double* value = added.data();
     char* row = slab.data();
     for (size_t r = 0; r < count; ++r, row += layout.bytes)
-      for (size_t c = own_count; c < own_count + extra; ++c) {
-        const double v = *value++;
-        if (!fits(layout.kinds[c], v))
-          throw std::invalid_argument("ply: " + properties[c].name + " = " + std::to_string(v) +
-                                      " is not a " + properties[c].type);
-        encode(layout.kinds[c], v, row + layout.offsets[c]);
-      }
+      encodeColumns(value, row, layout, properties, own_count, own_count + extra);
     out.write(slab.data(), static_cast<std::streamsize>(slab.size()));
   }
 }
@@ -392,13 +399,7 @@ void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns
     const double* value = table.values.data() + first * width;
     char* row = slab;
     for (size_t r = 0; r < count; ++r, row += layout.bytes)
-      for (size_t c = 0; c < width; ++c) {
-        const double v = *value++;
-        if (!fits(layout.kinds[c], v))
-          throw std::invalid_argument("ply: " + table.properties[c].name + " = " +
-                                      std::to_string(v) + " is not a " + table.properties[c].type);
-        encode(layout.kinds[c], v, row + layout.offsets[c]);
-      }
+      encodeColumns(value, row, layout, table.properties, 0, width);
   };
   writeBinary(out, table.properties, table.comments, table.rows(), own, appended);
 }
@@ -413,10 +414,6 @@ void writePly(const std::filesystem::path& file, const PlyTable& table,
               const PlyAppendedColumns& appended) {
   writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table, appended); });
 }
-
-}  // namespace semap::map
-
-namespace semap::map {
 
 std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -453,40 +450,14 @@ std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
       throw std::runtime_error("cannot map " + file.string());
     }
     ::madvise(map, bytes, MADV_SEQUENTIAL);
-    ply.map_ = map;
-    ply.map_bytes_ = bytes;
+    ply.map_ = std::unique_ptr<void, Unmap>(map, Unmap{bytes});
     ply.rows_ = static_cast<const char*>(map) + begin;
   }
   ::close(fd);
   return ply;
 }
 
-MappedPly::MappedPly(MappedPly&& other) noexcept
-    : header_(std::move(other.header_)),
-      kinds_(std::move(other.kinds_)),
-      offsets_(std::move(other.offsets_)),
-      row_bytes_(other.row_bytes_),
-      map_(std::exchange(other.map_, nullptr)),
-      map_bytes_(std::exchange(other.map_bytes_, 0)),
-      rows_(std::exchange(other.rows_, nullptr)) {}
-
-MappedPly& MappedPly::operator=(MappedPly&& other) noexcept {
-  if (this != &other) {
-    if (map_ != nullptr) ::munmap(map_, map_bytes_);
-    header_ = std::move(other.header_);
-    kinds_ = std::move(other.kinds_);
-    offsets_ = std::move(other.offsets_);
-    row_bytes_ = other.row_bytes_;
-    map_ = std::exchange(other.map_, nullptr);
-    map_bytes_ = std::exchange(other.map_bytes_, 0);
-    rows_ = std::exchange(other.rows_, nullptr);
-  }
-  return *this;
-}
-
-MappedPly::~MappedPly() {
-  if (map_ != nullptr) ::munmap(map_, map_bytes_);
-}
+void MappedPly::Unmap::operator()(void* map) const { ::munmap(map, bytes); }
 
 std::optional<size_t> MappedPly::column(const std::string& name) const {
   for (size_t i = 0; i < header_.properties.size(); ++i)

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,11 +77,6 @@ class MappedPly {
   // The file mapped, or nothing when it is not binary little endian (read it with readPly).
   // Throws std::runtime_error as readPly does for a bad header or truncated rows.
   static std::optional<MappedPly> open(const std::filesystem::path& file);
-  MappedPly(MappedPly&& other) noexcept;
-  MappedPly& operator=(MappedPly&& other) noexcept;
-  MappedPly(const MappedPly&) = delete;
-  MappedPly& operator=(const MappedPly&) = delete;
-  ~MappedPly();
 
   const std::vector<PlyProperty>& properties() const { return header_.properties; }
   const std::vector<std::string>& comments() const { return header_.comments; }
@@ -95,13 +91,17 @@ class MappedPly {
 
  private:
   MappedPly() = default;
+  // Unmaps the file's `bytes` when the last owner goes (moves carry it along).
+  struct Unmap {
+    size_t bytes;  // value-initialised by an empty unique_ptr
+    void operator()(void* map) const;
+  };
   PlyHeader header_;
   std::vector<int> kinds_;  // per column: its scalar kind (ply.cpp)
   std::vector<size_t> offsets_;
   size_t row_bytes_ = 0;
-  void* map_ = nullptr;
-  size_t map_bytes_ = 0;
-  const char* rows_ = nullptr;
+  std::unique_ptr<void, Unmap> map_;
+  const char* rows_ = nullptr;  // within map_
 };
 
 // `source`'s rows and `appended` columns after them, as writePly(file, table, appended) would
