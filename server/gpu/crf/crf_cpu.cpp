@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <thread>
+#include <vector>
 
 #include "core/huge_pages.h"
 #include "core/parallel.h"
@@ -64,36 +66,62 @@ float forEachNeighbour(const CrfInput& in, const CellGrid& grid, uint32_t keep, 
   return sampled ? static_cast<float>(static_cast<double>(ranges.total) / keep) : 1.0f;
 }
 
-// The graph in two passes, so that rows are written once, where they stay: the rows'
-// lengths, then the rows.
+// One block's rows, found before their place in the graph is known.
+struct RowBlock {
+  size_t begin = 0, end = 0;
+  std::vector<uint32_t> index;
+  std::vector<float> weight;
+};
+
+// Rows of a few blocks per thread, so that a block of dense rows does not leave a thread
+// waiting; each block is one pass over its points' candidates.
+constexpr size_t kRowBlocksPerThread = 4;
+
+// The graph in one pass over the candidates: each block's rows into its own buffers, then,
+// with the rows' lengths summed, copied to where they stay.
 void buildRows(const CrfInput& in, const CellGrid& grid, const Kernel& kernel, uint32_t keep,
                NeighbourGraph& g) {
   const size_t n = in.size();
+  const size_t count =
+      std::max<size_t>(1, std::thread::hardware_concurrency()) * kRowBlocksPerThread;
+  std::vector<RowBlock> blocks(std::min(count, std::max<size_t>(n, 1)));
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    blocks[b].begin = n * b / blocks.size();
+    blocks[b].end = n * (b + 1) / blocks.size();
+  }
   g.offset.assign(n + 1, 0);
-  parallelFor(n, [&](size_t begin, size_t end) {
-    for (size_t i = begin; i < end; ++i) {
-      uint32_t count = 0;
-      forEachNeighbour(in, grid, keep, i, [&](uint32_t, float) { ++count; });
-      g.offset[i + 1] = count;
+  const int dims = kernel.normals ? 3 : in.classes;
+  parallelFor(blocks.size(), [&](size_t first, size_t last) {
+    for (size_t b = first; b < last; ++b) {
+      RowBlock& block = blocks[b];
+      if (keep > 0) {
+        reserveInHugePages(block.index, (block.end - block.begin) * keep);
+        reserveInHugePages(block.weight, (block.end - block.begin) * keep);
+      }
+      for (size_t i = block.begin; i < block.end; ++i) {
+        const float* f = featureOf(in, kernel.normals, i);
+        const size_t row = block.index.size();
+        const float scale = forEachNeighbour(in, grid, keep, i, [&](uint32_t j, float d2) {
+          const float* h = featureOf(in, kernel.normals, j);
+          float f2 = 0;
+          for (int c = 0; c < dims; ++c) f2 += (f[c] - h[c]) * (f[c] - h[c]);
+          block.index.push_back(j);
+          block.weight.push_back(std::exp(-d2 * kernel.spatial - f2 * kernel.feature));
+        });
+        for (size_t e = row; e < block.weight.size(); ++e) block.weight[e] *= scale;
+        g.offset[i + 1] = static_cast<uint32_t>(block.index.size() - row);
+      }
     }
   });
   for (size_t i = 0; i < n; ++i) g.offset[i + 1] += g.offset[i];
   g.index = vectorInHugePages<uint32_t>(g.offset[n]);
   g.weight = vectorInHugePages<float>(g.offset[n]);
-  const int dims = kernel.normals ? 3 : in.classes;
-  parallelFor(n, [&](size_t begin, size_t end) {
-    for (size_t i = begin; i < end; ++i) {
-      const float* f = featureOf(in, kernel.normals, i);
-      uint32_t at = g.offset[i];
-      const uint32_t row = at;
-      const float scale = forEachNeighbour(in, grid, keep, i, [&](uint32_t j, float d2) {
-        const float* h = featureOf(in, kernel.normals, j);
-        float f2 = 0;
-        for (int c = 0; c < dims; ++c) f2 += (f[c] - h[c]) * (f[c] - h[c]);
-        g.index[at] = j;
-        g.weight[at++] = std::exp(-d2 * kernel.spatial - f2 * kernel.feature);
-      });
-      for (uint32_t e = row; e < at; ++e) g.weight[e] *= scale;
+  parallelFor(blocks.size(), [&](size_t first, size_t last) {
+    for (size_t b = first; b < last; ++b) {
+      RowBlock& block = blocks[b];
+      std::copy(block.index.begin(), block.index.end(), g.index.begin() + g.offset[block.begin]);
+      std::copy(block.weight.begin(), block.weight.end(), g.weight.begin() + g.offset[block.begin]);
+      block = {};
     }
   });
 }
