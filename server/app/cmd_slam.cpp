@@ -21,10 +21,15 @@ struct SlamArgs {
   std::string output;
   bool no_loop_closure = false;
   bool quiet = false;
+  bool print_options = false;
 };
 
 int runSlamCommand(SlamArgs args) {
-  args.run.slam.optimiser.loop_closure = !args.no_loop_closure;
+  if (args.print_options) {
+    std::cout << args.run.slam.toJson().dump(2) << std::endl;
+    return kExitOk;
+  }
+  if (args.no_loop_closure) args.run.slam.optimiser.loop_closure = false;
   args.run.slam.validate();
   fs::create_directories(args.output);
   const slam::SlamRun run = slam::runSlam(args.run, frameProgress("semap slam", args.quiet));
@@ -47,13 +52,14 @@ Command addSlamCommand(CLI::App& root) {
   CLI::App* app = root.add_subcommand(
       "slam", "Run monocular semi-dense SLAM only: trajectory, keyframes, points");
   addVersionFlag(*app);
-  app->add_option("input", args->run.input, "Video file, image folder or TUM RGB-D folder")
-      ->required();
+  app->add_option("input", args->run.input, "Video file, image folder or TUM RGB-D folder");
+  addOptionsFileFlags(*app, args->run.slam, args->print_options,
+                      ", or a report.json of `semap slam` (its \"options\"), to repeat that run");
   app->add_option("--calib", args->run.calibration,
                   "Calibration: a calib.json file, a preset (tum-fr1, tum-fr2, tum-fr3) or "
                   "'self' (estimate it from the video); default: calib.json beside the input, "
                   "else self-calibration, else a 60-degree field of view");
-  app->add_option("-o,--output", args->output, "Output directory (created)")->required();
+  app->add_option("-o,--output", args->output, "Output directory (created)");
   app->add_option("--initialisation", args->run.slam.initialisation,
                   "First keyframe's depth: two-view features, or LSD-SLAM's random depth")
       ->capture_default_str()
@@ -67,6 +73,11 @@ Command addSlamCommand(CLI::App& root) {
   app->add_option("--max-frames", args->run.max_frames, "Stop after this many frames (0 = all)")
       ->check(CLI::NonNegativeNumber);
   app->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
+  app->parse_complete_callback([args] {
+    if (args->print_options) return;
+    if (args->run.input.empty()) throw CLI::RequiredError("input");
+    if (args->output.empty()) throw CLI::RequiredError("--output");
+  });
   return {"slam", app, [args] { return runSlamCommand(*args); }};
 }
 

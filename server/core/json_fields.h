@@ -209,4 +209,14 @@ auto fromFile(const std::filesystem::path& file, Parse parse) {
   }
 }
 
+// `parse` on the options in `file`: the document itself, or a run's report.json holding them
+// under "options" (so that a run can be repeated from its report).
+template <class Parse>
+auto fromOptionsOrReportFile(const std::filesystem::path& file, Parse parse) {
+  return fromFile(file, [&parse](const nlohmann::json& json) {
+    const bool report = json.is_object() && json.contains("options") && json["options"].is_object();
+    return parse(report ? json["options"] : json);
+  });
+}
+
 }  // namespace semap::json_fields

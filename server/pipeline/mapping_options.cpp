@@ -27,10 +27,7 @@ MappingOptions MappingOptions::fromJson(const nlohmann::json& json) {
 }
 
 MappingOptions MappingOptions::fromFile(const std::filesystem::path& file) {
-  return json_fields::fromFile(file, [](const nlohmann::json& json) {
-    const bool report = json.is_object() && json.contains("options") && json["options"].is_object();
-    return fromJson(report ? json["options"] : json);
-  });
+  return json_fields::fromOptionsOrReportFile(file, fromJson);
 }
 
 }  // namespace semap::pipeline

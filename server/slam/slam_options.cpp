@@ -46,4 +46,15 @@ void SlamOptions::validate() const {
 
 nlohmann::json SlamOptions::toJson() const { return json_fields::toJson(*this); }
 
+SlamOptions SlamOptions::fromJson(const nlohmann::json& json) {
+  SlamOptions options;
+  json_fields::fromJson(json, options);
+  options.validate();
+  return options;
+}
+
+SlamOptions SlamOptions::fromFile(const std::filesystem::path& file) {
+  return json_fields::fromOptionsOrReportFile(file, fromJson);
+}
+
 }  // namespace semap::slam

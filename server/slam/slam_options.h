@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
 
@@ -63,6 +64,12 @@ struct SlamOptions {
 
   void validate() const;  // throws std::invalid_argument naming the field
   nlohmann::json toJson() const;
+  // Options saved by toJson (missing keys keep their defaults), validated; throws
+  // std::invalid_argument naming the key.
+  static SlamOptions fromJson(const nlohmann::json& json);
+  // The same from a file: the options themselves, or a `semap slam` report.json holding them
+  // under "options"; throws std::runtime_error naming the file and the problem.
+  static SlamOptions fromFile(const std::filesystem::path& file);
 
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>

@@ -233,6 +233,19 @@ for f in trajectory.txt keyframes.txt points.ply report.json; do
   [ -s "$tmp/slam/$f" ] && pass || fail "slam wrote $f"
 done
 expect_contains "$(cat "$tmp/slam/report.json")" '"states"' "slam report has per-frame states"
+# Repeated from its report's options (every SLAM option, not only the flags' few), a run is
+# the same run: a file source is deterministic.
+printf '{"initialiser": {"min_track_survival": 0.25}}' > "$tmp/slam-options.json"
+expect_exit 0 "slam with an options file" -- "$semap" slam "$sseq" --options "$tmp/slam-options.json" --no-loop-closure -q -o "$tmp/slam-opts"
+expect_exit 0 "slam again from that run's report" -- "$semap" slam "$sseq" --options "$tmp/slam-opts/report.json" -q -o "$tmp/slam-opts-again"
+cmp -s "$tmp/slam-opts/trajectory.txt" "$tmp/slam-opts-again/trajectory.txt" && pass || fail "slam from its report.json gave another trajectory"
+expect_exit 0 "slam's printed options" -- /usr/bin/python3 -c "
+import json, sys
+o = json.load(open(sys.argv[1]))['options']
+assert o['initialiser']['min_track_survival'] == 0.25 and o['optimiser']['loop_closure'] is False, o" "$tmp/slam-opts-again/report.json"
+printf '{"tracker": {"levels": 3}}' > "$tmp/slam-typo.json"
+expect_exit 2 "slam with an unknown option in the file" -- "$semap" slam "$sseq" --options "$tmp/slam-typo.json" -o "$tmp/x"
+expect_contains "$err" "tracker.levels: unknown option" "the unknown slam option is named"
 # --calib self estimates the camera from the video even beside a calib.json; 8 frames are too
 # few views, so it keeps the 60-degree guess and says why, in the report and on stderr.
 expect_exit 0 "slam with self-calibration asked for" -- "$semap" slam "$seq" --calib self -q -o "$tmp/slam-self"
