@@ -32,10 +32,14 @@ struct WindowBundleOptions {
   int iterations = 8;
   // The adjustment may move the tracker's pose of the keyframe at most this much (rotation,
   // translation in the parent's mean scene depths, log scale); beyond, it found a wrong
-  // minimum. Seen on the handheld sequences: up to 0.6 degrees, 0.01 depths, 6 % of scale.
-  double max_correction_deg = 2.0;
-  double max_correction_translation = 0.05;
-  double max_correction_log_scale = 0.15;
+  // minimum. Its scale corrections are real ones: where the map's depth scale jumps between
+  // keyframes (true over estimated median depth 3.10 -> 2.69, 2.87 -> 4.38 on the 640 x 480
+  // handheld seed 1) it measures 0.85 and 1.18, which a bound of 0.15 refused. These bounds
+  // against 2 degrees, 0.05 depths and 0.15: mean ATE 2.49 -> 2.09 % over the handheld seeds
+  // 1-16, lower on 12 (docs/notes/slam.md); unbounded, 2.52 % on seeds 1-8.
+  double max_correction_deg = 6.0;
+  double max_correction_translation = 0.15;
+  double max_correction_log_scale = 0.4;
 
   // Every field, for JSON (core/json_fields.h).
   template <class Self, class Visit>
