@@ -87,6 +87,7 @@ semap_add_gtest(slam_tests SANITIZED_FILTER "-BoardCalibration.Recovers*:SelfCal
           unit/slam/real_data_test.cpp unit/slam/sim3_tracker_test.cpp unit/slam/map_optimiser_test.cpp
           unit/slam/feature_alignment_test.cpp unit/slam/window_bundle_test.cpp
           unit/slam/board_calibration_test.cpp unit/slam/self_calibration_test.cpp
+          unit/slam/slam_options_test.cpp
   LIBS semap_slam semap_synth semap_eval)
 semap_add_gtest(proto_tests SOURCES unit/proto/protocol_test.cpp LIBS semap_proto)
 semap_add_gtest(foxglove_tests
