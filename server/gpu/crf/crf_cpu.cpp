@@ -73,8 +73,8 @@ struct RowBlock {
   std::vector<float> weight;
 };
 
-// Rows of a few blocks per thread, so that a block of dense rows does not leave a thread
-// waiting; each block is one pass over its points' candidates.
+// Blocks per thread. parallelFor gives each thread a contiguous run of them, and each block
+// holds at most its points x max_neighbours entries while its rows wait to be placed.
 constexpr size_t kRowBlocksPerThread = 4;
 
 // The graph in one pass over the candidates: each block's rows into its own buffers, then,
