@@ -25,10 +25,7 @@ void ServeOptions::validate() const {
 nlohmann::json ServeOptions::toJson() const { return json_fields::toJson(*this); }
 
 ServeOptions ServeOptions::fromJson(const nlohmann::json& json) {
-  ServeOptions options;
-  json_fields::fromJson(json, options);
-  options.validate();
-  return options;
+  return json_fields::validatedFromJson<ServeOptions>(json);
 }
 
 ServeOptions ServeOptions::fromFile(const std::filesystem::path& file) {

@@ -193,6 +193,16 @@ void fromJson(const nlohmann::json& given, T& object, const std::string& path) {
   }
 }
 
+// A struct read from `json` over its defaults (missing keys keep them), then checked by its
+// validate(): the body of an options struct's fromJson.
+template <HasFields T>
+T validatedFromJson(const nlohmann::json& json) {
+  T object;
+  fromJson(json, object);
+  object.validate();
+  return object;
+}
+
 // `parse(json)` on the JSON document in `file`, for a struct's fromFile. What it throws (the
 // file unreadable, not JSON, an option refused) comes back as std::runtime_error naming the
 // file.

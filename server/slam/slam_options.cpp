@@ -47,10 +47,7 @@ void SlamOptions::validate() const {
 nlohmann::json SlamOptions::toJson() const { return json_fields::toJson(*this); }
 
 SlamOptions SlamOptions::fromJson(const nlohmann::json& json) {
-  SlamOptions options;
-  json_fields::fromJson(json, options);
-  options.validate();
-  return options;
+  return json_fields::validatedFromJson<SlamOptions>(json);
 }
 
 SlamOptions SlamOptions::fromFile(const std::filesystem::path& file) {

@@ -77,17 +77,11 @@ void SequenceOptions::validate() const {
 nlohmann::json SequenceOptions::toJson() const { return json_fields::toJson(*this); }
 
 SequenceOptions SequenceOptions::fromJson(const nlohmann::json& json) {
-  SequenceOptions options;
-  json_fields::fromJson(json, options);
-  options.validate();
-  return options;
+  return json_fields::validatedFromJson<SequenceOptions>(json);
 }
 
 SequenceOptions SequenceOptions::fromFile(const std::filesystem::path& file) {
-  return json_fields::fromFile(file, [](const nlohmann::json& json) {
-    const bool made = json.is_object() && json.contains("options") && json["options"].is_object();
-    return fromJson(made ? json["options"] : json);
-  });
+  return json_fields::fromOptionsOrReportFile(file, fromJson);
 }
 
 namespace {
