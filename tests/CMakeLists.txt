@@ -27,7 +27,8 @@ function(semap_add_gtest name)
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   # Tests may read and write images with OpenCV directly (semap itself goes through core/media.h).
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} ${OpenCV_LIBS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} ${OpenCV_LIBS} GTest::gtest GTest::gtest_main
+                                        semap_huge_page_new)
   semap_target_defaults(${name})
   # A suite's files share GoogleTest, Eigen and OpenCV headers: as unity files those are
   # compiled once per suite instead of once per file.
@@ -58,6 +59,7 @@ semap_add_gtest(net_tests THREADED
 semap_add_gtest(core_tests
   SOURCES unit/core/transform_test.cpp unit/core/class_set_test.cpp unit/core/score_map_test.cpp
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
+          unit/core/huge_page_new_test.cpp
           unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp unit/core/media_test.cpp
           unit/core/parallel_test.cpp
   LIBS semap_core)

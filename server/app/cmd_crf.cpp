@@ -6,6 +6,7 @@
 // (gpu/crf/dense_crf.h: CrfPath::Auto); --device cpu or a device's name forces one, and
 // --reference runs the plain C++ reference. The JSON report names which ran.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -132,16 +133,18 @@ int runCrf(const CrfArgs& a) {
   // rows are written.
   map::PlyAppendedColumns appended{{{"label", "uchar"}, {"confidence", "float"}}, {}};
   for (size_t c = 0; c < m; ++c) appended.properties.push_back({"q_" + std::to_string(c), "float"});
-  size_t changed = 0;  // labels other than the input's most probable class
-  appended.fill = [&](size_t first, size_t count, double* out) {
+  std::atomic<size_t> changed = 0;  // labels other than the input's most probable class
+  appended.fill = [&](size_t first, size_t count, double* out) {  // called from several threads
+    size_t changed_here = 0;
     for (size_t i = first; i < first + count; ++i, out += m + 2) {
       const float* row = &q[i * m];
       const size_t best = static_cast<size_t>(std::max_element(row, row + m) - row);
-      changed += best != input_label[i];
+      changed_here += best != input_label[i];
       out[0] = static_cast<double>(best);
       out[1] = row[best];
       std::copy_n(row, m, out + 2);
     }
+    changed += changed_here;
   };
   const auto write_start = std::chrono::steady_clock::now();
   if (mapped) {
@@ -154,7 +157,7 @@ int runCrf(const CrfArgs& a) {
   const double write_ms = millisecondsSince(write_start);
   std::cout << nlohmann::json{{"points", n},
                               {"classes", m},
-                              {"labels_changed", changed},
+                              {"labels_changed", changed.load()},
                               {"reference_scale", scale},
                               {"options", options.toJson()},
                               {"device", device},

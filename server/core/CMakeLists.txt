@@ -3,7 +3,7 @@
 # class sets, queues, JSON helpers, and images and videos on disk (through the media plugin).
 configure_file(version.h.in "${CMAKE_BINARY_DIR}/generated/core/version.h" @ONLY)
 add_library(semap_core media.cpp log.cpp calibration.cpp json_number.cpp latency.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp
-  huge_pages.cpp paths.cpp atomic_file.cpp rectifier.cpp image_pyramid.cpp)
+  paths.cpp atomic_file.cpp rectifier.cpp image_pyramid.cpp)
 target_compile_definitions(semap_core PRIVATE SEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
                                              "${CMAKE_BINARY_DIR}/generated")
@@ -29,3 +29,8 @@ target_compile_definitions(semap_core PRIVATE
 target_link_libraries(semap_core PUBLIC ${CMAKE_DL_LIBS})
 # Whatever links core runs with the plugin built.
 add_dependencies(semap_core semap_media_plugin)
+
+# semap's operator new (huge_page_new.cpp) for the executables, which link this library; code
+# in the other libraries runs with whichever operator new its program has.
+add_library(semap_huge_page_new OBJECT huge_page_new.cpp)
+semap_target_defaults(semap_huge_page_new)

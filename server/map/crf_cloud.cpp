@@ -9,7 +9,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/huge_pages.h"
 #include "core/parallel.h"
 
 namespace semap::map {
@@ -49,6 +48,45 @@ std::string convertRow(const Table& t, size_t r, const std::array<size_t, 3>& xy
   return "";
 }
 
+// The sum of f(i) over [0, n), a block at a time on all cores; the blocks are fixed by n
+// alone, so the sum is the same on any number of cores.
+template <typename F>
+Eigen::Vector3d sumInBlocks(size_t n, F&& f) {
+  constexpr size_t kBlocks = 64;
+  std::vector<Eigen::Vector3d> sums(kBlocks, Eigen::Vector3d::Zero());
+  parallelFor(kBlocks, [&](size_t first, size_t last) {
+    for (size_t b = first; b < last; ++b)
+      for (size_t i = n * b / kBlocks; i < n * (b + 1) / kBlocks; ++i) sums[b] += f(i);
+  });
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& s : sums) sum += s;
+  return sum;
+}
+
+// The mean of the points' positions; throws for the first point that is not finite in float.
+template <typename Table>
+Eigen::Vector3d centroidOf(const Table& t, const std::array<size_t, 3>& xyz,
+                           const std::string& file) {
+  auto point = [&](size_t r) {
+    return Eigen::Vector3d(t.at(r, xyz[0]), t.at(r, xyz[1]), t.at(r, xyz[2]));
+  };
+  auto valid = [](const Eigen::Vector3d& p) {
+    return p.allFinite() && p.cwiseAbs().maxCoeff() <= std::numeric_limits<float>::max();
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d sum = sumInBlocks(t.rows(), [&](size_t r) {
+    const Eigen::Vector3d p = point(r);
+    return valid(p) ? p : Eigen::Vector3d::Constant(nan);
+  });
+  if (!sum.allFinite()) {  // a bad point, or more: the first is the one named
+    for (size_t r = 0; r < t.rows(); ++r)
+      if (!valid(point(r)))
+        throw std::runtime_error(file + ": point " + std::to_string(r) +
+                                 " has a coordinate that is NaN, infinite or beyond float range");
+  }
+  return sum / static_cast<double>(t.rows());
+}
+
 // The input from a PlyTable or a MappedPly (rows(), column(), at()).
 template <typename Table>
 gpu::crf::CrfInput inputFromTable(const Table& t, const std::string& file) {
@@ -71,22 +109,15 @@ gpu::crf::CrfInput inputFromTable(const Table& t, const std::string& file) {
   // The CRF sees only differences of positions, in float: positions relative to the
   // centroid keep a georeferenced cloud (UTM coordinates in the millions) precise, and
   // within the cell grid's range.
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (size_t r = 0; r < t.rows(); ++r) {
-    const Eigen::Vector3d p(t.at(r, x), t.at(r, y), t.at(r, z));
-    if (!p.allFinite() || p.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max())
-      throw std::runtime_error(file + ": point " + std::to_string(r) +
-                               " has a coordinate that is NaN, infinite or beyond float range");
-    centroid += p / static_cast<double>(t.rows());
-  }
+  const Eigen::Vector3d centroid = centroidOf(t, {x, y, z}, file);
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(prob.size());
   const size_t m = prob.size();
   std::optional<std::array<size_t, 3>> normals;
   if (with_normals) normals = std::array<size_t, 3>{*nx, *ny, *nz};
-  in.position = vectorInHugePages<Eigen::Vector3f>(t.rows());
-  in.normal = vectorInHugePages<Eigen::Vector3f>(t.rows());
-  in.probability = vectorInHugePages<float>(t.rows() * m);
+  in.position = std::vector<Eigen::Vector3f>(t.rows());
+  in.normal = std::vector<Eigen::Vector3f>(t.rows());
+  in.probability = std::vector<float>(t.rows() * m);
   // Rows on all cores; of the rows that are wrong, the first is the one reported.
   std::mutex error_mutex;
   size_t first_bad = t.rows();
@@ -115,13 +146,17 @@ gpu::crf::CrfInput crfInputFromPly(const MappedPly& ply, const std::string& file
 }
 
 double referenceScale(const gpu::crf::CrfInput& in) {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : in.position) centroid += p.cast<double>();
-  centroid /= static_cast<double>(in.size());
-  std::vector<double> d;
-  for (const auto& p : in.position) d.push_back((p.cast<double>() - centroid).norm());
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return std::max(d[d.size() / 2], 1e-9);
+  const size_t n = in.size();
+  if (n == 0) throw std::invalid_argument("referenceScale: no points");
+  const Eigen::Vector3d centroid =
+      sumInBlocks(n, [&](size_t i) { return in.position[i].cast<double>().eval(); }) /
+      static_cast<double>(n);
+  std::vector<double> d(n);
+  parallelFor(n, [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) d[i] = (in.position[i].cast<double>() - centroid).norm();
+  });
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(n / 2), d.end());
+  return std::max(d[n / 2], 1e-9);
 }
 
 }  // namespace semap::map

@@ -6,7 +6,6 @@
 #include <stdexcept>
 #include <utility>
 
-#include "core/huge_pages.h"
 #include "core/parallel.h"
 #include "gpu/ops/fusion_cpu.h"
 #include "gpu/recorder.h"
@@ -319,9 +318,9 @@ void GpuSemanticMap::regulariseOnHost(const gpu::crf::CrfOptions& options,
   gpu::crf::CrfInput in;
   in.classes = static_cast<int>(m);
   const size_t count = region.points.size();
-  in.position = vectorInHugePages<Eigen::Vector3f>(count);
-  in.normal = vectorInHugePages<Eigen::Vector3f>(count);
-  in.probability = vectorInHugePages<float>(count * m);
+  in.position = std::vector<Eigen::Vector3f>(count);
+  in.normal = std::vector<Eigen::Vector3f>(count);
+  in.probability = std::vector<float>(count * m);
   parallelFor(count, [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) {
       const uint32_t i = region.points[k];

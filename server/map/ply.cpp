@@ -17,7 +17,7 @@
 #include <utility>
 
 #include "core/atomic_file.h"
-#include "core/huge_pages.h"
+#include "core/parallel.h"
 
 namespace semap::map {
 namespace {
@@ -211,10 +211,7 @@ void PlyTable::addColumns(std::vector<PlyProperty> added,
   const size_t n = width > 0 ? rows() : columns[0].size();
   for (const std::vector<double>& c : columns)
     if (c.size() != n) throw std::invalid_argument("ply: column length differs from rows");
-  std::vector<double> widened;
-  widened.reserve(n * (width + extra));
-  preferHugePages(widened.data(), n * (width + extra) * sizeof(double));
-  widened.resize(n * (width + extra));
+  std::vector<double> widened(n * (width + extra));
   for (size_t r = 0; r < n; ++r) {
     double* row = &widened[r * (width + extra)];
     std::copy_n(values.begin() + static_cast<std::ptrdiff_t>(r * width), width, row);
@@ -308,10 +305,7 @@ PlyTable readPly(std::istream& in, const std::string& source) {
     }
   } else if (format == "binary_little_endian") {
     // In slabs of rows: one read per slab, values appended as they are decoded.
-    if (bytesLeft(in) >= vertices * layout.bytes) {
-      table.values.reserve(total);
-      preferHugePages(table.values.data(), total * sizeof(double));
-    }
+    if (bytesLeft(in) >= vertices * layout.bytes) table.values.reserve(total);
     const size_t slab_rows = std::max<size_t>(1, kSlabBytes / layout.bytes);
     std::vector<char> slab;
     for (size_t first = 0; first < vertices; first += slab_rows) {
@@ -354,54 +348,115 @@ void encodeColumns(const double*& value, char* row, const RowLayout& layout,
 using OwnRows =
     std::function<void(size_t first, size_t count, char* slab, const RowLayout& layout)>;
 
-void writeBinary(std::ostream& out, const std::vector<PlyProperty>& own_properties,
-                 const std::vector<std::string>& comments, size_t rows, const OwnRows& own,
-                 const PlyAppendedColumns& appended) {
-  std::string header = "ply\nformat binary_little_endian 1.0\n";
-  for (const std::string& c : comments) {
-    // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
-    if (c.find('\n') != std::string::npos || c.ends_with('\r'))
-      throw std::invalid_argument("ply: a comment with a line break");
-    header += "comment " + c + "\n";
+// A binary file's header and its rows encoded a slab at a time, from any thread.
+class BinaryRows {
+ public:
+  BinaryRows(const std::vector<PlyProperty>& own_properties,
+             const std::vector<std::string>& comments, size_t rows, OwnRows own,
+             const PlyAppendedColumns& appended)
+      : properties_(withAppended(own_properties, appended)),
+        rows_(rows),
+        own_count_(own_properties.size()),
+        own_(std::move(own)),
+        appended_(appended),
+        layout_(properties_) {
+    header_ = "ply\nformat binary_little_endian 1.0\n";
+    for (const std::string& c : comments) {
+      // readPly() ends a line at '\n' and drops the '\r's before it; a '\r' elsewhere is text.
+      if (c.find('\n') != std::string::npos || c.ends_with('\r'))
+        throw std::invalid_argument("ply: a comment with a line break");
+      header_ += "comment " + c + "\n";
+    }
+    if (!appended.properties.empty() && (!appended.fill || own_properties.empty()))
+      throw std::invalid_argument("ply: appended columns need a fill and a table with rows");
+    header_ += "element vertex " + std::to_string(rows) + "\n";
+    for (const PlyProperty& p : properties_) header_ += "property " + p.type + " " + p.name + "\n";
+    header_ += "end_header\n";
   }
-  std::vector<PlyProperty> properties = own_properties;
-  properties.insert(properties.end(), appended.properties.begin(), appended.properties.end());
-  if (!appended.properties.empty() && (!appended.fill || own_properties.empty()))
-    throw std::invalid_argument("ply: appended columns need a fill and a table with rows");
-  header += "element vertex " + std::to_string(rows) + "\n";
-  for (const PlyProperty& p : properties) header += "property " + p.type + " " + p.name + "\n";
-  header += "end_header\n";
-  const RowLayout layout(properties);
-  out.write(header.data(), static_cast<std::streamsize>(header.size()));
-  const size_t own_count = own_properties.size(), extra = appended.properties.size();
-  const size_t slab_rows = std::max<size_t>(1, kSlabBytes / std::max<size_t>(1, layout.bytes));
-  std::vector<char> slab;
-  std::vector<double> added;
-  for (size_t first = 0; first < rows; first += slab_rows) {
-    const size_t count = std::min(slab_rows, rows - first);
-    slab.resize(count * layout.bytes);
-    own(first, count, slab.data(), layout);
+
+  const std::string& header() const { return header_; }
+  size_t slabRows() const {
+    return std::max<size_t>(1, kSlabBytes / std::max<size_t>(1, layout_.bytes));
+  }
+  size_t slabs() const { return (rows_ + slabRows() - 1) / slabRows(); }
+  // Where slab k starts in the file.
+  uint64_t slabOffset(size_t k) const {
+    return header_.size() + uint64_t{k} * slabRows() * layout_.bytes;
+  }
+
+  // Slab k's bytes into `slab`; `added` is the caller's scratch for the appended values.
+  void encode(size_t k, std::vector<char>& slab, std::vector<double>& added) const {
+    const size_t first = k * slabRows(), count = std::min(slabRows(), rows_ - first);
+    const size_t extra = appended_.properties.size();
+    slab.resize(count * layout_.bytes);
+    own_(first, count, slab.data(), layout_);
     added.resize(count * extra);
-    if (extra > 0) appended.fill(first, count, added.data());
+    if (extra > 0) appended_.fill(first, count, added.data());
     const double* value = added.data();
     char* row = slab.data();
-    for (size_t r = 0; r < count; ++r, row += layout.bytes)
-      encodeColumns(value, row, layout, properties, own_count, own_count + extra);
+    for (size_t r = 0; r < count; ++r, row += layout_.bytes)
+      encodeColumns(value, row, layout_, properties_, own_count_, own_count_ + extra);
+  }
+
+ private:
+  static std::vector<PlyProperty> withAppended(std::vector<PlyProperty> properties,
+                                               const PlyAppendedColumns& appended) {
+    properties.insert(properties.end(), appended.properties.begin(), appended.properties.end());
+    return properties;
+  }
+
+  std::vector<PlyProperty> properties_;
+  size_t rows_, own_count_;
+  OwnRows own_;
+  const PlyAppendedColumns& appended_;
+  RowLayout layout_;
+  std::string header_;
+};
+
+void writeBinary(std::ostream& out, const BinaryRows& rows) {
+  out.write(rows.header().data(), static_cast<std::streamsize>(rows.header().size()));
+  std::vector<char> slab;
+  std::vector<double> added;
+  for (size_t k = 0; k < rows.slabs(); ++k) {
+    rows.encode(k, slab, added);
     out.write(slab.data(), static_cast<std::streamsize>(slab.size()));
   }
 }
 
+// The slabs encoded and written on all cores, each at its place in the file.
+void writeBinary(const std::filesystem::path& file, const BinaryRows& rows) {
+  writeFileAtomicallyAtOffsets(file, [&](const OffsetWriter& out) {
+    out.write(0, rows.header());
+    parallelFor(rows.slabs(), [&](size_t first, size_t last) {
+      std::vector<char> slab;
+      std::vector<double> added;
+      for (size_t k = first; k < last; ++k) {
+        rows.encode(k, slab, added);
+        out.write(rows.slabOffset(k), {slab.data(), slab.size()});
+      }
+    });
+  });
+}
+
 }  // namespace
 
-void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended) {
-  const size_t width = table.properties.size();
-  const OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
+namespace {
+
+OwnRows ownRowsOf(const PlyTable& table) {
+  return [&table](size_t first, size_t count, char* slab, const RowLayout& layout) {
+    const size_t width = table.properties.size();
     const double* value = table.values.data() + first * width;
     char* row = slab;
     for (size_t r = 0; r < count; ++r, row += layout.bytes)
       encodeColumns(value, row, layout, table.properties, 0, width);
   };
-  writeBinary(out, table.properties, table.comments, table.rows(), own, appended);
+}
+
+}  // namespace
+
+void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended) {
+  writeBinary(
+      out, BinaryRows(table.properties, table.comments, table.rows(), ownRowsOf(table), appended));
 }
 
 std::string encodePly(const PlyTable& table) {
@@ -412,7 +467,8 @@ std::string encodePly(const PlyTable& table) {
 
 void writePly(const std::filesystem::path& file, const PlyTable& table,
               const PlyAppendedColumns& appended) {
-  writeFileAtomically(file, [&](std::ostream& out) { writePly(out, table, appended); });
+  writeBinary(
+      file, BinaryRows(table.properties, table.comments, table.rows(), ownRowsOf(table), appended));
 }
 
 std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
@@ -424,7 +480,10 @@ std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
   in.close();
   MappedPly ply;
   const RowLayout layout(header.properties);
-  for (Scalar kind : layout.kinds) ply.kinds_.push_back(static_cast<int>(kind));
+  for (Scalar kind : layout.kinds) {
+    ply.kinds_.push_back(static_cast<int>(kind));
+    ply.is_float_.push_back(kind == Scalar::Float32);
+  }
   ply.offsets_ = layout.offsets;
   ply.row_bytes_ = layout.bytes;
   ply.header_ = std::move(header);
@@ -444,12 +503,13 @@ std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
                              " vertices");
   }
   if (bytes > 0) {
-    void* map = ::mmap(nullptr, bytes, PROT_READ, MAP_PRIVATE, fd, 0);
+    // Populated at once: every row is read, and one call maps the cached file faster than a
+    // page fault per 4 KiB would (8 000 of them for a 400 k-point cloud).
+    void* map = ::mmap(nullptr, bytes, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
     if (map == MAP_FAILED) {
       ::close(fd);
       throw std::runtime_error("cannot map " + file.string());
     }
-    ::madvise(map, bytes, MADV_SEQUENTIAL);
     ply.map_ = std::unique_ptr<void, Unmap>(map, Unmap{bytes});
     ply.rows_ = static_cast<const char*>(map) + begin;
   }
@@ -465,19 +525,18 @@ std::optional<size_t> MappedPly::column(const std::string& name) const {
   return std::nullopt;
 }
 
-double MappedPly::at(size_t r, size_t c) const {
-  return decode(static_cast<Scalar>(kinds_[c]), row(r) + offsets_[c]);
+double MappedPly::decodeOther(const char* value, size_t c) const {
+  return decode(static_cast<Scalar>(kinds_[c]), value);
 }
 
 void writePly(const std::filesystem::path& file, const MappedPly& source,
               const PlyAppendedColumns& appended) {
-  const OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
+  OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
     for (size_t r = 0; r < count; ++r)
       std::memcpy(slab + r * layout.bytes, source.row(first + r), source.rowBytes());
   };
-  writeFileAtomically(file, [&](std::ostream& out) {
-    writeBinary(out, source.properties(), source.comments(), source.rows(), own, appended);
-  });
+  writeBinary(file, BinaryRows(source.properties(), source.comments(), source.rows(),
+                               std::move(own), appended));
 }
 
 }  // namespace semap::map

@@ -4,6 +4,7 @@
 // is written back unchanged.
 #pragma once
 
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
@@ -55,6 +56,7 @@ PlyTable readPly(std::istream& in, const std::string& source);
 struct PlyAppendedColumns {
   std::vector<PlyProperty> properties;
   // Writes properties.size() values for each of the `count` rows from `first`, row-major.
+  // Writing to a file calls it from several threads at once, for rows of their own.
   std::function<void(size_t first, size_t count, double* out)> fill;
 };
 
@@ -64,7 +66,8 @@ std::string encodePly(const PlyTable& table);
 // The same bytes onto a stream, in slabs of rows (no copy of the whole file in memory), with
 // `appended` columns after the table's own.
 void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns& appended = {});
-// writePly() to a temporary name, renamed once complete.
+// writePly() to a temporary name, renamed once complete; the slabs are encoded and written on
+// all cores.
 void writePly(const std::filesystem::path& file, const PlyTable& table,
               const PlyAppendedColumns& appended = {});
 
@@ -86,8 +89,15 @@ class MappedPly {
   size_t rowBytes() const { return row_bytes_; }
   const char* row(size_t r) const { return rows_ + r * row_bytes_; }
   std::optional<size_t> column(const std::string& name) const;
-  // Row r's value of column c, as readPly would hold it.
-  double at(size_t r, size_t c) const;
+  // Row r's value of column c, as readPly would hold it. Float columns, the usual case, are
+  // read here inline: a CRF input reads 20 values per row.
+  double at(size_t r, size_t c) const {
+    const char* value = row(r) + offsets_[c];
+    if (!is_float_[c]) return decodeOther(value, c);
+    float f;
+    std::memcpy(&f, value, sizeof f);
+    return f;
+  }
 
  private:
   MappedPly() = default;
@@ -97,7 +107,9 @@ class MappedPly {
     void operator()(void* map) const;
   };
   PlyHeader header_;
-  std::vector<int> kinds_;  // per column: its scalar kind (ply.cpp)
+  double decodeOther(const char* value, size_t c) const;
+  std::vector<int> kinds_;      // per column: its scalar kind (ply.cpp)
+  std::vector<char> is_float_;  // per column: a 32-bit float
   std::vector<size_t> offsets_;
   size_t row_bytes_ = 0;
   std::unique_ptr<void, Unmap> map_;

@@ -5,7 +5,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "core/huge_pages.h"
 #include "core/parallel.h"
 
 namespace semap::gpu::crf {
@@ -28,7 +27,7 @@ template <typename Key>
 std::vector<std::pair<uint64_t, uint32_t>> sortedByCell(const std::vector<Eigen::Array3i>& cell_of,
                                                         const Key& key) {
   const size_t n = cell_of.size();
-  auto keyed = vectorInHugePages<std::pair<uint64_t, uint32_t>>(n);
+  auto keyed = std::vector<std::pair<uint64_t, uint32_t>>(n);
   auto keyOf = [&](size_t i) {
     return std::pair{key(cell_of[i].x(), cell_of[i].y(), cell_of[i].z()), static_cast<uint32_t>(i)};
   };
@@ -48,7 +47,7 @@ std::vector<std::pair<uint64_t, uint32_t>> sortedByCell(const std::vector<Eigen:
     return (static_cast<size_t>(c.x() - low.x()) * ey + static_cast<size_t>(c.y() - low.y())) * ez +
            static_cast<size_t>(c.z() - low.z());
   };
-  auto next = vectorInHugePages<uint32_t>(static_cast<size_t>(extent.prod()) + 1);
+  auto next = std::vector<uint32_t>(static_cast<size_t>(extent.prod()) + 1);
   for (size_t i = 0; i < n; ++i) ++next[dense(cell_of[i]) + 1];
   for (size_t k = 1; k < next.size(); ++k) next[k] += next[k - 1];
   for (size_t i = 0; i < n; ++i) keyed[next[dense(cell_of[i])]++] = keyOf(i);  // index order kept
@@ -63,7 +62,7 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
   g.radius = static_cast<float>(radius);
   g.cell = static_cast<float>(radius / kCellsPerRadius);
   const size_t n = position.size();
-  g.cell_of = vectorInHugePages<Eigen::Array3i>(n);
+  g.cell_of = std::vector<Eigen::Array3i>(n);
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = position[i];
     if (!p.allFinite()) throw std::invalid_argument("crf cell grid: a position is not finite");
@@ -80,13 +79,13 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
            uint64_t(z + kCoordinateOffset);
   };
   const std::vector<std::pair<uint64_t, uint32_t>> keyed = sortedByCell(g.cell_of, key);
-  g.order = vectorInHugePages<uint32_t>(n);
+  g.order = std::vector<uint32_t>(n);
   for (size_t i = 0; i < n; ++i) g.order[i] = keyed[i].second;
 
   // The non-empty cells in sorted order (their keys and where they begin in `order`).
   std::vector<uint64_t> cell_key;
   std::vector<uint32_t> cell_begin;
-  g.cell_index = vectorInHugePages<uint32_t>(n);
+  g.cell_index = std::vector<uint32_t>(n);
   for (size_t e = 0; e < n; ++e) {
     if (e == 0 || keyed[e].first != keyed[e - 1].first) {
       cell_key.push_back(keyed[e].first);
@@ -109,7 +108,7 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
     else
       columns.back().last = static_cast<uint32_t>(k + 1);
   }
-  g.occupied = vectorInHugePages<GridCell>(cells + 1);
+  g.occupied = std::vector<GridCell>(cells + 1);
   for (size_t c = 0; c < columns.size(); ++c)
     for (uint32_t k = columns[c].first; k < columns[c].last; ++k)
       g.occupied[k] = {zOf(k), cell_begin[k], static_cast<uint32_t>(c), 0};
@@ -117,7 +116,7 @@ CellGrid buildCellGrid(const std::vector<Eigen::Vector3f>& position, double radi
   // A column's cells share their 25 neighbouring columns, found once: columns come in (x, y)
   // order, so the first candidate column of each dx only moves forward. Along the column z
   // rises, so each neighbour's first cell is found by walking forward too.
-  g.first_cell = vectorInHugePages<uint32_t>(cells * kMaxCandidateRanges);
+  g.first_cell = std::vector<uint32_t>(cells * kMaxCandidateRanges);
   std::array<size_t, 2 * kCellReach + 1> from{};  // per dx: no column before it is wanted
   for (const Column& own : columns) {
     const Eigen::Array3i c = g.cell_of[g.order[cell_begin[own.first]]];

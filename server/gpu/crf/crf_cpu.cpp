@@ -8,7 +8,6 @@
 #include <thread>
 #include <vector>
 
-#include "core/huge_pages.h"
 #include "core/parallel.h"
 #include "gpu/crf/cell_grid.h"
 
@@ -95,8 +94,8 @@ void buildRows(const CrfInput& in, const CellGrid& grid, const Kernel& kernel, u
     for (size_t b = first; b < last; ++b) {
       RowBlock& block = blocks[b];
       if (keep > 0) {
-        reserveInHugePages(block.index, (block.end - block.begin) * keep);
-        reserveInHugePages(block.weight, (block.end - block.begin) * keep);
+        block.index.reserve((block.end - block.begin) * keep);
+        block.weight.reserve((block.end - block.begin) * keep);
       }
       for (size_t i = block.begin; i < block.end; ++i) {
         const float* f = featureOf(in, kernel.normals, i);
@@ -114,8 +113,8 @@ void buildRows(const CrfInput& in, const CellGrid& grid, const Kernel& kernel, u
     }
   });
   for (size_t i = 0; i < n; ++i) g.offset[i + 1] += g.offset[i];
-  g.index = vectorInHugePages<uint32_t>(g.offset[n]);
-  g.weight = vectorInHugePages<float>(g.offset[n]);
+  g.index = std::vector<uint32_t>(g.offset[n]);
+  g.weight = std::vector<float>(g.offset[n]);
   parallelFor(blocks.size(), [&](size_t first, size_t last) {
     for (size_t b = first; b < last; ++b) {
       RowBlock& block = blocks[b];
@@ -220,8 +219,8 @@ std::vector<float> iterate(const CrfInput& in, Iteration& it) {
   // Rows start on cache lines (a row of 16 classes is one line), so a neighbour's row costs
   // one line fetch, not two.
   constexpr size_t kLine = 64 / sizeof(float);
-  std::vector<float> q_storage = vectorInHugePages<float>(n * S + kLine),
-                     next_storage = vectorInHugePages<float>(n * S + kLine);
+  std::vector<float> q_storage = std::vector<float>(n * S + kLine),
+                     next_storage = std::vector<float>(n * S + kLine);
   auto aligned = [](std::vector<float>& v) {
     return reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(v.data()) + 63) & ~uintptr_t{63});
   };
@@ -236,7 +235,7 @@ std::vector<float> iterate(const CrfInput& in, Iteration& it) {
   // What the result does not need goes before the result takes its place.
   (q == aligned(q_storage) ? next_storage : q_storage) = std::vector<float>();
   it.log_p = std::vector<float>();
-  std::vector<float> out = vectorInHugePages<float>(n * m);
+  std::vector<float> out = std::vector<float>(n * m);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) std::copy_n(&q[i * S], m, &out[i * m]);
   });
@@ -254,7 +253,7 @@ std::vector<float> meanFieldCpu(const CrfInput& in, const CrfOptions& o,
     throw std::invalid_argument("crf: inconsistent input or graph sizes");
   o.validate(m);
   const int stride = (m + kLanes - 1) / kLanes * kLanes;
-  Iteration it{o, smoothness, semantic, m, vectorInHugePages<float>(n * stride), {}};
+  Iteration it{o, smoothness, semantic, m, std::vector<float>(n * stride), {}};
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i)
       for (int c = 0; c < m; ++c)

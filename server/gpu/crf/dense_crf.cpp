@@ -5,7 +5,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "core/huge_pages.h"
 #include "core/parallel.h"
 #include "gpu/crf/crf_cpu.h"
 #include "gpu/device_info.h"
@@ -37,7 +36,7 @@ std::vector<uint32_t> mortonOrder(const std::vector<Eigen::Vector3f>& position, 
   if (!(cell > 0)) throw std::invalid_argument("crf: Morton cell must be positive");
   Eigen::Vector3f low = position[0];
   for (const auto& p : position) low = low.cwiseMin(p);
-  auto keyed = vectorInHugePages<std::pair<uint64_t, uint32_t>>(n);
+  auto keyed = std::vector<std::pair<uint64_t, uint32_t>>(n);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       uint64_t code = 0;
@@ -59,9 +58,9 @@ CrfInput permuted(const CrfInput& in, const std::vector<uint32_t>& order) {
   CrfInput out;
   out.classes = in.classes;
   const size_t m = static_cast<size_t>(in.classes);
-  out.position = vectorInHugePages<Eigen::Vector3f>(order.size());
-  out.normal = vectorInHugePages<Eigen::Vector3f>(order.size());
-  out.probability = vectorInHugePages<float>(order.size() * m);
+  out.position = std::vector<Eigen::Vector3f>(order.size());
+  out.normal = std::vector<Eigen::Vector3f>(order.size());
+  out.probability = std::vector<float>(order.size() * m);
   parallelFor(order.size(), [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) {
       out.position[k] = in.position[order[k]];
@@ -119,7 +118,7 @@ std::vector<float> DenseCrf::run(const CrfInput& in, CrfInput* release, DenseCrf
   if (release != nullptr) *release = CrfInput{};  // `in` is gone from here on
   r.order_ms = msSince(start);
   const std::vector<float> q_sorted = device_ ? runOnDevice(sorted, r) : runOnCpu(sorted, r);
-  std::vector<float> q = vectorInHugePages<float>(n * m);
+  std::vector<float> q = std::vector<float>(n * m);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);
   });

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 
 #include "support/temp_dir.h"
 
@@ -59,6 +60,10 @@ TEST(CrfCloud, BadTablesAreRefusedWithTheReason) {
   t.values[5 * 90'000 + 3] = -0.5;
   t.values[5 * 30'000 + 4] = 2.0;
   EXPECT_NE(error(t).find("point 30000 has a probability outside"), std::string::npos) << error(t);
+  // So is the centroid summed; of two bad coordinates, the first is named.
+  t.values[5 * 80'000 + 1] = std::numeric_limits<double>::infinity();
+  t.values[5 * 20'000 + 2] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(error(t).find("point 20000 has a coordinate"), std::string::npos) << error(t);
 }
 
 TEST(CrfCloud, AMappedFileGivesTheTablesInputAndErrors) {

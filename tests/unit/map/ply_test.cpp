@@ -233,6 +233,11 @@ TEST_F(PlyTest, AMappedBinaryFileReadsAndWritesAsItsTable) {
     return std::string(std::istreambuf_iterator<char>(in), {});
   };
   EXPECT_EQ(bytes(dir_ / "from_map.ply"), bytes(dir_ / "from_table.ply"));
+  // Files are written a slab per thread at its offset; a stream in order: the same bytes.
+  std::ostringstream streamed;
+  writePly(streamed, read, appended);
+  EXPECT_EQ(bytes(dir_ / "from_table.ply"), streamed.str());
+  EXPECT_EQ(bytes(file), encodePly(t));
 }
 
 TEST_F(PlyTest, OnlyBinaryFilesAreMappedAndTruncatedOnesAreNamed) {
