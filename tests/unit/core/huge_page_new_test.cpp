@@ -15,6 +15,11 @@ namespace semap {
 namespace {
 
 constexpr uintptr_t kHugePage = uintptr_t{2} << 20;
+#if defined(SEMAP_SANITIZED)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
 
 // The VmFlags of the mapping that holds `p`, from /proc/self/smaps.
 std::string mappingFlags(const void* p) {
@@ -35,9 +40,7 @@ std::string mappingFlags(const void* p) {
 }
 
 TEST(HugePageNew, BigBlocksStartOnHugePagesAndAreAdvised) {
-#if defined(SEMAP_SANITIZED)
-  GTEST_SKIP() << "the sanitizer's operator new is in use";
-#else
+  if (kSanitized) GTEST_SKIP() << "the sanitizer's operator new is in use";
   for (size_t bytes : {kHugePage, 3 * kHugePage + 1, size_t{64} << 20}) {
     const std::vector<char> block(bytes);
     EXPECT_EQ(reinterpret_cast<uintptr_t>(block.data()) % kHugePage, 0u) << bytes;
@@ -47,7 +50,6 @@ TEST(HugePageNew, BigBlocksStartOnHugePagesAndAreAdvised) {
   }
   const auto small = std::make_unique<char[]>(1000);
   EXPECT_NE(small.get(), nullptr);
-#endif
 }
 
 }  // namespace
