@@ -14,6 +14,20 @@ std::filesystem::path sharedDataDir() {
   return std::filesystem::path(SEMAP_SOURCE_DIR) / ".." / "shared";
 }
 
+std::filesystem::path cacheDir(const std::filesystem::path& given) {
+  auto environment = [](const char* name) {
+    const char* value = std::getenv(name);
+    return std::string(value != nullptr ? value : "");
+  };
+  if (!given.empty()) return given;
+  if (const std::string dir = environment("SEMAP_CACHE_DIR"); !dir.empty()) return dir;
+  if (const std::string dir = environment("XDG_CACHE_HOME"); !dir.empty())
+    return std::filesystem::path(dir) / "semap";
+  if (const std::string home = environment("HOME"); !home.empty())
+    return std::filesystem::path(home) / ".cache" / "semap";
+  return {};
+}
+
 std::vector<std::filesystem::path> modelSearchPath() {
   std::vector<std::filesystem::path> path;
   if (const char* env = std::getenv("SEMAP_MODEL_PATH"); env != nullptr) {

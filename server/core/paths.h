@@ -13,6 +13,11 @@ namespace semap {
 // from. Not checked for existence.
 std::filesystem::path sharedDataDir();
 
+// Where semap keeps what it can recompute (the Vulkan device probe, pipeline caches): `given`
+// if not empty, else $SEMAP_CACHE_DIR, else $XDG_CACHE_HOME/semap, else ~/.cache/semap; empty
+// when none of them is set (then nothing is cached). Not created here.
+std::filesystem::path cacheDir(const std::filesystem::path& given = {});
+
 // Directories searched for a model by name, in order: each entry of $SEMAP_MODEL_PATH
 // (colon-separated), the project's models/, and <shared>/models.
 std::vector<std::filesystem::path> modelSearchPath();

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "core/paths.h"
 #include "gpu/vk_check.h"
 
 namespace semap::gpu {
@@ -98,19 +99,25 @@ Context::Context(const ContextOptions& options) : options_(options) {
         "vkCreateDevice (" + info_.name + ")");
   vkGetDeviceQueue(device_, queueFamily(), 0, &queue_);
 
-  VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  pool_info.queueFamilyIndex = queueFamily();
-  const VkResult result = vkCreateCommandPool(device_, &pool_info, nullptr, &one_shot_pool_);
-  if (result != VK_SUCCESS) {
+  try {
+    pipeline_cache_ =
+        std::make_unique<PipelineCache>(info_.handle, device_, cacheDir(options_.cache_dir));
+    VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+    pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+    pool_info.queueFamilyIndex = queueFamily();
+    check(vkCreateCommandPool(device_, &pool_info, nullptr, &one_shot_pool_),
+          "vkCreateCommandPool");
+  } catch (...) {
+    pipeline_cache_.reset();
     vkDestroyDevice(device_, nullptr);
-    throw VulkanError("vkCreateCommandPool", result);
+    throw;
   }
 }
 
 Context::~Context() {
   if (device_ != VK_NULL_HANDLE) {
     vkDeviceWaitIdle(device_);
+    pipeline_cache_.reset();  // saved while its device is alive
     vkDestroyCommandPool(device_, one_shot_pool_, nullptr);
     vkDestroyDevice(device_, nullptr);
   }

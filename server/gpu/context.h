@@ -10,6 +10,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -18,6 +19,7 @@
 
 #include "gpu/device_info.h"
 #include "gpu/instance.h"
+#include "gpu/pipeline_cache.h"
 
 namespace semap::gpu {
 
@@ -30,6 +32,9 @@ struct ContextOptions {  // not JSON: its device selector is saved by its users
   // A submission that has not finished after this long is reported as an error instead of
   // waiting forever on a hung device. Seconds.
   double submit_timeout_s = 600.0;
+  // Where compiled pipelines are kept between processes (gpu/pipeline_cache.h); empty: the
+  // default cache directory (core/paths.h: cacheDir).
+  std::filesystem::path cache_dir;
 
   void validate() const;  // throws std::invalid_argument naming the bad field
 };
@@ -53,6 +58,9 @@ class Context {
                      VkMemoryPropertyFlags preferred = 0) const;
   VkMemoryPropertyFlags memoryTypeFlags(uint32_t type_index) const;
 
+  // The cache every Pipeline is compiled through, saved to disk when the Context goes.
+  const PipelineCache& pipelineCache() const { return *pipeline_cache_; }
+
   // Submits one primary command buffer and blocks until the device has executed it.
   // Thread-safe (submissions are serialised on the queue).
   void submitAndWait(VkCommandBuffer commands);
@@ -73,6 +81,7 @@ class Context {
   VkPhysicalDeviceMemoryProperties memory_{};
   VkDevice device_ = VK_NULL_HANDLE;
   VkQueue queue_ = VK_NULL_HANDLE;
+  std::unique_ptr<PipelineCache> pipeline_cache_;
   VkCommandPool one_shot_pool_ = VK_NULL_HANDLE;  // guarded by one_shot_mutex_
   std::mutex one_shot_mutex_;
   std::mutex queue_mutex_;  // guards queue_ (vkQueueSubmit needs external sync)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/atomic_file.h"
+#include "core/paths.h"
 #include "gpu/instance.h"
 
 namespace semap::gpu {
@@ -40,16 +41,6 @@ void describeDirectory(const fs::path& dir, std::ostringstream& key,
   key << dir.string() << "[";
   for (const std::string& e : entries) key << e << ";";
   key << "]\n";
-}
-
-fs::path cacheDirectory(const fs::path& given) {
-  if (!given.empty()) return given;
-  if (const std::string dir = environment("SEMAP_CACHE_DIR"); !dir.empty()) return dir;
-  if (const std::string dir = environment("XDG_CACHE_HOME"); !dir.empty())
-    return fs::path(dir) / "semap";
-  if (const std::string home = environment("HOME"); !home.empty())
-    return fs::path(home) / ".cache" / "semap";
-  return {};
 }
 
 ProbedDevice probeNow() {
@@ -108,14 +99,14 @@ std::string probeKey() {
 }
 
 void forgetProbedDevice(const fs::path& cache_dir) {
-  const fs::path dir = cacheDirectory(cache_dir);
+  const fs::path dir = cacheDir(cache_dir);
   std::error_code ignored;
   if (!dir.empty()) fs::remove(dir / kCacheFile, ignored);
 }
 
 ProbedDevice probeDevice(const fs::path& cache_dir) {
   if (!deviceSelectorFromEnvironment().empty()) return probeNow();
-  const fs::path dir = cacheDirectory(cache_dir);
+  const fs::path dir = cacheDir(cache_dir);
   if (dir.empty()) return probeNow();
   const fs::path file = dir / kCacheFile;
   const std::string key = probeKey();

@@ -61,7 +61,8 @@ Pipeline::Pipeline(Context& context, PipelineDesc desc)
     pipeline_info.stage.pName = "main";
     pipeline_info.stage.pSpecializationInfo = entries.empty() ? nullptr : &specialization;
     pipeline_info.layout = layout_;
-    check(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &pipeline_info, nullptr, &pipeline_),
+    check(vkCreateComputePipelines(device, context.pipelineCache().handle(), 1, &pipeline_info,
+                                   nullptr, &pipeline_),
           "vkCreateComputePipelines '" + desc_.name + "'");
   } catch (...) {
     release();

@@ -1,12 +1,20 @@
-// The Vulkan context: device choice, queried limits, and the environment override.
+// The Vulkan context: device choice, queried limits, the environment override, and the
+// pipelines cached on disk.
 #include "gpu/context.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
 
 #include "gpu/device_info.h"
+#include "gpu/ops/scan.h"
+#include "gpu/pipeline.h"
+#include "shaders/scan_add_u32.h"
 #include "support/gpu_fixture.h"
+#include "support/temp_dir.h"
 
 namespace semap::gpu {
 namespace {
@@ -87,6 +95,48 @@ TEST_F(ContextTest, EnvironmentSelectsTheDevice) {
   ::setenv("SEMAP_VK_DEVICE", "no-such-device-anywhere", 1);
   EXPECT_THROW(Context{}, std::runtime_error);
   ::unsetenv("SEMAP_VK_DEVICE");
+}
+
+// Compiled pipelines are kept in the cache directory for the next Context on this device;
+// a file that is not this device's (damaged, another driver's) is not handed to the driver,
+// and the next save replaces it.
+TEST_F(ContextTest, PipelinesAreCachedOnDiskForTheNextContext) {
+  const test::TempDir dir("pipeline_cache");
+  const ContextOptions options{.validation = true, .cache_dir = dir.path()};
+  auto compile = [&](Context& on) {
+    Pipeline pipeline(on, {"scan_add_u32", scan_add_u32, 2, sizeof(TilePush), {64, 1}});
+    EXPECT_NE(pipeline.handle(), VK_NULL_HANDLE);
+  };
+  std::filesystem::path file;
+  {
+    Context first(options);
+    EXPECT_EQ(first.pipelineCache().loadedBytes(), 0u);
+    compile(first);
+    file = first.pipelineCache().file();
+    EXPECT_EQ(file.parent_path(), dir.path());
+  }
+  ASSERT_TRUE(std::filesystem::exists(file));
+  const auto saved = std::filesystem::file_size(file);
+  EXPECT_GE(saved, 32u);  // at least the header: lavapipe keeps nothing more
+  {
+    Context second(options);
+    EXPECT_EQ(second.pipelineCache().loadedBytes(), saved);
+    compile(second);
+    EXPECT_TRUE(second.validationMessages().empty());
+  }
+  std::string bytes(static_cast<size_t>(saved), '\0');
+  std::ifstream(file, std::ios::binary).read(bytes.data(), static_cast<std::streamsize>(saved));
+  for (const size_t at : {size_t{8}, size_t{0}}) {  // another vendor's header; then garbage
+    std::string damaged = bytes;
+    damaged[at] = static_cast<char>(damaged[at] ^ 0x5a);
+    std::ofstream(file, std::ios::binary) << damaged;
+    Context third(options);
+    EXPECT_EQ(third.pipelineCache().loadedBytes(), 0u) << at;
+    compile(third);
+  }
+  std::string rewritten(static_cast<size_t>(saved), '\0');
+  std::ifstream(file, std::ios::binary).read(rewritten.data(), static_cast<std::streamsize>(saved));
+  EXPECT_EQ(rewritten, bytes);
 }
 
 TEST(ContextOptionsTest, RejectsNonPositiveTimeout) {
