@@ -162,6 +162,10 @@ void DepthMap::regularise() {
           const int y = static_cast<int>(r) + kBorder;
           for (int x = kBorder; x < width_ - kBorder; ++x) {
             const DepthHypothesis& centre = before[index(x, y)];
+            // An empty cell is only ever filled, and only where the image has gradient: most
+            // cells of a semi-dense map need no look at their window.
+            if (!centre.valid && (centre.failures >= o.blacklist_after || !hasGradient(x, y)))
+              continue;
             DepthHypothesis& out = cells_[index(x, y)];
             int validity_sum = 0;
             float weight_sum = 0, weighted_idepth = 0;
@@ -186,8 +190,7 @@ void DepthMap::regularise() {
               }
               out.idepth_smoothed = weighted_idepth / weight_sum;
               out.variance_smoothed = centre.variance;
-            } else if (validity_sum >= o.validity_sum_fill && hasGradient(x, y) &&
-                       centre.failures < o.blacklist_after) {
+            } else if (validity_sum >= o.validity_sum_fill) {
               const float d = weighted_idepth / weight_sum;
               const float variance = 0.5f * o.max_variance;
               out = {d, variance, d, variance, 0, centre.failures, true};

@@ -31,6 +31,16 @@ struct Linearisation {
   }
 };
 
+// The upper triangle of hessian += weight j j^T, in the order and rounding of Eigen's
+// selfadjointView<Upper>().rankUpdate(j, weight), whose dynamic-size loop took a quarter of
+// the tracker's time; with the sizes known here the compiler unrolls it.
+inline void addRankOne(Matrix8d& hessian, const Vector8d& j, double weight) {
+  for (int c = 0; c < kParameters; ++c) {
+    const double factor = weight * j[c];
+    for (int r = 0; r <= c; ++r) hessian(r, c) += factor * j[r];
+  }
+}
+
 Linearisation linearise(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
                         const PyramidLevel& target, const SE3& frame_from_keyframe, float gain,
                         float offset, const TrackerOptions& options) {
@@ -87,7 +97,7 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
     j.head<6>() = photometricJacobian(p.cast<double>(), sample[1], sample[2], fx, fy);
     j[6] = -point.intensity;
     j[7] = -1.0;
-    out.hessian.selfadjointView<Eigen::Upper>().rankUpdate(j, weight);
+    addRankOne(out.hessian, j, weight);
     out.gradient += static_cast<double>(weight * residual) * j;
   }
   out.hessian = out.hessian.selfadjointView<Eigen::Upper>();
