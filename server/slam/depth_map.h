@@ -116,6 +116,8 @@ class DepthMap {
   void initialiseFromIdepth(const cv::Mat& idepth, float variance);
   // Sets one hypothesis (sparse seeds from the two-view initialiser).
   void seed(int x, int y, float idepth, float variance);
+  // Puts a hypothesis back as it was (FinalDepth::propagate).
+  void restore(int x, int y, const DepthHypothesis& h) { cells_[index(x, y)] = h; }
 
   // Refines the map with `frame` (pose frame_from_keyframe, depth units of this map, the
   // frame's brightness against the keyframe).

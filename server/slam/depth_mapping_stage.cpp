@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "core/latency.h"
@@ -100,16 +101,16 @@ void DepthMappingStage::mapFrame(int seq, const TrackStep& step) {
 }
 
 void DepthMappingStage::relocaliseMap(int seq, const RelocaliseStep& step) {
-  std::shared_ptr<const DepthMap> source;
+  const SE3 new_from_source = step.keyframe_from_frame.inverse();
+  std::optional<DepthMap> next;
   if (step.keyframe == current_keyframe_ && depth_) {
-    source = std::make_shared<DepthMap>(*depth_);
+    next = depth_->propagate(step.frame, new_from_source);
   } else if (const KeyframePtr found = context_.archive.find(step.keyframe)) {
-    source = found->depth;
+    next = found->depth->propagate(step.frame, new_from_source);
   }
-  if (!source) throw std::logic_error("slam: relocalised against an unknown keyframe");
+  if (!next) throw std::logic_error("slam: relocalised against an unknown keyframe");
   if (depth_) finaliseKeyframe(seq);
-  depth_ =
-      std::make_unique<DepthMap>(source->propagate(step.frame, step.keyframe_from_frame.inverse()));
+  depth_ = std::make_unique<DepthMap>(std::move(*next));
   current_keyframe_ = step.new_keyframe;
   current_parent_ = step.keyframe;
   current_parent_from_keyframe_ = step.keyframe_from_frame;
@@ -133,7 +134,7 @@ std::shared_ptr<Keyframe> DepthMappingStage::currentKeyframe() const {
   auto keyframe = std::make_shared<Keyframe>();
   keyframe->id = current_keyframe_;
   keyframe->frame = depth_->keyframe();
-  keyframe->depth = std::make_shared<const DepthMap>(*depth_);
+  keyframe->depth = std::make_shared<const FinalDepth>(*depth_);
   keyframe->raw_world_from_keyframe = raw_world_from_keyframe_.at(current_keyframe_);
   keyframe->parent = current_parent_;
   keyframe->parent_from_keyframe = current_parent_from_keyframe_;

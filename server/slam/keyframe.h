@@ -1,11 +1,11 @@
-// A finalised keyframe: its frame, its final depth map, and where the tracker put it
+// A finalised keyframe: its frame, its final depth, and where the tracker put it
 // (the raw chain of relative poses, before any pose-graph correction).
 #pragma once
 
 #include <memory>
 
 #include "core/transform.h"
-#include "slam/depth_map.h"
+#include "slam/final_depth.h"
 #include "slam/tracking_reference.h"
 
 namespace semap::slam {
@@ -13,7 +13,7 @@ namespace semap::slam {
 struct Keyframe {
   int id = -1;
   FramePtr frame;
-  std::shared_ptr<const DepthMap> depth;
+  std::shared_ptr<const FinalDepth> depth;
   ReferencePtr reference;  // its points per level, for Sim3 alignment and relocalisation
   int parent = -1;         // the keyframe it was propagated from (-1 for the first)
   SE3 parent_from_keyframe;

@@ -96,33 +96,28 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
 
 std::vector<KeyframePoint> keyframePoints(const Keyframe& keyframe, const PointFilter& filter) {
   std::vector<KeyframePoint> points;
-  const DepthMap& depth = *keyframe.depth;
   const PinholeCamera& camera = keyframe.frame->camera();
   const cv::Mat& colour = keyframe.frame->colour;
-  for (int y = 0; y < depth.height(); ++y)
-    for (int x = 0; x < depth.width(); ++x) {
-      const DepthHypothesis& h = depth.at(x, y);
-      if (!h.valid || h.validity < filter.min_validity || !(h.idepth_smoothed > 0)) continue;
-      const float relative_std = std::sqrt(h.variance_smoothed) / h.idepth_smoothed;
-      if (relative_std > filter.max_relative_std) continue;
-      const cv::Vec3b bgr = colour.at<cv::Vec3b>(y, x);
-      points.push_back({x, y, camera.unproject(x, y, 1.0 / h.idepth_smoothed).cast<float>(), bgr[2],
-                        bgr[1], bgr[0], relative_std});
-    }
+  for (const FinalDepthPoint& p : keyframe.depth->points()) {
+    if (p.validity < filter.min_validity || !(p.idepth > 0)) continue;
+    const float relative_std = std::sqrt(p.variance_smoothed) / p.idepth;
+    if (relative_std > filter.max_relative_std) continue;
+    const cv::Vec3b bgr = colour.at<cv::Vec3b>(p.y, p.x);
+    points.push_back({p.x, p.y, camera.unproject(p.x, p.y, 1.0 / p.idepth).cast<float>(), bgr[2],
+                      bgr[1], bgr[0], relative_std});
+  }
   return points;
 }
 
 void inverseDepthImages(const Keyframe& keyframe, cv::Mat* inverse_depth, cv::Mat* sigma) {
-  const DepthMap& depth = *keyframe.depth;
+  const FinalDepth& depth = *keyframe.depth;
   *inverse_depth = cv::Mat(depth.height(), depth.width(), CV_32F, cv::Scalar(0));
   *sigma = cv::Mat(depth.height(), depth.width(), CV_32F, cv::Scalar(0));
-  for (int y = 0; y < depth.height(); ++y)
-    for (int x = 0; x < depth.width(); ++x) {
-      const DepthHypothesis& h = depth.at(x, y);
-      if (!h.valid || !(h.idepth_smoothed > 0)) continue;
-      inverse_depth->at<float>(y, x) = h.idepth_smoothed;
-      sigma->at<float>(y, x) = std::sqrt(h.variance_smoothed);
-    }
+  for (const FinalDepthPoint& p : depth.points()) {
+    if (!(p.idepth > 0)) continue;
+    inverse_depth->at<float>(p.y, p.x) = p.idepth;
+    sigma->at<float>(p.y, p.x) = std::sqrt(p.variance_smoothed);
+  }
 }
 
 }  // namespace semap::slam

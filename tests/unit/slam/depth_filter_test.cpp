@@ -1,12 +1,13 @@
 // The depth filter with true poses: starting from nothing, ten frames make most selected
 // pixels converge to the true inverse depth, and the fused depth is nearly unbiased;
-// propagation carries depth to the next keyframe.
+// propagation carries depth to the next keyframe, from a finalised keyframe's depth too.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <iostream>
 
 #include "slam/depth_map.h"
+#include "slam/final_depth.h"
 #include "slam_fixture.h"
 
 namespace semap::slam {
@@ -95,6 +96,35 @@ TEST(DepthFilter, FusedInverseDepthIsNearlyUnbiasedWithTruePoses) {
   if (synthetic::kSanitized) return;  // four half-size frames: too little baseline to judge
   EXPECT_NEAR(median, 1.0, 0.01);
   EXPECT_NEAR(inlier_mean, 1.0, 0.006);
+}
+
+// A finalised keyframe keeps only its valid hypotheses (FinalDepth); relocalising against it
+// propagates them into the new keyframe exactly as its whole filter would have.
+TEST(DepthFilter, AFinalDepthPropagatesAsItsWholeFilter) {
+  const synthetic::SyntheticViews views(30, "handheld", "indoor", /*reduced=*/true);
+  const synthetic::RenderedView key = views.view(0);
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  for (int i = 1; i <= 4; ++i) {
+    const synthetic::RenderedView v = views.view(i);
+    depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
+    depth.regularise();
+  }
+  const FinalDepth final_depth(depth);
+  ASSERT_GT(depth.validCount(), 1000);
+  EXPECT_EQ(final_depth.points().size(), static_cast<size_t>(depth.validCount()));
+  const synthetic::RenderedView next = views.view(8);
+  const SE3 next_from_key = next.world_from_camera.inverse() * key.world_from_camera;
+  const DepthMap whole = depth.propagate(next.frame, next_from_key);
+  const DepthMap kept = final_depth.propagate(next.frame, next_from_key);
+  ASSERT_EQ(kept.cells().size(), whole.cells().size());
+  size_t differing = 0;
+  for (size_t i = 0; i < whole.cells().size(); ++i) {
+    const DepthHypothesis &a = whole.cells()[i], &b = kept.cells()[i];
+    differing += a.valid != b.valid || a.idepth != b.idepth || a.variance != b.variance ||
+                 a.idepth_smoothed != b.idepth_smoothed || a.validity != b.validity;
+  }
+  EXPECT_EQ(differing, 0u);
+  EXPECT_GT(whole.validCount(), 500);
 }
 
 }  // namespace

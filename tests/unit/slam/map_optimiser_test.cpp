@@ -70,7 +70,7 @@ std::vector<KeyframePtr> chain(const synthetic::SyntheticViews& views,
     cv::Mat idepth = synthetic::SyntheticViews::inverseDepth(view.depth) / units;
     depth->initialiseFromIdepth(idepth, 1e-4f);
     depth->regularise();
-    k->depth = depth;
+    k->depth = std::make_shared<const FinalDepth>(*depth);
     if (i > 0) {
       const SE3 relative = truth.back().inverse() * view.world_from_camera;
       k->parent = k->id - 1;

@@ -97,7 +97,7 @@ inline KeyframePtr keyframeOf(const SyntheticViews& views, int i, float units_pe
   cv::Mat idepth = SyntheticViews::inverseDepth(view.depth) / units_per_metre;
   depth->initialiseFromIdepth(idepth, 1e-4f);
   depth->regularise();
-  k->depth = depth;
+  k->depth = std::make_shared<const FinalDepth>(*depth);
   k->reference = TrackingReference::fromDepthMap(*depth, i, SE3(), /*dense=*/true);
   return k;
 }

@@ -1,0 +1,28 @@
+#include "slam/final_depth.h"
+
+namespace semap::slam {
+
+FinalDepth::FinalDepth(const DepthMap& depth)
+    : keyframe_(depth.keyframe()),
+      options_(depth.options()),
+      width_(depth.width()),
+      height_(depth.height()) {
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      const DepthHypothesis& h = depth.at(x, y);
+      if (!h.valid) continue;
+      points_.push_back({static_cast<uint16_t>(x), static_cast<uint16_t>(y), h.validity,
+                         h.idepth_smoothed, h.variance, h.variance_smoothed});
+    }
+}
+
+DepthMap FinalDepth::propagate(FramePtr new_keyframe, const SE3& new_from_this) const {
+  // Propagation reads a valid hypothesis's smoothed inverse depth, its variance and validity.
+  DepthMap map(keyframe_, options_);
+  for (const FinalDepthPoint& p : points_)
+    map.restore(p.x, p.y,
+                {p.idepth, p.variance, p.idepth, p.variance_smoothed, p.validity, 0, true});
+  return map.propagate(std::move(new_keyframe), new_from_this);
+}
+
+}  // namespace semap::slam
