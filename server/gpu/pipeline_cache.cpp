@@ -57,15 +57,16 @@ std::vector<char> readAll(const fs::path& file) {
 PipelineCache::PipelineCache(VkPhysicalDevice physical_device, VkDevice device,
                              const fs::path& directory)
     : device_(device) {
-  vkGetPhysicalDeviceProperties(physical_device, &properties_);
+  VkPhysicalDeviceProperties properties{};
+  vkGetPhysicalDeviceProperties(physical_device, &properties);
   std::vector<char> data;
   if (!directory.empty()) {
     char ids[32];
-    std::snprintf(ids, sizeof ids, "%04x-%04x-", properties_.vendorID, properties_.deviceID);
+    std::snprintf(ids, sizeof ids, "%04x-%04x-", properties.vendorID, properties.deviceID);
     file_ = directory / ("vulkan-pipelines-" + std::string(ids) +
-                         hex(properties_.pipelineCacheUUID, VK_UUID_SIZE) + ".bin");
+                         hex(properties.pipelineCacheUUID, VK_UUID_SIZE) + ".bin");
     data = readAll(file_);
-    if (!isThisDevicesData(data, properties_)) data.clear();
+    if (!isThisDevicesData(data, properties)) data.clear();
   }
   VkPipelineCacheCreateInfo info{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
   info.initialDataSize = data.size();

@@ -34,7 +34,6 @@ class PipelineCache {
   VkDevice device_;
   VkPipelineCache cache_ = VK_NULL_HANDLE;
   std::filesystem::path file_;
-  VkPhysicalDeviceProperties properties_{};
   size_t loaded_bytes_ = 0;
   size_t saved_bytes_ = 0;
 };

@@ -27,7 +27,7 @@ template <typename Key>
 std::vector<std::pair<uint64_t, uint32_t>> sortedByCell(const std::vector<Eigen::Array3i>& cell_of,
                                                         const Key& key) {
   const size_t n = cell_of.size();
-  auto keyed = std::vector<std::pair<uint64_t, uint32_t>>(n);
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
   auto keyOf = [&](size_t i) {
     return std::pair{key(cell_of[i].x(), cell_of[i].y(), cell_of[i].z()), static_cast<uint32_t>(i)};
   };
@@ -47,7 +47,7 @@ std::vector<std::pair<uint64_t, uint32_t>> sortedByCell(const std::vector<Eigen:
     return (static_cast<size_t>(c.x() - low.x()) * ey + static_cast<size_t>(c.y() - low.y())) * ez +
            static_cast<size_t>(c.z() - low.z());
   };
-  auto next = std::vector<uint32_t>(static_cast<size_t>(extent.prod()) + 1);
+  std::vector<uint32_t> next(static_cast<size_t>(extent.prod()) + 1);
   for (size_t i = 0; i < n; ++i) ++next[dense(cell_of[i]) + 1];
   for (size_t k = 1; k < next.size(); ++k) next[k] += next[k - 1];
   for (size_t i = 0; i < n; ++i) keyed[next[dense(cell_of[i])]++] = keyOf(i);  // index order kept

@@ -219,8 +219,7 @@ std::vector<float> iterate(const CrfInput& in, Iteration& it) {
   // Rows start on cache lines (a row of 16 classes is one line), so a neighbour's row costs
   // one line fetch, not two.
   constexpr size_t kLine = 64 / sizeof(float);
-  std::vector<float> q_storage = std::vector<float>(n * S + kLine),
-                     next_storage = std::vector<float>(n * S + kLine);
+  std::vector<float> q_storage(n * S + kLine), next_storage(n * S + kLine);
   auto aligned = [](std::vector<float>& v) {
     return reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(v.data()) + 63) & ~uintptr_t{63});
   };
@@ -235,7 +234,7 @@ std::vector<float> iterate(const CrfInput& in, Iteration& it) {
   // What the result does not need goes before the result takes its place.
   (q == aligned(q_storage) ? next_storage : q_storage) = std::vector<float>();
   it.log_p = std::vector<float>();
-  std::vector<float> out = std::vector<float>(n * m);
+  std::vector<float> out(n * m);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) std::copy_n(&q[i * S], m, &out[i * m]);
   });

@@ -36,7 +36,7 @@ std::vector<uint32_t> mortonOrder(const std::vector<Eigen::Vector3f>& position, 
   if (!(cell > 0)) throw std::invalid_argument("crf: Morton cell must be positive");
   Eigen::Vector3f low = position[0];
   for (const auto& p : position) low = low.cwiseMin(p);
-  auto keyed = std::vector<std::pair<uint64_t, uint32_t>>(n);
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       uint64_t code = 0;
@@ -118,7 +118,7 @@ std::vector<float> DenseCrf::run(const CrfInput& in, CrfInput* release, DenseCrf
   if (release != nullptr) *release = CrfInput{};  // `in` is gone from here on
   r.order_ms = msSince(start);
   const std::vector<float> q_sorted = device_ ? runOnDevice(sorted, r) : runOnCpu(sorted, r);
-  std::vector<float> q = std::vector<float>(n * m);
+  std::vector<float> q(n * m);
   parallelFor(n, [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) std::copy_n(&q_sorted[k * m], m, &q[order[k] * m]);
   });

@@ -33,15 +33,22 @@ DepthAccuracy accuracy(const DepthMap& depth, const cv::Mat& true_depth, double 
   return a;
 }
 
-TEST(DepthFilter, ConvergesWithTruePosesWithinTenFrames) {
-  const synthetic::SyntheticViews views(60);
-  const synthetic::RenderedView key = views.view(0);
+// The depth filter of view `key_index`, refined with true poses by the `frames` views after it.
+DepthMap refinedWithTruePoses(const synthetic::SyntheticViews& views, int key_index, int frames) {
+  const synthetic::RenderedView key = views.view(key_index);
   DepthMap depth(key.frame, DepthFilterOptions{});
-  for (int i = 1; i <= 10; ++i) {
-    const synthetic::RenderedView v = views.view(i);
+  for (int i = 1; i <= frames; ++i) {
+    const synthetic::RenderedView v = views.view(key_index + i);
     depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
     depth.regularise();
   }
+  return depth;
+}
+
+TEST(DepthFilter, ConvergesWithTruePosesWithinTenFrames) {
+  const synthetic::SyntheticViews views(60);
+  const synthetic::RenderedView key = views.view(0);
+  const DepthMap depth = refinedWithTruePoses(views, 0, 10);
   const DepthAccuracy a = accuracy(depth, key.depth, 1.0, 0.05);
   int gradient_pixels = 0;
   const cv::Mat& g = key.frame->pyramid.level(0).intensity_gradient;
@@ -67,12 +74,7 @@ TEST(DepthFilter, FusedInverseDepthIsNearlyUnbiasedWithTruePoses) {
   const synthetic::SyntheticViews views(key_index + frames + 1, "handheld", "indoor",
                                         synthetic::kSanitized);
   const synthetic::RenderedView key = views.view(key_index);
-  DepthMap depth(key.frame, DepthFilterOptions{});
-  for (int i = 1; i <= frames; ++i) {
-    const synthetic::RenderedView v = views.view(key_index + i);
-    depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
-    depth.regularise();
-  }
+  const DepthMap depth = refinedWithTruePoses(views, key_index, frames);
   std::vector<double> ratios;  // estimated over true inverse depth
   for (int y = 0; y < depth.height(); ++y)
     for (int x = 0; x < depth.width(); ++x) {
@@ -103,12 +105,7 @@ TEST(DepthFilter, FusedInverseDepthIsNearlyUnbiasedWithTruePoses) {
 TEST(DepthFilter, AFinalDepthPropagatesAsItsWholeFilter) {
   const synthetic::SyntheticViews views(30, "handheld", "indoor", /*reduced=*/true);
   const synthetic::RenderedView key = views.view(0);
-  DepthMap depth(key.frame, DepthFilterOptions{});
-  for (int i = 1; i <= 4; ++i) {
-    const synthetic::RenderedView v = views.view(i);
-    depth.observe(*v.frame, v.world_from_camera.inverse() * key.world_from_camera);
-    depth.regularise();
-  }
+  const DepthMap depth = refinedWithTruePoses(views, 0, 4);
   const FinalDepth final_depth(depth);
   ASSERT_GT(depth.validCount(), 1000);
   EXPECT_EQ(final_depth.points().size(), static_cast<size_t>(depth.validCount()));
