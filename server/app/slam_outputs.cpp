@@ -1,7 +1,9 @@
 #include "app/slam_outputs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <iterator>
 #include <map>
 
 #include "core/atomic_file.h"
@@ -43,10 +45,13 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
   eval::writeTumTrajectory(directory / "trajectory.txt", trajectory);
 
   std::vector<eval::TimedPose> keyframe_poses;
-  map::PlyTable ply;
-  ply.properties = {{"x", "float"},     {"y", "float"},    {"z", "float"},     {"red", "uchar"},
-                    {"green", "uchar"}, {"blue", "uchar"}, {"keyframe", "int"}};
-  ply.comments.push_back("semap slam: semi-dense keyframe points, world frame");
+  // The cloud as it is written: 20 bytes a point, where a table of doubles takes 56.
+  struct Point {
+    Eigen::Vector3f world;
+    uint8_t r, g, b;
+    int keyframe;
+  };
+  std::vector<Point> points;
   nlohmann::json keyframe_list = nlohmann::json::array();
   for (const auto& [keyframe, pose] : system.keyframes()) {
     keyframe_poses.push_back(timed(keyframe->frame->timestamp, pose.world_from_keyframe));
@@ -57,13 +62,32 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
                              {"revision", pose.revision}});
     for (const slam::KeyframePoint& p : slam::keyframePoints(*keyframe)) {
       const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
-      ply.values.insert(ply.values.end(),
-                        {w.x(), w.y(), w.z(), static_cast<double>(p.r), static_cast<double>(p.g),
-                         static_cast<double>(p.b), static_cast<double>(keyframe->id)});
+      points.push_back({w.cast<float>(), p.r, p.g, p.b, keyframe->id});
     }
   }
   eval::writeTumTrajectory(directory / "keyframes.txt", keyframe_poses);
-  map::writePly(directory / "points.ply", ply);
+  const map::PlyAppendedColumns columns{{{"x", "float"},
+                                         {"y", "float"},
+                                         {"z", "float"},
+                                         {"red", "uchar"},
+                                         {"green", "uchar"},
+                                         {"blue", "uchar"},
+                                         {"keyframe", "int"}},
+                                        [&](size_t first, size_t count, double* out) {
+                                          for (size_t i = first; i < first + count; ++i) {
+                                            const Point& p = points[i];
+                                            const double row[] = {p.world.x(),
+                                                                  p.world.y(),
+                                                                  p.world.z(),
+                                                                  static_cast<double>(p.r),
+                                                                  static_cast<double>(p.g),
+                                                                  static_cast<double>(p.b),
+                                                                  static_cast<double>(p.keyframe)};
+                                            out = std::copy(std::begin(row), std::end(row), out);
+                                          }
+                                        }};
+  map::writePly(directory / "points.ply", points.size(), columns,
+                {"semap slam: semi-dense keyframe points, world frame"});
 
   const slam::SlamStats stats = system.stats();
   nlohmann::json states = nlohmann::json::array();
@@ -101,7 +125,7 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
       {"tracked", static_cast<int>(trajectory.size())},
       {"keyframes", static_cast<int>(keyframe_poses.size())},
       {"keyframe_list", keyframe_list},
-      {"points", ply.rows()},
+      {"points", points.size()},
       {"state_counts", counts},
       {"states", states},
       {"relocalisations", stats.relocalisations},

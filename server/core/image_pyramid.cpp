@@ -36,7 +36,8 @@ cv::Mat withGradient(const cv::Mat& image) {
 
 }  // namespace
 
-ImagePyramid::ImagePyramid(const cv::Mat& grey, const PinholeCamera& camera, int levels) {
+ImagePyramid::ImagePyramid(const cv::Mat& grey, const PinholeCamera& camera, int levels,
+                           bool finest_gradient) {
   if (grey.type() != CV_32F) throw std::invalid_argument("pyramid: expected a CV_32F image");
   camera.checkImageSize(grey.cols, grey.rows);
   const int divisor = 1 << (levels - 1);
@@ -50,8 +51,21 @@ ImagePyramid::ImagePyramid(const cv::Mat& grey, const PinholeCamera& camera, int
       image = halve(image);
       level_camera = level_camera.scaled(0.5);
     }
-    levels_.push_back({image, withGradient(image), level_camera});
+    levels_.push_back(
+        {image, i > 0 || finest_gradient ? withGradient(image) : cv::Mat(), level_camera});
   }
+}
+
+ImagePyramid ImagePyramid::withoutFinestGradient() const {
+  ImagePyramid out = *this;
+  out.levels_.front().intensity_gradient = cv::Mat();
+  return out;
+}
+
+ImagePyramid ImagePyramid::withFinestGradient() const {
+  ImagePyramid out = *this;
+  if (!hasFinestGradient()) out.levels_.front().intensity_gradient = withGradient(levels_[0].image);
+  return out;
 }
 
 }  // namespace semap

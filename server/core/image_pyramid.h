@@ -18,11 +18,18 @@ struct PyramidLevel {
 
 class ImagePyramid {
  public:
-  // `grey` is CV_32F whose size matches `camera` and divides by 2^(levels - 1).
-  ImagePyramid(const cv::Mat& grey, const PinholeCamera& camera, int levels);
+  // `grey` is CV_32F whose size matches `camera` and divides by 2^(levels - 1). Without
+  // `finest_gradient`, level 0's intensity_gradient is left empty (3.7 MB at 640 x 480) for
+  // a frame that nothing reads there.
+  ImagePyramid(const cv::Mat& grey, const PinholeCamera& camera, int levels,
+               bool finest_gradient = true);
 
   int levels() const { return static_cast<int>(levels_.size()); }
   const PyramidLevel& level(int i) const { return levels_.at(static_cast<size_t>(i)); }
+  bool hasFinestGradient() const { return !levels_.front().intensity_gradient.empty(); }
+  // The same images (shared, not copied) without, or with, level 0's intensity_gradient.
+  ImagePyramid withoutFinestGradient() const;
+  ImagePyramid withFinestGradient() const;
 
  private:
   std::vector<PyramidLevel> levels_;

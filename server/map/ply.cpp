@@ -471,6 +471,21 @@ void writePly(const std::filesystem::path& file, const PlyTable& table,
       file, BinaryRows(table.properties, table.comments, table.rows(), ownRowsOf(table), appended));
 }
 
+void writePly(const std::filesystem::path& file, size_t rows, const PlyAppendedColumns& columns,
+              const std::vector<std::string>& comments) {
+  if (!columns.fill) throw std::invalid_argument("ply: generated rows need a fill");
+  const OwnRows own = [&](size_t first, size_t count, char* slab, const RowLayout& layout) {
+    std::vector<double> values(count * columns.properties.size());
+    columns.fill(first, count, values.data());
+    const double* value = values.data();
+    char* row = slab;
+    for (size_t r = 0; r < count; ++r, row += layout.bytes)
+      encodeColumns(value, row, layout, columns.properties, 0, columns.properties.size());
+  };
+  const PlyAppendedColumns none;
+  writeBinary(file, BinaryRows(columns.properties, comments, rows, own, none));
+}
+
 std::optional<MappedPly> MappedPly::open(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read " + file.string());

@@ -71,6 +71,12 @@ void writePly(std::ostream& out, const PlyTable& table, const PlyAppendedColumns
 void writePly(const std::filesystem::path& file, const PlyTable& table,
               const PlyAppendedColumns& appended = {});
 
+// A cloud that is never held as a table: `rows` rows of `columns` (properties and fill), made
+// as they are written, a slab at a time on all cores, to a temporary name renamed once
+// complete.
+void writePly(const std::filesystem::path& file, size_t rows, const PlyAppendedColumns& columns,
+              const std::vector<std::string>& comments = {});
+
 // A binary little-endian PLY file's vertex rows as they lie in the file, mapped into memory:
 // read without decoding them into a table, written back by copying their bytes. For `semap
 // crf`, which reads a cloud and writes it back with columns added: at 400 k points and 20

@@ -31,8 +31,15 @@ DepthMap::DepthMap(FramePtr keyframe, const DepthFilterOptions& options)
   width_ = keyframe_->grey().cols;
   height_ = keyframe_->grey().rows;
   cells_.assign(static_cast<size_t>(width_) * height_, DepthHypothesis{});
-  max_gradient_ =
-      maxGradient(keyframe_->pyramid.level(0).intensity_gradient, options_.gradient_neighbourhood);
+  const cv::Mat& gradient = keyframe_->pyramid.level(0).intensity_gradient;
+  if (!gradient.empty()) max_gradient_ = maxGradient(gradient, options_.gradient_neighbourhood);
+}
+
+void DepthMap::requireGradients(const char* operation) const {
+  if (max_gradient_.empty())
+    throw std::logic_error(std::string("DepthMap::") + operation +
+                           ": the keyframe has no finest-level gradients (a finalised one's map "
+                           "can only be propagated)");
 }
 
 cv::Mat DepthMap::maxGradient(const cv::Mat& intensity_gradient, bool neighbourhood) {
@@ -54,6 +61,7 @@ bool DepthMap::hasGradient(int x, int y) const {
 }
 
 void DepthMap::initialiseRandom(uint32_t seed) {
+  requireGradients("initialiseRandom");
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> idepth(0.5f, 1.5f);
   const float variance = 0.5f * options_.max_variance;
@@ -66,6 +74,7 @@ void DepthMap::initialiseRandom(uint32_t seed) {
 }
 
 void DepthMap::initialiseFromIdepth(const cv::Mat& idepth, float variance) {
+  requireGradients("initialiseFromIdepth");
   if (idepth.type() != CV_32F || idepth.cols != width_ || idepth.rows != height_)
     throw std::invalid_argument("DepthMap: inverse depth image of the wrong size or type");
   for (int y = kBorder; y < height_ - kBorder; ++y)
@@ -126,6 +135,7 @@ void DepthMap::observePixel(const StereoPair& pair, int x, int y, float mean_ide
 
 ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyframe,
                                AffineBrightness brightness) {
+  requireGradients("observe");
   const StereoPair pair(keyframe_->grey(), keyframe_->pyramid.level(0).intensity_gradient,
                         frame.grey(), keyframe_->camera(), frame_from_keyframe, brightness);
   const float mean_idepth = meanIdepth();
@@ -152,6 +162,7 @@ ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyfram
 }
 
 void DepthMap::regularise() {
+  requireGradients("regularise");
   const DepthFilterOptions& o = options_;
   const std::vector<DepthHypothesis> before = cells_;
   const auto rows = static_cast<size_t>(height_ - 2 * kBorder);

@@ -100,6 +100,8 @@ struct ObserveStats {
 
 class DepthMap {
  public:
+  // A keyframe without finest-level gradients (a finalised one, withoutFinestGradients) makes
+  // a map that can be restored and propagated, not refined.
   DepthMap(FramePtr keyframe, const DepthFilterOptions& options);
 
   const FramePtr& keyframe() const { return keyframe_; }
@@ -138,6 +140,9 @@ class DepthMap {
  private:
   size_t index(int x, int y) const { return static_cast<size_t>(y) * width_ + x; }
   bool hasGradient(int x, int y) const;
+  // Throws std::logic_error naming `operation` where the keyframe has no finest-level
+  // gradients (withoutFinestGradients): such a map is only propagated.
+  void requireGradients(const char* operation) const;
   static cv::Mat maxGradient(const cv::Mat& intensity_gradient, bool neighbourhood);
   void observePixel(const StereoPair& pair, int x, int y, float mean_idepth, ObserveStats& stats);
 

@@ -52,7 +52,7 @@ void DepthMappingStage::run() {
 }
 
 void DepthMappingStage::initialiseMap(const InitialiseStep& step) {
-  depth_ = std::make_unique<DepthMap>(step.frame, options_.depth);
+  depth_ = std::make_unique<DepthMap>(withFinestGradients(step.frame), options_.depth);
   if (!step.two_view) {
     depth_->initialiseRandom(options_.seed);
   } else {
@@ -85,7 +85,8 @@ void DepthMappingStage::mapFrame(int seq, const TrackStep& step) {
                                  step.keyframe_from_frame;
   if (step.new_keyframe >= 0) {
     const int parent = current_keyframe_;
-    DepthMap next = depth_->propagate(step.frame, current_from_frame.inverse());
+    DepthMap next =
+        depth_->propagate(withFinestGradients(step.frame), current_from_frame.inverse());
     finaliseKeyframe(seq);
     depth_ = std::make_unique<DepthMap>(std::move(next));
     current_keyframe_ = step.new_keyframe;
@@ -104,9 +105,9 @@ void DepthMappingStage::relocaliseMap(int seq, const RelocaliseStep& step) {
   const SE3 new_from_source = step.keyframe_from_frame.inverse();
   std::optional<DepthMap> next;
   if (step.keyframe == current_keyframe_ && depth_) {
-    next = depth_->propagate(step.frame, new_from_source);
+    next = depth_->propagate(withFinestGradients(step.frame), new_from_source);
   } else if (const KeyframePtr found = context_.archive.find(step.keyframe)) {
-    next = found->depth->propagate(step.frame, new_from_source);
+    next = found->depth->propagate(withFinestGradients(step.frame), new_from_source);
   }
   if (!next) throw std::logic_error("slam: relocalised against an unknown keyframe");
   if (depth_) finaliseKeyframe(seq);
@@ -129,12 +130,13 @@ void DepthMappingStage::resetMap() {
   output_.push(GraphReset{});
 }
 
-// The keyframe being refined, as it is now (a copy of its depth; no tracking reference).
-std::shared_ptr<Keyframe> DepthMappingStage::currentKeyframe() const {
+// The keyframe being refined, as it is now (a copy of its depth; no tracking reference), with
+// `frame` (null: the depth map's).
+std::shared_ptr<Keyframe> DepthMappingStage::currentKeyframe(FramePtr frame) const {
   auto keyframe = std::make_shared<Keyframe>();
   keyframe->id = current_keyframe_;
-  keyframe->frame = depth_->keyframe();
-  keyframe->depth = std::make_shared<const FinalDepth>(*depth_);
+  keyframe->frame = frame ? frame : depth_->keyframe();
+  keyframe->depth = std::make_shared<const FinalDepth>(*depth_, std::move(frame));
   keyframe->raw_world_from_keyframe = raw_world_from_keyframe_.at(current_keyframe_);
   keyframe->parent = current_parent_;
   keyframe->parent_from_keyframe = current_parent_from_keyframe_;
@@ -152,9 +154,16 @@ void DepthMappingStage::snapshotKeyframe() {
 }
 
 void DepthMappingStage::finaliseKeyframe(int seq) {
-  const std::shared_ptr<Keyframe> keyframe = currentKeyframe();
+  // The archive keeps the keyframe's frame without its finest-level gradients, and its points
+  // only on the levels where something aligns against it: the tracker relocalising, the window
+  // bundle and the Sim3 alignment.
+  const std::shared_ptr<Keyframe> keyframe =
+      currentKeyframe(withoutFinestGradients(*depth_->keyframe()));
+  const int finest_level =
+      std::min({finestTrackingLevel(options_.tracker, depth_->width()),
+                options_.optimiser.bundle.level, options_.optimiser.sim3.finest_level});
   keyframe->reference = TrackingReference::fromDepthMap(
-      *depth_, current_keyframe_, keyframe->raw_world_from_keyframe, /*dense=*/true);
+      *depth_, current_keyframe_, keyframe->raw_world_from_keyframe, keyframe->frame, finest_level);
   context_.archive.add(seq, keyframe);
   context_.counters.update([](SlamStats& s) { ++s.keyframes; });
   // The keyframe goes on now, not after the graph stage's optimiser (the window bundle and

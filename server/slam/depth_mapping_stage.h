@@ -32,7 +32,7 @@ class DepthMappingStage {
   void mapFrame(int seq, const TrackStep& step);
   void relocaliseMap(int seq, const RelocaliseStep& step);
   void resetMap();
-  std::shared_ptr<Keyframe> currentKeyframe() const;
+  std::shared_ptr<Keyframe> currentKeyframe(FramePtr frame = nullptr) const;
   void snapshotKeyframe();
   void finaliseKeyframe(int seq);
 

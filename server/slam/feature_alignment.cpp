@@ -8,9 +8,9 @@
 namespace semap::slam {
 namespace {
 
-// The inverse depth of smallest variance within `radius` of `p` at level 0 (0 if none).
-float idepthNear(const TrackingReference& reference, const cv::Point2f& p, int radius) {
-  const cv::Mat& map = reference.idepth[0];
+// The inverse depth of smallest variance within `radius` of `p` in `map` (a keyframe's
+// FinalDepth::denseIdepth()), or 0 if none.
+float idepthNear(const cv::Mat& map, const cv::Point2f& p, int radius) {
   const int cx = static_cast<int>(p.x + 0.5f), cy = static_cast<int>(p.y + 0.5f);
   float best = 0, best_variance = INFINITY;
   for (int y = std::max(0, cy - radius); y <= std::min(map.rows - 1, cy + radius); ++y)
@@ -37,8 +37,8 @@ struct PnpResult {
 PnpResult placeInB(const Keyframe& a, const OrbFeatures& fa, const OrbFeatures& fb,
                    const PinholeCamera& cb, const FeatureAlignmentOptions& options) {
   PnpResult result;
-  if (a.reference->idepth[0].empty() || fa.keypoints.size() < 2 || fb.keypoints.size() < 2)
-    return result;
+  if (fa.keypoints.size() < 2 || fb.keypoints.size() < 2) return result;
+  const cv::Mat depth_a = a.depth->denseIdepth();
   std::vector<std::vector<cv::DMatch>> knn;
   cv::BFMatcher(cv::NORM_HAMMING).knnMatch(fa.descriptors, fb.descriptors, knn, 2);
 
@@ -48,7 +48,7 @@ PnpResult placeInB(const Keyframe& a, const OrbFeatures& fa, const OrbFeatures& 
   for (const auto& m : knn) {
     if (m.size() < 2 || m[0].distance > options.ratio * m[1].distance) continue;
     const cv::Point2f pa = fa.keypoints[static_cast<size_t>(m[0].queryIdx)].pt;
-    const float idepth = idepthNear(*a.reference, pa, options.depth_radius_px);
+    const float idepth = idepthNear(depth_a, pa, options.depth_radius_px);
     if (idepth <= 0) continue;
     const float z = 1.0f / idepth;
     points_a.emplace_back(static_cast<float>((pa.x - ca.cx) / ca.fx) * z,
@@ -120,7 +120,6 @@ FeaturePlacement placeByFeatures(const Keyframe& keyframe, const OrbFeatures& ke
 FeatureAlignment alignByFeatures(const Keyframe& a, const Keyframe& b,
                                  const FeatureAlignmentOptions& options) {
   FeatureAlignment result;
-  if (b.reference->idepth[0].empty()) return result;
   const PnpResult pnp = placeInB(a, detectOrb(*a.frame, options.features),
                                  detectOrb(*b.frame, options.features), b.frame->camera(), options);
   result.matches = pnp.matches;
@@ -128,9 +127,10 @@ FeatureAlignment alignByFeatures(const Keyframe& a, const Keyframe& b,
   if (!pnp.valid) return result;
 
   // PnP's translation is in A's units; B's depth at the inliers says how long they are in B's.
+  const cv::Mat depth_b = b.depth->denseIdepth();
   std::vector<double> ratios;
   for (size_t i = 0; i < pnp.points_a.size(); ++i) {
-    const float idepth_b = idepthNear(*b.reference, pnp.pixels_b[i], options.depth_radius_px);
+    const float idepth_b = idepthNear(depth_b, pnp.pixels_b[i], options.depth_radius_px);
     const Eigen::Vector3d pa(pnp.points_a[i].x, pnp.points_a[i].y, pnp.points_a[i].z);
     const double z_in_a_units = (pnp.rotation * pa + pnp.translation).z();
     if (idepth_b > 0 && z_in_a_units > 0) ratios.push_back(1.0 / idepth_b / z_in_a_units);

@@ -2,8 +2,8 @@
 
 namespace semap::slam {
 
-FinalDepth::FinalDepth(const DepthMap& depth)
-    : keyframe_(depth.keyframe()),
+FinalDepth::FinalDepth(const DepthMap& depth, FramePtr keyframe)
+    : keyframe_(keyframe ? std::move(keyframe) : depth.keyframe()),
       options_(depth.options()),
       width_(depth.width()),
       height_(depth.height()) {
@@ -14,6 +14,17 @@ FinalDepth::FinalDepth(const DepthMap& depth)
       points_.push_back({static_cast<uint16_t>(x), static_cast<uint16_t>(y), h.validity,
                          h.idepth_smoothed, h.variance, h.variance_smoothed});
     }
+}
+
+cv::Mat FinalDepth::denseIdepth() const {
+  cv::Mat dense(height_, width_, CV_32FC2, cv::Scalar::all(0));
+  for (const FinalDepthPoint& p : points_) {
+    if (p.validity == 0) continue;
+    // The reference's arithmetic, to the bit: an inverse-variance weighted mean of one.
+    const float precision = 1.0f / p.variance_smoothed;
+    dense.at<cv::Vec2f>(p.y, p.x) = {precision * p.idepth / precision, 1.0f / precision};
+  }
+  return dense;
 }
 
 DepthMap FinalDepth::propagate(FramePtr new_keyframe, const SE3& new_from_this) const {

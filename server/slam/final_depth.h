@@ -20,11 +20,18 @@ struct FinalDepthPoint {
 
 class FinalDepth {
  public:
-  explicit FinalDepth(const DepthMap& depth);
+  // `keyframe`: the map's keyframe as the archive keeps it (withoutFinestGradients); null for
+  // the map's own.
+  explicit FinalDepth(const DepthMap& depth, FramePtr keyframe = nullptr);
 
   int width() const { return width_; }
   int height() const { return height_; }
   const std::vector<FinalDepthPoint>& points() const { return points_; }
+
+  // Its measured hypotheses (validity above 0) as an image (CV_32FC2: smoothed inverse depth
+  // and variance; 0 where none), equal to the finest level of TrackingReference::fromDepthMap
+  // of the same map, which a finalised keyframe's reference leaves out.
+  cv::Mat denseIdepth() const;
 
   // DepthMap::propagate of the map this was made from: the next keyframe's map after a
   // relocalisation against this one.

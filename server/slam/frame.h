@@ -16,13 +16,15 @@ namespace semap::slam {
 inline constexpr int kPyramidLevels = 5;
 
 struct Frame {
+  // Without `finest_gradients` the pyramid leaves out level 0's gradients: at 640 x 480 the
+  // tracker stops at level 1, and only keyframes need them (withFinestGradients).
   Frame(int index_, double timestamp_, cv::Mat colour_, const cv::Mat& grey,
-        const PinholeCamera& camera, std::string name_ = {})
+        const PinholeCamera& camera, std::string name_ = {}, bool finest_gradients = true)
       : index(index_),
         timestamp(timestamp_),
         name(std::move(name_)),
         colour(std::move(colour_)),
-        pyramid(grey, camera, kPyramidLevels) {}
+        pyramid(grey, camera, kPyramidLevels, finest_gradients) {}
 
   int index;         // position in the input, from 0
   double timestamp;  // seconds, as in TUM files
@@ -35,5 +37,23 @@ struct Frame {
 };
 
 using FramePtr = std::shared_ptr<const Frame>;
+
+// A keyframe's frame as the archive of finalised keyframes keeps it: its images shared, less
+// the finest level's gradients (3.7 MB at 640 x 480), which only refining its depth map and
+// propagating a map into it read; both are over once the keyframe is final.
+inline FramePtr withoutFinestGradients(const Frame& frame) {
+  auto out = std::make_shared<Frame>(frame);
+  out->pyramid = frame.pyramid.withoutFinestGradient();
+  return out;
+}
+
+// A frame that becomes a keyframe: itself if it has level 0's gradients, else a copy with
+// them (its other images shared). A depth map refines and propagates there.
+inline FramePtr withFinestGradients(FramePtr frame) {
+  if (frame->pyramid.hasFinestGradient()) return frame;
+  auto out = std::make_shared<Frame>(*frame);
+  out->pyramid = frame->pyramid.withFinestGradient();
+  return out;
+}
 
 }  // namespace semap::slam

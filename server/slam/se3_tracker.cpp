@@ -2,6 +2,8 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "core/image_pyramid.h"
 
@@ -144,6 +146,9 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
   const int parameters = options.affine_brightness ? kParameters : 6;
   result.valid = true;
   const int finest_level = finestTrackingLevel(options, frame.grey().cols);
+  if (finest_level == 0 && !frame.pyramid.hasFinestGradient())
+    throw std::logic_error("trackSE3: frame " + std::to_string(frame.index) +
+                           " has no finest-level gradients to track at level 0");
 
   for (int level = options.coarsest_level; level >= finest_level; --level) {
     const auto& points = reference.levels[static_cast<size_t>(level)];

@@ -34,13 +34,13 @@ bool accumulate(Normal& n, double residual, double variance, const Vector7d& j, 
   return good;
 }
 
-Normal linearise(const TrackingReference& a, const TrackingReference& b, int level,
-                 const Sim3& b_from_a, const Sim3TrackerOptions& options) {
+// `depth_b`: b.denseLevel(level).
+Normal linearise(const TrackingReference& a, const TrackingReference& b, const cv::Mat& depth_b,
+                 int level, const Sim3& b_from_a, const Sim3TrackerOptions& options) {
   Normal n;
   const auto& points = a.levels[static_cast<size_t>(level)];
   const PinholeCamera& ca = a.keyframe->pyramid.level(level).camera;
   const PyramidLevel& target = b.keyframe->pyramid.level(level);
-  const cv::Mat& depth_b = b.idepth[static_cast<size_t>(level)];
   const PinholeCamera& cb = target.camera;
   const Eigen::Matrix3d sr = b_from_a.scale() * b_from_a.rotation().toRotationMatrix();
   const Eigen::Vector3d t = b_from_a.translation();
@@ -103,7 +103,8 @@ Sim3Result trackSim3(const TrackingReference& a, const TrackingReference& b,
   Sim3 pose = initial_b_from_a;
   result.valid = true;
   for (int level = options.coarsest_level; level >= options.finest_level; --level) {
-    Normal current = linearise(a, b, level, pose, options);
+    const cv::Mat depth_b = b.denseLevel(level);
+    Normal current = linearise(a, b, depth_b, level, pose, options);
     if (current.inside < options.min_points) {
       result.valid = false;
       break;
@@ -116,7 +117,7 @@ Sim3Result trackSim3(const TrackingReference& a, const TrackingReference& b,
       const Vector7d step = h.ldlt().solve(-current.gradient);
       if (!step.allFinite()) break;
       const Sim3 trial_pose = Sim3::exp(step) * pose;
-      Normal trial = linearise(a, b, level, trial_pose, options);
+      Normal trial = linearise(a, b, depth_b, level, trial_pose, options);
       if (trial.inside >= options.min_points && trial.meanCost() < current.meanCost()) {
         const bool converged = trial.meanCost() / current.meanCost() > 0.999;
         pose = trial_pose;

@@ -52,11 +52,11 @@ struct SlamOptions {
   // tracker is behind, the oldest is dropped, so the pose it reports is of a recent frame.
   // Live, the tracker also takes the newest depth map there is instead of waiting for the one
   // a frame behind, and a tracked frame that finds `live_queue` frames waiting for the depth
-  // filter is not used to refine depth (keyframes always go). Two frames ahead keep every
-  // thread busy: against 8, `semap slam` on the 640 x 480 handheld room peaks at 325-329 MB
-  // instead of 368-388 and `semap map` at 842-868 MB instead of 889-891, in the same time and
-  // with the same output.
-  int queue_capacity = 2;
+  // filter is not used to refine depth (keyframes always go). One frame ahead keeps every
+  // thread busy: `semap bench slam` on the 640 x 480 handheld rooms of seeds 1 and 3 peaks at
+  // 221-229 MB against 228-237 with 2 (and 2 against 8: `semap slam` 325-329 MB against
+  // 368-388), in the same time and with the same output.
+  int queue_capacity = 1;
   bool live = false;
   int live_queue = 2;
   // The keyframe being refined, shown as it grows (SlamListener::keyframeSnapshot): when it

@@ -5,6 +5,7 @@
 
 #include "core/rectifier.h"
 #include "slam/frame_source.h"
+#include "slam/se3_tracker.h"
 
 namespace semap::slam {
 namespace {
@@ -56,6 +57,8 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
   if (options.max_frames > 0)
     total = total < 0 ? options.max_frames : std::min(total, options.max_frames);
   double read_seconds = 0;
+  // Level 0's gradients only where the tracker aligns there; keyframes get theirs anyway.
+  const bool finest_gradients = finestTrackingLevel(options.slam.tracker, run.camera.width) == 0;
   while (options.max_frames <= 0 || run.frames_read < options.max_frames) {
     if (options.stop != nullptr && options.stop->load()) {
       run.warnings.push_back("stopped after " + std::to_string(run.frames_read) +
@@ -77,7 +80,7 @@ SlamRun runSlam(const SlamRunOptions& options, const std::function<void(int, int
     cv::Mat colour, grey;
     rectifier.rectify(input->image, colour, grey);
     auto frame = std::make_shared<const Frame>(input->index, input->timestamp, std::move(colour),
-                                               grey, run.camera, input->name);
+                                               grey, run.camera, input->name, finest_gradients);
     read_seconds += std::chrono::duration<double>(Clock::now() - read_start).count();
     run.frame_names.push_back(input->name);
     run.system->addFrame(std::move(frame));

@@ -5,11 +5,12 @@
 namespace semap::slam {
 
 std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
-    const DepthMap& depth, int keyframe_id, const SE3& raw_world_from_keyframe, bool dense) {
+    const DepthMap& depth, int keyframe_id, const SE3& raw_world_from_keyframe, FramePtr keyframe,
+    int finest_level) {
   auto reference = std::make_shared<TrackingReference>();
   reference->keyframe_id = keyframe_id;
   reference->raw_world_from_keyframe = raw_world_from_keyframe;
-  reference->keyframe = depth.keyframe();
+  reference->keyframe = keyframe ? std::move(keyframe) : depth.keyframe();
   reference->mean_idepth = depth.meanIdepth();
 
   // Dense per-level sums: inverse variance, inverse-variance-weighted inverse depth, count.
@@ -51,11 +52,10 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
       width = half_width;
       height = half_height;
     }
+    if (level < finest_level) continue;
     const cv::Mat& image = depth.keyframe()->pyramid.level(level).image;
     const cv::Mat& gradient = depth.keyframe()->pyramid.level(level).intensity_gradient;
     auto& points = reference->levels[static_cast<size_t>(level)];
-    cv::Mat& dense_level = reference->idepth[static_cast<size_t>(level)];
-    if (dense) dense_level = cv::Mat(height, width, CV_32FC2, cv::Scalar::all(0));
     // The tracker samples gradients one pixel around each point.
     for (int y = 1; y < height - 1; ++y)
       for (int x = 1; x < width - 1; ++x) {
@@ -68,10 +68,17 @@ std::shared_ptr<const TrackingReference> TrackingReference::fromDepthMap(
         const cv::Vec3f g = gradient.at<cv::Vec3f>(y, x);
         points.push_back({static_cast<float>(x), static_cast<float>(y), idepth, variance,
                           image.at<float>(y, x), std::sqrt(g[1] * g[1] + g[2] * g[2])});
-        if (dense) dense_level.at<cv::Vec2f>(y, x) = {idepth, variance};
       }
   }
   return reference;
+}
+
+cv::Mat TrackingReference::denseLevel(int level) const {
+  const cv::Mat& image = keyframe->pyramid.level(level).image;
+  cv::Mat dense(image.rows, image.cols, CV_32FC2, cv::Scalar::all(0));
+  for (const ReferencePoint& p : levels[static_cast<size_t>(level)])
+    dense.at<cv::Vec2f>(static_cast<int>(p.y), static_cast<int>(p.x)) = {p.idepth, p.variance};
+  return dense;
 }
 
 }  // namespace semap::slam

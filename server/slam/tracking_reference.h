@@ -25,18 +25,22 @@ struct TrackingReference {
   FramePtr keyframe;
   SE3 raw_world_from_keyframe;  // the tracker's chained pose of the keyframe
   std::array<std::vector<ReferencePoint>, kPyramidLevels> levels;
-  // The same per level as dense images (CV_32FC2: inverse depth, variance; 0 where none),
-  // for depth residuals against this keyframe; only built on request (finalised keyframes),
-  // not for the snapshot published after every mapping step.
-  std::array<cv::Mat, kPyramidLevels> idepth;
   float mean_idepth = 1;
 
   // Level 0 takes every valid smoothed hypothesis; each coarser level the inverse-variance
-  // weighted mean of the valid pixels of each 2x2 block. `dense` also fills `idepth`.
+  // weighted mean of the valid pixels of each 2x2 block. `keyframe`: the frame the reference
+  // names, as the archive keeps it (withoutFinestGradients); null for the map's own. Levels
+  // finer than `finest_level` are left empty: a finalised keyframe is not aligned there.
   static std::shared_ptr<const TrackingReference> fromDepthMap(const DepthMap& depth,
                                                                int keyframe_id,
                                                                const SE3& raw_world_from_keyframe,
-                                                               bool dense = false);
+                                                               FramePtr keyframe = nullptr,
+                                                               int finest_level = 0);
+
+  // One level's points as an image (CV_32FC2: inverse depth, variance; 0 where none), for
+  // depth residuals against this keyframe. Made on each call, for the alignment that needs
+  // it: kept with every keyframe, the images held 4.8 MB each at 640 x 480.
+  cv::Mat denseLevel(int level) const;
 };
 
 using ReferencePtr = std::shared_ptr<const TrackingReference>;

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -238,6 +239,19 @@ TEST_F(PlyTest, AMappedBinaryFileReadsAndWritesAsItsTable) {
   writePly(streamed, read, appended);
   EXPECT_EQ(bytes(dir_ / "from_table.ply"), streamed.str());
   EXPECT_EQ(bytes(file), encodePly(t));
+
+  // Rows never held as a table, made a slab at a time: the table's bytes.
+  const PlyAppendedColumns generated{t.properties, [&](size_t first, size_t count, double* out) {
+                                       const size_t width = t.properties.size();
+                                       std::copy_n(t.values.begin() + long(first * width),
+                                                   count * width, out);
+                                     }};
+  writePly(dir_ / "generated.ply", rows, generated, t.comments);
+  EXPECT_EQ(bytes(dir_ / "generated.ply"), bytes(file));
+  const PlyAppendedColumns out_of_range{
+      {{"a", "uchar"}}, [](size_t, size_t count, double* out) { std::fill_n(out, count, 300.0); }};
+  EXPECT_THROW(writePly(dir_ / "bad.ply", 10, out_of_range), std::invalid_argument);
+  EXPECT_FALSE(fs::exists(dir_ / "bad.ply"));
 }
 
 TEST_F(PlyTest, OnlyBinaryFilesAreMappedAndTruncatedOnesAreNamed) {

@@ -1,13 +1,17 @@
 // The depth filter with true poses: starting from nothing, ten frames make most selected
 // pixels converge to the true inverse depth, and the fused depth is nearly unbiased;
-// propagation carries depth to the next keyframe, from a finalised keyframe's depth too.
+// propagation carries depth to the next keyframe, from a finalised keyframe's depth too, and
+// a finalised keyframe's slimmer forms hold what its whole ones do.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <iostream>
+#include <stdexcept>
 
 #include "slam/depth_map.h"
 #include "slam/final_depth.h"
+#include "slam/tracking_reference.h"
 #include "slam_fixture.h"
 
 namespace semap::slam {
@@ -102,6 +106,18 @@ TEST(DepthFilter, FusedInverseDepthIsNearlyUnbiasedWithTruePoses) {
 
 // A finalised keyframe keeps only its valid hypotheses (FinalDepth); relocalising against it
 // propagates them into the new keyframe exactly as its whole filter would have.
+// Cells that differ in what propagation reads and writes.
+size_t differingCells(const DepthMap& a, const DepthMap& b) {
+  if (a.cells().size() != b.cells().size()) return std::max(a.cells().size(), b.cells().size());
+  size_t differing = 0;
+  for (size_t i = 0; i < a.cells().size(); ++i) {
+    const DepthHypothesis &x = a.cells()[i], &y = b.cells()[i];
+    differing += x.valid != y.valid || x.idepth != y.idepth || x.variance != y.variance ||
+                 x.idepth_smoothed != y.idepth_smoothed || x.validity != y.validity;
+  }
+  return differing;
+}
+
 TEST(DepthFilter, AFinalDepthPropagatesAsItsWholeFilter) {
   const synthetic::SyntheticViews views(30, "handheld", "indoor", /*reduced=*/true);
   const synthetic::RenderedView key = views.view(0);
@@ -112,16 +128,63 @@ TEST(DepthFilter, AFinalDepthPropagatesAsItsWholeFilter) {
   const synthetic::RenderedView next = views.view(8);
   const SE3 next_from_key = next.world_from_camera.inverse() * key.world_from_camera;
   const DepthMap whole = depth.propagate(next.frame, next_from_key);
-  const DepthMap kept = final_depth.propagate(next.frame, next_from_key);
-  ASSERT_EQ(kept.cells().size(), whole.cells().size());
-  size_t differing = 0;
-  for (size_t i = 0; i < whole.cells().size(); ++i) {
-    const DepthHypothesis &a = whole.cells()[i], &b = kept.cells()[i];
-    differing += a.valid != b.valid || a.idepth != b.idepth || a.variance != b.variance ||
-                 a.idepth_smoothed != b.idepth_smoothed || a.validity != b.validity;
-  }
-  EXPECT_EQ(differing, 0u);
+  EXPECT_EQ(differingCells(whole, final_depth.propagate(next.frame, next_from_key)), 0u);
   EXPECT_GT(whole.validCount(), 500);
+}
+
+// The archive keeps a keyframe's frame without its finest gradients: its depth still
+// propagates to the cell, into a new keyframe given without them too, and a map of it
+// refuses to be refined (it would read them).
+TEST(DepthFilter, AFinalisedKeyframeWithoutFinestGradientsPropagatesTheSame) {
+  const synthetic::SyntheticViews views(30, "handheld", "indoor", /*reduced=*/true);
+  const synthetic::RenderedView key = views.view(0);
+  const DepthMap depth = refinedWithTruePoses(views, 0, 4);
+  const FramePtr slim = withoutFinestGradients(*depth.keyframe());
+  ASSERT_TRUE(depth.keyframe()->pyramid.hasFinestGradient());
+  ASSERT_FALSE(slim->pyramid.hasFinestGradient());
+  EXPECT_EQ(slim->pyramid.level(0).image.data, depth.keyframe()->grey().data);  // shared
+
+  const synthetic::RenderedView next = views.view(8);
+  const SE3 next_from_key = next.world_from_camera.inverse() * key.world_from_camera;
+  const FramePtr next_slim = withoutFinestGradients(*next.frame);
+  const FramePtr next_again = withFinestGradients(next_slim);
+  EXPECT_EQ(withFinestGradients(next.frame), next.frame);  // already there: the same frame
+  EXPECT_EQ(cv::norm(next_again->pyramid.level(0).intensity_gradient,
+                     next.frame->pyramid.level(0).intensity_gradient, cv::NORM_INF),
+            0);
+  const DepthMap whole = depth.propagate(next.frame, next_from_key);
+  EXPECT_EQ(differingCells(whole, FinalDepth(depth, slim).propagate(next_again, next_from_key)),
+            0u);
+  EXPECT_GT(whole.validCount(), 500);
+
+  DepthMap restored(slim, depth.options());
+  EXPECT_THROW(restored.observe(*next.frame, next_from_key), std::logic_error);
+  EXPECT_THROW(restored.regularise(), std::logic_error);
+}
+
+// A finalised keyframe's reference leaves out the levels nothing aligns it at; the levels it
+// keeps, and its depth as an image for the feature alignment, are those of the whole one.
+TEST(DepthFilter, AFinalisedReferenceKeepsTheWholeOnesCoarseLevelsAndDepth) {
+  const synthetic::SyntheticViews views(30, "handheld", "indoor", /*reduced=*/true);
+  const DepthMap depth = refinedWithTruePoses(views, 0, 4);
+  const FramePtr slim = withoutFinestGradients(*depth.keyframe());
+  const ReferencePtr whole = TrackingReference::fromDepthMap(depth, 0, SE3());
+  const ReferencePtr kept = TrackingReference::fromDepthMap(depth, 0, SE3(), slim, 2);
+  EXPECT_EQ(kept->keyframe, slim);
+  EXPECT_TRUE(kept->levels[0].empty());
+  EXPECT_TRUE(kept->levels[1].empty());
+  for (int level = 2; level < kPyramidLevels; ++level) {
+    const auto& a = whole->levels[static_cast<size_t>(level)];
+    const auto& b = kept->levels[static_cast<size_t>(level)];
+    ASSERT_EQ(a.size(), b.size()) << "level " << level;
+    ASSERT_FALSE(a.empty());
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(ReferencePoint)), 0);
+    EXPECT_EQ(cv::norm(whole->denseLevel(level), kept->denseLevel(level), cv::NORM_INF), 0);
+  }
+  const cv::Mat reference_depth = whole->denseLevel(0);
+  const cv::Mat final_depth = FinalDepth(depth, slim).denseIdepth();
+  EXPECT_GT(cv::countNonZero(final_depth.reshape(1)), 2000);
+  EXPECT_EQ(cv::norm(reference_depth, final_depth, cv::NORM_INF), 0);
 }
 
 }  // namespace

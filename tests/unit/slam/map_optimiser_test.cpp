@@ -80,7 +80,7 @@ std::vector<KeyframePtr> chain(const synthetic::SyntheticViews& views,
       raw = raw * k->parent_from_keyframe;
     }
     k->raw_world_from_keyframe = raw;
-    k->reference = TrackingReference::fromDepthMap(*depth, k->id, raw, /*dense=*/true);
+    k->reference = TrackingReference::fromDepthMap(*depth, k->id, raw);
     keyframes.push_back(k);
     truth.push_back(view.world_from_camera);
   }

@@ -14,7 +14,7 @@ ReferencePtr keyframeFromTruth(const synthetic::RenderedView& view, float scale)
   depth.initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(view.depth), 1e-4f);
   depth.regularise();
   depth.scale(scale);
-  return TrackingReference::fromDepthMap(depth, view.frame->index, SE3(), /*dense=*/true);
+  return TrackingReference::fromDepthMap(depth, view.frame->index, SE3());
 }
 
 TEST(Sim3Tracker, RecoversRelativePoseAndScale) {

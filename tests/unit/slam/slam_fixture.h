@@ -98,7 +98,7 @@ inline KeyframePtr keyframeOf(const SyntheticViews& views, int i, float units_pe
   depth->initialiseFromIdepth(idepth, 1e-4f);
   depth->regularise();
   k->depth = std::make_shared<const FinalDepth>(*depth);
-  k->reference = TrackingReference::fromDepthMap(*depth, i, SE3(), /*dense=*/true);
+  k->reference = TrackingReference::fromDepthMap(*depth, i, SE3());
   return k;
 }
 

@@ -1,6 +1,9 @@
 // SE3 tracking on rendered frames with true depth: the known motion is recovered, a frame of
-// noise is refused; the analytic photometric Jacobian matches finite differences.
+// noise is refused; the analytic photometric Jacobian matches finite differences; a frame
+// without the gradients a level needs is refused.
 #include <gtest/gtest.h>
+
+#include <stdexcept>
 
 #include "slam/se3_tracker.h"
 #include "slam_fixture.h"
@@ -51,6 +54,21 @@ TEST(Se3Tracker, RecoversKnownMotionWithTrueDepth) {
     EXPECT_LT(error.translation().norm(), 0.01 * mean_depth) << "frame " << target;
     EXPECT_GT(r.quality, 0.8) << "frame " << target;
   }
+}
+
+// A frame made without its finest gradients cannot be tracked where the tracker would read
+// them (level 0, at 320 x 240); it is refused, not read out of bounds.
+TEST(Se3Tracker, RefusesToTrackAtLevelZeroWithoutFinestGradients) {
+  const synthetic::SyntheticViews views(10, "handheld", "indoor", /*reduced=*/true);
+  const synthetic::RenderedView key = views.view(0);
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  depth.initialiseFromIdepth(synthetic::SyntheticViews::inverseDepth(key.depth), 1e-6f);
+  const ReferencePtr reference = TrackingReference::fromDepthMap(depth, 0, SE3());
+  const FramePtr other = views.view(2).frame;
+  ASSERT_EQ(finestTrackingLevel(TrackerOptions{}, other->grey().cols), 0);
+  EXPECT_TRUE(trackSE3(*reference, *other, SE3(), {}, TrackerOptions{}).valid);
+  EXPECT_THROW(trackSE3(*reference, *withoutFinestGradients(*other), SE3(), {}, TrackerOptions{}),
+               std::logic_error);
 }
 
 // A frame of noise (a covered lens, a cut) is not the keyframe's scene, whatever brightness
