@@ -19,6 +19,46 @@ eval::TimedPose timed(double t, const Sim3& world_from_camera) {
   return {t, world_from_camera.rigid()};
 }
 
+// Every keyframe's semi-dense points in the world frame, with colour and keyframe id; returns
+// how many.
+size_t writeKeyframeCloud(const std::filesystem::path& file, const slam::SlamSystem& system) {
+  // The cloud as it is written: 20 bytes a point, where a table of doubles takes 56.
+  struct Point {
+    Eigen::Vector3f world;
+    uint8_t r, g, b;
+    int keyframe;
+  };
+  std::vector<Point> points;
+  for (const auto& [keyframe, pose] : system.keyframes())
+    for (const slam::KeyframePoint& p : slam::keyframePoints(*keyframe)) {
+      const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
+      points.push_back({w.cast<float>(), p.r, p.g, p.b, keyframe->id});
+    }
+  const map::PlyAppendedColumns columns{{{"x", "float"},
+                                         {"y", "float"},
+                                         {"z", "float"},
+                                         {"red", "uchar"},
+                                         {"green", "uchar"},
+                                         {"blue", "uchar"},
+                                         {"keyframe", "int"}},
+                                        [&](size_t first, size_t count, double* out) {
+                                          for (size_t i = first; i < first + count; ++i) {
+                                            const Point& p = points[i];
+                                            const double row[] = {p.world.x(),
+                                                                  p.world.y(),
+                                                                  p.world.z(),
+                                                                  static_cast<double>(p.r),
+                                                                  static_cast<double>(p.g),
+                                                                  static_cast<double>(p.b),
+                                                                  static_cast<double>(p.keyframe)};
+                                            out = std::copy(std::begin(row), std::end(row), out);
+                                          }
+                                        }};
+  map::writePly(file, points.size(), columns,
+                {"semap slam: semi-dense keyframe points, world frame"});
+  return points.size();
+}
+
 }  // namespace
 
 std::vector<eval::TimedPose> estimatedTrajectory(const slam::SlamSystem& system) {
@@ -45,13 +85,6 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
   eval::writeTumTrajectory(directory / "trajectory.txt", trajectory);
 
   std::vector<eval::TimedPose> keyframe_poses;
-  // The cloud as it is written: 20 bytes a point, where a table of doubles takes 56.
-  struct Point {
-    Eigen::Vector3f world;
-    uint8_t r, g, b;
-    int keyframe;
-  };
-  std::vector<Point> points;
   nlohmann::json keyframe_list = nlohmann::json::array();
   for (const auto& [keyframe, pose] : system.keyframes()) {
     keyframe_poses.push_back(timed(keyframe->frame->timestamp, pose.world_from_keyframe));
@@ -60,34 +93,9 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
                              {"timestamp", keyframe->frame->timestamp},
                              {"scale", pose.world_from_keyframe.scale()},
                              {"revision", pose.revision}});
-    for (const slam::KeyframePoint& p : slam::keyframePoints(*keyframe)) {
-      const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
-      points.push_back({w.cast<float>(), p.r, p.g, p.b, keyframe->id});
-    }
   }
   eval::writeTumTrajectory(directory / "keyframes.txt", keyframe_poses);
-  const map::PlyAppendedColumns columns{{{"x", "float"},
-                                         {"y", "float"},
-                                         {"z", "float"},
-                                         {"red", "uchar"},
-                                         {"green", "uchar"},
-                                         {"blue", "uchar"},
-                                         {"keyframe", "int"}},
-                                        [&](size_t first, size_t count, double* out) {
-                                          for (size_t i = first; i < first + count; ++i) {
-                                            const Point& p = points[i];
-                                            const double row[] = {p.world.x(),
-                                                                  p.world.y(),
-                                                                  p.world.z(),
-                                                                  static_cast<double>(p.r),
-                                                                  static_cast<double>(p.g),
-                                                                  static_cast<double>(p.b),
-                                                                  static_cast<double>(p.keyframe)};
-                                            out = std::copy(std::begin(row), std::end(row), out);
-                                          }
-                                        }};
-  map::writePly(directory / "points.ply", points.size(), columns,
-                {"semap slam: semi-dense keyframe points, world frame"});
+  const size_t points = writeKeyframeCloud(directory / "points.ply", system);
 
   const slam::SlamStats stats = system.stats();
   nlohmann::json states = nlohmann::json::array();
@@ -125,7 +133,7 @@ nlohmann::json writeSlamOutputs(const slam::SlamRun& run, const slam::SlamOption
       {"tracked", static_cast<int>(trajectory.size())},
       {"keyframes", static_cast<int>(keyframe_poses.size())},
       {"keyframe_list", keyframe_list},
-      {"points", points.size()},
+      {"points", points},
       {"state_counts", counts},
       {"states", states},
       {"relocalisations", stats.relocalisations},
