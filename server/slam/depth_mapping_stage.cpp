@@ -37,9 +37,11 @@ void DepthMappingStage::run() {
         },
         step->body);
     snapshotKeyframe();
+    // The tracker aligns a frame from its finest tracked level up: the finer ones are not made.
     board_.publish(seq, depth_ ? TrackingReference::fromDepthMap(
                                      *depth_, current_keyframe_,
-                                     raw_world_from_keyframe_.at(current_keyframe_))
+                                     raw_world_from_keyframe_.at(current_keyframe_), nullptr,
+                                     finestTrackingLevel(options_.tracker, depth_->width()))
                                : nullptr);
     const double ms = millisecondsSince(start);
     context_.counters.update([&](SlamStats& s) {
