@@ -47,12 +47,13 @@ struct SlamOptions {
   int relocalisation_feature_keyframes = 30;
   int relocalisation_feature_tries = 2;
   int relocalisation_feature_interval = 3;
-  // Bounded queues between the threads (frames). For file sources they block (nothing is
+  // Bounded queues of frames between the threads. For file sources they block (nothing is
   // dropped). A live source's frames wait for the tracker at most `live_queue` deep: when the
   // tracker is behind, the oldest is dropped, so the pose it reports is of a recent frame.
   // Live, the tracker also takes the newest depth map there is instead of waiting for the one
   // a frame behind, and a tracked frame that finds `live_queue` frames waiting for the depth
-  // filter is not used to refine depth (keyframes always go). One frame ahead keeps every
+  // filter is not used to refine depth (keyframes always go; their own queue to the keyframe
+  // graph is deeper, slam_system.cpp). One frame ahead keeps every
   // thread busy: `semap bench slam` on the 640 x 480 handheld rooms of seeds 1 and 3 peaks at
   // 221-229 MB against 228-237 with 2 (and 2 against 8: `semap slam` 325-329 MB against
   // 368-388), in the same time and with the same output.

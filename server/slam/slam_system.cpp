@@ -34,6 +34,11 @@ const char* stateName(TrackingState state) {
 // The three stages and the queues between them: frames -> tracking -> mapping steps -> depth
 // mapping -> keyframes -> keyframe graph. A stage that fails closes every queue, so that the
 // others end too, and its error is the one finish() rethrows.
+// Finalised keyframes waiting for the graph stage (its window bundle takes a quarter of a
+// second each at 640 x 480). They are in the archive anyway, so the queue holds pointers and
+// costs nothing; deep enough that the depth filter never waits on the graph.
+constexpr size_t kKeyframeQueue = 8;
+
 struct SlamSystem::Impl {
   Impl(const PinholeCamera& camera_, const SlamOptions& options_, SlamListener* listener)
       : camera(camera_),
@@ -41,7 +46,7 @@ struct SlamSystem::Impl {
         context{camera, options, listener, counters, archive},
         input(static_cast<size_t>(options.live ? options.live_queue : options.queue_capacity)),
         steps(static_cast<size_t>(options.live ? options.live_queue : options.queue_capacity)),
-        keyframes(static_cast<size_t>(options.queue_capacity)),
+        keyframes(kKeyframeQueue),
         tracking(context, input, steps, board),
         mapping(context, steps, keyframes, board),
         graph(context, keyframes) {}

@@ -30,7 +30,9 @@ struct TrackingReference {
   // Level 0 takes every valid smoothed hypothesis; each coarser level the inverse-variance
   // weighted mean of the valid pixels of each 2x2 block. `keyframe`: the frame the reference
   // names, as the archive keeps it (withoutFinestGradients); null for the map's own. Levels
-  // finer than `finest_level` are left empty: a finalised keyframe is not aligned there.
+  // finer than `finest_level` are left empty, where nothing aligns against the reference: the
+  // tracker's snapshot below its finest tracked level, a finalised keyframe below the finest
+  // level of any alignment.
   static std::shared_ptr<const TrackingReference> fromDepthMap(const DepthMap& depth,
                                                                int keyframe_id,
                                                                const SE3& raw_world_from_keyframe,
@@ -39,7 +41,7 @@ struct TrackingReference {
 
   // One level's points as an image (CV_32FC2: inverse depth, variance; 0 where none), for
   // depth residuals against this keyframe. Made on each call, for the alignment that needs
-  // it: kept with every keyframe, the images held 4.8 MB each at 640 x 480.
+  // it: kept, a keyframe's would take 4.8 MB at 640 x 480.
   cv::Mat denseLevel(int level) const;
 };
 
