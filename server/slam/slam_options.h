@@ -53,10 +53,10 @@ struct SlamOptions {
   // Live, the tracker also takes the newest depth map there is instead of waiting for the one
   // a frame behind, and a tracked frame that finds `live_queue` frames waiting for the depth
   // filter is not used to refine depth (keyframes always go; their own queue to the keyframe
-  // graph is deeper, slam_system.cpp). One frame ahead keeps every
-  // thread busy: `semap bench slam` on the 640 x 480 handheld rooms of seeds 1 and 3 peaks at
-  // 221-229 MB against 228-237 with 2 (and 2 against 8: `semap slam` 325-329 MB against
-  // 368-388), in the same time and with the same output.
+  // graph is deeper, slam_system.cpp). One frame ahead keeps every thread busy: `semap bench
+  // slam` on the 640 x 480 handheld rooms of seeds 1 and 3 peaks at 221-229 MB against
+  // 228-237 with 2 (and 2 against 8: `semap slam` 325-329 MB against 368-388), in the same
+  // time and with the same output.
   int queue_capacity = 1;
   bool live = false;
   int live_queue = 2;
