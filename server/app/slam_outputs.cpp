@@ -34,6 +34,19 @@ size_t writeKeyframeCloud(const std::filesystem::path& file, const slam::SlamSys
       const Eigen::Vector3d w = pose.world_from_keyframe * p.position.cast<double>();
       points.push_back({w.cast<float>(), p.r, p.g, p.b, keyframe->id});
     }
+  auto rows = [&](size_t first, size_t count, double* out) {
+    for (size_t i = first; i < first + count; ++i) {
+      const Point& p = points[i];
+      const double row[] = {p.world.x(),
+                            p.world.y(),
+                            p.world.z(),
+                            static_cast<double>(p.r),
+                            static_cast<double>(p.g),
+                            static_cast<double>(p.b),
+                            static_cast<double>(p.keyframe)};
+      out = std::copy(std::begin(row), std::end(row), out);
+    }
+  };
   const map::PlyAppendedColumns columns{{{"x", "float"},
                                          {"y", "float"},
                                          {"z", "float"},
@@ -41,19 +54,7 @@ size_t writeKeyframeCloud(const std::filesystem::path& file, const slam::SlamSys
                                          {"green", "uchar"},
                                          {"blue", "uchar"},
                                          {"keyframe", "int"}},
-                                        [&](size_t first, size_t count, double* out) {
-                                          for (size_t i = first; i < first + count; ++i) {
-                                            const Point& p = points[i];
-                                            const double row[] = {p.world.x(),
-                                                                  p.world.y(),
-                                                                  p.world.z(),
-                                                                  static_cast<double>(p.r),
-                                                                  static_cast<double>(p.g),
-                                                                  static_cast<double>(p.b),
-                                                                  static_cast<double>(p.keyframe)};
-                                            out = std::copy(std::begin(row), std::end(row), out);
-                                          }
-                                        }};
+                                        rows};
   map::writePly(file, points.size(), columns,
                 {"semap slam: semi-dense keyframe points, world frame"});
   return points.size();

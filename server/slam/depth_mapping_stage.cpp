@@ -1,5 +1,6 @@
 #include "slam/depth_mapping_stage.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -11,7 +12,14 @@ namespace semap::slam {
 
 DepthMappingStage::DepthMappingStage(const StageContext& context, BoundedQueue<MappingStep>& input,
                                      BoundedQueue<GraphMessage>& output, ReferenceBoard& board)
-    : context_(context), options_(context.options), input_(input), output_(output), board_(board) {}
+    : context_(context),
+      options_(context.options),
+      input_(input),
+      output_(output),
+      board_(board),
+      tracked_level_(finestTrackingLevel(options_.tracker, context.camera.width)),
+      aligned_level_(std::min({tracked_level_, options_.optimiser.bundle.level,
+                               options_.optimiser.sim3.finest_level})) {}
 
 void DepthMappingStage::start(std::function<void(std::exception_ptr)> fail) {
   thread_.start([this] { run(); }, std::move(fail));
@@ -37,12 +45,11 @@ void DepthMappingStage::run() {
         },
         step->body);
     snapshotKeyframe();
-    // The tracker aligns a frame from its finest tracked level up: the finer ones are not made.
-    board_.publish(seq, depth_ ? TrackingReference::fromDepthMap(
-                                     *depth_, current_keyframe_,
-                                     raw_world_from_keyframe_.at(current_keyframe_), nullptr,
-                                     finestTrackingLevel(options_.tracker, depth_->width()))
-                               : nullptr);
+    board_.publish(
+        seq, depth_ ? TrackingReference::fromDepthMap(
+                          *depth_, current_keyframe_,
+                          raw_world_from_keyframe_.at(current_keyframe_), nullptr, tracked_level_)
+                    : nullptr);
     const double ms = millisecondsSince(start);
     context_.counters.update([&](SlamStats& s) {
       s.mapping.total_ms += ms;
@@ -133,11 +140,11 @@ void DepthMappingStage::resetMap() {
 }
 
 // The keyframe being refined, as it is now (a copy of its depth; no tracking reference), with
-// `frame` (null: the depth map's).
+// `frame` as its frame: its depth map's, or the form the archive keeps.
 std::shared_ptr<Keyframe> DepthMappingStage::currentKeyframe(FramePtr frame) const {
   auto keyframe = std::make_shared<Keyframe>();
   keyframe->id = current_keyframe_;
-  keyframe->frame = frame ? frame : depth_->keyframe();
+  keyframe->frame = frame;
   keyframe->depth = std::make_shared<const FinalDepth>(*depth_, std::move(frame));
   keyframe->raw_world_from_keyframe = raw_world_from_keyframe_.at(current_keyframe_);
   keyframe->parent = current_parent_;
@@ -152,20 +159,16 @@ void DepthMappingStage::snapshotKeyframe() {
   if (current_keyframe_ == snapshot_keyframe_ && refinements_since_snapshot_ < every) return;
   snapshot_keyframe_ = current_keyframe_;
   refinements_since_snapshot_ = 0;
-  context_.listener->keyframeSnapshot(currentKeyframe());
+  context_.listener->keyframeSnapshot(currentKeyframe(depth_->keyframe()));
 }
 
 void DepthMappingStage::finaliseKeyframe(int seq) {
-  // The archive keeps the keyframe's frame without its finest-level gradients, and its points
-  // only on the levels where something aligns against it: the tracker relocalising, the window
-  // bundle and the Sim3 alignment.
+  // The archive keeps the keyframe's frame without its finest-level gradients.
   const std::shared_ptr<Keyframe> keyframe =
       currentKeyframe(withoutFinestGradients(*depth_->keyframe()));
-  const int finest_level =
-      std::min({finestTrackingLevel(options_.tracker, depth_->width()),
-                options_.optimiser.bundle.level, options_.optimiser.sim3.finest_level});
-  keyframe->reference = TrackingReference::fromDepthMap(
-      *depth_, current_keyframe_, keyframe->raw_world_from_keyframe, keyframe->frame, finest_level);
+  keyframe->reference =
+      TrackingReference::fromDepthMap(*depth_, current_keyframe_, keyframe->raw_world_from_keyframe,
+                                      keyframe->frame, aligned_level_);
   context_.archive.add(seq, keyframe);
   context_.counters.update([](SlamStats& s) { ++s.keyframes; });
   // The keyframe goes on now, not after the graph stage's optimiser (the window bundle and

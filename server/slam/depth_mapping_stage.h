@@ -32,7 +32,7 @@ class DepthMappingStage {
   void mapFrame(int seq, const TrackStep& step);
   void relocaliseMap(int seq, const RelocaliseStep& step);
   void resetMap();
-  std::shared_ptr<Keyframe> currentKeyframe(FramePtr frame = nullptr) const;
+  std::shared_ptr<Keyframe> currentKeyframe(FramePtr frame) const;
   void snapshotKeyframe();
   void finaliseKeyframe(int seq);
 
@@ -42,6 +42,10 @@ class DepthMappingStage {
   BoundedQueue<GraphMessage>& output_;
   ReferenceBoard& board_;
   StageThread thread_;
+  // The finest pyramid levels read of a reference: the tracker's snapshot from the finest
+  // level it tracks, a finalised keyframe's from the finest of any alignment (the tracker
+  // relocalising, the window bundle, the Sim3 alignment). Finer levels are not made.
+  const int tracked_level_, aligned_level_;
 
   // This stage's thread's.
   std::unique_ptr<DepthMap> depth_;  // the current keyframe's; null before a map

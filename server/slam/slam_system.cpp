@@ -31,14 +31,14 @@ const char* stateName(TrackingState state) {
   return "unknown";
 }
 
-// The three stages and the queues between them: frames -> tracking -> mapping steps -> depth
-// mapping -> keyframes -> keyframe graph. A stage that fails closes every queue, so that the
-// others end too, and its error is the one finish() rethrows.
 // Finalised keyframes waiting for the graph stage (its window bundle takes a quarter of a
 // second each at 640 x 480). They are in the archive anyway, so the queue holds pointers and
 // costs nothing; deep enough that the depth filter never waits on the graph.
 constexpr size_t kKeyframeQueue = 8;
 
+// The three stages and the queues between them: frames -> tracking -> mapping steps -> depth
+// mapping -> keyframes -> keyframe graph. A stage that fails closes every queue, so that the
+// others end too, and its error is the one finish() rethrows.
 struct SlamSystem::Impl {
   Impl(const PinholeCamera& camera_, const SlamOptions& options_, SlamListener* listener)
       : camera(camera_),
