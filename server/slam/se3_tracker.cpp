@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/image_pyramid.h"
 
@@ -15,22 +17,40 @@ constexpr int kParameters = 8;
 using Vector8d = Eigen::Matrix<double, kParameters, 1>;
 using Matrix8d = Eigen::Matrix<double, kParameters, kParameters>;
 
-struct Linearisation {
-  Matrix8d hessian = Matrix8d::Zero();
-  Vector8d gradient = Vector8d::Zero();
-  double cost = 0;  // Huber cost, summed
-  int inside = 0;   // points that landed in the frame
-  int good = 0;     // of those, within the Huber threshold
-  // Sums for the correlation of keyframe (k) and frame (f) intensities over the inside points.
+// What one point contributes at a pose: kept by the evaluation so that the normal equations
+// are built, from the same values, only for the poses the solver goes on from. More than
+// half of the evaluated poses are rejected or end the level (measured on the handheld
+// room), and the equations are most of a point's cost.
+struct PointTerm {
+  Eigen::Vector3f p;  // in the frame's coordinates
+  float gx, gy;       // the frame's intensity gradient at the point's projection
+  float intensity;    // the keyframe's
+  float weight;       // Huber weight over the residual's variance
+  float residual;
+};
+
+// The photometric cost of one pose.
+struct Evaluation {
+  std::vector<PointTerm> terms;  // the points that landed in the frame
+  double cost = 0;               // Huber cost, summed, with the brightness prior's
+  int good = 0;                  // of the terms, within the Huber threshold
+  // Sums for the correlation of keyframe (k) and frame (f) intensities over the terms.
   double sum_k = 0, sum_f = 0, sum_kk = 0, sum_ff = 0, sum_kf = 0;
-  double meanCost() const { return inside > 0 ? cost / inside : INFINITY; }
+  int inside() const { return static_cast<int>(terms.size()); }
+  double meanCost() const { return inside() > 0 ? cost / inside() : INFINITY; }
   double correlation() const {
-    if (inside < 2) return 0;
-    const double n = inside;
+    if (inside() < 2) return 0;
+    const double n = inside();
     const double cov = sum_kf - sum_k * sum_f / n;
     const double var_k = sum_kk - sum_k * sum_k / n, var_f = sum_ff - sum_f * sum_f / n;
     return var_k > 0 && var_f > 0 ? cov / std::sqrt(var_k * var_f) : 0;
   }
+};
+
+// Gauss-Newton's normal equations of one evaluation.
+struct NormalEquations {
+  Matrix8d hessian = Matrix8d::Zero();
+  Vector8d gradient = Vector8d::Zero();
 };
 
 // The upper triangle of hessian += weight j j^T, in the order and rounding of Eigen's
@@ -43,10 +63,24 @@ inline void addRankOne(Matrix8d& hessian, const Vector8d& j, double weight) {
   }
 }
 
-Linearisation linearise(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
-                        const PyramidLevel& target, const SE3& frame_from_keyframe, float gain,
-                        float offset, const TrackerOptions& options) {
-  Linearisation out;
+float imageVariance(const TrackerOptions& options) {
+  return 2.0f * options.pixel_noise * options.pixel_noise;
+}
+
+// The prior's weight: as many residuals as brightness_prior of the points; 0 when off.
+double brightnessPriorWeight(const TrackerOptions& options, int inside) {
+  if (!options.affine_brightness || options.brightness_prior <= 0) return 0;
+  return options.brightness_prior * inside / imageVariance(options);
+}
+constexpr double kPriorIntensity = 128;  // a gain change as the residual it makes at mid-grey
+
+// Fills `out` (its buffer reused) with the cost of the frame at `frame_from_keyframe`.
+void evaluate(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
+              const PyramidLevel& target, const SE3& frame_from_keyframe, float gain, float offset,
+              const TrackerOptions& options, Evaluation& out) {
+  std::vector<PointTerm> terms = std::move(out.terms);
+  terms.clear();
+  out = Evaluation{};
   const PinholeCamera& kc = reference.camera;
   const PinholeCamera& fc = target.camera;
   const Eigen::Matrix3f rotation = frame_from_keyframe.rotationMatrix().cast<float>();
@@ -55,7 +89,7 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
   const float cx = static_cast<float>(fc.cx), cy = static_cast<float>(fc.cy);
   const float max_x = static_cast<float>(target.image.cols) - 2.001f;
   const float max_y = static_cast<float>(target.image.rows) - 2.001f;
-  const float image_variance = 2.0f * options.pixel_noise * options.pixel_noise;
+  const float image_variance = imageVariance(options);
   const float huber = options.huber;
   const float good_base = huber * std::sqrt(image_variance);
 
@@ -88,29 +122,38 @@ Linearisation linearise(const std::vector<ReferencePoint>& points, const Pyramid
       out.cost += 2 * huber * magnitude - huber * huber;
       weight = huber / magnitude / variance;
     }
-    ++out.inside;
     out.sum_k += point.intensity;
     out.sum_f += sample[0];
     out.sum_kk += double(point.intensity) * point.intensity;
     out.sum_ff += double(sample[0]) * sample[0];
     out.sum_kf += double(point.intensity) * sample[0];
+    terms.push_back({p, sample[1], sample[2], point.intensity, weight, residual});
+  }
+  out.terms = std::move(terms);
+  if (const double weight = brightnessPriorWeight(options, out.inside()); weight > 0) {
+    const double gain_residual = kPriorIntensity * (gain - 1.0);
+    out.cost += weight * (gain_residual * gain_residual + double(offset) * offset);
+  }
+}
 
+NormalEquations normalEquations(const Evaluation& evaluation, const PinholeCamera& camera,
+                                float gain, float offset, const TrackerOptions& options) {
+  NormalEquations out;
+  const float fx = static_cast<float>(camera.fx), fy = static_cast<float>(camera.fy);
+  for (const PointTerm& term : evaluation.terms) {
     Vector8d j;
-    j.head<6>() = photometricJacobian(p.cast<double>(), sample[1], sample[2], fx, fy);
-    j[6] = -point.intensity;
+    j.head<6>() = photometricJacobian(term.p.cast<double>(), term.gx, term.gy, fx, fy);
+    j[6] = -term.intensity;
     j[7] = -1.0;
-    addRankOne(out.hessian, j, weight);
-    out.gradient += static_cast<double>(weight * residual) * j;
+    addRankOne(out.hessian, j, term.weight);
+    out.gradient += static_cast<double>(term.weight * term.residual) * j;
   }
   out.hessian = out.hessian.selfadjointView<Eigen::Upper>();
-  if (options.affine_brightness && options.brightness_prior > 0) {
-    constexpr double kIntensity = 128;  // a gain change as the residual it makes at mid-grey
-    const double weight = options.brightness_prior * out.inside / image_variance;
-    const double gain_residual = kIntensity * (gain - 1.0);
-    out.cost += weight * (gain_residual * gain_residual + double(offset) * offset);
-    out.hessian(6, 6) += weight * kIntensity * kIntensity;
+  if (const double weight = brightnessPriorWeight(options, evaluation.inside()); weight > 0) {
+    const double gain_residual = kPriorIntensity * (gain - 1.0);
+    out.hessian(6, 6) += weight * kPriorIntensity * kPriorIntensity;
     out.hessian(7, 7) += weight;
-    out.gradient[6] += weight * kIntensity * gain_residual;
+    out.gradient[6] += weight * kPriorIntensity * gain_residual;
     out.gradient[7] += weight * offset;
   }
   return out;
@@ -150,24 +193,28 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
     throw std::logic_error("trackSE3: frame " + std::to_string(frame.index) +
                            " has no finest-level gradients to track at level 0");
 
+  Evaluation current, trial;  // their buffers reused from level to level
   for (int level = options.coarsest_level; level >= finest_level; --level) {
     const auto& points = reference.levels[static_cast<size_t>(level)];
     const PyramidLevel& reference_level = reference.keyframe->pyramid.level(level);
     const PyramidLevel& frame_level = frame.pyramid.level(level);
-    Linearisation current =
-        linearise(points, reference_level, frame_level, pose, gain, offset, options);
-    if (current.inside < options.min_points) {
+    evaluate(points, reference_level, frame_level, pose, gain, offset, options, current);
+    if (current.inside() < options.min_points) {
       result.valid = false;
       break;
     }
+    const int max_iterations = options.max_iterations[static_cast<size_t>(level)];
+    NormalEquations equations;
+    if (max_iterations > 0)
+      equations = normalEquations(current, frame_level.camera, gain, offset, options);
     double lambda = options.lambda_initial;
-    for (int iteration = 0; iteration < options.max_iterations[static_cast<size_t>(level)];
-         ++iteration) {
+    for (int iteration = 0; iteration < max_iterations; ++iteration) {
       ++result.iterations;
-      Matrix8d a = current.hessian.topLeftCorner(parameters, parameters);
+      Matrix8d a = equations.hessian.topLeftCorner(parameters, parameters);
       for (int k = 0; k < parameters; ++k) a(k, k) *= 1.0 + lambda;
-      const Eigen::VectorXd step =
-          a.topLeftCorner(parameters, parameters).ldlt().solve(-current.gradient.head(parameters));
+      const Eigen::VectorXd step = a.topLeftCorner(parameters, parameters)
+                                       .ldlt()
+                                       .solve(-equations.gradient.head(parameters));
       if (!step.allFinite()) break;
       Vector6d twist = step.head<6>();
       const SE3 trial_pose = SE3::exp(twist) * pose;
@@ -175,26 +222,28 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
           parameters == kParameters ? gain + static_cast<float>(step[6]) : gain;
       const float trial_offset =
           parameters == kParameters ? offset + static_cast<float>(step[7]) : offset;
-      Linearisation trial = linearise(points, reference_level, frame_level, trial_pose, trial_gain,
-                                      trial_offset, options);
-      if (trial.inside >= options.min_points && trial.meanCost() < current.meanCost()) {
+      evaluate(points, reference_level, frame_level, trial_pose, trial_gain, trial_offset, options,
+               trial);
+      if (trial.inside() >= options.min_points && trial.meanCost() < current.meanCost()) {
         const bool converged = trial.meanCost() / current.meanCost() > options.converged_ratio;
         pose = trial_pose;
         gain = trial_gain;
         offset = trial_offset;
-        current = std::move(trial);
+        std::swap(current, trial);
         lambda = lambda <= 0.2 ? 0.0 : lambda * options.lambda_down;
         if (converged) break;
+        if (iteration + 1 < max_iterations)
+          equations = normalEquations(current, frame_level.camera, gain, offset, options);
       } else {
         if (step.norm() < options.min_step) break;
         lambda = lambda == 0 ? 1e-3 : lambda * options.lambda_up;
       }
     }
     if (level == finest_level) {
-      result.quality = static_cast<float>(current.good) / static_cast<float>(current.inside);
-      result.usage = static_cast<float>(current.inside) / static_cast<float>(points.size());
+      result.quality = static_cast<float>(current.good) / static_cast<float>(current.inside());
+      result.usage = static_cast<float>(current.inside()) / static_cast<float>(points.size());
       result.mean_residual = static_cast<float>(current.meanCost());
-      result.points = current.inside;
+      result.points = current.inside();
       result.correlation = static_cast<float>(current.correlation());
     }
   }
