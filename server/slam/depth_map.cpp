@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
+#include <utility>
 
 #include "core/parallel.h"
 
@@ -164,25 +165,29 @@ ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyfram
 void DepthMap::regularise() {
   requireGradients("regularise");
   const DepthFilterOptions& o = options_;
-  const std::vector<DepthHypothesis> before = cells_;
+  // Every window reads the hypotheses as they were before the pass: the smoothed layer, which
+  // no window reads, is written in place; the cells that appear or vanish change after it.
+  std::vector<std::pair<size_t, DepthHypothesis>> changes;
+  std::mutex changes_mutex;
   const auto rows = static_cast<size_t>(height_ - 2 * kBorder);
   parallelFor(
       rows,
       [&](size_t begin, size_t end) {
+        std::vector<std::pair<size_t, DepthHypothesis>> changed;
         for (size_t r = begin; r < end; ++r) {
           const int y = static_cast<int>(r) + kBorder;
           for (int x = kBorder; x < width_ - kBorder; ++x) {
-            const DepthHypothesis& centre = before[index(x, y)];
+            const size_t i = index(x, y);
+            const DepthHypothesis& centre = cells_[i];
             // An empty cell is only ever filled, and only where the image has gradient: most
             // cells of a semi-dense map need no look at their window.
             if (!centre.valid && (centre.failures >= o.blacklist_after || !hasGradient(x, y)))
               continue;
-            DepthHypothesis& out = cells_[index(x, y)];
             int validity_sum = 0;
             float weight_sum = 0, weighted_idepth = 0;
             for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
               for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
-                const DepthHypothesis& n = before[index(x + dx, y + dy)];
+                const DepthHypothesis& n = cells_[index(x + dx, y + dy)];
                 if (!n.valid) continue;
                 validity_sum += n.validity;
                 // Smooth only across neighbours on the same surface.
@@ -194,22 +199,28 @@ void DepthMap::regularise() {
                 weight_sum += w;
                 weighted_idepth += w * n.idepth;
               }
+            if (centre.valid && validity_sum < o.validity_sum_keep) {
+              DepthHypothesis outlier = centre;  // isolated
+              outlier.valid = false;
+              changed.emplace_back(i, outlier);
+              continue;
+            }
+            if (!centre.valid && validity_sum < o.validity_sum_fill) continue;
+            const float d = weighted_idepth / weight_sum;
             if (centre.valid) {
-              if (validity_sum < o.validity_sum_keep) {
-                out.valid = false;  // an isolated outlier
-                continue;
-              }
-              out.idepth_smoothed = weighted_idepth / weight_sum;
-              out.variance_smoothed = centre.variance;
-            } else if (validity_sum >= o.validity_sum_fill) {
-              const float d = weighted_idepth / weight_sum;
+              cells_[i].idepth_smoothed = d;
+              cells_[i].variance_smoothed = centre.variance;
+            } else {
               const float variance = 0.5f * o.max_variance;
-              out = {d, variance, d, variance, 0, centre.failures, true};
+              changed.push_back({i, {d, variance, d, variance, 0, centre.failures, true}});
             }
           }
         }
+        const std::lock_guard lock(changes_mutex);
+        changes.insert(changes.end(), changed.begin(), changed.end());
       },
       o.threads);
+  for (const auto& [i, hypothesis] : changes) cells_[i] = hypothesis;
 }
 
 DepthMap DepthMap::propagate(FramePtr new_keyframe, const SE3& new_from_this) const {
