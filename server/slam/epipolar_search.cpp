@@ -132,8 +132,8 @@ StereoResult searchEpipolar(const StereoPair& pair, int u, int v, InverseDepthRa
   const int positions = std::min(static_cast<int>(std::floor(length)) + 1, kMaxPositions);
   float best_error = INFINITY, second_error = INFINITY;
   int best = -1;
-  std::array<float, kMaxPositions> errors;
-  errors.fill(INFINITY);
+  std::array<float, kMaxPositions> errors;  // the first `positions` are read
+  std::fill_n(errors.begin(), positions, INFINITY);
   for (int i = 0; i < positions; ++i) {
     const Eigen::Vector2f centre = far_end + static_cast<float>(i) * direction;
     if (!inside(pair.frame_grey, centre - kHalfSamples * step) ||
