@@ -74,14 +74,28 @@ double brightnessPriorWeight(const TrackerOptions& options, int inside) {
 }
 constexpr double kPriorIntensity = 128;  // a gain change as the residual it makes at mid-grey
 
-// Fills `out` (its buffer reused) with the cost of the frame at `frame_from_keyframe`.
-void evaluate(const std::vector<ReferencePoint>& points, const PyramidLevel& reference,
-              const PyramidLevel& target, const SE3& frame_from_keyframe, float gain, float offset,
+// Each point's position in the keyframe: the same for every pose a level evaluates.
+void keyframePositions(const std::vector<ReferencePoint>& points, const PinholeCamera& camera,
+                       std::vector<Eigen::Vector3f>& out) {
+  out.clear();
+  out.reserve(points.size());
+  const float fx = static_cast<float>(camera.fx), fy = static_cast<float>(camera.fy);
+  const float cx = static_cast<float>(camera.cx), cy = static_cast<float>(camera.cy);
+  for (const ReferencePoint& point : points) {
+    const Eigen::Vector3f ray((point.x - cx) / fx, (point.y - cy) / fy, 1.0f);
+    out.push_back(ray / point.idepth);
+  }
+}
+
+// Fills `out` (its buffer reused) with the cost of the frame at `frame_from_keyframe`; the
+// points' keyframe positions are `positions` (keyframePositions).
+void evaluate(const std::vector<ReferencePoint>& points,
+              const std::vector<Eigen::Vector3f>& positions, const PyramidLevel& target,
+              const SE3& frame_from_keyframe, float gain, float offset,
               const TrackerOptions& options, Evaluation& out) {
   std::vector<PointTerm> terms = std::move(out.terms);
   terms.clear();
   out = Evaluation{};
-  const PinholeCamera& kc = reference.camera;
   const PinholeCamera& fc = target.camera;
   const Eigen::Matrix3f rotation = frame_from_keyframe.rotationMatrix().cast<float>();
   const Eigen::Vector3f translation = frame_from_keyframe.translation().cast<float>();
@@ -93,11 +107,9 @@ void evaluate(const std::vector<ReferencePoint>& points, const PyramidLevel& ref
   const float huber = options.huber;
   const float good_base = huber * std::sqrt(image_variance);
 
-  for (const ReferencePoint& point : points) {
-    const Eigen::Vector3f ray((point.x - static_cast<float>(kc.cx)) / static_cast<float>(kc.fx),
-                              (point.y - static_cast<float>(kc.cy)) / static_cast<float>(kc.fy),
-                              1.0f);
-    const Eigen::Vector3f p = rotation * (ray / point.idepth) + translation;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const ReferencePoint& point = points[i];
+    const Eigen::Vector3f p = rotation * positions[i] + translation;
     if (p.z() <= 0) continue;
     const float inverse_z = 1.0f / p.z();
     const float u = fx * p.x() * inverse_z + cx, v = fy * p.y() * inverse_z + cy;
@@ -194,11 +206,13 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
                            " has no finest-level gradients to track at level 0");
 
   Evaluation current, trial;  // their buffers reused from level to level
+  std::vector<Eigen::Vector3f> positions;
   for (int level = options.coarsest_level; level >= finest_level; --level) {
     const auto& points = reference.levels[static_cast<size_t>(level)];
     const PyramidLevel& reference_level = reference.keyframe->pyramid.level(level);
     const PyramidLevel& frame_level = frame.pyramid.level(level);
-    evaluate(points, reference_level, frame_level, pose, gain, offset, options, current);
+    keyframePositions(points, reference_level.camera, positions);
+    evaluate(points, positions, frame_level, pose, gain, offset, options, current);
     if (current.inside() < options.min_points) {
       result.valid = false;
       break;
@@ -222,7 +236,7 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
           parameters == kParameters ? gain + static_cast<float>(step[6]) : gain;
       const float trial_offset =
           parameters == kParameters ? offset + static_cast<float>(step[7]) : offset;
-      evaluate(points, reference_level, frame_level, trial_pose, trial_gain, trial_offset, options,
+      evaluate(points, positions, frame_level, trial_pose, trial_gain, trial_offset, options,
                trial);
       if (trial.inside() >= options.min_points && trial.meanCost() < current.meanCost()) {
         const bool converged = trial.meanCost() / current.meanCost() > options.converged_ratio;
