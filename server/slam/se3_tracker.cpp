@@ -17,35 +17,60 @@ constexpr int kParameters = 8;
 using Vector8d = Eigen::Matrix<double, kParameters, 1>;
 using Matrix8d = Eigen::Matrix<double, kParameters, kParameters>;
 
+float imageVariance(const TrackerOptions& options) {
+  return 2.0f * options.pixel_noise * options.pixel_noise;
+}
+
 // What one point contributes at a pose: kept by the evaluation so that the normal equations
 // are built, from the same values, only for the poses the solver goes on from. More than
 // half of the evaluated poses are rejected or end the level (measured on the handheld
 // room), and the equations are most of a point's cost.
 struct PointTerm {
-  Eigen::Vector3f p;  // in the frame's coordinates
-  float gx, gy;       // the frame's intensity gradient at the point's projection
-  float intensity;    // the keyframe's
-  float weight;       // Huber weight over the residual's variance
+  Eigen::Vector3f p;      // in the frame's coordinates
+  float gx, gy;           // the frame's intensity gradient at the point's projection
+  float intensity;        // the keyframe's
+  float frame_intensity;  // the frame's at the projection
+  float weight;           // Huber weight over the residual's variance
   float residual;
+  uint32_t point;  // index in the level's points
 };
 
 // The photometric cost of one pose.
 struct Evaluation {
   std::vector<PointTerm> terms;  // the points that landed in the frame
   double cost = 0;               // Huber cost, summed, with the brightness prior's
-  int good = 0;                  // of the terms, within the Huber threshold
-  // Sums for the correlation of keyframe (k) and frame (f) intensities over the terms.
-  double sum_k = 0, sum_f = 0, sum_kk = 0, sum_ff = 0, sum_kf = 0;
   int inside() const { return static_cast<int>(terms.size()); }
   double meanCost() const { return inside() > 0 ? cost / inside() : INFINITY; }
-  double correlation() const {
-    if (inside() < 2) return 0;
-    const double n = inside();
-    const double cov = sum_kf - sum_k * sum_f / n;
-    const double var_k = sum_kk - sum_k * sum_k / n, var_f = sum_ff - sum_f * sum_f / n;
-    return var_k > 0 && var_f > 0 ? cov / std::sqrt(var_k * var_f) : 0;
-  }
 };
+
+// Of the terms, how many are within the Huber threshold (TrackingResult::quality).
+int goodTerms(const Evaluation& evaluation, const std::vector<ReferencePoint>& points,
+              const TrackerOptions& options) {
+  const float good_base = options.huber * std::sqrt(imageVariance(options));
+  int good = 0;
+  for (const PointTerm& term : evaluation.terms)
+    if (std::abs(term.residual) <=
+        good_base + options.good_gradient_factor * points[term.point].gradient)
+      ++good;
+  return good;
+}
+
+// Pearson correlation of keyframe (k) and frame (f) intensities over the terms.
+double correlation(const Evaluation& evaluation) {
+  if (evaluation.inside() < 2) return 0;
+  double sum_k = 0, sum_f = 0, sum_kk = 0, sum_ff = 0, sum_kf = 0;
+  for (const PointTerm& term : evaluation.terms) {
+    sum_k += term.intensity;
+    sum_f += term.frame_intensity;
+    sum_kk += double(term.intensity) * term.intensity;
+    sum_ff += double(term.frame_intensity) * term.frame_intensity;
+    sum_kf += double(term.intensity) * term.frame_intensity;
+  }
+  const double n = evaluation.inside();
+  const double cov = sum_kf - sum_k * sum_f / n;
+  const double var_k = sum_kk - sum_k * sum_k / n, var_f = sum_ff - sum_f * sum_f / n;
+  return var_k > 0 && var_f > 0 ? cov / std::sqrt(var_k * var_f) : 0;
+}
 
 // Gauss-Newton's normal equations of one evaluation.
 struct NormalEquations {
@@ -61,10 +86,6 @@ inline void addRankOne(Matrix8d& hessian, const Vector8d& j, double weight) {
     const double factor = weight * j[c];
     for (int r = 0; r <= c; ++r) hessian(r, c) += factor * j[r];
   }
-}
-
-float imageVariance(const TrackerOptions& options) {
-  return 2.0f * options.pixel_noise * options.pixel_noise;
 }
 
 // The prior's weight: as many residuals as brightness_prior of the points; 0 when off.
@@ -105,7 +126,6 @@ void evaluate(const std::vector<ReferencePoint>& points,
   const float max_y = static_cast<float>(target.image.rows) - 2.001f;
   const float image_variance = imageVariance(options);
   const float huber = options.huber;
-  const float good_base = huber * std::sqrt(image_variance);
 
   for (size_t i = 0; i < points.size(); ++i) {
     const ReferencePoint& point = points[i];
@@ -126,7 +146,6 @@ void evaluate(const std::vector<ReferencePoint>& points,
     const float normalised = residual / std::sqrt(variance);
     const float magnitude = std::abs(normalised);
     float weight;
-    if (std::abs(residual) <= good_base + options.good_gradient_factor * point.gradient) ++out.good;
     if (magnitude <= huber) {
       out.cost += normalised * normalised;
       weight = 1.0f / variance;
@@ -134,12 +153,8 @@ void evaluate(const std::vector<ReferencePoint>& points,
       out.cost += 2 * huber * magnitude - huber * huber;
       weight = huber / magnitude / variance;
     }
-    out.sum_k += point.intensity;
-    out.sum_f += sample[0];
-    out.sum_kk += double(point.intensity) * point.intensity;
-    out.sum_ff += double(sample[0]) * sample[0];
-    out.sum_kf += double(point.intensity) * sample[0];
-    terms.push_back({p, sample[1], sample[2], point.intensity, weight, residual});
+    terms.push_back({p, sample[1], sample[2], point.intensity, sample[0], weight, residual,
+                     static_cast<uint32_t>(i)});
   }
   out.terms = std::move(terms);
   if (const double weight = brightnessPriorWeight(options, out.inside()); weight > 0) {
@@ -254,11 +269,12 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
       }
     }
     if (level == finest_level) {
-      result.quality = static_cast<float>(current.good) / static_cast<float>(current.inside());
+      result.quality = static_cast<float>(goodTerms(current, points, options)) /
+                       static_cast<float>(current.inside());
       result.usage = static_cast<float>(current.inside()) / static_cast<float>(points.size());
       result.mean_residual = static_cast<float>(current.meanCost());
       result.points = current.inside();
-      result.correlation = static_cast<float>(current.correlation());
+      result.correlation = static_cast<float>(correlation(current));
     }
   }
   if (!(gain < options.max_gain_change && gain * options.max_gain_change > 1.0f) ||
