@@ -18,18 +18,20 @@ cv::Mat halve(const cv::Mat& image) {
 }
 
 cv::Mat withGradient(const cv::Mat& image) {
-  cv::Mat out(image.size(), CV_32FC3, cv::Scalar::all(0));
+  cv::Mat out(image.size(), CV_32FC3);  // every value written below: no zero fill first
   for (int y = 0; y < image.rows; ++y) {
     const float* row = image.ptr<float>(y);
     cv::Vec3f* o = out.ptr<cv::Vec3f>(y);
-    for (int x = 0; x < image.cols; ++x) o[x][0] = row[x];
-    if (y == 0 || y == image.rows - 1) continue;
+    if (y == 0 || y == image.rows - 1) {  // no gradient on the border
+      for (int x = 0; x < image.cols; ++x) o[x] = {row[x], 0, 0};
+      continue;
+    }
     const float* up = image.ptr<float>(y - 1);
     const float* down = image.ptr<float>(y + 1);
-    for (int x = 1; x < image.cols - 1; ++x) {
-      o[x][1] = 0.5f * (row[x + 1] - row[x - 1]);
-      o[x][2] = 0.5f * (down[x] - up[x]);
-    }
+    o[0] = {row[0], 0, 0};
+    for (int x = 1; x < image.cols - 1; ++x)
+      o[x] = {row[x], 0.5f * (row[x + 1] - row[x - 1]), 0.5f * (down[x] - up[x])};
+    o[image.cols - 1] = {row[image.cols - 1], 0, 0};
   }
   return out;
 }
