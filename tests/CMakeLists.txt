@@ -61,7 +61,7 @@ semap_add_gtest(core_tests
           unit/core/json_number_test.cpp unit/core/latency_test.cpp unit/core/atomic_file_test.cpp
           unit/core/huge_page_new_test.cpp
           unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp unit/core/media_test.cpp
-          unit/core/parallel_test.cpp
+          unit/core/parallel_test.cpp unit/core/image_pyramid_test.cpp
   LIBS semap_core)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
