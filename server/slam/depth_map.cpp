@@ -1,7 +1,9 @@
 #include "slam/depth_map.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -162,9 +164,129 @@ ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyfram
   return total;
 }
 
+namespace {
+
+// Four floats, one per lane, for GCC's and Clang's vector extensions (SSE2, NEON): four
+// neighbouring regularisation windows summed at once, each lane in the order and rounding of
+// the one-window loop.
+using Lanes = float __attribute__((vector_size(16)));
+using LaneMask = int32_t __attribute__((vector_size(16)));
+constexpr int kLanes = 4;
+
+Lanes loadLanes(const float* p) {
+  Lanes v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+}  // namespace
+
+DepthMap::WindowPlanes DepthMap::windowPlanes() const {
+  WindowPlanes planes;
+  planes.cells = cells_.size();
+  // Made for each pass and not kept: a map's neighbour in the pipeline (the next keyframe's,
+  // the finalised one's) would otherwise hold its own. Big enough for huge pages, so cheap
+  // to fault in (core/huge_page_new.cpp).
+  planes.values.reset(new float[3 * planes.cells]);
+  float* idepth = planes.values.get();
+  float* variance = idepth + planes.cells;
+  float* validity = variance + planes.cells;
+  for (size_t i = 0; i < planes.cells; ++i) {
+    const DepthHypothesis& h = cells_[i];
+    idepth[i] = h.idepth;
+    variance[i] = h.variance;
+    validity[i] = h.valid ? h.validity : -1.0f;
+  }
+  return planes;
+}
+
+bool DepthMap::needsWindow(int x, int y) const {
+  // An empty cell is only ever filled, and only where the image has gradient: most cells of a
+  // semi-dense map need no look at their window.
+  const DepthHypothesis& centre = cells_[index(x, y)];
+  return centre.valid || (centre.failures < options_.blacklist_after && hasGradient(x, y));
+}
+
+DepthMap::WindowSums DepthMap::sumWindow(int x, int y) const {
+  const DepthFilterOptions& o = options_;
+  const DepthHypothesis& centre = cells_[index(x, y)];
+  int validity_sum = 0;
+  WindowSums sums;
+  for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
+    for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
+      const DepthHypothesis& n = cells_[index(x + dx, y + dy)];
+      if (!n.valid) continue;
+      validity_sum += n.validity;
+      // Smooth only across neighbours on the same surface.
+      if (centre.valid &&
+          !consistent(n.idepth, n.variance, centre.idepth, centre.variance, o.consistency_factor))
+        continue;
+      const float w = 1.0f / (n.variance + o.smoothing_distance_variance *
+                                               static_cast<float>(dx * dx + dy * dy));
+      sums.weight += w;
+      sums.weighted_idepth += w * n.idepth;
+    }
+  sums.validity = static_cast<float>(validity_sum);  // a sum of small integers: exact
+  return sums;
+}
+
+std::array<DepthMap::WindowSums, 4> DepthMap::sumFourWindows(const WindowPlanes& planes, int x,
+                                                             int y) const {
+  const DepthFilterOptions& o = options_;
+  const float* idepth = planes.values.get();
+  const float* variance = idepth + planes.cells;
+  const float* validity = variance + planes.cells;
+  const size_t c = index(x, y);
+  const Lanes centre_idepth = loadLanes(idepth + c), centre_variance = loadLanes(variance + c);
+  const LaneMask centre_valid = loadLanes(validity + c) >= 0.0f;
+  const Lanes zero = {0, 0, 0, 0};
+  Lanes validity_sum = zero, weight = zero, weighted_idepth = zero;
+  for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
+    for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
+      const size_t i = index(x + dx, y + dy);
+      const Lanes n_idepth = loadLanes(idepth + i), n_variance = loadLanes(variance + i);
+      const Lanes n_validity = loadLanes(validity + i);
+      const LaneMask n_valid = n_validity >= 0.0f;
+      validity_sum += n_valid ? n_validity : zero;
+      const Lanes difference = n_idepth - centre_idepth;
+      const LaneMask same_surface =
+          difference * difference <= o.consistency_factor * (n_variance + centre_variance);
+      const LaneMask counts = n_valid & (~centre_valid | same_surface);
+      const Lanes w = 1.0f / (n_variance + o.smoothing_distance_variance *
+                                               static_cast<float>(dx * dx + dy * dy));
+      weight += counts ? w : zero;
+      weighted_idepth += counts ? w * n_idepth : zero;
+    }
+  std::array<WindowSums, 4> out;
+  for (int k = 0; k < kLanes; ++k) out[k] = {validity_sum[k], weight[k], weighted_idepth[k]};
+  return out;
+}
+
+void DepthMap::finishWindow(int x, int y, const WindowSums& sums,
+                            std::vector<std::pair<size_t, DepthHypothesis>>& changed) {
+  const DepthFilterOptions& o = options_;
+  const size_t i = index(x, y);
+  const DepthHypothesis& centre = cells_[i];
+  if (centre.valid && sums.validity < static_cast<float>(o.validity_sum_keep)) {
+    DepthHypothesis outlier = centre;  // isolated
+    outlier.valid = false;
+    changed.emplace_back(i, outlier);
+    return;
+  }
+  if (!centre.valid && sums.validity < static_cast<float>(o.validity_sum_fill)) return;
+  const float d = sums.weighted_idepth / sums.weight;
+  if (centre.valid) {
+    cells_[i].idepth_smoothed = d;
+    cells_[i].variance_smoothed = centre.variance;
+  } else {
+    const float variance = 0.5f * o.max_variance;
+    changed.push_back({i, {d, variance, d, variance, 0, centre.failures, true}});
+  }
+}
+
 void DepthMap::regularise() {
   requireGradients("regularise");
-  const DepthFilterOptions& o = options_;
+  const WindowPlanes planes = windowPlanes();
   // Every window reads the hypotheses as they were before the pass: the smoothed layer, which
   // no window reads, is written in place; the cells that appear or vanish change after it.
   std::vector<std::pair<size_t, DepthHypothesis>> changes;
@@ -176,50 +298,23 @@ void DepthMap::regularise() {
         std::vector<std::pair<size_t, DepthHypothesis>> changed;
         for (size_t r = begin; r < end; ++r) {
           const int y = static_cast<int>(r) + kBorder;
-          for (int x = kBorder; x < width_ - kBorder; ++x) {
-            const size_t i = index(x, y);
-            const DepthHypothesis& centre = cells_[i];
-            // An empty cell is only ever filled, and only where the image has gradient: most
-            // cells of a semi-dense map need no look at their window.
-            if (!centre.valid && (centre.failures >= o.blacklist_after || !hasGradient(x, y)))
-              continue;
-            int validity_sum = 0;
-            float weight_sum = 0, weighted_idepth = 0;
-            for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
-              for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
-                const DepthHypothesis& n = cells_[index(x + dx, y + dy)];
-                if (!n.valid) continue;
-                validity_sum += n.validity;
-                // Smooth only across neighbours on the same surface.
-                if (centre.valid && !consistent(n.idepth, n.variance, centre.idepth,
-                                                centre.variance, o.consistency_factor))
-                  continue;
-                const float w = 1.0f / (n.variance + o.smoothing_distance_variance *
-                                                         static_cast<float>(dx * dx + dy * dy));
-                weight_sum += w;
-                weighted_idepth += w * n.idepth;
-              }
-            if (centre.valid && validity_sum < o.validity_sum_keep) {
-              DepthHypothesis outlier = centre;  // isolated
-              outlier.valid = false;
-              changed.emplace_back(i, outlier);
-              continue;
-            }
-            if (!centre.valid && validity_sum < o.validity_sum_fill) continue;
-            const float d = weighted_idepth / weight_sum;
-            if (centre.valid) {
-              cells_[i].idepth_smoothed = d;
-              cells_[i].variance_smoothed = centre.variance;
-            } else {
-              const float variance = 0.5f * o.max_variance;
-              changed.push_back({i, {d, variance, d, variance, 0, centre.failures, true}});
-            }
+          int x = kBorder;
+          for (; x + kLanes <= width_ - kBorder; x += kLanes) {
+            std::array<bool, kLanes> needed{};
+            bool any = false;
+            for (int k = 0; k < kLanes; ++k) any |= needed[k] = needsWindow(x + k, y);
+            if (!any) continue;
+            const std::array<WindowSums, kLanes> sums = sumFourWindows(planes, x, y);
+            for (int k = 0; k < kLanes; ++k)
+              if (needed[k]) finishWindow(x + k, y, sums[k], changed);
           }
+          for (; x < width_ - kBorder; ++x)
+            if (needsWindow(x, y)) finishWindow(x, y, sumWindow(x, y), changed);
         }
         const std::lock_guard lock(changes_mutex);
         changes.insert(changes.end(), changed.begin(), changed.end());
       },
-      o.threads);
+      options_.threads);
   for (const auto& [i, hypothesis] : changes) cells_[i] = hypothesis;
 }
 

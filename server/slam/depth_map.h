@@ -5,7 +5,9 @@
 // into the next keyframe. Inverse depths are in map units (the first keyframe's mean is 1).
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "core/transform.h"
@@ -145,6 +147,23 @@ class DepthMap {
   void requireGradients(const char* operation) const;
   static cv::Mat maxGradient(const cv::Mat& intensity_gradient, bool neighbourhood);
   void observePixel(const StereoPair& pair, int x, int y, float mean_idepth, ObserveStats& stats);
+  // regularise()'s 5x5 window: its sums, for one cell or four side by side (the same sums);
+  // then the cell smoothed, filled or dropped (`changed`: cells that appear or vanish).
+  struct WindowSums {
+    float validity = 0, weight = 0, weighted_idepth = 0;
+  };
+  // What the window reads, one plane each (idepth, variance, and validity, -1 for an empty
+  // cell), so that four windows side by side are read at once.
+  struct WindowPlanes {
+    std::unique_ptr<float[]> values;  // 3 planes of `cells`
+    size_t cells = 0;
+  };
+  bool needsWindow(int x, int y) const;
+  WindowPlanes windowPlanes() const;
+  WindowSums sumWindow(int x, int y) const;
+  std::array<WindowSums, 4> sumFourWindows(const WindowPlanes& planes, int x, int y) const;
+  void finishWindow(int x, int y, const WindowSums& sums,
+                    std::vector<std::pair<size_t, DepthHypothesis>>& changed);
 
   FramePtr keyframe_;
   DepthFilterOptions options_;

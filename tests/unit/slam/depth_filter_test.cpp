@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstring>
 #include <iostream>
+#include <random>
 #include <stdexcept>
 
 #include "slam/depth_map.h"
@@ -185,6 +186,90 @@ TEST(DepthFilter, AFinalisedReferenceKeepsTheWholeOnesCoarseLevelsAndDepth) {
   const cv::Mat final_depth = FinalDepth(depth, slim).denseIdepth();
   EXPECT_GT(cv::countNonZero(final_depth.reshape(1)), 2000);
   EXPECT_EQ(cv::norm(reference_depth, final_depth, cv::NORM_INF), 0);
+}
+
+// Regularisation against the rule written out cell by cell: on a map of random hypotheses
+// (every pixel with gradient, so only the blacklist keeps an empty cell from filling), each
+// cell smoothed over the consistent valid cells of its 5x5 window, filled where its window is
+// valid enough, dropped where it is isolated, as the map was before the pass.
+TEST(DepthFilter, RegularisationMatchesTheRuleCellByCell) {
+  const synthetic::SyntheticViews views(1, "handheld", "indoor", true);
+  DepthFilterOptions options;
+  options.min_gradient = 0;
+  DepthMap depth(views.view(0).frame, options);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(0, 1);
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      DepthHypothesis h;
+      // Dense bands and sparse ones, where cells are isolated.
+      h.valid = unit(rng) < (x / 40 % 2 == 0 ? 0.7f : 0.1f);
+      // Two surfaces, so that some neighbours are consistent and some are not.
+      h.idepth = (unit(rng) < 0.5f ? 0.5f : 1.0f) + 0.05f * unit(rng);
+      h.variance = 1e-4f + 2e-3f * unit(rng);
+      h.idepth_smoothed = -1;  // what a cell left alone keeps
+      h.variance_smoothed = -1;
+      h.validity = static_cast<int16_t>((unit(rng) < 0.8f ? 6 : 31) * unit(rng));
+      h.failures = static_cast<int8_t>(8 * unit(rng));
+      depth.restore(x, y, h);
+    }
+  const std::vector<DepthHypothesis> before = depth.cells();
+  depth.regularise();
+
+  constexpr int kBorder = 3, kRadius = 2;
+  int smoothed = 0, filled = 0, dropped = 0;
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      const DepthHypothesis& c = before[static_cast<size_t>(y * depth.width() + x)];
+      DepthHypothesis expected = c;
+      const bool inside = x >= kBorder && y >= kBorder && x < depth.width() - kBorder &&
+                          y < depth.height() - kBorder;
+      if (inside && (c.valid || c.failures < options.blacklist_after)) {
+        int validity = 0;
+        float weight = 0, weighted = 0;
+        for (int dy = -kRadius; dy <= kRadius; ++dy)
+          for (int dx = -kRadius; dx <= kRadius; ++dx) {
+            const DepthHypothesis& n =
+                before[static_cast<size_t>((y + dy) * depth.width() + x + dx)];
+            if (!n.valid) continue;
+            validity += n.validity;
+            const float difference = n.idepth - c.idepth;
+            if (c.valid &&
+                difference * difference > options.consistency_factor * (n.variance + c.variance))
+              continue;
+            const float w = 1.0f / (n.variance + options.smoothing_distance_variance *
+                                                     static_cast<float>(dx * dx + dy * dy));
+            weight += w;
+            weighted += w * n.idepth;
+          }
+        if (c.valid && validity < options.validity_sum_keep) {
+          expected.valid = false;
+          ++dropped;
+        } else if (c.valid) {
+          expected.idepth_smoothed = weighted / weight;
+          expected.variance_smoothed = c.variance;
+          ++smoothed;
+        } else if (validity >= options.validity_sum_fill) {
+          const float variance = 0.5f * options.max_variance;
+          expected = {weighted / weight, variance, weighted / weight, variance, 0,
+                      c.failures,        true};
+          ++filled;
+        }
+      }
+      const DepthHypothesis& h = depth.at(x, y);
+      ASSERT_EQ(h.valid, expected.valid) << x << ", " << y;
+      ASSERT_EQ(h.idepth, expected.idepth) << x << ", " << y;
+      ASSERT_EQ(h.variance, expected.variance) << x << ", " << y;
+      ASSERT_EQ(h.idepth_smoothed, expected.idepth_smoothed) << x << ", " << y;
+      ASSERT_EQ(h.variance_smoothed, expected.variance_smoothed) << x << ", " << y;
+      ASSERT_EQ(h.validity, expected.validity) << x << ", " << y;
+      ASSERT_EQ(h.failures, expected.failures) << x << ", " << y;
+    }
+  std::cout << "regularisation: " << smoothed << " smoothed, " << filled << " filled, " << dropped
+            << " dropped\n";
+  EXPECT_GT(smoothed, 1000);
+  EXPECT_GT(filled, 100);
+  EXPECT_GT(dropped, 100);
 }
 
 }  // namespace
