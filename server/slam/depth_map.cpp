@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstring>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
 #include <utility>
 
+#include "core/lanes.h"
 #include "core/parallel.h"
 
 namespace semap::slam {
@@ -163,23 +163,6 @@ ObserveStats DepthMap::observe(const Frame& frame, const SE3& frame_from_keyfram
       options_.threads);
   return total;
 }
-
-namespace {
-
-// Four floats, one per lane, for GCC's and Clang's vector extensions (SSE2, NEON): four
-// neighbouring regularisation windows summed at once, each lane in the order and rounding of
-// the one-window loop.
-using Lanes = float __attribute__((vector_size(16)));
-using LaneMask = int32_t __attribute__((vector_size(16)));
-constexpr int kLanes = 4;
-
-Lanes loadLanes(const float* p) {
-  Lanes v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
-}  // namespace
 
 DepthMap::WindowPlanes DepthMap::windowPlanes() const {
   WindowPlanes planes;

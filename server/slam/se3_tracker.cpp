@@ -1,6 +1,7 @@
 #include "slam/se3_tracker.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "core/image_pyramid.h"
+#include "core/lanes.h"
 
 namespace semap::slam {
 namespace {
@@ -109,7 +111,9 @@ void keyframePositions(const std::vector<ReferencePoint>& points, const PinholeC
 }
 
 // Fills `out` (its buffer reused) with the cost of the frame at `frame_from_keyframe`; the
-// points' keyframe positions are `positions` (keyframePositions).
+// points' keyframe positions are `positions` (keyframePositions). Four points at a time, one
+// per lane (core/lanes.h), each lane with the one-point arithmetic; the costs are summed and
+// the terms kept in the points' order.
 void evaluate(const std::vector<ReferencePoint>& points,
               const std::vector<Eigen::Vector3f>& positions, const PyramidLevel& target,
               const SE3& frame_from_keyframe, float gain, float offset,
@@ -118,8 +122,8 @@ void evaluate(const std::vector<ReferencePoint>& points,
   terms.clear();
   out = Evaluation{};
   const PinholeCamera& fc = target.camera;
-  const Eigen::Matrix3f rotation = frame_from_keyframe.rotationMatrix().cast<float>();
-  const Eigen::Vector3f translation = frame_from_keyframe.translation().cast<float>();
+  const Eigen::Matrix3f r = frame_from_keyframe.rotationMatrix().cast<float>();
+  const Eigen::Vector3f t = frame_from_keyframe.translation().cast<float>();
   const float fx = static_cast<float>(fc.fx), fy = static_cast<float>(fc.fy);
   const float cx = static_cast<float>(fc.cx), cy = static_cast<float>(fc.cy);
   const float max_x = static_cast<float>(target.image.cols) - 2.001f;
@@ -127,34 +131,67 @@ void evaluate(const std::vector<ReferencePoint>& points,
   const float image_variance = imageVariance(options);
   const float huber = options.huber;
 
-  for (size_t i = 0; i < points.size(); ++i) {
-    const ReferencePoint& point = points[i];
-    const Eigen::Vector3f p = rotation * positions[i] + translation;
-    if (p.z() <= 0) continue;
-    const float inverse_z = 1.0f / p.z();
-    const float u = fx * p.x() * inverse_z + cx, v = fy * p.y() * inverse_z + cy;
-    if (!(u >= 1 && v >= 1 && u <= max_x && v <= max_y)) continue;
-    const cv::Vec3f sample = sampleBilinear3(target.intensity_gradient, u, v);
-    const float residual = sample[0] - (gain * point.intensity + offset);
-    const float gx = sample[1] * fx, gy = sample[2] * fy;
+  const size_t n = points.size();
+  for (size_t first = 0; first < n; first += kLanes) {
+    Lanes kx, ky, kz, intensity, idepth, point_variance;
+    LaneMask present;  // lanes past the last point repeat it and count for nothing
+    for (int k = 0; k < kLanes; ++k) {
+      const size_t i = std::min(first + static_cast<size_t>(k), n - 1);
+      kx[k] = positions[i].x();
+      ky[k] = positions[i].y();
+      kz[k] = positions[i].z();
+      intensity[k] = points[i].intensity;
+      idepth[k] = points[i].idepth;
+      point_variance[k] = points[i].variance;
+      present[k] = first + static_cast<size_t>(k) < n ? -1 : 0;
+    }
+    // In the frame, in Eigen's order for rotation * position + translation: a row's first
+    // product plus the sum of the other two.
+    const Lanes px = r(0, 0) * kx + (r(0, 1) * ky + r(0, 2) * kz) + t.x();
+    const Lanes py = r(1, 0) * kx + (r(1, 1) * ky + r(1, 2) * kz) + t.y();
+    const Lanes pz = r(2, 0) * kx + (r(2, 1) * ky + r(2, 2) * kz) + t.z();
+    const Lanes inverse_z = 1.0f / pz;
+    const Lanes u = fx * px * inverse_z + cx, v = fy * py * inverse_z + cy;
+    const LaneMask inside = present & (pz > 0) & (u >= 1) & (v >= 1) & (u <= max_x) & (v <= max_y);
+    Lanes sample0 = {}, sample1 = {}, sample2 = {};
+    bool any = false;
+    for (int k = 0; k < kLanes; ++k) {
+      if (!inside[k]) continue;
+      any = true;
+      const cv::Vec3f sample = sampleBilinear3(target.intensity_gradient, u[k], v[k]);
+      sample0[k] = sample[0];
+      sample1[k] = sample[1];
+      sample2[k] = sample[2];
+    }
+    if (!any) continue;
+    const Lanes residual = sample0 - (gain * intensity + offset);
+    const Lanes gx = sample1 * fx, gy = sample2 * fy;
 
     // d residual / d inverse depth, through the translation: pi(R r + t d) moves along t.
-    const float du_dd = (translation.x() - p.x() * inverse_z * translation.z()) * inverse_z;
-    const float dv_dd = (translation.y() - p.y() * inverse_z * translation.z()) * inverse_z;
-    const float dr_dd = (gx * du_dd + gy * dv_dd) / point.idepth;
-    const float variance = image_variance + dr_dd * dr_dd * point.variance;
-    const float normalised = residual / std::sqrt(variance);
-    const float magnitude = std::abs(normalised);
-    float weight;
-    if (magnitude <= huber) {
-      out.cost += normalised * normalised;
-      weight = 1.0f / variance;
-    } else {
-      out.cost += 2 * huber * magnitude - huber * huber;
-      weight = huber / magnitude / variance;
+    const Lanes du_dd = (t.x() - px * inverse_z * t.z()) * inverse_z;
+    const Lanes dv_dd = (t.y() - py * inverse_z * t.z()) * inverse_z;
+    const Lanes dr_dd = (gx * du_dd + gy * dv_dd) / idepth;
+    const Lanes variance = image_variance + dr_dd * dr_dd * point_variance;
+    Lanes root;
+    for (int k = 0; k < kLanes; ++k) root[k] = std::sqrt(variance[k]);
+    const Lanes normalised = residual / root;
+    Lanes magnitude;
+    for (int k = 0; k < kLanes; ++k) magnitude[k] = std::abs(normalised[k]);
+    const LaneMask quadratic = magnitude <= huber;
+    const Lanes cost = quadratic ? normalised * normalised : 2 * huber * magnitude - huber * huber;
+    const Lanes weight = quadratic ? 1.0f / variance : huber / magnitude / variance;
+    for (int k = 0; k < kLanes; ++k) {
+      if (!inside[k]) continue;
+      out.cost += cost[k];
+      terms.push_back({{px[k], py[k], pz[k]},
+                       sample1[k],
+                       sample2[k],
+                       intensity[k],
+                       sample0[k],
+                       weight[k],
+                       residual[k],
+                       static_cast<uint32_t>(first) + static_cast<uint32_t>(k)});
     }
-    terms.push_back({p, sample[1], sample[2], point.intensity, sample[0], weight, residual,
-                     static_cast<uint32_t>(i)});
   }
   out.terms = std::move(terms);
   if (const double weight = brightnessPriorWeight(options, out.inside()); weight > 0) {
