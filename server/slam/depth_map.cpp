@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <mutex>
+#include <new>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
@@ -168,9 +169,11 @@ DepthMap::WindowPlanes DepthMap::windowPlanes() const {
   WindowPlanes planes;
   planes.cells = cells_.size();
   // Made for each pass and not kept: a map's neighbour in the pipeline (the next keyframe's,
-  // the finalised one's) would otherwise hold its own. Big enough for huge pages, so cheap
-  // to fault in (core/huge_page_new.cpp).
-  planes.values.reset(new float[3 * planes.cells]);
+  // the finalised one's) would otherwise hold its own. From malloc, not operator new: its
+  // huge-page blocks (core/huge_page_new.cpp), made and freed every frame while other threads
+  // allocate, raised the peak from 240 to 430 MB on half the runs of handheld seed 4.
+  planes.values.reset(static_cast<float*>(std::malloc(3 * planes.cells * sizeof(float))));
+  if (!planes.values) throw std::bad_alloc();
   float* idepth = planes.values.get();
   float* variance = idepth + planes.cells;
   float* validity = variance + planes.cells;

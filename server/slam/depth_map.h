@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdlib>
 #include <utility>
 #include <vector>
 
@@ -155,7 +156,10 @@ class DepthMap {
   // What the window reads, one plane each (idepth, variance, and validity, -1 for an empty
   // cell), so that four windows side by side are read at once.
   struct WindowPlanes {
-    std::unique_ptr<float[]> values;  // 3 planes of `cells`
+    struct Free {
+      void operator()(float* p) const { std::free(p); }
+    };
+    std::unique_ptr<float[], Free> values;  // 3 planes of `cells`, from malloc
     size_t cells = 0;
   };
   bool needsWindow(int x, int y) const;
