@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "core/lanes.h"
@@ -34,6 +35,10 @@ DepthMap::DepthMap(FramePtr keyframe, const DepthFilterOptions& options)
   if (!keyframe_) throw std::invalid_argument("DepthMap: no keyframe");
   width_ = keyframe_->grey().cols;
   height_ = keyframe_->grey().rows;
+  // Regularisation reads four windows side by side inside the border.
+  if (width_ < 2 * kBorder + kLanes || height_ < 2 * kBorder + 1)
+    throw std::invalid_argument("DepthMap: a " + std::to_string(width_) + " x " +
+                                std::to_string(height_) + " keyframe is too small");
   cells_.assign(static_cast<size_t>(width_) * height_, DepthHypothesis{});
   const cv::Mat& gradient = keyframe_->pyramid.level(0).intensity_gradient;
   if (!gradient.empty()) max_gradient_ = maxGradient(gradient, options_.gradient_neighbourhood);
@@ -193,29 +198,6 @@ bool DepthMap::needsWindow(int x, int y) const {
   return centre.valid || (centre.failures < options_.blacklist_after && hasGradient(x, y));
 }
 
-DepthMap::WindowSums DepthMap::sumWindow(int x, int y) const {
-  const DepthFilterOptions& o = options_;
-  const DepthHypothesis& centre = cells_[index(x, y)];
-  int validity_sum = 0;
-  WindowSums sums;
-  for (int dy = -kWindowRadius; dy <= kWindowRadius; ++dy)
-    for (int dx = -kWindowRadius; dx <= kWindowRadius; ++dx) {
-      const DepthHypothesis& n = cells_[index(x + dx, y + dy)];
-      if (!n.valid) continue;
-      validity_sum += n.validity;
-      // Smooth only across neighbours on the same surface.
-      if (centre.valid &&
-          !consistent(n.idepth, n.variance, centre.idepth, centre.variance, o.consistency_factor))
-        continue;
-      const float w = 1.0f / (n.variance + o.smoothing_distance_variance *
-                                               static_cast<float>(dx * dx + dy * dy));
-      sums.weight += w;
-      sums.weighted_idepth += w * n.idepth;
-    }
-  sums.validity = static_cast<float>(validity_sum);  // a sum of small integers: exact
-  return sums;
-}
-
 std::array<DepthMap::WindowSums, 4> DepthMap::sumFourWindows(const WindowPlanes& planes, int x,
                                                              int y) const {
   const DepthFilterOptions& o = options_;
@@ -284,18 +266,18 @@ void DepthMap::regularise() {
         std::vector<std::pair<size_t, DepthHypothesis>> changed;
         for (size_t r = begin; r < end; ++r) {
           const int y = static_cast<int>(r) + kBorder;
-          int x = kBorder;
-          for (; x + kLanes <= width_ - kBorder; x += kLanes) {
+          for (int x = kBorder; x < width_ - kBorder; x += kLanes) {
+            // The row's last four cells overlap the four before; those are done already.
+            const int first = std::min(x, width_ - kBorder - kLanes);
             std::array<bool, kLanes> needed{};
             bool any = false;
-            for (int k = 0; k < kLanes; ++k) any |= needed[k] = needsWindow(x + k, y);
-            if (!any) continue;
-            const std::array<WindowSums, kLanes> sums = sumFourWindows(planes, x, y);
             for (int k = 0; k < kLanes; ++k)
-              if (needed[k]) finishWindow(x + k, y, sums[k], changed);
+              any |= needed[k] = first + k >= x && needsWindow(first + k, y);
+            if (!any) continue;
+            const std::array<WindowSums, kLanes> sums = sumFourWindows(planes, first, y);
+            for (int k = 0; k < kLanes; ++k)
+              if (needed[k]) finishWindow(first + k, y, sums[k], changed);
           }
-          for (; x < width_ - kBorder; ++x)
-            if (needsWindow(x, y)) finishWindow(x, y, sumWindow(x, y), changed);
         }
         const std::lock_guard lock(changes_mutex);
         changes.insert(changes.end(), changed.begin(), changed.end());

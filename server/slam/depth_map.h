@@ -148,8 +148,8 @@ class DepthMap {
   void requireGradients(const char* operation) const;
   static cv::Mat maxGradient(const cv::Mat& intensity_gradient, bool neighbourhood);
   void observePixel(const StereoPair& pair, int x, int y, float mean_idepth, ObserveStats& stats);
-  // regularise()'s 5x5 window: its sums, for one cell or four side by side (the same sums);
-  // then the cell smoothed, filled or dropped (`changed`: cells that appear or vanish).
+  // regularise()'s 5x5 window: its sums for four cells side by side; then each cell smoothed,
+  // filled or dropped (`changed`: cells that appear or vanish).
   struct WindowSums {
     float validity = 0, weight = 0, weighted_idepth = 0;
   };
@@ -164,7 +164,6 @@ class DepthMap {
   };
   bool needsWindow(int x, int y) const;
   WindowPlanes windowPlanes() const;
-  WindowSums sumWindow(int x, int y) const;
   std::array<WindowSums, 4> sumFourWindows(const WindowPlanes& planes, int x, int y) const;
   void finishWindow(int x, int y, const WindowSums& sums,
                     std::vector<std::pair<size_t, DepthHypothesis>>& changed);
