@@ -186,8 +186,10 @@ WindowBundleResult adjustOnLevel(const BundleKeyframe& newest,
       observation.host_intensity[i] =
           sampleBilinear(host.level->image, static_cast<float>(point.x + kPatternX[i]),
                          static_cast<float>(point.y + kPatternY[i]));
+    // The targets the point lands in, and whether the newest keyframe is one of them.
     const Eigen::Vector3d world =
         host.rotation * (camera.unproject(point.x, point.y, 1.0) / point.idepth) + host.translation;
+    std::vector<size_t> targets;
     for (size_t t = 0; t < views.size(); ++t) {
       if (t == point.host) continue;
       const View& target = views[t];
@@ -200,6 +202,13 @@ WindowBundleResult adjustOnLevel(const BundleKeyframe& newest,
       const double centre = sampleBilinear(target.level->image, static_cast<float>(uv.x()),
                                            static_cast<float>(uv.y()));
       if (std::abs(centre - observation.host_intensity[0]) > options.max_initial_residual) continue;
+      targets.push_back(t);
+    }
+    // A held keyframe's point that the newest does not see is decoupled from the adjusted
+    // pose: its inverse depth alone would move, and nothing of it reaches the result.
+    if (point.host != 0 && (targets.empty() || targets.front() != 0)) continue;
+    for (size_t t : targets) {
+      const View& target = views[t];
       observation.target = target.image.get();
       auto* loss = new ceres::HuberLoss(loss_scale);
       if (point.host != 0 && t != 0) {

@@ -66,6 +66,30 @@ TEST(WindowBundle, PutsTheNewestKeyframeBackFromAWrongPoseAndScale) {
   EXPECT_LT(r.final_cost, 0.5 * r.initial_cost);
 }
 
+// A held keyframe that shares its view with an older one but not with the newest (frame 5,
+// where the camera looks at what keyframe 0 saw) only constrains points the newest does not
+// see. They are decoupled from the newest's pose, so the adjustment leaves them out and
+// gives the same result to the bit; solving them too cost 3.7 k more residual blocks.
+TEST(WindowBundle, PointsTheNewestDoesNotSeeAreLeftOut) {
+  const synthetic::SyntheticViews views(300);
+  const HeldWindow window(views);
+  const KeyframePtr newest = keyframeOf(views, kNewest, kNewestUnits);
+  const Sim3 start = wrongStart(views.poses()[kNewest]);
+  const WindowBundleResult without = adjustNewestKeyframe({newest.get(), start}, window.held, {});
+  const KeyframePtr other = keyframeOf(views, 5, 1.0f);
+  const SE3& pose = views.poses()[5];
+  std::vector<BundleKeyframe> held = window.held;
+  held.push_back({other.get(), Sim3(pose.rotation(), pose.translation(), 1.0)});
+  const WindowBundleResult with = adjustNewestKeyframe({newest.get(), start}, held, {});
+  ASSERT_TRUE(without.valid);
+  ASSERT_TRUE(with.valid);
+  EXPECT_EQ(with.residual_blocks, without.residual_blocks);
+  EXPECT_EQ(with.world_from_keyframe.rotation().coeffs(),
+            without.world_from_keyframe.rotation().coeffs());
+  EXPECT_EQ(with.world_from_keyframe.translation(), without.world_from_keyframe.translation());
+  EXPECT_EQ(with.world_from_keyframe.scale(), without.world_from_keyframe.scale());
+}
+
 TEST(WindowBundle, OneHeldKeyframeCannotPlaceTheNewest) {
   const synthetic::SyntheticViews views(300);
   const HeldWindow window(views);
