@@ -22,7 +22,8 @@ DepthMappingStage::DepthMappingStage(const StageContext& context, BoundedQueue<M
                                options_.optimiser.sim3.finest_level})) {}
 
 void DepthMappingStage::start(std::function<void(std::exception_ptr)> fail) {
-  thread_.start([this] { run(); }, std::move(fail));
+  thread_.start(
+      "slam-mapping", [this] { run(); }, std::move(fail));
 }
 
 void DepthMappingStage::run() {

@@ -11,7 +11,8 @@ KeyframeGraphStage::KeyframeGraphStage(const StageContext& context,
     : context_(context), input_(input), optimiser_(context.options.optimiser) {}
 
 void KeyframeGraphStage::start(std::function<void(std::exception_ptr)> fail) {
-  thread_.start([this] { run(); }, std::move(fail));
+  thread_.start(
+      "slam-graph", [this] { run(); }, std::move(fail));
 }
 
 void KeyframeGraphStage::run() {

@@ -3,6 +3,8 @@
 // each stage runs on. Everything here is thread-safe.
 #pragma once
 
+#include <pthread.h>
+
 #include <exception>
 #include <functional>
 #include <limits>
@@ -78,7 +80,8 @@ struct StageContext {
   KeyframeArchive& archive;
 };
 
-// A stage's thread: runs `body` and hands an exception it throws to `fail`.
+// A stage's thread: runs `body` and hands an exception it throws to `fail`. `name` (at most
+// 15 characters) is what top -H, perf and gdb show for it.
 class StageThread {
  public:
   StageThread() = default;
@@ -86,8 +89,10 @@ class StageThread {
   StageThread& operator=(const StageThread&) = delete;
   ~StageThread() { join(); }
 
-  void start(std::function<void()> body, std::function<void(std::exception_ptr)> fail) {
-    thread_ = std::thread([body = std::move(body), fail = std::move(fail)] {
+  void start(const char* name, std::function<void()> body,
+             std::function<void(std::exception_ptr)> fail) {
+    thread_ = std::thread([name, body = std::move(body), fail = std::move(fail)] {
+      pthread_setname_np(pthread_self(), name);
       try {
         body();
       } catch (...) {

@@ -19,7 +19,8 @@ TrackingStage::TrackingStage(const StageContext& context, BoundedQueue<FramePtr>
       initialiser_(context.options.initialiser) {}
 
 void TrackingStage::start(std::function<void(std::exception_ptr)> fail) {
-  thread_.start([this] { run(); }, std::move(fail));
+  thread_.start(
+      "slam-tracking", [this] { run(); }, std::move(fail));
 }
 
 FrameRecord& TrackingStage::record(const Frame& frame) {
