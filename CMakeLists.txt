@@ -41,6 +41,8 @@ set(SEMAP_OPENCV_LIBS opencv_core opencv_imgproc opencv_video opencv_dnn opencv_
     opencv_features2d opencv_aruco)
 find_package(Ceres 2.0 REQUIRED)
 find_package(draco 1.5 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate>=1.14)
 
 add_subdirectory(shaders)
 add_subdirectory(proto)

@@ -14,6 +14,8 @@ packages=(
   build-essential cmake ninja-build pkg-config git ccache clang clang-format libclang-rt-14-dev
   # core maths and vision
   libeigen3-dev libopencv-dev libceres-dev
+  # PNG frames inflated fast (server/core/png_decoder.h)
+  libdeflate-dev
   # server, storage, formats
   libboost-dev libboost-system-dev nlohmann-json3-dev libcli11-dev libsqlite3-dev
   libprotobuf-dev protobuf-compiler libdraco-dev draco

@@ -62,7 +62,8 @@ semap_add_gtest(core_tests
           unit/core/huge_page_new_test.cpp
           unit/core/camera_test.cpp unit/core/bounded_queue_test.cpp unit/core/media_test.cpp
           unit/core/parallel_test.cpp unit/core/image_pyramid_test.cpp
-  LIBS semap_core)
+          unit/core/png_decoder_test.cpp
+  LIBS semap_core opencv_imgcodecs PkgConfig::LIBDEFLATE)
 semap_add_gtest(synth_tests
   SOURCES unit/synth/renderer_test.cpp unit/synth/trajectory_test.cpp
           unit/synth/simulated_cnn_test.cpp unit/synth/sequence_writer_test.cpp

@@ -3,7 +3,7 @@
 # class sets, queues, JSON helpers, and images and videos on disk (through the media plugin).
 configure_file(version.h.in "${CMAKE_BINARY_DIR}/generated/core/version.h" @ONLY)
 add_library(semap_core media.cpp log.cpp calibration.cpp json_number.cpp latency.cpp transform.cpp camera.cpp class_set.cpp parallel.cpp score_map.cpp
-  paths.cpp atomic_file.cpp rectifier.cpp image_pyramid.cpp)
+  paths.cpp atomic_file.cpp rectifier.cpp image_pyramid.cpp png_decoder.cpp)
 target_compile_definitions(semap_core PRIVATE SEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
                                              "${CMAKE_BINARY_DIR}/generated")
@@ -12,6 +12,8 @@ target_include_directories(semap_core PUBLIC "${PROJECT_SOURCE_DIR}/server"
 target_link_libraries(semap_core PUBLIC Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_calib3d)
 target_include_directories(semap_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# libdeflate: the plain PNG files' inflation (png_decoder.cpp).
+target_link_libraries(semap_core PRIVATE PkgConfig::LIBDEFLATE)
 semap_target_defaults(semap_core)
 
 # The media plugin (core/media.h): the only code that links OpenCV's imgcodecs and videoio,

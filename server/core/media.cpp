@@ -2,9 +2,11 @@
 
 #include <dlfcn.h>
 
+#include <fstream>
 #include <stdexcept>
 
 #include "core/media_backend.h"
+#include "core/png_decoder.h"
 
 namespace semap::media {
 namespace {
@@ -48,9 +50,26 @@ MediaBackend& backend() {
   return loaded;
 }
 
+// A PNG file's bytes; nullopt for any other file, or one that cannot be read (OpenCV then
+// reads it, or says why not).
+std::optional<std::vector<uint8_t>> readPngFile(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  if (!in) return {};
+  const std::streamoff size = in.tellg();
+  std::vector<uint8_t> bytes(8);
+  if (size < static_cast<std::streamoff>(bytes.size())) return {};
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), 8) || !hasPngSignature(bytes)) return {};
+  bytes.resize(static_cast<size_t>(size));
+  if (!in.read(reinterpret_cast<char*>(bytes.data()) + 8, size - 8)) return {};
+  return bytes;
+}
+
 }  // namespace
 
 cv::Mat readImage(const std::filesystem::path& file, int flags) {
+  if (const auto png = readPngFile(file))
+    if (std::optional<cv::Mat> image = decodePlainPng(*png, flags)) return std::move(*image);
   return backend().read(file.string(), flags);
 }
 
@@ -61,6 +80,7 @@ bool writeImage(const std::filesystem::path& file, const cv::Mat& image,
 
 cv::Mat decodeImage(std::span<const uint8_t> bytes, int flags) {
   if (bytes.empty()) return {};
+  if (std::optional<cv::Mat> image = decodePlainPng(bytes, flags)) return std::move(*image);
   const cv::Mat wrapped(1, static_cast<int>(bytes.size()), CV_8U,
                         const_cast<uint8_t*>(bytes.data()));
   return backend().decode(wrapped, flags);

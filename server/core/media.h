@@ -5,6 +5,9 @@
 // command's time, and of a worker's start. A process that never touches an image does not
 // load them at all.
 //
+// Plain PNG files (core/png_decoder.h) are read and decoded here, without the plugin, exactly as
+// OpenCV would: image folders are most of what semap reads.
+//
 // The functions behave as the OpenCV ones named beside them. OpenCV's flags and properties
 // (cv::IMREAD_*, cv::IMWRITE_*, cv::CAP_*) are used as they are.
 #pragma once

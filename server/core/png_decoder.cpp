@@ -1,0 +1,239 @@
+#include "core/png_decoder.h"
+
+#include <libdeflate.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <string_view>
+#include <vector>
+
+namespace semap {
+namespace {
+
+constexpr std::array<uint8_t, 8> kSignature = {137, 80, 78, 71, 13, 10, 26, 10};
+// OpenCV's own limit (CV_IO_MAX_IMAGE_PIXELS); beyond, its answer is the one to give.
+constexpr uint64_t kMaxPixels = uint64_t{1} << 30;
+// Deflate turns a byte into at most 1032 (258 bytes from two bits): a header promising more
+// than that of its data is damaged, and is not worth allocating for.
+constexpr uint64_t kMaxInflation = 1032;
+
+uint32_t bigEndian(const uint8_t* p) {
+  return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
+}
+
+bool isChunkType(const uint8_t* type) {
+  return std::all_of(type, type + 4,
+                     [](uint8_t c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z'); });
+}
+
+struct Header {
+  uint32_t width = 0, height = 0;
+  int channels = 0;  // 1 grey, 2 grey and alpha, 3 RGB, 4 RGBA
+};
+
+// The header and the compressed image (the IDAT chunks' data joined), or nullopt where the
+// file is not a plain PNG or a chunk is damaged.
+struct Chunks {
+  Header header;
+  std::vector<uint8_t> joined;  // several IDAT chunks; empty where one holds it all
+  std::span<const uint8_t> compressed;
+};
+
+std::optional<Header> parseHeader(const uint8_t* data) {
+  Header h;
+  h.width = bigEndian(data);
+  h.height = bigEndian(data + 4);
+  const uint8_t depth = data[8], colour = data[9];
+  const uint8_t compression = data[10], filter = data[11], interlace = data[12];
+  if (h.width == 0 || h.height == 0 || h.width > INT32_MAX || h.height > INT32_MAX) return {};
+  if (depth != 8 || compression != 0 || filter != 0 || interlace != 0) return {};
+  switch (colour) {
+    case 0:
+      h.channels = 1;
+      break;
+    case 4:
+      h.channels = 2;
+      break;
+    case 2:
+      h.channels = 3;
+      break;
+    case 6:
+      h.channels = 4;
+      break;
+    default:
+      return {};  // palette, or invalid
+  }
+  if (uint64_t{h.width} * h.height > kMaxPixels) return {};
+  return h;
+}
+
+std::optional<Chunks> parseChunks(std::span<const uint8_t> bytes) {
+  Chunks chunks;
+  size_t at = kSignature.size();
+  bool have_header = false, in_data = false, data_ended = false;
+  std::vector<std::span<const uint8_t>> data;
+  while (true) {
+    if (bytes.size() - at < 12) return {};  // truncated: no IEND
+    const uint32_t length = bigEndian(&bytes[at]);
+    const uint8_t* type = &bytes[at + 4];
+    if (length > INT32_MAX || bytes.size() - at - 12 < length || !isChunkType(type)) return {};
+    const uint8_t* body = type + 4;
+    const uint32_t crc = static_cast<uint32_t>(libdeflate_crc32(0, type, length + 4));
+    if (crc != bigEndian(body + length)) return {};
+    at += 12 + size_t{length};
+    const std::string_view name(reinterpret_cast<const char*>(type), 4);
+    if (!have_header) {
+      if (name != "IHDR" || length != 13) return {};
+      const std::optional<Header> header = parseHeader(body);
+      if (!header) return {};
+      chunks.header = *header;
+      have_header = true;
+      continue;
+    }
+    if (name == "IDAT") {
+      if (data_ended) return {};  // image data must be one run of chunks
+      in_data = true;
+      data.emplace_back(body, length);
+      continue;
+    }
+    data_ended = in_data;
+    if (name == "IEND") break;
+    // Any other critical chunk (PLTE, IHDR again, unknown) is not plain. Of the ancillary
+    // ones, a transparent colour and EXIF orientation change what OpenCV returns.
+    if ((type[0] & 0x20) == 0 || name == "tRNS" || name == "eXIf") return {};
+  }
+  if (data.empty()) return {};
+  if (data.size() == 1) {
+    chunks.compressed = data.front();
+  } else {
+    size_t total = 0;
+    for (const auto& d : data) total += d.size();
+    chunks.joined.reserve(total);
+    for (const auto& d : data) chunks.joined.insert(chunks.joined.end(), d.begin(), d.end());
+    chunks.compressed = chunks.joined;
+  }
+  return chunks;
+}
+
+struct DecompressorDeleter {
+  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
+};
+
+// The filtered scanlines (a filter byte, then the row), or false where the stream is damaged
+// or does not hold exactly that many bytes.
+bool inflate(std::span<const uint8_t> compressed, uint8_t* out, size_t size) {
+  thread_local std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> decompressor(
+      libdeflate_alloc_decompressor());
+  if (!decompressor) return false;
+  size_t read = 0, written = 0;
+  const libdeflate_result r = libdeflate_zlib_decompress_ex(
+      decompressor.get(), compressed.data(), compressed.size(), out, size, &read, &written);
+  return r == LIBDEFLATE_SUCCESS && read == compressed.size() && written == size;
+}
+
+uint8_t paeth(int a, int b, int c) {
+  const int pa = std::abs(b - c), pb = std::abs(a - c), pc = std::abs(a + b - 2 * c);
+  if (pa <= pb && pa <= pc) return static_cast<uint8_t>(a);
+  return static_cast<uint8_t>(pb <= pc ? b : c);
+}
+
+// Undoes a scanline's filter in place; `prior` is the row above, already unfiltered (zeros
+// for the first). False for an unknown filter.
+bool unfilter(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length, size_t bpp) {
+  switch (filter) {
+    case 0:
+      return true;
+    case 1:
+      for (size_t i = bpp; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + row[i - bpp]);
+      return true;
+    case 2:
+      for (size_t i = 0; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
+      return true;
+    case 3:
+      for (size_t i = 0; i < bpp; ++i) row[i] = static_cast<uint8_t>(row[i] + (prior[i] >> 1));
+      for (size_t i = bpp; i < length; ++i)
+        row[i] = static_cast<uint8_t>(row[i] + ((row[i - bpp] + prior[i]) >> 1));
+      return true;
+    case 4:
+      for (size_t i = 0; i < bpp; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
+      for (size_t i = bpp; i < length; ++i)
+        row[i] = static_cast<uint8_t>(row[i] + paeth(row[i - bpp], prior[i], prior[i - bpp]));
+      return true;
+    default:
+      return false;
+  }
+}
+
+// One unfiltered row (PNG's order: grey or RGB, then alpha) in OpenCV's (BGR, then alpha).
+void convertRow(const uint8_t* in, uint8_t* out, uint32_t width, int in_channels,
+                int out_channels) {
+  if (in_channels == out_channels && in_channels == 1) {
+    std::memcpy(out, in, width);
+    return;
+  }
+  for (uint32_t x = 0; x < width; ++x, in += in_channels, out += out_channels) {
+    if (in_channels <= 2) {
+      out[0] = out[1] = out[2] = in[0];
+    } else {
+      out[0] = in[2];
+      out[1] = in[1];
+      out[2] = in[0];
+      if (out_channels == 4) out[3] = in[3];
+    }
+  }
+}
+
+// The channels cv::imdecode gives for these flags and this file, or 0 where it is not ours.
+int outputChannels(int file_channels, int flags) {
+  switch (flags) {
+    case cv::IMREAD_COLOR:
+      return 3;
+    case cv::IMREAD_GRAYSCALE:
+      return file_channels == 1 ? 1 : 0;
+    case cv::IMREAD_UNCHANGED:
+      return file_channels == 2 ? 0 : file_channels;
+    default:
+      return 0;
+  }
+}
+
+}  // namespace
+
+bool hasPngSignature(std::span<const uint8_t> bytes) {
+  return bytes.size() >= kSignature.size() &&
+         std::equal(kSignature.begin(), kSignature.end(), bytes.begin());
+}
+
+std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags) {
+  if (!hasPngSignature(bytes)) return {};
+  const std::optional<Chunks> chunks = parseChunks(bytes);
+  if (!chunks) return {};
+  const Header& h = chunks->header;
+  const int out_channels = outputChannels(h.channels, flags);
+  if (out_channels == 0) return {};
+  const size_t bpp = static_cast<size_t>(h.channels);
+  const size_t stride = 1 + size_t{h.width} * bpp;
+  const uint64_t size = uint64_t{stride} * h.height;
+  if (size > kMaxInflation * chunks->compressed.size() + 1024) return {};
+  // From malloc, not the huge-page operator new: a frame's buffer is made and freed per image.
+  const std::unique_ptr<uint8_t, decltype(&std::free)> raw(
+      static_cast<uint8_t*>(std::malloc(static_cast<size_t>(size))), &std::free);
+  if (!raw || !inflate(chunks->compressed, raw.get(), static_cast<size_t>(size))) return {};
+  const std::vector<uint8_t> zeros(stride - 1, 0);
+  cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width), CV_8UC(out_channels));
+  const uint8_t* prior = zeros.data();
+  for (uint32_t y = 0; y < h.height; ++y) {
+    uint8_t* line = raw.get() + size_t{y} * stride;
+    if (!unfilter(line[0], line + 1, prior, stride - 1, bpp)) return {};
+    convertRow(line + 1, image.ptr<uint8_t>(static_cast<int>(y)), h.width, h.channels,
+               out_channels);
+    prior = line + 1;
+  }
+  return image;
+}
+
+}  // namespace semap
