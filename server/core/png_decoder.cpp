@@ -141,31 +141,49 @@ uint8_t paeth(int a, int b, int c) {
   return static_cast<uint8_t>(pb <= pc ? b : c);
 }
 
+// The filters that predict from the left (sub, average, Paeth), for `Bpp` bytes a pixel.
+// The left and upper-left pixels stay in registers: through memory, each byte would wait for
+// the store of the one a pixel before it.
+template <size_t Bpp>
+void unfilterFromLeft(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length) {
+  std::array<uint8_t, Bpp> left{}, upper_left{};
+  for (size_t i = 0; i < length; i += Bpp) {
+    for (size_t c = 0; c < Bpp; ++c) {
+      const uint8_t up = prior[i + c];
+      uint8_t predicted = left[c];
+      if (filter == 3) predicted = static_cast<uint8_t>((left[c] + up) >> 1);
+      if (filter == 4) predicted = paeth(left[c], up, upper_left[c]);
+      left[c] = static_cast<uint8_t>(row[i + c] + predicted);
+      row[i + c] = left[c];
+      upper_left[c] = up;
+    }
+  }
+}
+
 // Undoes a scanline's filter in place; `prior` is the row above, already unfiltered (zeros
 // for the first). False for an unknown filter.
 bool unfilter(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length, size_t bpp) {
-  switch (filter) {
-    case 0:
-      return true;
-    case 1:
-      for (size_t i = bpp; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + row[i - bpp]);
-      return true;
-    case 2:
-      for (size_t i = 0; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
-      return true;
-    case 3:
-      for (size_t i = 0; i < bpp; ++i) row[i] = static_cast<uint8_t>(row[i] + (prior[i] >> 1));
-      for (size_t i = bpp; i < length; ++i)
-        row[i] = static_cast<uint8_t>(row[i] + ((row[i - bpp] + prior[i]) >> 1));
-      return true;
-    case 4:
-      for (size_t i = 0; i < bpp; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
-      for (size_t i = bpp; i < length; ++i)
-        row[i] = static_cast<uint8_t>(row[i] + paeth(row[i - bpp], prior[i], prior[i - bpp]));
-      return true;
-    default:
-      return false;
+  if (filter == 0) return true;
+  if (filter == 2) {
+    for (size_t i = 0; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
+    return true;
   }
+  if (filter != 1 && filter != 3 && filter != 4) return false;
+  switch (bpp) {
+    case 1:
+      unfilterFromLeft<1>(filter, row, prior, length);
+      break;
+    case 2:
+      unfilterFromLeft<2>(filter, row, prior, length);
+      break;
+    case 3:
+      unfilterFromLeft<3>(filter, row, prior, length);
+      break;
+    default:
+      unfilterFromLeft<4>(filter, row, prior, length);
+      break;
+  }
+  return true;
 }
 
 // One unfiltered row (PNG's order: grey or RGB, then alpha) in OpenCV's (BGR, then alpha).
@@ -219,15 +237,17 @@ std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags)
   const size_t stride = 1 + size_t{h.width} * bpp;
   const uint64_t size = uint64_t{stride} * h.height;
   if (size > kMaxInflation * chunks->compressed.size() + 1024) return {};
-  // From malloc, not the huge-page operator new: a frame's buffer is made and freed per image.
-  const std::unique_ptr<uint8_t, decltype(&std::free)> raw(
-      static_cast<uint8_t*>(std::malloc(static_cast<size_t>(size))), &std::free);
-  if (!raw || !inflate(chunks->compressed, raw.get(), static_cast<size_t>(size))) return {};
+  // Kept per thread for the next image of a folder: a new buffer of a frame's size would be
+  // fresh pages from the kernel each time (a 640 x 480 frame: 225 faults, about 2 ms here).
+  thread_local std::vector<uint8_t> scanlines;
+  if (scanlines.size() < size) scanlines.resize(static_cast<size_t>(size));
+  uint8_t* const raw = scanlines.data();
+  if (!inflate(chunks->compressed, raw, static_cast<size_t>(size))) return {};
   const std::vector<uint8_t> zeros(stride - 1, 0);
   cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width), CV_8UC(out_channels));
   const uint8_t* prior = zeros.data();
   for (uint32_t y = 0; y < h.height; ++y) {
-    uint8_t* line = raw.get() + size_t{y} * stride;
+    uint8_t* line = raw + size_t{y} * stride;
     if (!unfilter(line[0], line + 1, prior, stride - 1, bpp)) return {};
     convertRow(line + 1, image.ptr<uint8_t>(static_cast<int>(y)), h.width, h.channels,
                out_channels);
