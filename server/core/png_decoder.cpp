@@ -141,67 +141,95 @@ uint8_t paeth(int a, int b, int c) {
   return static_cast<uint8_t>(pb <= pc ? b : c);
 }
 
-// The filters that predict from the left (sub, average, Paeth), for `Bpp` bytes a pixel.
-// The left and upper-left pixels stay in registers: through memory, each byte would wait for
-// the store of the one a pixel before it.
-template <size_t Bpp>
-void unfilterFromLeft(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length) {
+// The filters that predict from the left (sub 1, average 3, Paeth 4), for `Bpp` bytes a
+// pixel. The left and upper-left pixels stay in registers: through memory, each byte would
+// wait for the store of the one a pixel before it.
+template <int Filter, size_t Bpp>
+void unfilterFromLeft(uint8_t* row, const uint8_t* prior, size_t length) {
   std::array<uint8_t, Bpp> left{}, upper_left{};
   for (size_t i = 0; i < length; i += Bpp) {
     for (size_t c = 0; c < Bpp; ++c) {
-      const uint8_t up = prior[i + c];
       uint8_t predicted = left[c];
-      if (filter == 3) predicted = static_cast<uint8_t>((left[c] + up) >> 1);
-      if (filter == 4) predicted = paeth(left[c], up, upper_left[c]);
+      if constexpr (Filter == 3) predicted = static_cast<uint8_t>((left[c] + prior[i + c]) >> 1);
+      if constexpr (Filter == 4) predicted = paeth(left[c], prior[i + c], upper_left[c]);
+      if constexpr (Filter == 4) upper_left[c] = prior[i + c];
       left[c] = static_cast<uint8_t>(row[i + c] + predicted);
       row[i + c] = left[c];
-      upper_left[c] = up;
     }
+  }
+}
+
+template <size_t Bpp>
+bool unfilterRow(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length) {
+  switch (filter) {
+    case 0:
+      return true;
+    case 1:
+      unfilterFromLeft<1, Bpp>(row, prior, length);
+      return true;
+    case 2:
+      for (size_t i = 0; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
+      return true;
+    case 3:
+      unfilterFromLeft<3, Bpp>(row, prior, length);
+      return true;
+    case 4:
+      unfilterFromLeft<4, Bpp>(row, prior, length);
+      return true;
+    default:
+      return false;
   }
 }
 
 // Undoes a scanline's filter in place; `prior` is the row above, already unfiltered (zeros
 // for the first). False for an unknown filter.
 bool unfilter(uint8_t filter, uint8_t* row, const uint8_t* prior, size_t length, size_t bpp) {
-  if (filter == 0) return true;
-  if (filter == 2) {
-    for (size_t i = 0; i < length; ++i) row[i] = static_cast<uint8_t>(row[i] + prior[i]);
-    return true;
-  }
-  if (filter != 1 && filter != 3 && filter != 4) return false;
   switch (bpp) {
     case 1:
-      unfilterFromLeft<1>(filter, row, prior, length);
-      break;
+      return unfilterRow<1>(filter, row, prior, length);
     case 2:
-      unfilterFromLeft<2>(filter, row, prior, length);
-      break;
+      return unfilterRow<2>(filter, row, prior, length);
     case 3:
-      unfilterFromLeft<3>(filter, row, prior, length);
-      break;
+      return unfilterRow<3>(filter, row, prior, length);
     default:
-      unfilterFromLeft<4>(filter, row, prior, length);
-      break;
+      return unfilterRow<4>(filter, row, prior, length);
   }
-  return true;
 }
 
-// One unfiltered row (PNG's order: grey or RGB, then alpha) in OpenCV's (BGR, then alpha).
-void convertRow(const uint8_t* in, uint8_t* out, uint32_t width, int in_channels,
-                int out_channels) {
-  if (in_channels == out_channels && in_channels == 1) {
+// One unfiltered row of `In` channels (PNG's order: grey or RGB, then alpha) as `Out` in
+// OpenCV's (BGR, then alpha).
+template <int In, int Out>
+void convertRow(const uint8_t* in, uint8_t* out, uint32_t width) {
+  if constexpr (In == 1 && Out == 1) {
     std::memcpy(out, in, width);
-    return;
-  }
-  for (uint32_t x = 0; x < width; ++x, in += in_channels, out += out_channels) {
-    if (in_channels <= 2) {
-      out[0] = out[1] = out[2] = in[0];
-    } else {
-      out[0] = in[2];
-      out[1] = in[1];
-      out[2] = in[0];
-      if (out_channels == 4) out[3] = in[3];
+  } else {
+    for (uint32_t x = 0; x < width; ++x, in += In, out += Out) {
+      if constexpr (In <= 2) {
+        out[0] = out[1] = out[2] = in[0];
+      } else {
+        out[0] = in[2];
+        out[1] = in[1];
+        out[2] = in[0];
+        if constexpr (Out == 4) out[3] = in[3];
+      }
     }
+  }
+}
+
+using RowConversion = void (*)(const uint8_t*, uint8_t*, uint32_t);
+
+RowConversion rowConversion(int in_channels, int out_channels) {
+  if (out_channels == 1) return convertRow<1, 1>;
+  if (out_channels == 4) return convertRow<4, 4>;
+  switch (in_channels) {
+    case 1:
+      return convertRow<1, 3>;
+    case 2:
+      return convertRow<2, 3>;
+    case 3:
+      return convertRow<3, 3>;
+    default:
+      return convertRow<4, 3>;
   }
 }
 
@@ -245,12 +273,12 @@ std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags)
   if (!inflate(chunks->compressed, raw, static_cast<size_t>(size))) return {};
   const std::vector<uint8_t> zeros(stride - 1, 0);
   cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width), CV_8UC(out_channels));
+  const RowConversion convert = rowConversion(h.channels, out_channels);
   const uint8_t* prior = zeros.data();
   for (uint32_t y = 0; y < h.height; ++y) {
     uint8_t* line = raw + size_t{y} * stride;
     if (!unfilter(line[0], line + 1, prior, stride - 1, bpp)) return {};
-    convertRow(line + 1, image.ptr<uint8_t>(static_cast<int>(y)), h.width, h.channels,
-               out_channels);
+    convert(line + 1, image.ptr<uint8_t>(static_cast<int>(y)), h.width);
     prior = line + 1;
   }
   return image;
