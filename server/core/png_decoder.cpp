@@ -20,6 +20,8 @@ constexpr uint64_t kMaxPixels = uint64_t{1} << 30;
 // Deflate turns a byte into at most 1032 (258 bytes from two bits): a header promising more
 // than that of its data is damaged, and is not worth allocating for.
 constexpr uint64_t kMaxInflation = 1032;
+// The largest scanline buffer a thread keeps for its next image (a 4096 x 4096 RGBA image).
+constexpr uint64_t kMaxKeptScanlines = uint64_t{64} << 20;
 
 uint32_t bigEndian(const uint8_t* p) {
   return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
@@ -267,7 +269,11 @@ std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags)
   if (size > kMaxInflation * chunks->compressed.size() + 1024) return {};
   // Kept per thread for the next image of a folder: a new buffer of a frame's size would be
   // fresh pages from the kernel each time (a 640 x 480 frame: 225 faults, about 2 ms here).
-  thread_local std::vector<uint8_t> scanlines;
+  // Beyond a 4K RGBA frame's size, one image's own buffer: a single huge file must not leave
+  // its memory held for the thread's life.
+  thread_local std::vector<uint8_t> kept;
+  std::vector<uint8_t> own;
+  std::vector<uint8_t>& scanlines = size <= kMaxKeptScanlines ? kept : own;
   if (scanlines.size() < size) scanlines.resize(static_cast<size_t>(size));
   uint8_t* const raw = scanlines.data();
   if (!inflate(chunks->compressed, raw, static_cast<size_t>(size))) return {};

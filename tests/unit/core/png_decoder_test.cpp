@@ -165,6 +165,21 @@ TEST(PngDecoder, OpenCvsOwnFilesDecodeAsOpenCvDoes) {
   }
 }
 
+// Beyond 64 MiB of scanlines an image decodes in a buffer of its own (a thread keeps only
+// smaller ones); then a small one again in the kept buffer.
+TEST(PngDecoder, AnImageBeyondTheKeptBufferDecodesAsOpenCvDoes) {
+  PngWriter big{4097, 4096, 6, {1, 2}, 1 << 20, {}, 0};
+  std::vector<uint8_t> pixels(size_t{4097} * 4096 * 4);
+  for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<uint8_t>((i * 7) >> 9);
+  const std::vector<uint8_t> png = big.write(pixels);
+  expectSameAsOpenCv(decodePlainPng(png, cv::IMREAD_UNCHANGED), openCv(png, cv::IMREAD_UNCHANGED),
+                     "4097 x 4096 RGBA");
+  PngWriter small{9, 4, 2, {0, 1, 2, 3, 4}, 1 << 20, {}, 0};
+  const std::vector<uint8_t> small_png = small.write(somePixels(9 * 4 * 3, 11));
+  expectSameAsOpenCv(decodePlainPng(small_png, cv::IMREAD_COLOR),
+                     openCv(small_png, cv::IMREAD_COLOR), "9 x 4 RGB after it");
+}
+
 TEST(PngDecoder, AncillaryChunksThatChangeNothingAreSkipped) {
   PngWriter writer{
       9,  4,
