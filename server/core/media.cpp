@@ -51,7 +51,8 @@ MediaBackend& backend() {
 }
 
 // A PNG file's bytes; nullopt for any other file, or one that cannot be read (OpenCV then
-// reads it, or says why not).
+// reads it, or says why not). A PNG is read once: what core does not decode, OpenCV decodes
+// from these bytes.
 std::optional<std::vector<uint8_t>> readPngFile(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary | std::ios::ate);
   if (!in) return {};
@@ -68,8 +69,7 @@ std::optional<std::vector<uint8_t>> readPngFile(const std::filesystem::path& fil
 }  // namespace
 
 cv::Mat readImage(const std::filesystem::path& file, int flags) {
-  if (const auto png = readPngFile(file))
-    if (std::optional<cv::Mat> image = decodePlainPng(*png, flags)) return std::move(*image);
+  if (const auto png = readPngFile(file)) return decodeImage(*png, flags);
   return backend().read(file.string(), flags);
 }
 

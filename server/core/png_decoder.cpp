@@ -37,12 +37,10 @@ struct Header {
   int channels = 0;  // 1 grey, 2 grey and alpha, 3 RGB, 4 RGBA
 };
 
-// The header and the compressed image (the IDAT chunks' data joined), or nullopt where the
-// file is not a plain PNG or a chunk is damaged.
+// The header and the IDAT chunks' data, in order, of a plain PNG.
 struct Chunks {
   Header header;
-  std::vector<uint8_t> joined;  // several IDAT chunks; empty where one holds it all
-  std::span<const uint8_t> compressed;
+  std::vector<std::span<const uint8_t>> data;
 };
 
 std::optional<Header> parseHeader(const uint8_t* data) {
@@ -77,7 +75,6 @@ std::optional<Chunks> parseChunks(std::span<const uint8_t> bytes) {
   Chunks chunks;
   size_t at = kSignature.size();
   bool have_header = false, in_data = false, data_ended = false;
-  std::vector<std::span<const uint8_t>> data;
   while (true) {
     if (bytes.size() - at < 12) return {};  // truncated: no IEND
     const uint32_t length = bigEndian(&bytes[at]);
@@ -99,7 +96,7 @@ std::optional<Chunks> parseChunks(std::span<const uint8_t> bytes) {
     if (name == "IDAT") {
       if (data_ended) return {};  // image data must be one run of chunks
       in_data = true;
-      data.emplace_back(body, length);
+      chunks.data.emplace_back(body, length);
       continue;
     }
     data_ended = in_data;
@@ -108,17 +105,18 @@ std::optional<Chunks> parseChunks(std::span<const uint8_t> bytes) {
     // ones, a transparent colour and EXIF orientation change what OpenCV returns.
     if ((type[0] & 0x20) == 0 || name == "tRNS" || name == "eXIf") return {};
   }
-  if (data.empty()) return {};
-  if (data.size() == 1) {
-    chunks.compressed = data.front();
-  } else {
-    size_t total = 0;
-    for (const auto& d : data) total += d.size();
-    chunks.joined.reserve(total);
-    for (const auto& d : data) chunks.joined.insert(chunks.joined.end(), d.begin(), d.end());
-    chunks.compressed = chunks.joined;
-  }
+  if (chunks.data.empty()) return {};
   return chunks;
+}
+
+// The compressed image in one piece: the one IDAT chunk, or all of them joined in `joined`.
+std::span<const uint8_t> compressedImage(const Chunks& chunks, std::vector<uint8_t>& joined) {
+  if (chunks.data.size() == 1) return chunks.data.front();
+  size_t total = 0;
+  for (const auto& d : chunks.data) total += d.size();
+  joined.reserve(total);
+  for (const auto& d : chunks.data) joined.insert(joined.end(), d.begin(), d.end());
+  return joined;
 }
 
 struct DecompressorDeleter {
@@ -266,7 +264,9 @@ std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags)
   const size_t bpp = static_cast<size_t>(h.channels);
   const size_t stride = 1 + size_t{h.width} * bpp;
   const uint64_t size = uint64_t{stride} * h.height;
-  if (size > kMaxInflation * chunks->compressed.size() + 1024) return {};
+  std::vector<uint8_t> joined;
+  const std::span<const uint8_t> compressed = compressedImage(*chunks, joined);
+  if (size > kMaxInflation * compressed.size() + 1024) return {};
   // Kept per thread for the next image of a folder: a new buffer of a frame's size would be
   // fresh pages from the kernel each time (a 640 x 480 frame: 225 faults, about 2 ms here).
   // Beyond a 4K RGBA frame's size, one image's own buffer: a single huge file must not leave
@@ -276,7 +276,7 @@ std::optional<cv::Mat> decodePlainPng(std::span<const uint8_t> bytes, int flags)
   std::vector<uint8_t>& scanlines = size <= kMaxKeptScanlines ? kept : own;
   if (scanlines.size() < size) scanlines.resize(static_cast<size_t>(size));
   uint8_t* const raw = scanlines.data();
-  if (!inflate(chunks->compressed, raw, static_cast<size_t>(size))) return {};
+  if (!inflate(compressed, raw, static_cast<size_t>(size))) return {};
   const std::vector<uint8_t> zeros(stride - 1, 0);
   cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width), CV_8UC(out_channels));
   const RowConversion convert = rowConversion(h.channels, out_channels);
