@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "core/latency.h"
+#include "core/log.h"
 
 namespace semap::slam {
 
@@ -97,6 +98,12 @@ void DepthMappingStage::mapFrame(int seq, const TrackStep& step) {
     const int parent = current_keyframe_;
     DepthMap next =
         depth_->propagate(withFinestGradients(step.frame), current_from_frame.inverse());
+    if (log::enabled(log::Level::Debug))
+      log::debug("depth",
+                 "keyframe " + std::to_string(step.new_keyframe) + " at frame " +
+                     std::to_string(step.frame->index) + ": " + std::to_string(next.validCount()) +
+                     " of " + std::to_string(depth_->validCount()) +
+                     " propagated, mean inverse depth " + std::to_string(next.meanIdepth()));
     finaliseKeyframe(seq);
     depth_ = std::make_unique<DepthMap>(std::move(next));
     current_keyframe_ = step.new_keyframe;
@@ -105,8 +112,17 @@ void DepthMappingStage::mapFrame(int seq, const TrackStep& step) {
     raw_world_from_keyframe_[current_keyframe_] =
         raw_world_from_keyframe_.at(step.keyframe) * step.keyframe_from_frame;
   } else if (step.refine) {
-    depth_->observe(*step.frame, current_from_frame.inverse(), step.brightness);
+    const ObserveStats stats =
+        depth_->observe(*step.frame, current_from_frame.inverse(), step.brightness);
     depth_->regularise();
+    if (log::enabled(log::Level::Debug))
+      log::debug("depth", "frame " + std::to_string(step.frame->index) + " in keyframe " +
+                              std::to_string(current_keyframe_) + ": " +
+                              std::to_string(stats.created) + " created, " +
+                              std::to_string(stats.updated) + " updated, " +
+                              std::to_string(stats.inconsistent) + " inconsistent, " +
+                              std::to_string(stats.failed) + " failed; " +
+                              std::to_string(depth_->validCount()) + " valid");
     ++refinements_since_snapshot_;
   }
 }

@@ -266,6 +266,9 @@ TrackingResult trackSE3(const TrackingReference& reference, const Frame& frame,
     keyframePositions(points, reference_level.camera, positions);
     evaluate(points, positions, frame_level, pose, gain, offset, options, current);
     if (current.inside() < options.min_points) {
+      // A sparse keyframe can hold too few points at the coarse levels while the finer ones
+      // hold plenty: those levels are skipped, and only the finest decides.
+      if (level > finest_level) continue;
       result.valid = false;
       break;
     }

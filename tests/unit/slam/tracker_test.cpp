@@ -94,6 +94,40 @@ TEST(Se3Tracker, AFrameOfNoiseIsNotValidAndARealViewIs) {
   EXPECT_LT(std::abs(r.correlation), 0.2);
 }
 
+// A sparse keyframe holds too few points at the coarse levels while the finer ones hold plenty
+// (a map thinned by a repeating texture does, and the frames after it were lost): the coarse
+// levels are skipped and the finer ones still find the pose. Here the true depth is kept in
+// 14 x 14 blobs 48 pixels apart: about one point per blob at level 4, a hundred at level 0.
+TEST(Se3Tracker, SkipsCoarseLevelsWithTooFewPointsAndTracksOnTheFinerOnes) {
+  const synthetic::SyntheticViews views(10, "handheld", "indoor", /*reduced=*/true);
+  const synthetic::RenderedView key = views.view(0);
+  const cv::Mat idepth = synthetic::SyntheticViews::inverseDepth(key.depth);
+  cv::Mat blobs = cv::Mat::zeros(idepth.size(), idepth.type());
+  for (int y = 16; y + 14 <= idepth.rows - 16; y += 48)
+    for (int x = 16; x + 14 <= idepth.cols - 16; x += 48) {
+      const cv::Rect blob(x, y, 14, 14);
+      idepth(blob).copyTo(blobs(blob));
+    }
+  DepthMap depth(key.frame, DepthFilterOptions{});
+  depth.initialiseFromIdepth(blobs, 1e-6f);
+  const ReferencePtr reference = TrackingReference::fromDepthMap(depth, 0, SE3());
+  const TrackerOptions options;
+  ASSERT_LT(reference->levels[options.coarsest_level].size(), size_t(options.min_points));
+  ASSERT_GT(reference->levels[0].size(), size_t(20 * options.min_points));
+  const double mean_depth = cv::mean(key.depth, key.depth > 0)[0];
+
+  for (int target : {1, 2}) {
+    const synthetic::RenderedView other = views.view(target);
+    const SE3 truth = other.world_from_camera.inverse() * key.world_from_camera;
+    const TrackingResult r = trackSE3(*reference, *other.frame, SE3(), {}, options);
+    const SE3 error = r.frame_from_keyframe * truth.inverse();
+    EXPECT_TRUE(r.valid) << "frame " << target;
+    EXPECT_GT(r.quality, 0.9) << "frame " << target;
+    EXPECT_LT(rotationAngle(error.rotation()), 5e-3) << "frame " << target;
+    EXPECT_LT(error.translation().norm(), 0.01 * mean_depth) << "frame " << target;
+  }
+}
+
 // Tracking stops at the coarsest level still TrackerOptions::finest_width pixels wide.
 TEST(Se3Tracker, StopsAtTheCoarsestLevelAtLeastTheFinestWidthWide) {
   const TrackerOptions options;  // 320 pixels, coarsest level 4
