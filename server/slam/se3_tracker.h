@@ -46,7 +46,8 @@ struct TrackerOptions {
   // Brightness gains outside [1 / x, x] (x = this) mean the fit explained the image away
   // (a gain near 0 matches any frame, noise included): the result is not valid.
   float max_gain_change = 2.0f;
-  // Points needed at a level for a meaningful alignment.
+  // Points needed at a level for a meaningful alignment: a coarser level with fewer is skipped,
+  // the finest with fewer makes the result not valid.
   int min_points = 50;
   // Below this correlation (TrackingResult::correlation) the frame does not show the
   // keyframe's scene: frames of noise, a covered lens. Measured: 0.9-1.0 on tracked frames of
@@ -92,7 +93,7 @@ struct TrackingResult {
   // Pearson correlation of the keyframe's point intensities with the frame's at the finest
   // level: near 1 for a view of the same scene under any exposure, near 0 for noise.
   float correlation = 0;
-  // Enough points at every level, a plausible gain, and at least min_correlation.
+  // Enough points at the finest level, a plausible gain, and at least min_correlation.
   bool valid = false;
 };
 

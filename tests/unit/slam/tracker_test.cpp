@@ -97,7 +97,7 @@ TEST(Se3Tracker, AFrameOfNoiseIsNotValidAndARealViewIs) {
 // A sparse keyframe holds too few points at the coarse levels while the finer ones hold plenty
 // (a map thinned by a repeating texture does, and the frames after it were lost): the coarse
 // levels are skipped and the finer ones still find the pose. Here the true depth is kept in
-// 14 x 14 blobs 48 pixels apart: about one point per blob at level 4, a hundred at level 0.
+// 30 blobs of 14 x 14 pixels, 48 apart: about one point per blob at level 4, fifty at level 0.
 TEST(Se3Tracker, SkipsCoarseLevelsWithTooFewPointsAndTracksOnTheFinerOnes) {
   const synthetic::SyntheticViews views(10, "handheld", "indoor", /*reduced=*/true);
   const synthetic::RenderedView key = views.view(0);
