@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
 #include "core/latency.h"
@@ -42,17 +43,31 @@ void TrackingStage::publishRecord(const FrameRecord& r) {
   if (context_.listener) context_.listener->frameTracked(r);
 }
 
-void TrackingStage::rememberPose(const SE3& raw_world_from_frame) {
+void TrackingStage::rememberPose(const SE3& raw_world_from_frame, double timestamp) {
   raw_before_previous_ = raw_previous_;
+  t_before_previous_ = t_previous_;
   have_velocity_ = have_previous_;
   raw_previous_ = raw_world_from_frame;
+  t_previous_ = timestamp;
   have_previous_ = true;
 }
 
-void TrackingStage::forgetMotion(const SE3& raw_world_from_frame) {
+void TrackingStage::forgetMotion(const SE3& raw_world_from_frame, double timestamp) {
   raw_previous_ = raw_world_from_frame;
+  t_previous_ = timestamp;
   have_previous_ = true;
   have_velocity_ = false;
+}
+
+// Constant velocity: the last motion, scaled to the time since the last pose. Frames a live
+// source dropped, or a variable frame rate, make that time several of the last step's.
+SE3 TrackingStage::predictedPose(double timestamp) const {
+  if (!have_velocity_) return raw_previous_;
+  const SE3 step = raw_before_previous_.inverse() * raw_previous_;
+  const double last = t_previous_ - t_before_previous_, now = timestamp - t_previous_;
+  // Intervals within 1 ‰ are one frame rate's (TUM's six decimals differ in the last).
+  if (!(last > 0) || !(now > 0) || std::abs(now - last) <= 1e-3 * last) return raw_previous_ * step;
+  return raw_previous_ * SE3::exp(step.log() * (now / last));
 }
 
 void TrackingStage::run() {
@@ -90,7 +105,7 @@ void TrackingStage::startMap(const FramePtr& keyframe_frame) {
   mode_ = Mode::kTracking;
   pending_keyframe_seq_ = -1;
   brightness_ = {};
-  forgetMotion(SE3());
+  forgetMotion(SE3(), keyframe_frame->timestamp);
   FrameRecord& r = record(*keyframe_frame);
   r.state = TrackingState::kOk;
   r.keyframe = next_keyframe_id_ - 1;
@@ -146,8 +161,15 @@ void TrackingStage::initialise(const FramePtr& frame) {
   startMap(buffered.front());
   // Tracked and observed like any frame, the stereo frames included: those then count
   // twice, once with the bundle's pose and once with the tracker's. Measured over eight
-  // synthetic handheld seeds: mean ATE 1.43 % so, 1.80 % with each observed once.
-  for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) track(buffered[i]);
+  // synthetic handheld seeds: mean ATE 1.43 % so, 1.80 % with each observed once. Live,
+  // the older ones are left out while newer frames wait, as any frame the tracker is behind
+  // on: tracking them all made a gap of 40 frames after them on a slow machine, which the
+  // young map did not survive. The newest is always tracked (it gives the motion).
+  for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) {
+    const bool behind = options_.live && input_.size() > 0;
+    if (behind && i + 1 < buffered.size()) continue;
+    track(buffered[i]);
+  }
 }
 
 TrackingState TrackingStage::classify(const TrackingResult& r) const {
@@ -174,9 +196,7 @@ void TrackingStage::track(const FramePtr& frame) {
     if (options_.tracker.brightness_prior > 0) brightness_ = {};
     brightness_keyframe_ = reference->keyframe_id;
   }
-  const SE3 raw_guess = have_velocity_
-                            ? raw_previous_ * (raw_before_previous_.inverse() * raw_previous_)
-                            : raw_previous_;
+  const SE3 raw_guess = predictedPose(frame->timestamp);
   TrackingResult result =
       trackSE3(*reference, *frame, raw_guess.inverse() * reference->raw_world_from_keyframe,
                brightness_, options_.tracker);
@@ -200,7 +220,7 @@ void TrackingStage::track(const FramePtr& frame) {
     return;
   }
   const SE3 keyframe_from_frame = result.frame_from_keyframe.inverse();
-  rememberPose(reference->raw_world_from_keyframe * keyframe_from_frame);
+  rememberPose(reference->raw_world_from_keyframe * keyframe_from_frame, frame->timestamp);
   if (state == TrackingState::kOk) brightness_ = result.brightness;
 
   TrackStep step{frame,
@@ -341,7 +361,7 @@ void TrackingStage::relocaliseAt(const FramePtr& frame, const TrackingReference&
   mode_ = Mode::kTracking;
   lost_streak_ = 0;
   brightness_ = result.brightness;
-  forgetMotion(candidate.raw_world_from_keyframe * keyframe_from_frame);
+  forgetMotion(candidate.raw_world_from_keyframe * keyframe_from_frame, frame->timestamp);
   context_.counters.update([](SlamStats& s) { ++s.relocalisations; });
   FrameRecord& r = record(*frame);
   r.state = TrackingState::kRelocalised;

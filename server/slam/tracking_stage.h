@@ -48,8 +48,9 @@ class TrackingStage {
                     const TrackingResult& result);
   FrameRecord& record(const Frame& frame);
   void publishRecord(const FrameRecord& r);
-  void rememberPose(const SE3& raw_world_from_frame);
-  void forgetMotion(const SE3& raw_world_from_frame);
+  void rememberPose(const SE3& raw_world_from_frame, double timestamp);
+  void forgetMotion(const SE3& raw_world_from_frame, double timestamp);
+  SE3 predictedPose(double timestamp) const;
 
   StageContext context_;
   const SlamOptions& options_;
@@ -66,7 +67,8 @@ class TrackingStage {
   // a relocalisation); the step whose keyframe has not reached the depth map yet (-1: none).
   int next_seq_ = 1, sync_seq_ = 0, pending_keyframe_seq_ = -1, next_keyframe_id_ = 0;
   int init_frame_ = -1, keyframes_since_init_ = 0;
-  SE3 raw_previous_, raw_before_previous_;  // raw_world_from_frame of the last two poses
+  SE3 raw_previous_, raw_before_previous_;         // raw_world_from_frame of the last two poses
+  double t_previous_ = 0, t_before_previous_ = 0;  // and their frames' timestamps
   bool have_previous_ = false, have_velocity_ = false;
   AffineBrightness brightness_;   // of the last well-tracked frame, against its keyframe
   int brightness_keyframe_ = -1;  // that keyframe

@@ -275,6 +275,34 @@ TEST(SlamSystem, LiveSourceDropsAndCountsWhenBehind) {
   EXPECT_GT(stats.frames_dropped, 0);
 }
 
+// A source that drops frames unevenly (a live camera on a loaded machine): the tracker's
+// motion guess follows the timestamps, so a step over three frames is guessed three times
+// as long as one over a single frame. Guessed as one frame's, the map collapsed and was
+// thrown away on this clip (a reset, a third of the poses lost).
+TEST(SlamSystem, FramesDroppedUnevenlyAreTrackedByTheirTimestamps) {
+  const int frames = synthetic::sequenceLength(150);
+  const synthetic::SyntheticViews views(frames, "handheld", "indoor", synthetic::kSanitized);
+  StateRecorder recorder;
+  SlamSystem slam(views.camera(), {}, &recorder);
+  std::vector<eval::TimedPose> truth;
+  uint32_t state = 12345;  // a fixed pattern: about three of ten frames after the first twelve
+  for (int i = 0, sent = 0; i < frames; ++i) {
+    state = state * 1664525u + 1013904223u;
+    if (i >= 12 && (state >> 16) % 10 >= 3) continue;
+    auto frame = std::make_shared<Frame>(*views.view(i).frame);
+    frame->index = sent++;  // consecutive, as a live source numbers what reaches the tracker
+    slam.addFrame(frame);
+    truth.push_back({frame->timestamp, views.poses()[static_cast<size_t>(i)]});
+  }
+  slam.finish();
+  RunResult r{slam.frames(), slam.trajectory(), slam.stats(), {}, recorder.states, {}};
+  score(r, truth);
+  std::cout << "dropped unevenly: " << framesWithPose(r) << "/" << truth.size() << " frames, "
+            << r.stats.resets << " resets, ATE " << atePercent(r) << " %\n";
+  EXPECT_EQ(r.stats.resets, 0);
+  EXPECT_EQ(framesWithPose(r), static_cast<int>(truth.size()));
+}
+
 TEST(SlamSystem, OutdoorDrivingTracks) {
   const int frames = synthetic::sequenceLength(200);
   const synthetic::SyntheticViews views(frames, "driving", "outdoor", synthetic::kSanitized);
