@@ -170,7 +170,14 @@ def streamed(semap, server, sequence, data, file_ate):
           (probe["width"], probe["height"]) == (320, 240),
           f"the recording holds every frame sent but those dropped: {probe}, {dropped} dropped")
     error = ate(semap, os.path.join(data, "sessions", id), sequence)
-    check(error["pairs"] == tracked, f"every tracked frame has a pose ({error['pairs']})")
+    # A map that collapses right after initialisation is thrown away with the poses the client
+    # was sent from it; that happens where the tracker sees a fraction of the frames (under a
+    # sanitizer), and the session says so.
+    warnings = session.get("warnings", [])
+    restarted = any("restarted" in w for w in warnings)
+    check(error["pairs"] == tracked or
+          (not ACCURACY and restarted and 0 < error["pairs"] < tracked),
+          f"every tracked frame has a pose ({error['pairs']} of {tracked}; {warnings})")
     # 2x: the frames a live run drops differ from run to run, and so does its ATE. Measured on
     # this clip (2026-12-24, 2 cores): live 2.4-4.1 cm against the file's 2.45 cm over three
     # runs, and 3.0-5.1 cm against 3.80 cm with the tracker stopping at 160 x 120 pixels.
