@@ -288,10 +288,18 @@ void TrackingStage::relocalise(const FramePtr& frame) {
     if (static_cast<int>(candidates.size()) >= options_.relocalisation_candidates) break;
     candidates.push_back((*it)->reference);
   }
+  // Each candidate from the last pose; the newest then also from where the last motion, kept
+  // up, would have taken the camera by now (a fast pan that outran one frame's guess).
+  std::vector<std::pair<const TrackingReference*, SE3>> tries;
   for (const ReferencePtr& candidate : candidates) {
+    tries.emplace_back(candidate.get(), raw_previous_);
+    if (have_velocity_ && candidate == candidates.front())
+      tries.emplace_back(candidate.get(), predictedPose(frame->timestamp));
+  }
+  for (const auto& [candidate, raw_guess] : tries) {
     const TrackingResult result =
-        trackSE3(*candidate, *frame, raw_previous_.inverse() * candidate->raw_world_from_keyframe,
-                 {}, options_.tracker);
+        trackSE3(*candidate, *frame, raw_guess.inverse() * candidate->raw_world_from_keyframe, {},
+                 options_.tracker);
     if (classify(result) == TrackingState::kOk) {
       relocaliseAt(frame, *candidate, result);
       return;

@@ -175,6 +175,39 @@ TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
   EXPECT_EQ(slam.stats().relocalisations, 1);
 }
 
+// A fast pan through a few frames of noise (the camera kept moving while it saw nothing):
+// where the camera is when the scene comes back is far from its last pose, and near where
+// its last motion, kept up, takes it. The feature search is off, so only that guess can
+// find it; from the last pose alone the rest of the video was lost.
+TEST(SlamSystem, RelocalisesWhereTheLastMotionLeadsAfterAGapInAFastPan) {
+  const int before = synthetic::kSanitized ? 24 : 60, noise_frames = 6;
+  const int after = synthetic::kSanitized ? 8 : 20, frames = before + noise_frames + after;
+  const synthetic::SyntheticViews views(frames, "fast", "indoor", synthetic::kSanitized);
+  SlamOptions options;
+  options.collapse_frames = 10;  // a loss this late is not a collapsed young map
+  options.relocalisation_feature_keyframes = 0;
+  SlamSystem slam(views.camera(), options);
+  cv::RNG rng(5);
+  for (int i = 0; i < frames; ++i) {
+    if (i < before || i >= before + noise_frames) {
+      slam.addFrame(views.view(i).frame);
+      continue;
+    }
+    cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+    slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, i, views.camera()));
+  }
+  slam.finish();
+  const std::vector<FrameRecord>& records = slam.frames();
+  int tracked_before = 0, tracked_after = 0;
+  for (int i = 0; i < before; ++i) tracked_before += records[static_cast<size_t>(i)].hasPose();
+  for (int i = before + noise_frames; i < frames; ++i)
+    tracked_after += records[static_cast<size_t>(i)].hasPose();
+  ASSERT_EQ(tracked_before, before) << "the pan must be tracked up to the gap";
+  EXPECT_GE(tracked_after, after - 1);
+  EXPECT_EQ(slam.stats().relocalisations, 1);
+}
+
 // Kidnapped: after a stretch of the handheld sequence the video cuts back to near its start
 // (views 5 cm beside those of the first frames, never seen as such). The last pose and the
 // recent keyframes say nothing there; ORB + PnP against the whole map finds it. Without the
