@@ -151,8 +151,8 @@ void TrackingStage::initialise(const FramePtr& frame) {
                         " triangulated points, parallax " + std::to_string(result.parallax_px) +
                         " px)");
   const FramePtr reference = result.reference;
-  MappingStep step{next_seq_, InitialiseStep{reference, next_keyframe_id_++,
-                                             std::make_shared<TwoViewResult>(std::move(result))}};
+  const auto two_view = std::make_shared<const TwoViewResult>(std::move(result));
+  MappingStep step{next_seq_, InitialiseStep{reference, next_keyframe_id_++, two_view}};
   initialiser_.reset();  // the map holds what it needs of the window's frames
   sync_seq_ = next_seq_++;
   send(std::move(step));
@@ -164,12 +164,31 @@ void TrackingStage::initialise(const FramePtr& frame) {
   // synthetic handheld seeds: mean ATE 1.43 % so, 1.80 % with each observed once. Live,
   // the older ones are left out while newer frames wait, as any frame the tracker is behind
   // on: tracking them all made a gap of 40 frames after them on a slow machine, which the
-  // young map did not survive. The newest is always tracked (it gives the motion).
+  // young map did not survive. The newest is always tracked (it gives the motion), from
+  // the initialiser's poses of the frames left out.
   for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) {
-    const bool behind = options_.live && input_.size() > 0;
-    if (behind && i + 1 < buffered.size()) continue;
+    if (i + 1 < buffered.size() && options_.live && input_.size() > 0) {
+      rememberInitialiserPose(*two_view, buffered[i]);
+      continue;
+    }
     track(buffered[i]);
   }
+}
+
+// A frame's pose from the initialiser's bundle, as the motion model's last pose. The map's
+// scale is the bundle's divided by the mean inverse depth, which the depth mapping stage
+// makes 1; the triangulated points' mean stands in for it (a guess to track from).
+void TrackingStage::rememberInitialiserPose(const TwoViewResult& two_view, const FramePtr& frame) {
+  double mean_idepth = 0;
+  for (const float d : two_view.idepths) mean_idepth += d;
+  mean_idepth /= static_cast<double>(std::max<size_t>(two_view.idepths.size(), 1));
+  for (const auto& [view, frame_from_reference] : two_view.frames_from_reference)
+    if (view == frame) {
+      const SE3 scaled(frame_from_reference.rotation(),
+                       frame_from_reference.translation() * mean_idepth);
+      rememberPose(scaled.inverse(), frame->timestamp);
+      return;
+    }
 }
 
 TrackingState TrackingStage::classify(const TrackingResult& r) const {

@@ -51,6 +51,7 @@ class TrackingStage {
   void rememberPose(const SE3& raw_world_from_frame, double timestamp);
   void forgetMotion(const SE3& raw_world_from_frame, double timestamp);
   SE3 predictedPose(double timestamp) const;
+  void rememberInitialiserPose(const TwoViewResult& two_view, const FramePtr& frame);
 
   StageContext context_;
   const SlamOptions& options_;
