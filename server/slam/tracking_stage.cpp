@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "core/latency.h"
@@ -164,31 +165,28 @@ void TrackingStage::initialise(const FramePtr& frame) {
   // synthetic handheld seeds: mean ATE 1.43 % so, 1.80 % with each observed once. Live,
   // the older ones are left out while newer frames wait, as any frame the tracker is behind
   // on: tracking them all made a gap of 40 frames after them on a slow machine, which the
-  // young map did not survive. The newest is always tracked (it gives the motion), from
-  // the initialiser's poses of the frames left out.
+  // young map did not survive. The newest is always tracked, from the initialiser's pose of
+  // it (from the reference's, ten frames of a turn away, the map was lost).
   for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) {
-    if (i + 1 < buffered.size() && options_.live && input_.size() > 0) {
-      rememberInitialiserPose(*two_view, buffered[i]);
-      continue;
-    }
-    track(buffered[i]);
+    const bool behind = options_.live && input_.size() > 0;
+    if (behind && i + 1 < buffered.size()) continue;
+    track(buffered[i], behind ? initialiserPose(*two_view, buffered[i]) : std::nullopt);
   }
 }
 
-// A frame's pose from the initialiser's bundle, as the motion model's last pose. The map's
-// scale is the bundle's divided by the mean inverse depth, which the depth mapping stage
-// makes 1; the triangulated points' mean stands in for it (a guess to track from).
-void TrackingStage::rememberInitialiserPose(const TwoViewResult& two_view, const FramePtr& frame) {
+// A held frame's raw_world_from_frame from the initialiser's bundle. The map's scale is the
+// bundle's divided by the mean inverse depth, which the depth mapping stage makes 1; the
+// triangulated points' mean stands in for it (a guess to track from).
+std::optional<SE3> TrackingStage::initialiserPose(const TwoViewResult& two_view,
+                                                  const FramePtr& frame) const {
   double mean_idepth = 0;
   for (const float d : two_view.idepths) mean_idepth += d;
   mean_idepth /= static_cast<double>(std::max<size_t>(two_view.idepths.size(), 1));
   for (const auto& [view, frame_from_reference] : two_view.frames_from_reference)
-    if (view == frame) {
-      const SE3 scaled(frame_from_reference.rotation(),
-                       frame_from_reference.translation() * mean_idepth);
-      rememberPose(scaled.inverse(), frame->timestamp);
-      return;
-    }
+    if (view == frame)
+      return SE3(frame_from_reference.rotation(), frame_from_reference.translation() * mean_idepth)
+          .inverse();
+  return std::nullopt;
 }
 
 TrackingState TrackingStage::classify(const TrackingResult& r) const {
@@ -207,7 +205,7 @@ std::pair<int, ReferencePtr> TrackingStage::reference() {
   return {version, board_.waitFor(version)};
 }
 
-void TrackingStage::track(const FramePtr& frame) {
+void TrackingStage::track(const FramePtr& frame, std::optional<SE3> raw_guess_given) {
   const auto [version, reference] = this->reference();
   if (reference->keyframe_id != brightness_keyframe_) {
     // With the prior the brightness is the keyframe's own: a new keyframe is a recent
@@ -215,13 +213,14 @@ void TrackingStage::track(const FramePtr& frame) {
     if (options_.tracker.brightness_prior > 0) brightness_ = {};
     brightness_keyframe_ = reference->keyframe_id;
   }
-  const SE3 raw_guess = predictedPose(frame->timestamp);
+  const SE3 raw_guess = raw_guess_given ? *raw_guess_given : predictedPose(frame->timestamp);
   TrackingResult result =
       trackSE3(*reference, *frame, raw_guess.inverse() * reference->raw_world_from_keyframe,
                brightness_, options_.tracker);
   TrackingState state = classify(result);
-  if (state == TrackingState::kLost && have_velocity_) {
-    // The motion model can mislead after a sudden stop: try standing still.
+  if (state == TrackingState::kLost && (have_velocity_ || raw_guess_given)) {
+    // The motion model (or the guess given) can mislead after a sudden stop: try standing
+    // still.
     result =
         trackSE3(*reference, *frame, raw_previous_.inverse() * reference->raw_world_from_keyframe,
                  brightness_, options_.tracker);

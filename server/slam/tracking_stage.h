@@ -6,6 +6,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <vector>
 
 #include "core/bounded_queue.h"
@@ -40,7 +41,7 @@ class TrackingStage {
   TrackingState classify(const TrackingResult& r) const;
   int referenceVersion() const;
   std::pair<int, ReferencePtr> reference();
-  void track(const FramePtr& frame);
+  void track(const FramePtr& frame, std::optional<SE3> raw_guess = std::nullopt);
   void lose(const FramePtr& frame);
   void relocalise(const FramePtr& frame);
   bool relocaliseByFeatures(const FramePtr& frame, int version);
@@ -51,7 +52,7 @@ class TrackingStage {
   void rememberPose(const SE3& raw_world_from_frame, double timestamp);
   void forgetMotion(const SE3& raw_world_from_frame, double timestamp);
   SE3 predictedPose(double timestamp) const;
-  void rememberInitialiserPose(const TwoViewResult& two_view, const FramePtr& frame);
+  std::optional<SE3> initialiserPose(const TwoViewResult& two_view, const FramePtr& frame) const;
 
   StageContext context_;
   const SlamOptions& options_;

@@ -337,14 +337,15 @@ TEST(SlamSystem, FramesDroppedUnevenlyAreTrackedByTheirTimestamps) {
 }
 
 // Live, the frames the initialiser held are not tracked again while newer frames wait (the
-// tracker would fall further behind); the newest of them is, and every frame after it. Here
-// the whole clip is queued at once (deep enough to drop nothing), so frames always wait.
+// tracker would fall further behind), but for the newest, from the initialiser's pose of it.
+// Here the whole clip is queued at once (deep enough to drop nothing), so frames always
+// wait. Those left out have no pose; the map holds from there on.
 TEST(SlamSystem, LiveInitialisationLeavesOutItsOlderFramesWhileNewerOnesWait) {
   const int frames = synthetic::sequenceLength(30);
   const synthetic::SyntheticViews views(frames, "handheld", "indoor", synthetic::kSanitized);
   std::vector<FramePtr> clip;
   for (int i = 0; i < frames; ++i) clip.push_back(views.view(i).frame);
-  const auto statesOf = [&](bool live) {
+  const auto run = [&](bool live) {
     SlamOptions options;
     options.live = live;
     options.live_queue = frames;
@@ -352,21 +353,22 @@ TEST(SlamSystem, LiveInitialisationLeavesOutItsOlderFramesWhileNewerOnesWait) {
     for (const FramePtr& frame : clip) slam.addFrame(frame);
     slam.finish();
     EXPECT_EQ(slam.stats().frames_dropped, 0);
+    EXPECT_EQ(slam.stats().resets, 0) << (live ? "live" : "file");
+    EXPECT_EQ(slam.stats().frames_lost, 0) << (live ? "live" : "file");
     return slam.frames();
   };
-  const std::vector<FrameRecord> file = statesOf(false), live = statesOf(true);
-  // The initialiser's window runs from its reference, frame 0, to the first frame tracked
-  // live after it.
-  ASSERT_TRUE(file[0].hasPose() && live[0].hasPose());
-  int end = 1;
-  while (end < frames && !live[static_cast<size_t>(end)].hasPose()) ++end;
-  ASSERT_LT(end, frames) << "live: nothing tracked after initialisation";
-  for (int i = 1; i < end; ++i) {
+  const std::vector<FrameRecord> file = run(false), live = run(true);
+  int left_out = 0, last_left_out = 0;
+  for (int i = 0; i < frames; ++i) {
     EXPECT_TRUE(file[static_cast<size_t>(i)].hasPose()) << "file source, frame " << i;
-    EXPECT_FALSE(live[static_cast<size_t>(i)].hasPose()) << "live source, frame " << i;
+    if (!live[static_cast<size_t>(i)].hasPose()) {
+      ++left_out;
+      last_left_out = i;
+    }
   }
-  EXPECT_GT(end, 2) << "the initialiser held more than its two views";
-  for (int i = end; i < frames; ++i)
+  EXPECT_GT(left_out, 1) << "the initialiser held ten frames or so";
+  EXPECT_LE(left_out, frames / 3) << "the initialiser held ten frames or so";
+  for (int i = last_left_out + 1; i < frames; ++i)
     EXPECT_TRUE(live[static_cast<size_t>(i)].hasPose()) << "live source, frame " << i;
 }
 
