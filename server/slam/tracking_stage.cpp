@@ -165,12 +165,17 @@ void TrackingStage::initialise(const FramePtr& frame) {
   // synthetic handheld seeds: mean ATE 1.43 % so, 1.80 % with each observed once. Live,
   // the older ones are left out while newer frames wait, as any frame the tracker is behind
   // on: tracking them all made a gap of 40 frames after them on a slow machine, which the
-  // young map did not survive. The newest is always tracked, from the initialiser's pose of
-  // it (from the reference's, ten frames of a turn away, the map was lost).
+  // young map did not survive. The newest is always tracked; after frames left out, from
+  // the initialiser's pose of it (from the reference's, ten frames of a turn away, the map
+  // was lost).
+  bool left_out = false;  // the frame before this one
   for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) {
-    const bool behind = options_.live && input_.size() > 0;
-    if (behind && i + 1 < buffered.size()) continue;
-    track(buffered[i], behind ? initialiserPose(*two_view, buffered[i]) : std::nullopt);
+    if (options_.live && input_.size() > 0 && i + 1 < buffered.size()) {
+      left_out = true;
+      continue;
+    }
+    track(buffered[i], left_out ? initialiserPose(*two_view, buffered[i]) : std::nullopt);
+    left_out = false;
   }
 }
 
