@@ -82,8 +82,10 @@ try {
   await page.waitForFunction(() => document.querySelector('[data-testid="session-state"]')?.textContent === 'done', null,
     { timeout: 180000 });
   check(true, `the session finished done in the page (${status})`);
-  check(!(await page.isVisible('[data-testid="live-video"]')) && (await page.isVisible('[data-testid="live-start"]')),
-    'the camera is off and can start again');
+  // The page shows the final status before the socket's close handshake ends the camera.
+  const cameraOff = await page.waitForFunction(() => document.querySelector('[data-testid="live-video"]')?.hidden &&
+    !document.querySelector('[data-testid="live-start"]')?.hidden, null, { timeout: 10000 }).then(() => true, () => false);
+  check(cameraOff, 'the camera is off and can start again');
 
   const { sessions } = await (await fetch(`http://127.0.0.1:${port}/api/v1/sessions`)).json();
   const session = sessions[sessions.length - 1];
