@@ -168,7 +168,7 @@ void TrackingStage::initialise(const FramePtr& frame) {
   // young map did not survive. The newest is always tracked; after frames left out, from
   // the initialiser's pose of it (from the reference's, ten frames of a turn away, the map
   // was lost).
-  bool left_out = false;  // the frame before this one
+  bool left_out = false;  // whether the frame before this one was
   for (size_t i = 1; i < buffered.size() && mode_ == Mode::kTracking; ++i) {
     if (options_.live && input_.size() > 0 && i + 1 < buffered.size()) {
       left_out = true;
