@@ -311,22 +311,21 @@ void TrackingStage::relocalise(const FramePtr& frame) {
     if (static_cast<int>(candidates.size()) >= options_.relocalisation_candidates) break;
     candidates.push_back((*it)->reference);
   }
+  const auto relocalisedFrom = [&](const TrackingReference& candidate, const SE3& raw_guess) {
+    const TrackingResult result =
+        trackSE3(candidate, *frame, raw_guess.inverse() * candidate.raw_world_from_keyframe, {},
+                 options_.tracker);
+    if (classify(result) != TrackingState::kOk) return false;
+    relocaliseAt(frame, candidate, result);
+    return true;
+  };
   // Each candidate from the last pose; the newest then also from where the last motion, kept
   // up, would have taken the camera by now (a fast pan that outran one frame's guess).
-  std::vector<std::pair<const TrackingReference*, SE3>> tries;
   for (const ReferencePtr& candidate : candidates) {
-    tries.emplace_back(candidate.get(), raw_previous_);
-    if (have_velocity_ && candidate == candidates.front())
-      tries.emplace_back(candidate.get(), predictedPose(frame->timestamp));
-  }
-  for (const auto& [candidate, raw_guess] : tries) {
-    const TrackingResult result =
-        trackSE3(*candidate, *frame, raw_guess.inverse() * candidate->raw_world_from_keyframe, {},
-                 options_.tracker);
-    if (classify(result) == TrackingState::kOk) {
-      relocaliseAt(frame, *candidate, result);
+    if (relocalisedFrom(*candidate, raw_previous_)) return;
+    if (have_velocity_ && candidate == candidates.front() &&
+        relocalisedFrom(*candidate, predictedPose(frame->timestamp)))
       return;
-    }
   }
   // The feature search costs several direct attempts: while lost, every few frames.
   const bool search = lost_streak_++ % options_.relocalisation_feature_interval == 0;

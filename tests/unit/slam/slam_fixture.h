@@ -67,6 +67,13 @@ class SyntheticViews {
     return std::make_shared<const Frame>(index, index / 30.0, bgr, grey, camera);
   }
 
+  // A frame of uniform noise (a covered lens, a cut in the video) as input frame `index`.
+  static FramePtr noiseFrame(cv::RNG& rng, int index, const PinholeCamera& camera) {
+    cv::Mat noise(camera.height, camera.width, CV_8UC3);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+    return frameFrom(noise, index, camera);
+  }
+
   static cv::Mat inverseDepth(const cv::Mat& depth) {
     cv::Mat idepth(depth.size(), CV_32F, cv::Scalar(0));
     for (int y = 0; y < depth.rows; ++y)

@@ -153,11 +153,8 @@ TEST(SlamSystem, RelocalisesAfterGarbageFramesAndWritesNoPoseForThem) {
   for (int i = 0; i < before; ++i) slam.addFrame(views.view(i).withIndex(index++));
   // Frames of noise (a covered lens, a cut in the video), then the scene again.
   cv::RNG rng(5);
-  for (int i = 0; i < noise_frames; ++i) {
-    cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
-    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
-    slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, index++, views.camera()));
-  }
+  for (int i = 0; i < noise_frames; ++i)
+    slam.addFrame(synthetic::SyntheticViews::noiseFrame(rng, index++, views.camera()));
   const int after = synthetic::kSanitized ? 8 : 20;
   for (int i = before - 4; i < before + after; ++i) slam.addFrame(views.view(i).withIndex(index++));
   slam.finish();
@@ -189,13 +186,9 @@ TEST(SlamSystem, RelocalisesWhereTheLastMotionLeadsAfterAGapInAFastPan) {
   SlamSystem slam(views.camera(), options);
   cv::RNG rng(5);
   for (int i = 0; i < frames; ++i) {
-    if (i < before || i >= before + noise_frames) {
-      slam.addFrame(views.view(i).frame);
-      continue;
-    }
-    cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
-    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
-    slam.addFrame(synthetic::SyntheticViews::frameFrom(noise, i, views.camera()));
+    const bool seen = i < before || i >= before + noise_frames;
+    slam.addFrame(seen ? views.view(i).frame
+                       : synthetic::SyntheticViews::noiseFrame(rng, i, views.camera()));
   }
   slam.finish();
   const std::vector<FrameRecord>& records = slam.frames();

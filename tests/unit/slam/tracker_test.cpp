@@ -84,12 +84,11 @@ TEST(Se3Tracker, AFrameOfNoiseIsNotValidAndARealViewIs) {
   const TrackingResult real = trackSE3(*reference, *other.frame, SE3(), {}, TrackerOptions{});
   EXPECT_TRUE(real.valid);
   EXPECT_GT(real.correlation, 0.9);
-  cv::Mat noise(views.camera().height, views.camera().width, CV_8UC3);
-  cv::RNG(5).fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::RNG rng(5);
   TrackerOptions held;  // the brightness held near the keyframe's, so the gain cannot tell
   held.brightness_prior = 1.0f;
   const TrackingResult r = trackSE3(
-      *reference, *synthetic::SyntheticViews::frameFrom(noise, 1, views.camera()), SE3(), {}, held);
+      *reference, *synthetic::SyntheticViews::noiseFrame(rng, 1, views.camera()), SE3(), {}, held);
   EXPECT_FALSE(r.valid);
   EXPECT_LT(std::abs(r.correlation), 0.2);
 }
